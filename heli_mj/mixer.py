@@ -1,0 +1,50 @@
+"""The mixer between the report's (V_cyc, V_coll) and the two rotor voltages.
+
+The report's inputs drive a cyclic and a collective rotor speed with gains 780
+and 540 (eqs. 7-8). heli-mj's rig has two identical rotors, each with the lag
+``omega_dot = -a omega + k V`` (``a = 6 /s``, ``k = k_coll = 540``) and thrust
+``F = K_tau omega``. With ``r = k_cyc / k_coll``:
+
+.. math::
+
+    V_{front} = \\tfrac12 (V_{coll} + r V_{cyc}), \\qquad
+    V_{back}  = \\tfrac12 (V_{coll} - r V_{cyc})
+
+so that ``omega_coll = omega_front + omega_back`` obeys eq. 8 and
+``omega_cyc = omega_front - omega_back`` obeys eq. 7 exactly.
+
+Rotor voltage vector: index 0 ``V_front`` (V), index 1 ``V_back`` (V).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from heli_mj.params import Params
+
+__all__ = ["mix", "mix_matrix", "unmix", "unmix_matrix"]
+
+
+def mix_matrix(*, params: Params) -> NDArray[np.float64]:
+    """``[V_front, V_back] = T @ [V_cyc, V_coll]`` (2 x 2)."""
+    r = params.cyc_mix
+    return np.array([[0.5 * r, 0.5], [-0.5 * r, 0.5]])
+
+
+def unmix_matrix(*, params: Params) -> NDArray[np.float64]:
+    """``[V_cyc, V_coll] = T_inv @ [V_front, V_back]`` (2 x 2)."""
+    r = params.cyc_mix
+    return np.array([[1.0 / r, -1.0 / r], [1.0, 1.0]])
+
+
+def mix(*, V_cyc: float | NDArray, V_coll: float | NDArray, params: Params) -> tuple:
+    """Rotor voltages ``(V_front, V_back)`` in V for the report's inputs (scalars or arrays)."""
+    r = params.cyc_mix
+    return 0.5 * (V_coll + r * V_cyc), 0.5 * (V_coll - r * V_cyc)
+
+
+def unmix(*, V_front: float | NDArray, V_back: float | NDArray, params: Params) -> tuple:
+    """The report's inputs ``(V_cyc, V_coll)`` in V for the rotor voltages."""
+    r = params.cyc_mix
+    return (V_front - V_back) / r, V_front + V_back

@@ -1,0 +1,215 @@
+"""The MJCF model: locating it, building parameter variants with MjSpec, and its indices.
+
+The shipped files live in ``models/quanser_3dof/`` (in a wheel: ``heli_mj/models/``):
+``quanser_3dof.xml`` is the rig alone, ``scene.xml`` includes it and adds the floor,
+lights and the overview camera. :func:`build_spec` loads the shipped XML and writes
+every value that derives from :class:`~heli_mj.params.Params` into it (masses,
+centres of mass, inertias, damping, stops, motor lag, thrust gain, K_v, gravity
+and the hover keyframe), so a parameter variant is an edited spec, not a string
+template. The shipped XML is exactly the nominal build (``tests/test_model.py``).
+
+Rigs: ``travel="free"`` is the real rig; ``travel="locked"`` removes the travel
+joint (and its sensor and the K_v actuator, which only acts with travel rate), the
+report's assumption that travel is left out.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from heli_mj import names
+from heli_mj.inertia import mass_properties
+from heli_mj.params import Params
+
+__all__ = [
+    "TRAVEL_MODES",
+    "Indices",
+    "Travel",
+    "build_model",
+    "build_spec",
+    "indices",
+    "model_dir",
+    "model_path",
+]
+
+Travel = Literal["free", "locked"]
+TRAVEL_MODES: tuple[str, ...] = ("free", "locked")
+MODEL_NAME = "quanser_3dof"
+
+
+def model_dir() -> Path:
+    """The folder holding the MJCF files (package data in a wheel, ``models/`` in a checkout)."""
+    packaged = importlib.resources.files("heli_mj") / "models" / MODEL_NAME
+    if packaged.is_dir():
+        return Path(str(packaged))
+    source = Path(__file__).resolve().parent.parent / "models" / MODEL_NAME
+    if source.is_dir():
+        return source
+    raise FileNotFoundError(f"MJCF folder not found at {packaged} nor at {source}; reinstall heli-mj")
+
+
+def model_path(*, scene: bool = True) -> Path:
+    """Path of ``scene.xml`` (default) or of the rig alone, ``quanser_3dof.xml``."""
+    return model_dir() / ("scene.xml" if scene else f"{MODEL_NAME}.xml")
+
+
+def _check_travel(travel: str) -> None:
+    if travel not in TRAVEL_MODES:
+        raise ValueError(f"travel={travel!r} is not a rig; valid: {', '.join(TRAVEL_MODES)}")
+
+
+def build_spec(*, params: Params | None = None, travel: Travel = "free", scene: bool = True) -> mujoco.MjSpec:
+    """Load the shipped MJCF and write every parameter-derived value into it.
+
+    Parameters
+    ----------
+    params
+        Physical parameters; default the nominal preset.
+    travel
+        ``"free"`` (the real rig) or ``"locked"`` (travel joint removed).
+    scene
+        Include the floor, lights and overview camera (``scene.xml``).
+
+    Returns
+    -------
+    mujoco.MjSpec
+        The edited spec; compile it with ``spec.compile()`` or use :func:`build_model`.
+    """
+    _check_travel(travel)
+    p = params if params is not None else Params()
+    spec = mujoco.MjSpec.from_file(str(model_path(scene=scene)))
+    spec.option.gravity = [0.0, 0.0, -p.g]
+    mp = mass_properties(p)
+    for body_name, props in ((names.BODY_YOKE, mp.yoke), (names.BODY_BOOM, mp.boom), (names.BODY_HELI, mp.heli)):
+        body = spec.body(body_name)
+        body.mass = props.mass
+        body.ipos = list(props.com)
+        body.inertia = list(props.inertia)
+        body.explicitinertial = True
+    spec.body(names.BODY_HELI).pos = [p.l_boom, 0.0, 0.0]
+    for site_name, side in ((names.ROTOR_FRONT, -1.0), (names.ROTOR_BACK, 1.0)):
+        spec.site(site_name).pos = [0.0, side * p.l_h, 0.0]
+    pitch = spec.joint(names.JOINT_PITCH)
+    pitch.damping = [p.M_q, 0.0, 0.0]
+    pitch.range = [p.pitch_min, p.pitch_max]
+    roll = spec.joint(names.JOINT_ROLL)
+    roll.damping = [p.L_p, 0.0, 0.0]
+    roll.range = [-p.roll_max, p.roll_max]
+    spec.joint(names.JOINT_TRAVEL).damping = [p.K_D * p.l_boom, 0.0, 0.0]
+    for rotor in names.ROTORS:
+        act = spec.actuator(rotor)
+        act.dynprm[0] = 1.0 / p.motor_pole
+        act.gainprm[0] = p.K_tau * p.rotor_speed_per_volt
+        act.ctrlrange = [-p.V_amplifier, p.V_amplifier]
+    spec.actuator(names.TRAVEL_RATE_LOSS).gainprm[0] = -p.K_v
+    v_hover = 0.5 * p.V_coll0
+    key = spec.key(names.KEY_HOVER)
+    if travel == "locked":
+        spec.delete(spec.sensor(names.JOINT_TRAVEL))
+        spec.delete(spec.actuator(names.TRAVEL_RATE_LOSS))
+        spec.delete(spec.joint(names.JOINT_TRAVEL))
+        key.qpos = [0.0, 0.0]
+        key.qvel = [0.0, 0.0]
+        key.ctrl = [v_hover, v_hover]
+    else:
+        key.qpos = [0.0, 0.0, 0.0]
+        key.qvel = [0.0, 0.0, 0.0]
+        key.ctrl = [v_hover, v_hover, 0.0]
+    key.act = [v_hover, v_hover]
+    return spec
+
+
+def build_model(*, params: Params | None = None, travel: Travel = "free", scene: bool = True) -> mujoco.MjModel:
+    """Compile :func:`build_spec` (same arguments)."""
+    return build_spec(params=params, travel=travel, scene=scene).compile()
+
+
+@dataclass(frozen=True)
+class Indices:
+    """Addresses of the named elements in a compiled rig (free or locked).
+
+    ``qpos``/``dof`` map a joint name to its address (travel absent when locked);
+    ``rotor_act`` holds the activation addresses of (front, back); ``rotor_ctrl``
+    their control indices; ``loss_ctrl`` the K_v actuator's control index (or
+    ``None`` when locked); ``sensor`` maps joint names to sensordata addresses.
+    """
+
+    qpos: dict[str, int]
+    dof: dict[str, int]
+    rotor_act: tuple[int, int]
+    rotor_ctrl: tuple[int, int]
+    loss_ctrl: int | None
+    sensor: dict[str, int]
+    stop_sensor: dict[str, int]
+    key_hover: int
+
+    @property
+    def travel_free(self) -> bool:
+        """Whether the rig has a travel joint."""
+        return names.JOINT_TRAVEL in self.dof
+
+
+def indices(model: mujoco.MjModel) -> Indices:
+    """Look up every named element heli-mj uses (raises ``KeyError`` naming a missing one)."""
+    qpos, dof, sensor = {}, {}, {}
+    for joint in names.JOINTS:
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        if jid < 0:
+            continue
+        qpos[joint] = int(model.jnt_qposadr[jid])
+        dof[joint] = int(model.jnt_dofadr[jid])
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, joint)
+        if sid >= 0:
+            sensor[joint] = int(model.sensor_adr[sid])
+    rotor_act, rotor_ctrl = [], []
+    for rotor in names.ROTORS:
+        aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, rotor)
+        if aid < 0:
+            raise KeyError(f"actuator {rotor!r} not in the model")
+        rotor_ctrl.append(aid)
+        rotor_act.append(int(model.actuator_actadr[aid]))
+    loss = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, names.TRAVEL_RATE_LOSS)
+    stops = {}
+    for stop in names.STOP_SENSORS:
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, stop)
+        if sid >= 0:
+            stops[stop] = int(model.sensor_adr[sid])
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, names.KEY_HOVER)
+    if key < 0:
+        raise KeyError(f"keyframe {names.KEY_HOVER!r} not in the model")
+    return Indices(
+        qpos=qpos,
+        dof=dof,
+        rotor_act=(rotor_act[0], rotor_act[1]),
+        rotor_ctrl=(rotor_ctrl[0], rotor_ctrl[1]),
+        loss_ctrl=None if loss < 0 else int(loss),
+        sensor=sensor,
+        stop_sensor=stops,
+        key_hover=int(key),
+    )
+
+
+def set_travel_rate_loss(model: mujoco.MjModel, data: mujoco.MjData, idx: Indices) -> None:
+    """Feed the travel rate into the K_v actuator's control (call before every ``mj_step``)."""
+    if idx.loss_ctrl is not None:
+        data.ctrl[idx.loss_ctrl] = data.qvel[idx.dof[names.JOINT_TRAVEL]]
+
+
+def step(model: mujoco.MjModel, data: mujoco.MjData, idx: Indices, nstep: int = 1) -> None:
+    """Advance the plant ``nstep`` timesteps with the K_v thrust loss applied (see module doc)."""
+    for _ in range(nstep):
+        set_travel_rate_loss(model, data, idx)
+        mujoco.mj_step(model, data)
+
+
+def mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Dense joint-space inertia matrix (nv x nv) at ``data``'s configuration (after ``mj_forward``)."""
+    out = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, out)
+    return out

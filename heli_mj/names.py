@@ -1,0 +1,88 @@
+"""Names the code relies on: MJCF element names and the report's state and input vectors.
+
+The report's state vector (continuous time, the order of its Appendix 1 matrix)
+and input vector, with their units and where each comes from in the MuJoCo model:
+
+=====  ============  =======================================  ========
+index  name          MJCF source                              unit
+=====  ============  =======================================  ========
+0      ``phi``       joint ``roll`` position                  rad
+1      ``theta``     joint ``pitch`` position                 rad
+2      ``psi``       joint ``travel`` position                rad
+3      ``phi_dot``   joint ``roll`` velocity                  rad/s
+4      ``theta_dot`` joint ``pitch`` velocity                 rad/s
+5      ``psi_dot``   joint ``travel`` velocity                rad/s
+6      ``omega_cyc`` ``k/a (act[rotor_front] - act[rotor_back])``  rad/s
+7      ``omega_coll````k/a (act[rotor_front] + act[rotor_back])``  rad/s
+=====  ============  =======================================  ========
+
+=====  ==========  =====================================================  ====
+index  name        meaning                                                unit
+=====  ==========  =====================================================  ====
+0      ``V_cyc``   cyclic voltage (differential), report eq. 7            V
+1      ``V_coll``  collective voltage (common), report eq. 8              V
+=====  ==========  =====================================================  ====
+"""
+
+from __future__ import annotations
+
+from typing import Final
+
+#: Joints, in the kinematic tree's order (travel is the root).
+JOINT_TRAVEL: Final = "travel"
+JOINT_PITCH: Final = "pitch"
+JOINT_ROLL: Final = "roll"
+JOINTS: Final = (JOINT_TRAVEL, JOINT_PITCH, JOINT_ROLL)
+
+#: Bodies.
+BODY_YOKE: Final = "yoke"
+BODY_BOOM: Final = "boom"
+BODY_HELI: Final = "heli"
+
+#: Rotor sites and their thrust actuators share a name.
+ROTOR_FRONT: Final = "rotor_front"
+ROTOR_BACK: Final = "rotor_back"
+ROTORS: Final = (ROTOR_FRONT, ROTOR_BACK)
+
+#: The actuator that carries the report's K_v travel-rate thrust loss (eqs. 5-6).
+#: Its control is the travel rate psi_dot (rad/s); its gain is -K_v (N s/rad).
+TRAVEL_RATE_LOSS: Final = "travel_rate_loss"
+
+#: Joint-position sensors share their joint's name.
+SENSORS: Final = JOINTS
+
+#: Joint-limit force sensors (non-zero while a hardware stop is in contact).
+STOP_SENSORS: Final = ("pitch_stop", "roll_stop")
+
+#: The trimmed level-hover keyframe.
+KEY_HOVER: Final = "hover"
+
+#: Cameras.
+CAMERA_TRACKING: Final = "tracking"
+CAMERA_OVERVIEW: Final = "overview"
+
+#: The report's state vector, its units, and the input vector.
+STATES: Final = ("phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot", "omega_cyc", "omega_coll")
+STATE_UNITS: Final = ("rad", "rad", "rad", "rad/s", "rad/s", "rad/s", "rad/s", "rad/s")
+INPUTS: Final = ("V_cyc", "V_coll")
+INPUT_UNITS: Final = ("V", "V")
+
+#: Report state -> joint it measures (angles and rates).
+STATE_JOINT: Final = {
+    "phi": JOINT_ROLL,
+    "theta": JOINT_PITCH,
+    "psi": JOINT_TRAVEL,
+    "phi_dot": JOINT_ROLL,
+    "theta_dot": JOINT_PITCH,
+    "psi_dot": JOINT_TRAVEL,
+}
+
+#: The report's subsystems (q4.m-q9.m): states, input, output, by name.
+SUBSYSTEMS: Final = {
+    "roll": {"states": ("phi", "phi_dot", "omega_cyc"), "input": "V_cyc", "output": "phi"},
+    "pitch": {"states": ("theta", "theta_dot", "omega_coll"), "input": "V_coll", "output": "theta"},
+    "travel": {"states": ("psi", "psi_dot"), "input": None, "output": "psi"},
+}
+
+#: Which axes a controller commands (each its own SISO loop, as in the report).
+AXES: Final = ("roll", "pitch")

@@ -1,0 +1,255 @@
+"""Physical parameters of the Quanser 3-DOF helicopter: the one source of truth.
+
+Every number here comes from the course report's Table 1 and equations 9-12
+(``shared/reference/quanser-3dof-course-report.txt``), with the sign slip of its
+equation 11 corrected (see ``shared/GUIDE.md``). Everything else in heli-mj (the
+MJCF model, the analytic linear model, the trim, the controllers' plant) derives
+from a :class:`Params` instance; no other module types a physical constant.
+
+Units are SI and angles are radians. Derived quantities (``omega_coll0``,
+``V_coll0``, ``K_v``, ...) are properties computed from the fields, never typed in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+__all__ = [
+    "L_P_RANGE",
+    "M_Q_RANGE",
+    "PRESETS",
+    "ParameterError",
+    "Params",
+    "PresetName",
+    "describe_fields",
+    "preset",
+]
+
+PresetName = Literal["nominal", "worst"]
+
+
+class ParameterError(ValueError):
+    """A parameter value is outside its valid range (names the field and the range)."""
+
+
+def _p(
+    unit: str,
+    source: str,
+    description: str,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    hard: bool = True,
+) -> dict[str, Any]:
+    """Field metadata: unit, provenance, description and valid range.
+
+    ``hard=False`` marks a range that the report states as the parameter's
+    physical uncertainty band (the damping ranges): values outside it are
+    refused unless the caller passes ``allow_out_of_range=True``.
+    """
+    return {
+        "unit": unit,
+        "source": source,
+        "description": description,
+        "lo": lo,
+        "hi": hi,
+        "lo_open": lo_open,
+        "hard": hard,
+    }
+
+
+_POS = {"lo": 0.0, "lo_open": True}
+
+#: The report's uncertainty ranges for the damping coefficients (Table 1), N m s/rad.
+L_P_RANGE = (0.02, 0.2)
+M_Q_RANGE = (0.1, 0.9)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Params:
+    """The rig's physical parameters (Table 1, eqs. 9-12 of the course report).
+
+    Construct with keywords, or take a preset with :func:`preset`. Invalid
+    values raise :class:`ParameterError` (a ``ValueError``) naming the field,
+    the value and the valid range.
+
+    Parameters
+    ----------
+    allow_out_of_range
+        Accept damping values outside the report's uncertainty ranges
+        (``L_p`` in [0.02, 0.2], ``M_q`` in [0.1, 0.9]). Non-physical values
+        (negative, NaN) are refused regardless.
+    """
+
+    m: float = field(default=1.15, metadata=_p("kg", "Table 1", "mass of the rotor assembly (the rolling body)", **_POS))
+    M: float = field(default=3.57, metadata=_p("kg", "Table 1", "mass of the whole pitching setup (boom, counterweight, rotor assembly)", **_POS))
+    l_boom: float = field(default=0.66, metadata=_p("m", "Table 1", "pitch axis to the roll axis (heli body) along the boom", **_POS))
+    l_phi: float = field(default=0.004, metadata=_p("m", "Table 1", "roll pendulum length: roll axis to the rotor assembly's centre of mass", lo=0.0))
+    l_theta: float = field(default=0.014, metadata=_p("m", "Table 1", "pitch pendulum length: pitch axis to the pitching assembly's centre of mass", lo=0.0))
+    l_h: float = field(default=0.177, metadata=_p("m", "Table 1", "roll axis to each rotor", **_POS))
+    I_xx: float = field(default=0.036, metadata=_p("kg m^2", "Table 1", "inertia about the roll axis", **_POS))
+    I_yy: float = field(default=0.93, metadata=_p("kg m^2", "Table 1", "inertia about the pitch axis at level hover", **_POS))
+    I_zz: float = field(default=0.93, metadata=_p("kg m^2", "eq. 9", "inertia about the travel axis at level hover", **_POS))
+    K_tau: float = field(default=4.25e-3, metadata=_p("N s/rad", "Table 1 (K_t)", "thrust per unit rotor speed, per rotor", **_POS))
+    theta_rest: float = field(default=math.radians(-25.0), metadata=_p("rad", "Table 1", "pitch at rest with no thrust (heli end down)", lo=-math.pi / 2, hi=0.0))
+    g: float = field(default=9.81, metadata=_p("m/s^2", "Table 1", "gravitational acceleration", **_POS))
+    L_p: float = field(default=sum(L_P_RANGE) / 2, metadata=_p("N m s/rad", "Table 1 (middle of its range)", "roll damping", lo=L_P_RANGE[0], hi=L_P_RANGE[1], hard=False))
+    M_q: float = field(default=sum(M_Q_RANGE) / 2, metadata=_p("N m s/rad", "Table 1 (middle of its range)", "pitch damping", lo=M_Q_RANGE[0], hi=M_Q_RANGE[1], hard=False))
+    K_D: float = field(default=0.0, metadata=_p("N s/rad", "eq. 10", "travel drag coefficient (D = K_D psi_dot at l_boom)", lo=0.0))
+    motor_pole: float = field(default=6.0, metadata=_p("1/s", "eqs. 7-8", "rotor speed lag pole: omega_dot = -a omega + k V", **_POS))
+    k_cyc: float = field(default=780.0, metadata=_p("rad/s^2/V", "eq. 7", "cyclic input gain of the report's model", **_POS))
+    k_coll: float = field(default=540.0, metadata=_p("rad/s^2/V", "eq. 8", "collective input gain of the report's model; also each rotor's gain", **_POS))
+    K_v_factor: float = field(default=0.0125, metadata=_p("1", "eq. 12", "K_v = factor * omega_coll0 * K_tau * l_boom", lo=0.0))
+    V_amplifier: float = field(default=24.0, metadata=_p("V", "GUIDE (hardware)", "amplifier limit per motor", **_POS))
+    V_design: float = field(default=5.0, metadata=_p("V", "report, Problem Definition", "design limit on |V_cyc| and |V_coll - V_coll0|", **_POS))
+    pitch_min: float = field(default=math.radians(-27.5), metadata=_p("rad", "GUIDE (hardware stop)", "lower pitch (elevation) stop", lo=-math.pi / 2, hi=0.0))
+    pitch_max: float = field(default=math.radians(36.0), metadata=_p("rad", "GUIDE (hardware stop)", "upper pitch (elevation) stop", lo=0.0, hi=math.pi / 2))
+    roll_max: float = field(default=math.radians(32.0), metadata=_p("rad", "GUIDE (hardware stop)", "roll stop, symmetric (+-)", lo=0.0, lo_open=True, hi=math.pi / 2))
+    counts_pitch: int = field(default=4096, metadata=_p("counts/rev", "GUIDE (encoder)", "pitch encoder resolution", lo=1.0))
+    counts_roll: int = field(default=4096, metadata=_p("counts/rev", "GUIDE (encoder)", "roll encoder resolution", lo=1.0))
+    counts_travel: int = field(default=8192, metadata=_p("counts/rev", "GUIDE (encoder)", "travel encoder resolution", lo=1.0))
+    allow_out_of_range: bool = field(default=False, compare=False, repr=False, metadata={"unit": "", "source": "", "description": "accept damping outside the report's ranges"})
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            if f.name == "allow_out_of_range":
+                continue
+            value = getattr(self, f.name)
+            md = f.metadata
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ParameterError(f"{f.name}={value!r} is not a number; expected a real in {_range_text(md)} {md['unit']}")
+            if not math.isfinite(value):
+                raise ParameterError(f"{f.name}={value!r} is not finite; valid range is {_range_text(md)} {md['unit']}")
+            lo, hi = md["lo"], md["hi"]
+            below = lo is not None and (value <= lo if md["lo_open"] else value < lo)
+            above = hi is not None and value > hi
+            if below or above:
+                if not md["hard"] and self.allow_out_of_range and value >= 0.0:
+                    continue
+                hint = "" if md["hard"] else " (pass allow_out_of_range=True to go past the report's range)"
+                raise ParameterError(
+                    f"{f.name}={value!r} {md['unit']} is outside its valid range {_range_text(md)}{hint}"
+                )
+        if self.m >= self.M:
+            raise ParameterError(f"m={self.m!r} kg must be less than M={self.M!r} kg (M is the whole pitching setup)")
+        inertia_floor = self.m * self.l_phi**2
+        if self.I_xx <= inertia_floor:
+            raise ParameterError(f"I_xx={self.I_xx!r} kg m^2 must exceed m*l_phi^2={inertia_floor:.3g} (parallel-axis part)")
+
+    # ----- derived quantities (computed, never typed in) -------------------------
+
+    @property
+    def omega_coll0(self) -> float:
+        """Collective rotor speed holding the boom level, rad/s.
+
+        .. math:: \\omega_{coll,0} = -\\frac{M g l_\\theta \\sin\\theta_{rest}}{K_\\tau l_{boom}}
+
+        (the report's eq. 11 with its sign slip corrected).
+        """
+        return -self.M * self.g * self.l_theta * math.sin(self.theta_rest) / (self.K_tau * self.l_boom)
+
+    @property
+    def V_coll0(self) -> float:
+        """Collective voltage holding the boom level, V: ``a omega_coll0 / k_coll``."""
+        return self.motor_pole * self.omega_coll0 / self.k_coll
+
+    @property
+    def K_v(self) -> float:
+        """Thrust lost per unit travel rate, N s/rad (eq. 12)."""
+        return self.K_v_factor * self.omega_coll0 * self.K_tau * self.l_boom
+
+    @property
+    def rotor_speed_per_volt(self) -> float:
+        """Steady-state rotor speed per volt of one rotor, (rad/s)/V: ``k_coll / a``."""
+        return self.k_coll / self.motor_pole
+
+    @property
+    def cyc_mix(self) -> float:
+        """Mixer ratio ``k_cyc / k_coll`` (dimensionless)."""
+        return self.k_cyc / self.k_coll
+
+    @property
+    def pitch_natural_frequency(self) -> float:
+        """Undamped pitch pendulum frequency, rad/s: sqrt(M g l_theta cos(theta_rest) / I_yy)."""
+        return math.sqrt(self.M * self.g * self.l_theta * math.cos(self.theta_rest) / self.I_yy)
+
+    @property
+    def travel_coupling(self) -> float:
+        """Travel acceleration per radian of roll at level hover, 1/s^2 (signed).
+
+        With heli-mj's roll convention (positive roll tilts the thrust towards
+        positive travel) the coupling is ``+K_tau l_boom omega_coll0 / I_zz``,
+        the sign for which the report's K_v thrust loss damps travel.
+        """
+        return self.K_tau * self.l_boom * self.omega_coll0 / self.I_zz
+
+    def replace(self, **changes: Any) -> Params:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict[str, float]:
+        """Field values by name (no derived values)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "allow_out_of_range"}
+
+    def derived(self) -> dict[str, float]:
+        """Derived values by name."""
+        return {
+            "omega_coll0": self.omega_coll0,
+            "V_coll0": self.V_coll0,
+            "K_v": self.K_v,
+            "rotor_speed_per_volt": self.rotor_speed_per_volt,
+            "cyc_mix": self.cyc_mix,
+            "pitch_natural_frequency": self.pitch_natural_frequency,
+            "travel_coupling": self.travel_coupling,
+        }
+
+
+def _range_text(md: dict[str, Any]) -> str:
+    lo, hi = md.get("lo"), md.get("hi")
+    left = "(" if md.get("lo_open") else "["
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    right = ")" if hi is None else "]"
+    if lo is None:
+        left = "("
+    return f"{left}{lo_s}, {hi_s}{right}"
+
+
+def describe_fields() -> list[dict[str, Any]]:
+    """One row per field: name, default, unit, source, description and valid range."""
+    rows = []
+    for f in dataclasses.fields(Params):
+        if f.name == "allow_out_of_range":
+            continue
+        rows.append(
+            {
+                "name": f.name,
+                "default": f.default,
+                "unit": f.metadata["unit"],
+                "source": f.metadata["source"],
+                "description": f.metadata["description"],
+                "range": _range_text(f.metadata),
+            }
+        )
+    return rows
+
+
+#: Named parameter sets: ``nominal`` is the field defaults (the middle of each
+#: damping range, as the report's scripts use); ``worst`` is the low end of both
+#: ranges (the report's "worst case", q6.m/q7.m).
+PRESETS: dict[str, dict[str, float]] = {
+    "nominal": {},
+    "worst": {"L_p": L_P_RANGE[0], "M_q": M_Q_RANGE[0]},
+}
+
+
+def preset(name: str, **overrides: Any) -> Params:
+    """The named preset (``nominal``: the middle of the damping ranges; ``worst``:
+    their low ends, as the report's q6.m/q7.m), with optional field overrides."""
+    if name not in PRESETS:
+        raise ParameterError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}")
+    return Params(**{**PRESETS[name], **overrides})

@@ -1,0 +1,653 @@
+"""A rerun recording (``.rrd``) of one run: the 3-D rig, the signals, the run's text, a layout.
+
+:func:`record` turns a :class:`~heli_mj.result.Result` into a rerun recording on the
+``sim_time`` timeline (a duration timeline, seconds of simulation time). Every time
+series is sent in bulk with ``rr.send_columns`` (one call per entity), never sample
+by sample. :func:`read_recording` reads an ``.rrd`` back (tests, notebooks).
+
+Entities
+--------
+
+===================================  ===========  =========================================
+entity path                          unit         source
+===================================  ===========  =========================================
+``rig``                              m            static: view coordinates (right-handed, z up)
+``rig/<body>/.../<body>``            m            ``Transform3D`` of each body relative to its
+                                                  parent body (the MuJoCo kinematic tree, world
+                                                  omitted): static for bodies without joints,
+                                                  per frame (decimated to ``rate_3d_hz``) for
+                                                  bodies with joints, from ``qpos`` by
+                                                  ``mj_kinematics``
+``rig/<body>/.../<geom>``            m            static shapes of the visual geoms (group 2:
+                                                  boxes, capsules, cylinders, spheres,
+                                                  ellipsoids; planes skipped) at their pose in
+                                                  their body, coloured by material / rgba;
+                                                  unnamed geoms are ``<type><k>``
+``rig/<body>/.../thrust_<rotor>``    m            ``Arrows3D`` at the rotor site along its z
+                                                  axis, ``thrust_scale`` m per N (per frame)
+``signals/roll/measured``            deg          ``phi_meas``
+``signals/roll/reference``           deg          ``phi_ref``
+``signals/roll/estimate``            deg          ``est_phi``
+``signals/pitch/measured``           deg          ``theta_meas``
+``signals/pitch/reference``          deg          ``theta_ref``
+``signals/pitch/estimate``           deg          ``est_theta``
+``signals/travel/measured``          deg          ``psi_meas``
+``inputs/V_cyc``, ``inputs/V_coll``  V            the report's inputs as applied
+``inputs/V_front``, ``inputs/V_back``  V          rotor voltages as applied
+``estimator/error/phi``, ``theta``   deg          true - estimate
+``estimator/error/phi_dot``,         deg/s        true - estimate
+``theta_dot``
+``estimator/error/omega_cyc``,       rad/s        true - estimate
+``omega_coll``
+``rotors/omega_front``, ``omega_back``  rad/s     rotor speeds
+``info/scenario``, ``info/tuning``,  (text)       markdown rendering of ``result.metadata``
+``info/specs``                                    keys ``scenario``, ``tuning``, ``specs``
+                                                  (``"not given"`` when absent)
+===================================  ===========  =========================================
+
+Angles (and angular rates of the joints) are logged in **degrees** (deg, deg/s), the
+unit a person reads off a plot; rotor speeds stay in rad/s. A signal missing from the
+result, or all NaN (e.g. estimates when no estimator ran), is not logged; the
+estimator errors are skipped the same way.
+
+The blueprint (layout) is sent with the recording as the application's default
+blueprint: the 3-D view and the text documents on the left, time-series views on the
+right, one per axis (roll: measured, reference, estimate together; pitch; travel), one
+for the voltages, and tabs for the estimator errors and the rotor speeds. In an
+``.rrd`` file it is stored as a separate *blueprint store* (``RrdReader.blueprints()``)
+holding ``/viewport``, ``/container/<id>`` and ``/view/<id>`` entities;
+:func:`read_recording` returns its views.
+
+Cost: on the 2-core test machine, :func:`record` of a 20-s run at 1 ms (20001 samples,
+60 Hz 3-D) takes about 0.25 s, against 1-2 s to simulate the run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from heli_mj import names
+from heli_mj.files import atomic_path, check_writable
+from heli_mj.result import Result
+
+__all__ = [
+    "APPLICATION_ID",
+    "TIMELINE",
+    "Recording",
+    "View",
+    "read_recording",
+    "record",
+]
+
+#: rerun application id of heli-mj recordings (blueprints are per application id).
+APPLICATION_ID = "heli_mj"
+#: The timeline every temporal entity is logged on (duration, seconds of simulation time).
+TIMELINE = "sim_time"
+#: Default thrust-arrow length per newton of thrust, m/N.
+THRUST_SCALE = 0.05
+#: Port of a viewer started with ``spawn=True``.
+SPAWN_PORT = 9876
+
+_DEG = 180.0 / np.pi
+_VISUAL_GROUP = 2
+_GEOM_NAMES = {
+    mujoco.mjtGeom.mjGEOM_BOX: "box",
+    mujoco.mjtGeom.mjGEOM_CAPSULE: "capsule",
+    mujoco.mjtGeom.mjGEOM_CYLINDER: "cylinder",
+    mujoco.mjtGeom.mjGEOM_SPHERE: "sphere",
+    mujoco.mjtGeom.mjGEOM_ELLIPSOID: "ellipsoid",
+}
+
+# (entity, signal, scale, legend name, colour)
+_MEASURED = (31, 119, 180)
+_REFERENCE = (90, 90, 90)
+_ESTIMATE = (255, 127, 14)
+_SIGNALS: tuple[tuple[str, str, float, str, tuple[int, int, int]], ...] = (
+    ("signals/roll/measured", "phi_meas", _DEG, "phi measured (deg)", _MEASURED),
+    ("signals/roll/reference", "phi_ref", _DEG, "phi reference (deg)", _REFERENCE),
+    ("signals/roll/estimate", "est_phi", _DEG, "phi estimate (deg)", _ESTIMATE),
+    ("signals/pitch/measured", "theta_meas", _DEG, "theta measured (deg)", _MEASURED),
+    ("signals/pitch/reference", "theta_ref", _DEG, "theta reference (deg)", _REFERENCE),
+    ("signals/pitch/estimate", "est_theta", _DEG, "theta estimate (deg)", _ESTIMATE),
+    ("signals/travel/measured", "psi_meas", _DEG, "psi measured (deg)", _MEASURED),
+    ("inputs/V_cyc", "V_cyc", 1.0, "V_cyc (V)", (44, 160, 44)),
+    ("inputs/V_coll", "V_coll", 1.0, "V_coll (V)", (214, 39, 40)),
+    ("inputs/V_front", "V_front", 1.0, "V_front (V)", (148, 103, 189)),
+    ("inputs/V_back", "V_back", 1.0, "V_back (V)", (140, 86, 75)),
+    ("rotors/omega_front", "omega_front", 1.0, "omega_front (rad/s)", (148, 103, 189)),
+    ("rotors/omega_back", "omega_back", 1.0, "omega_back (rad/s)", (140, 86, 75)),
+)
+# estimator error: state, scale, unit
+_ERRORS: tuple[tuple[str, float, str], ...] = (
+    ("phi", _DEG, "deg"),
+    ("phi_dot", _DEG, "deg/s"),
+    ("omega_cyc", 1.0, "rad/s"),
+    ("theta", _DEG, "deg"),
+    ("theta_dot", _DEG, "deg/s"),
+    ("omega_coll", 1.0, "rad/s"),
+)
+_INFO_KEYS = ("scenario", "tuning", "specs")
+
+
+# ----- the recording ----------------------------------------------------------------------
+
+
+def record(
+    *,
+    result: Result,
+    path: str | Path | None = None,
+    model: mujoco.MjModel | None = None,
+    spawn: bool = False,
+    connect: str | None = None,
+    rate_3d_hz: float = 60.0,
+    thrust_scale: float = THRUST_SCALE,
+) -> Path | None:
+    """Turn a run into a rerun recording: 3-D rig, signals, text and a ready layout.
+
+    Parameters
+    ----------
+    result
+        The run. ``result.qpos`` must be ``(n x model.nq)``; the signals are those of
+        :data:`heli_mj.result.UNITS` (missing or all-NaN signals are skipped).
+    path
+        Write an ``.rrd`` file here (atomically: a temporary file beside it, renamed
+        when complete). ``None``: no file (then ``spawn`` or ``connect`` is required).
+    model
+        The compiled rig the run came from (geometry, kinematics). Default: the nominal
+        :func:`heli_mj.model.build_model`, free or locked by ``qpos``'s width.
+    spawn
+        Start a rerun viewer process (port 9876) and stream the recording to it.
+    connect
+        Stream to a running viewer at this gRPC URL
+        (e.g. ``"rerun+http://127.0.0.1:9876/proxy"``).
+    rate_3d_hz
+        Frame rate of the 3-D poses and thrust arrows, Hz (the signals keep every
+        sample). Frames are the samples nearest to ``t0 + k / rate_3d_hz``.
+    thrust_scale
+        Thrust-arrow length per newton, m/N.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``path`` once written, or ``None`` when only streaming.
+
+    Raises
+    ------
+    ValueError
+        No destination, a folder that is missing or unwritable, a ``qpos`` that does not
+        fit the model, a non-positive rate or scale, or a result without samples.
+    """
+    if path is None and not spawn and connect is None:
+        raise ValueError("record() has nowhere to send the recording: give path=, spawn=True or connect=URL")
+    if not (isinstance(rate_3d_hz, int | float) and np.isfinite(rate_3d_hz) and rate_3d_hz > 0):
+        raise ValueError(f"rate_3d_hz={rate_3d_hz!r} must be a positive number of Hz")
+    if not (isinstance(thrust_scale, int | float) and np.isfinite(thrust_scale) and thrust_scale > 0):
+        raise ValueError(f"thrust_scale={thrust_scale!r} must be a positive length per newton (m/N)")
+    if connect is not None and not connect.startswith(("rerun://", "rerun+http://", "rerun+https://")):
+        raise ValueError(
+            f"connect={connect!r} is not a rerun gRPC URL; valid schemes: rerun://, rerun+http://, "
+            "rerun+https:// (e.g. 'rerun+http://127.0.0.1:9876/proxy')"
+        )
+    if result.n < 1:
+        raise ValueError("result has no samples; nothing to record")
+    model = _model_for(result=result, model=model)
+    target = Path(path) if path is not None else None
+    if target is not None:
+        if target.suffix != ".rrd":
+            raise ValueError(f"path={str(target)!r} must end in .rrd")
+        check_writable(target)
+
+    os.environ.setdefault("RERUN_ANALYTICS", "0")
+    import rerun as rr
+
+    blueprint = _blueprint(model)
+    rec = rr.RecordingStream(APPLICATION_ID, send_properties=False)
+    if not rr.is_enabled(rec):
+        raise RuntimeError("rerun logging is disabled (environment variable RERUN=off); unset it to record")
+    urls: list[str] = []
+    if spawn:
+        rr.spawn(port=SPAWN_PORT, connect=False, recording=rec)
+        urls.append(f"rerun+http://127.0.0.1:{SPAWN_PORT}/proxy")
+    if connect is not None and connect not in urls:
+        urls.append(connect)
+
+    def send(file: Path | None) -> None:
+        sinks: list[Any] = [rr.GrpcSink(url) for url in urls]
+        if file is not None:
+            sinks.append(rr.FileSink(file))
+        rec.set_sinks(*sinks, default_blueprint=blueprint)
+        if urls:
+            rec.send_blueprint(blueprint, make_active=True, make_default=True)
+        _log_all(rec, result=result, model=model, rate_3d_hz=float(rate_3d_hz),
+                 thrust_scale=float(thrust_scale))
+        rec.flush()
+        rec.disconnect()
+
+    if target is None:
+        send(None)
+        return None
+    with atomic_path(target, suffix=".rrd") as tmp:
+        send(tmp)
+    return target
+
+
+def _model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel:
+    qpos = np.asarray(result.qpos)
+    if model is None:
+        from heli_mj.model import build_model
+
+        widths = {3: "free", 2: "locked"}
+        width = qpos.shape[1] if qpos.ndim == 2 else None
+        if width not in widths:
+            raise ValueError(
+                f"result.qpos has shape {qpos.shape}; expected (n x 3) for the free rig or (n x 2) "
+                "for the locked rig (or pass model=)"
+            )
+        model = build_model(travel=widths[width])  # type: ignore[arg-type]
+    if qpos.shape != (result.n, model.nq):
+        raise ValueError(f"result.qpos has shape {qpos.shape}; the model needs ({result.n}, {model.nq})")
+    return model
+
+
+def _log_all(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float,
+             thrust_scale: float) -> None:
+    _log_rig(rec, result=result, model=model, rate_3d_hz=rate_3d_hz, thrust_scale=thrust_scale)
+    _log_signals(rec, result=result)
+    _log_info(rec, result=result)
+
+
+# ----- 3-D rig ----------------------------------------------------------------------------
+
+
+def body_paths(model: mujoco.MjModel) -> dict[int, str]:
+    """Entity path of each body (world omitted): ``rig/<body>/<child>/...`` down the tree."""
+    paths = {0: "rig"}
+    for b in range(1, model.nbody):
+        name = model.body(b).name or f"body{b}"
+        paths[b] = f"{paths[int(model.body_parentid[b])]}/{name}"
+    return paths
+
+
+def _xyzw(quat_wxyz: NDArray) -> NDArray:
+    return np.asarray(quat_wxyz)[..., [1, 2, 3, 0]]
+
+
+def _rgba8(rgba: NDArray) -> list[int]:
+    return [round(255 * float(np.clip(c, 0.0, 1.0))) for c in rgba]
+
+
+def _log_geoms(rec: Any, model: mujoco.MjModel, paths: Mapping[int, str]) -> None:
+    import rerun as rr
+
+    counts: dict[tuple[int, str], int] = {}
+    for g in range(model.ngeom):
+        gtype = int(model.geom_type[g])
+        if int(model.geom_group[g]) != _VISUAL_GROUP or gtype not in _GEOM_NAMES:
+            continue
+        body = int(model.geom_bodyid[g])
+        kind = _GEOM_NAMES[gtype]
+        name = model.geom(g).name
+        if not name:
+            k = counts.get((body, kind), 0)
+            counts[(body, kind)] = k + 1
+            name = f"{kind}{k}"
+        mat = int(model.geom_matid[g])
+        color = _rgba8(model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g])
+        pos, quat, size = model.geom_pos[g], model.geom_quat[g], model.geom_size[g]
+        xyzw = _xyzw(quat)
+        solid = rr.components.FillMode.Solid
+        if gtype == mujoco.mjtGeom.mjGEOM_BOX:
+            shape = rr.Boxes3D(half_sizes=[size], centers=[pos], quaternions=[xyzw],
+                               colors=[color], fill_mode=solid)
+        elif gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            # rerun's capsule runs from its translation along +z for `length`.
+            rot = np.empty(9)
+            mujoco.mju_quat2Mat(rot, quat)
+            start = pos - rot.reshape(3, 3)[:, 2] * size[1]
+            shape = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[start],
+                                  quaternions=[xyzw], colors=[color])
+        elif gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            shape = rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[pos],
+                                   quaternions=[xyzw], colors=[color], fill_mode=solid)
+        else:
+            half = [size[0]] * 3 if gtype == mujoco.mjtGeom.mjGEOM_SPHERE else size
+            shape = rr.Ellipsoids3D(half_sizes=[half], centers=[pos], quaternions=[xyzw],
+                                    colors=[color], fill_mode=solid)
+        rec.log(f"{paths[body]}/{name}", shape, static=True)
+
+
+def _frame_indices(time: NDArray, rate_hz: float) -> NDArray[np.intp]:
+    """Indices of the samples nearest to ``t0 + k / rate_hz`` (unique, increasing)."""
+    if time.shape[0] == 1:
+        return np.zeros(1, dtype=np.intp)
+    t0, t1 = float(time[0]), float(time[-1])
+    grid = t0 + np.arange(int(np.floor((t1 - t0) * rate_hz + 1e-9)) + 1) / rate_hz
+    right = np.clip(np.searchsorted(time, grid), 1, time.shape[0] - 1)
+    left = right - 1
+    nearest = np.where(grid - time[left] <= time[right] - grid, left, right)
+    return np.unique(nearest)
+
+
+def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float,
+             thrust_scale: float) -> None:
+    import rerun as rr
+
+    paths = body_paths(model)
+    rec.log("rig", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    _log_geoms(rec, model, paths)
+
+    frames = _frame_indices(np.asarray(result.time, dtype=np.float64), rate_3d_hz)
+    nf = frames.shape[0]
+    data = mujoco.MjData(model)
+    xpos = np.empty((nf, model.nbody, 3))
+    xquat = np.empty((nf, model.nbody, 4))
+    for i, k in enumerate(frames):
+        data.qpos[:] = result.qpos[k]
+        mujoco.mj_kinematics(model, data)
+        xpos[i], xquat[i] = data.xpos, data.xquat
+    times = [rr.TimeColumn(TIMELINE, duration=np.asarray(result.time)[frames])]
+    for b in range(1, model.nbody):
+        parent = int(model.body_parentid[b])
+        moving = int(model.body_jntnum[b]) > 0 or int(model.body_mocapid[b]) >= 0
+        if not moving:
+            rec.log(paths[b], rr.Transform3D(translation=model.body_pos[b],
+                                             quaternion=_xyzw(model.body_quat[b])), static=True)
+            continue
+        trans, quat = _relative_pose(xpos[:, parent], xquat[:, parent], xpos[:, b], xquat[:, b])
+        rec.send_columns(paths[b], indexes=times,
+                         columns=rr.Transform3D.columns(translation=trans, quaternion=_xyzw(quat)))
+
+    for rotor, signal in ((names.ROTOR_FRONT, "thrust_front"), (names.ROTOR_BACK, "thrust_back")):
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, rotor)
+        if sid < 0 or signal not in result.signals:
+            continue
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, model.site_quat[sid])
+        axis = rot.reshape(3, 3)[:, 2]
+        thrust = np.nan_to_num(np.asarray(result.signals[signal])[frames])
+        entity = f"{paths[int(model.site_bodyid[sid])]}/thrust_{rotor}"
+        rec.log(entity, rr.Arrows3D.from_fields(colors=[(255, 80, 0)], radii=[0.006]), static=True)
+        rec.send_columns(entity, indexes=times, columns=rr.Arrows3D.columns(
+            vectors=thrust[:, None] * thrust_scale * axis[None, :],
+            origins=np.tile(model.site_pos[sid], (nf, 1)),
+        ))
+
+
+def _quat_mul(a: NDArray, b: NDArray) -> NDArray:
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ], axis=-1)
+
+
+def _rotate(q: NDArray, v: NDArray) -> NDArray:
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4, wxyz)."""
+    qv = np.concatenate([np.zeros((*v.shape[:-1], 1)), v], axis=-1)
+    conj = q * np.array([1.0, -1.0, -1.0, -1.0])
+    return _quat_mul(_quat_mul(q, qv), conj)[..., 1:]
+
+
+def _relative_pose(p_pos: NDArray, p_quat: NDArray, c_pos: NDArray, c_quat: NDArray) -> tuple[NDArray, NDArray]:
+    """Pose of the child in the parent's frame (translations (n x 3), quaternions (n x 4) wxyz)."""
+    inv = p_quat * np.array([1.0, -1.0, -1.0, -1.0])
+    return _rotate(inv, c_pos - p_pos), _quat_mul(inv, c_quat)
+
+
+# ----- signals ----------------------------------------------------------------------------
+
+
+def _usable(values: NDArray | None) -> bool:
+    return values is not None and values.size > 0 and bool(np.any(np.isfinite(values)))
+
+
+def _log_signals(rec: Any, *, result: Result) -> None:
+    import rerun as rr
+
+    sig = result.signals
+    times = [rr.TimeColumn(TIMELINE, duration=np.asarray(result.time, dtype=np.float64))]
+
+    def send(entity: str, values: NDArray, label: str, color: tuple[int, int, int]) -> None:
+        rec.log(entity, rr.SeriesLines(names=[label], colors=[color], widths=[1.5]), static=True)
+        rec.send_columns(entity, indexes=times, columns=rr.Scalars.columns(scalars=values))
+
+    for entity, name, scale, label, color in _SIGNALS:
+        values = sig.get(name)
+        if _usable(values):
+            send(entity, np.asarray(values, dtype=np.float64) * scale, label, color)
+    palette = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75))
+    for (state, scale, unit), color in zip(_ERRORS, palette, strict=True):
+        true, est = sig.get(state), sig.get(f"est_{state}")
+        if not (_usable(true) and _usable(est)):
+            continue
+        error = (np.asarray(true, dtype=np.float64) - np.asarray(est, dtype=np.float64)) * scale
+        send(f"estimator/error/{state}", error, f"{state} true - estimate ({unit})", color)
+
+
+# ----- text -------------------------------------------------------------------------------
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, float):
+        text = f"{value:.6g}"
+    elif isinstance(value, list | tuple):
+        text = ", ".join(_cell(v) for v in value)
+    elif isinstance(value, Mapping):
+        text = json.dumps(value, default=str)
+    else:
+        text = str(value)
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def _scalar(value: Any) -> bool:
+    return not isinstance(value, Mapping)
+
+
+def to_markdown(value: Any, *, title: str, level: int = 2) -> str:
+    """Render a metadata value as markdown: a dict of scalars as a two-column table, a dict of
+    flat dicts as one table (a row per key, a column per inner key), deeper dicts as sections."""
+    head = f"{'#' * level} {title}\n\n"
+    if value is None:
+        return head + "not given\n"
+    if not isinstance(value, Mapping):
+        return head + _cell(value) + "\n"
+    if not value:
+        return head + "(empty)\n"
+    if all(_scalar(v) for v in value.values()):
+        rows = "".join(f"| {_cell(k)} | {_cell(v)} |\n" for k, v in value.items())
+        return head + "| name | value |\n|---|---|\n" + rows
+    if all(isinstance(v, Mapping) and all(_scalar(x) for x in v.values()) for v in value.values()):
+        cols: list[str] = []
+        for v in value.values():
+            cols += [str(c) for c in v if str(c) not in cols]
+        lines = ["| | " + " | ".join(_cell(c) for c in cols) + " |", "|---" * (len(cols) + 1) + "|"]
+        for k, v in value.items():
+            flat = {str(c): x for c, x in v.items()}
+            lines.append(f"| {_cell(k)} | " + " | ".join(_cell(flat.get(c, "")) for c in cols) + " |")
+        return head + "\n".join(lines) + "\n"
+    parts = [head.rstrip("\n") + "\n"]
+    flat = {k: v for k, v in value.items() if _scalar(v)}
+    if flat:
+        parts.append(to_markdown(flat, title="values", level=level + 1))
+    for k, v in value.items():
+        if not _scalar(v):
+            parts.append(to_markdown(v, title=str(k), level=level + 1))
+    return "\n".join(parts)
+
+
+def _log_info(rec: Any, *, result: Result) -> None:
+    import rerun as rr
+
+    md = result.metadata or {}
+    for key in _INFO_KEYS:
+        text = to_markdown(md.get(key), title=key)
+        if key == "scenario":
+            text += f"\n**status**: {_cell(result.status)}, {result.n} samples\n"
+        rec.log(f"info/{key}", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+# ----- blueprint --------------------------------------------------------------------------
+
+
+def _blueprint(model: mujoco.MjModel) -> Any:
+    import rerun.blueprint as rrb
+
+    eye = None
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, names.CAMERA_OVERVIEW)
+    if cam >= 0 and int(model.cam_bodyid[cam]) == 0:
+        eye = rrb.EyeControls3D(position=model.cam_pos[cam], look_target=model.stat.center,
+                                eye_up=[0.0, 0.0, 1.0])
+    rig = rrb.Spatial3DView(origin="rig", name="rig", eye_controls=eye, line_grid=True)
+    text = rrb.Tabs(*(rrb.TextDocumentView(origin=f"info/{k}", name=k) for k in _INFO_KEYS))
+    series = rrb.Vertical(
+        rrb.TimeSeriesView(origin="signals/roll", name="roll phi (deg)"),
+        rrb.TimeSeriesView(origin="signals/pitch", name="pitch theta (deg)"),
+        rrb.TimeSeriesView(origin="signals/travel", name="travel psi (deg)"),
+        rrb.TimeSeriesView(origin="inputs", name="voltages (V)"),
+        rrb.Tabs(
+            rrb.TimeSeriesView(origin="estimator/error", name="estimator error (true - estimate)"),
+            rrb.TimeSeriesView(origin="rotors", name="rotor speeds (rad/s)"),
+        ),
+    )
+    left = rrb.Vertical(rig, text, row_shares=[3, 2])
+    return rrb.Blueprint(rrb.Horizontal(left, series, column_shares=[2, 3]), collapse_panels=False)
+
+
+# ----- reading back -----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class View:
+    """One view of a stored blueprint: rerun class (``"3D"``, ``"TimeSeries"``, ...), name, origin."""
+
+    kind: str
+    name: str
+    origin: str
+
+
+@dataclass
+class Recording:
+    """What an ``.rrd`` file holds, read back by :func:`read_recording`.
+
+    ``temporal[entity][component]`` is ``(times, rows)``: times in seconds on
+    :data:`TIMELINE` (sorted), rows the per-sample component values (lists as arrow
+    gives them); ``static[entity][component]`` the last static value; ``views`` the
+    views of the file's blueprint store(s). Entity paths have no leading ``/``;
+    component names are rerun's, e.g. ``"Scalars:scalars"``, ``"Transform3D:translation"``.
+    """
+
+    application_id: str
+    temporal: dict[str, dict[str, tuple[NDArray[np.float64], list[Any]]]] = field(default_factory=dict)
+    static: dict[str, dict[str, Any]] = field(default_factory=dict)
+    views: list[View] = field(default_factory=list)
+    blueprint_entities: list[str] = field(default_factory=list)
+
+    @property
+    def entities(self) -> list[str]:
+        """Every entity path of the recording store (sorted), excluding rerun's ``__properties``."""
+        found = set(self.temporal) | set(self.static)
+        return sorted(e for e in found if not e.startswith("__"))
+
+    def scalars(self, entity: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(times, values)`` of a scalar time series, both ``(n,)``."""
+        try:
+            t, rows = self.temporal[entity]["Scalars:scalars"]
+        except KeyError:
+            raise KeyError(f"no scalar series at {entity!r}; entities: {', '.join(self.entities)}") from None
+        return t, np.array([r[0] if r else np.nan for r in rows], dtype=np.float64)
+
+    def column(self, entity: str, component: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(times, values)`` of a one-instance-per-row component, values ``(n x ...)``."""
+        try:
+            t, rows = self.temporal[entity][component]
+        except KeyError:
+            raise KeyError(f"no {component!r} at {entity!r}; entities: {', '.join(self.entities)}") from None
+        return t, np.array([r[0] for r in rows], dtype=np.float64)
+
+    def text(self, entity: str) -> str:
+        """The text of a static ``TextDocument``."""
+        try:
+            return str(self.static[entity]["TextDocument:text"][0])
+        except KeyError:
+            raise KeyError(f"no text document at {entity!r}; entities: {', '.join(self.entities)}") from None
+
+
+def _data_columns(batch: Any) -> dict[str, list[Any]]:
+    out = {}
+    for i, f in enumerate(batch.schema):
+        if (f.metadata or {}).get(b"rerun:kind") == b"data":
+            out[f.name] = batch.column(i).to_pylist()
+    return out
+
+
+def read_recording(path: str | Path) -> Recording:
+    """Read an ``.rrd`` written by :func:`record` (or any rerun recording on :data:`TIMELINE`).
+
+    Parameters
+    ----------
+    path
+        The ``.rrd`` file.
+
+    Returns
+    -------
+    Recording
+        Entities, per-entity samples (times in seconds), static values and blueprint views.
+    """
+    os.environ.setdefault("RERUN_ANALYTICS", "0")
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"no recording at {str(p)!r}")
+    reader = RrdReader(p)
+    stores = reader.recordings()
+    if not stores:
+        raise ValueError(f"{str(p)!r} holds no recording store")
+    out = Recording(application_id=stores[0].application_id)
+    parts: dict[str, dict[str, list[tuple[NDArray, list[Any]]]]] = {}
+    for chunk in reader.stream(store=stores[0]).to_chunks():
+        entity = chunk.entity_path.lstrip("/")
+        batch = chunk.to_record_batch()
+        columns = _data_columns(batch)
+        if chunk.is_static:
+            out.static.setdefault(entity, {}).update({k: v[-1] for k, v in columns.items() if v})
+            continue
+        if TIMELINE not in batch.schema.names:
+            continue
+        ns = batch.column(batch.schema.get_field_index(TIMELINE)).cast(pa.int64()).to_numpy()
+        t = np.asarray(ns, dtype=np.float64) * 1e-9
+        for comp, rows in columns.items():
+            parts.setdefault(entity, {}).setdefault(comp, []).append((t, rows))
+    for entity, comps in parts.items():
+        for comp, pieces in comps.items():
+            t = np.concatenate([pt for pt, _ in pieces])
+            rows = [r for _, pr in pieces for r in pr]
+            order = np.argsort(t, kind="stable")
+            keep = [i for i in order if rows[i] is not None]
+            out.temporal.setdefault(entity, {})[comp] = (t[keep], [rows[i] for i in keep])
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store).to_chunks():
+            entity = chunk.entity_path.lstrip("/")
+            out.blueprint_entities.append(entity)
+            cols = _data_columns(chunk.to_record_batch())
+            if "ViewBlueprint:class_identifier" in cols:
+                def first(key: str, cols: dict[str, list[Any]] = cols) -> str:
+                    rows = cols.get(key) or [None]
+                    return str(rows[-1][0]) if rows[-1] else ""
+                out.views.append(View(kind=first("ViewBlueprint:class_identifier"),
+                                      name=first("ViewBlueprint:display_name"),
+                                      origin=first("ViewBlueprint:space_origin")))
+    return out

@@ -1,0 +1,171 @@
+"""Hover trim: the rotor voltages that hold the rig still at a given pitch and roll.
+
+The rig has two inputs and three joints. The trim solves the two actuated
+balance equations, ``qacc_pitch = qacc_roll = 0`` at rest (``qvel = 0``, rotor
+speeds at their steady state), with :func:`mujoco.mj_inverse`: the generalised
+force the rotors must supply is ``qfrc_inverse``, and the rotors' thrusts enter
+through their (configuration-dependent) moment arms. Travel is unactuated: at a
+non-zero roll the tilted thrust turns the rig, so the travel acceleration at the
+trim, ``travel_qacc``, is reported (it is zero at level roll, and the locked rig
+has no travel joint).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import mujoco
+import numpy as np
+
+from heli_mj import names
+from heli_mj.mixer import unmix
+from heli_mj.model import Travel, build_model, indices, mass_matrix
+from heli_mj.params import Params
+
+__all__ = ["TrimError", "TrimPoint", "apply_trim", "hover_trim"]
+
+
+class TrimError(ValueError):
+    """No trim exists at the requested attitude (names the value and the valid range)."""
+
+
+@dataclass(frozen=True)
+class TrimPoint:
+    """A trimmed operating point. Angles in rad, voltages in V, accelerations in rad/s^2.
+
+    ``omega_coll0`` is the collective rotor speed (rad/s) at the trim;
+    ``residual_qacc`` the largest |qacc| of the balanced joints (pitch, roll)
+    after applying the trim; ``travel_qacc`` the travel acceleration there.
+    """
+
+    pitch: float
+    roll: float
+    V_cyc: float
+    V_coll: float
+    V_front: float
+    V_back: float
+    omega_coll0: float
+    residual_qacc: float
+    travel_qacc: float
+
+    def as_dict(self) -> dict[str, float]:
+        """JSON-ready dict, angles also in degrees."""
+        d = asdict(self)
+        d["pitch_deg"] = math.degrees(self.pitch)
+        d["roll_deg"] = math.degrees(self.roll)
+        return d
+
+
+def _check_inside(value: float, lo: float, hi: float, name: str) -> None:
+    if not (math.isfinite(value) and lo < value < hi):
+        raise TrimError(
+            f"{name}_deg={math.degrees(value):.6g} is outside the hardware stops; "
+            f"valid: strictly between {math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg"
+        )
+
+
+def apply_trim(model: mujoco.MjModel, data: mujoco.MjData, trim: TrimPoint) -> None:
+    """Put ``data`` at rest at the trim: qpos, qvel = 0, rotor activations and controls."""
+    idx = indices(model)
+    mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
+    data.qpos[idx.qpos[names.JOINT_PITCH]] = trim.pitch
+    data.qpos[idx.qpos[names.JOINT_ROLL]] = trim.roll
+    data.qvel[:] = 0.0
+    for act, ctrl, v in zip(idx.rotor_act, idx.rotor_ctrl, (trim.V_front, trim.V_back), strict=True):
+        data.act[act] = v
+        data.ctrl[ctrl] = v
+    if idx.loss_ctrl is not None:
+        data.ctrl[idx.loss_ctrl] = 0.0
+    mujoco.mj_forward(model, data)
+
+
+def hover_trim(
+    *,
+    pitch: float = 0.0,
+    roll: float = 0.0,
+    params: Params | None = None,
+    travel: Travel = "free",
+    model: mujoco.MjModel | None = None,
+) -> TrimPoint:
+    """Solve for the rotor voltages that hold the rig still at ``pitch``, ``roll`` (rad).
+
+    Parameters
+    ----------
+    pitch, roll
+        Attitude in rad, strictly inside the hardware stops.
+    params
+        Physical parameters (default nominal); ignored when ``model`` is given.
+    travel
+        Rig, ``"free"`` or ``"locked"``; ignored when ``model`` is given.
+    model
+        A compiled rig to trim (e.g. a variant); default :func:`build_model`.
+
+    Returns
+    -------
+    TrimPoint
+
+    Raises
+    ------
+    TrimError
+        Attitude outside the stops, or the required voltage beyond the amplifier limit.
+    """
+    p = params if params is not None else Params()
+    if model is None:
+        model = build_model(params=p, travel=travel, scene=False)
+    idx = indices(model)
+    pj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.JOINT_PITCH)
+    rj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.JOINT_ROLL)
+    _check_inside(pitch, *model.jnt_range[pj], "pitch")
+    _check_inside(roll, *model.jnt_range[rj], "roll")
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
+    data.qpos[idx.qpos[names.JOINT_PITCH]] = pitch
+    data.qpos[idx.qpos[names.JOINT_ROLL]] = roll
+    data.qvel[:] = 0.0
+    data.act[:] = 0.0
+    data.ctrl[:] = 0.0
+    data.qacc[:] = 0.0
+    mujoco.mj_inverse(model, data)
+    needed = data.qfrc_inverse.copy()
+    rows = [idx.dof[names.JOINT_PITCH], idx.dof[names.JOINT_ROLL]]
+    # Generalised force per volt of each rotor's (steady-state) activation.
+    per_volt = np.zeros((model.nv, 2))
+    for k, act in enumerate(idx.rotor_act):
+        data.act[:] = 0.0
+        data.act[act] = 1.0
+        mujoco.mj_forward(model, data)
+        per_volt[:, k] = data.qfrc_actuator
+    if idx.travel_free:
+        # Unknowns (V_front, V_back, qacc_travel): all joints' equations hold with
+        # pitch and roll at rest and travel free to accelerate.
+        mass = mass_matrix(model, data)
+        system = np.column_stack([per_volt, -mass[:, idx.dof[names.JOINT_TRAVEL]]])
+        volts = np.linalg.solve(system, needed)[:2]
+    else:
+        volts = np.linalg.solve(per_volt[rows, :], needed[rows])
+    v_front, v_back = (float(v) for v in volts)
+    limit = float(model.actuator_ctrlrange[idx.rotor_ctrl[0], 1])
+    if max(abs(v_front), abs(v_back)) > limit:
+        raise TrimError(
+            f"no trim at pitch_deg={math.degrees(pitch):.4g}, roll_deg={math.degrees(roll):.4g}: "
+            f"needs V_front={v_front:.4g} V, V_back={v_back:.4g} V, beyond the amplifier's +-{limit:g} V"
+        )
+    for act, ctrl, v in zip(idx.rotor_act, idx.rotor_ctrl, (v_front, v_back), strict=True):
+        data.act[act] = v
+        data.ctrl[ctrl] = v
+    mujoco.mj_forward(model, data)
+    residual = float(np.max(np.abs(data.qacc[rows])))
+    travel_qacc = float(data.qacc[idx.dof[names.JOINT_TRAVEL]]) if idx.travel_free else 0.0
+    v_cyc, v_coll = unmix(V_front=v_front, V_back=v_back, params=p)
+    return TrimPoint(
+        pitch=pitch,
+        roll=roll,
+        V_cyc=float(v_cyc),
+        V_coll=float(v_coll),
+        V_front=v_front,
+        V_back=v_back,
+        omega_coll0=float(v_coll * p.rotor_speed_per_volt),
+        residual_qacc=residual,
+        travel_qacc=travel_qacc,
+    )

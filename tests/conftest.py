@@ -1,0 +1,6 @@
+"""Shared test set-up: offscreen rendering through EGL, no rerun analytics."""
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("RERUN_ANALYTICS", "0")
