@@ -1,1 +1,111 @@
-"""Controller design on linear models: LQR with N-bar, LQ servo, LQE and DOFB (never imports MuJoCo)."""
+"""Controller design on linear models: LQR with N-bar, LQ servo, LQE, DOFB (never imports MuJoCo).
+
+Pure design code on continuous SISO ``control.StateSpace`` plants (one axis at a
+time, as the report's q4.m-q9.m do), using NumPy, SciPy and python-control only.
+
+Modules
+-------
+:mod:`controllers.regulator`
+    :func:`lqr` (q4.m) and :func:`lq_servo` (q5.m).
+:mod:`controllers.estimator`
+    :func:`lqe` (q6.m).
+:mod:`controllers.output_feedback`
+    :func:`dofb` (q7.m, q9.m).
+:mod:`controllers.discrete`
+    Sampled implementations (:class:`DiscreteLqr`, :class:`DiscreteLqServo`,
+    :class:`DiscreteDofb`, :class:`DiscreteEstimator`), batched.
+:mod:`controllers.tuning`
+    Tunings as TOML data (:func:`load_tuning`).
+:mod:`controllers.analysis`
+    :func:`design_axis`: poles, step information, margins, Bode data.
+
+Vectors on the report's axes
+----------------------------
+Roll plant (``analytic_model().subsystem("roll").ss()``); pitch is the same
+with ``theta, theta_dot, omega_coll`` and ``V_coll``:
+
+=====  ==============  =========  ===========================================
+index  name            unit       gain units (``K[i]``; ``L[i]``)
+=====  ==============  =========  ===========================================
+0      ``phi``         rad        V/rad; 1/s
+1      ``phi_dot``     rad/s      V/(rad/s); 1/s^2
+2      ``omega_cyc``   rad/s      V/(rad/s); 1/s^2
+3      ``xi``          rad s      V/(rad s) (LQ servo, DOFB: integrator gain)
+=====  ==============  =========  ===========================================
+
+Input ``u = V_cyc`` (V), output ``y = phi`` (rad), reference ``r`` (rad),
+``xi' = r - y``. The DOFB compensator's state is ``[phi_hat, phi_dot_hat,
+omega_cyc_hat, xi]`` and its closed loop's ``[x, x_hat, xi]`` (7 states).
+Poles are in rad/s.
+"""
+
+from controllers._checks import SisoPlant
+from controllers.analysis import (
+    CONTROLLERS,
+    DEFAULT_STEP_SIZE,
+    AxisDesign,
+    BodeData,
+    Margins,
+    StepMetrics,
+    bode_data,
+    design_axis,
+    loop_margins,
+    step_metrics,
+)
+from controllers.discrete import (
+    DiscreteController,
+    DiscreteDofb,
+    DiscreteEstimator,
+    DiscreteLqr,
+    DiscreteLqServo,
+    discrete_controller,
+    zoh,
+)
+from controllers.estimator import LqeDesign, lqe
+from controllers.output_feedback import DofbDesign, dofb
+from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
+from controllers.tuning import (
+    DEFAULT_TUNING,
+    AxisTuning,
+    Tuning,
+    TuningError,
+    load_tuning,
+    parse_tuning,
+    tuning_names,
+)
+
+__all__ = [
+    "CONTROLLERS",
+    "DEFAULT_STEP_SIZE",
+    "DEFAULT_TUNING",
+    "AxisDesign",
+    "AxisTuning",
+    "BodeData",
+    "DiscreteController",
+    "DiscreteDofb",
+    "DiscreteEstimator",
+    "DiscreteLqServo",
+    "DiscreteLqr",
+    "DofbDesign",
+    "LqServoDesign",
+    "LqeDesign",
+    "LqrDesign",
+    "Margins",
+    "SisoPlant",
+    "StepMetrics",
+    "Tuning",
+    "TuningError",
+    "bode_data",
+    "design_axis",
+    "discrete_controller",
+    "dofb",
+    "load_tuning",
+    "loop_margins",
+    "lq_servo",
+    "lqe",
+    "lqr",
+    "parse_tuning",
+    "step_metrics",
+    "tuning_names",
+    "zoh",
+]

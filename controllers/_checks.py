@@ -71,7 +71,8 @@ def siso_plant(plant: object) -> SisoPlant:
     """
     if not isinstance(plant, control.StateSpace):
         raise TypeError(
-            f"plant must be a control.StateSpace (e.g. control.ss(A, B, C, 0)); got {type(plant).__name__}"
+            "plant must be a control.StateSpace (e.g. control.ss(A, B, C, 0)); "
+            f"got {type(plant).__name__}"
         )
     if not control.isctime(plant, strict=True):
         raise ValueError(f"plant must be continuous-time (dt=0); got dt={plant.dt!r}")
@@ -100,7 +101,7 @@ def siso_plant(plant: object) -> SisoPlant:
 
 def _real(name: str, value: object, valid: str) -> float:
     if isinstance(value, bool) or not isinstance(value, Real):
-        raise ValueError(f"{name}={value!r} is not a real number; valid: {valid}")
+        raise TypeError(f"{name}={value!r} is not a real number; valid: {valid}")
     out = float(value)
     if not math.isfinite(out):
         raise ValueError(f"{name}={value!r} is not finite; valid: {valid}")
@@ -108,7 +109,10 @@ def _real(name: str, value: object, valid: str) -> float:
 
 
 def positive(name: str, value: object) -> float:
-    """``value`` as a float if it is a finite real ``> 0``, else ``ValueError``."""
+    """``value`` as a float if it is a finite real ``> 0``.
+
+    ``TypeError`` if it is not a real number, ``ValueError`` if it is not finite or ``<= 0``.
+    """
     out = _real(name, value, "a finite number > 0")
     if out <= 0.0:
         raise ValueError(f"{name}={value!r} must be > 0 (a finite positive number)")
@@ -116,7 +120,10 @@ def positive(name: str, value: object) -> float:
 
 
 def nonnegative(name: str, value: object) -> float:
-    """``value`` as a float if it is a finite real ``>= 0``, else ``ValueError``."""
+    """``value`` as a float if it is a finite real ``>= 0``.
+
+    ``TypeError`` if it is not a real number, ``ValueError`` if it is not finite or ``< 0``.
+    """
     out = _real(name, value, "a finite number >= 0")
     if out < 0.0:
         raise ValueError(f"{name}={value!r} must be >= 0 (a finite non-negative number)")

@@ -90,7 +90,8 @@ def lqe(*, plant: control.StateSpace, r_ww: float, r_vv: float) -> LqeDesign:
         L, P, poles = control.lqe(A, B, C, np.array([[r_ww]]), np.array([[r_vv]]))
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ValueError(
-            f"lqe(r_ww={r_ww!r}, r_vv={r_vv!r}): the filter Riccati equation has no stabilising solution ({exc})"
+            f"lqe(r_ww={r_ww!r}, r_vv={r_vv!r}): the filter Riccati equation has no "
+            f"stabilising solution ({exc})"
         ) from exc
     L = np.asarray(L, dtype=np.float64).reshape(-1)
     error_dynamics = control.ss(

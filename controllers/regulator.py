@@ -35,8 +35,14 @@ def _solve_lqr(
     try:
         K, P, poles = control.lqr(A, B, Q, np.array([[R]]))
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ValueError(f"{what}: the Riccati equation has no stabilising solution ({exc})") from exc
-    return np.asarray(K, dtype=np.float64).reshape(-1), np.asarray(P, dtype=np.float64), np.asarray(poles)
+        raise ValueError(
+            f"{what}: the Riccati equation has no stabilising solution ({exc})"
+        ) from exc
+    return (
+        np.asarray(K, dtype=np.float64).reshape(-1),
+        np.asarray(P, dtype=np.float64),
+        np.asarray(poles),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -271,7 +277,9 @@ def lq_servo(*, plant: control.StateSpace, rho: float, int_penalty: float) -> Lq
         inputs=["r"],
         outputs=[p.output, p.input],
     )
-    loop = control.ss(A_aug, B_aug, K[None, :], np.zeros((1, 1)), states=states, inputs=[p.input], outputs=["Kz"])
+    loop = control.ss(
+        A_aug, B_aug, K[None, :], np.zeros((1, 1)), states=states, inputs=[p.input], outputs=["Kz"]
+    )
     return LqServoDesign(
         K=frozen(K),
         P=frozen(P),

@@ -80,7 +80,7 @@ _RULES: Final[dict[str, tuple[float, bool, str]]] = {
 
 
 class TuningError(ValueError):
-    """A tuning is invalid or cannot be read (the message names the key, the value and what is valid)."""
+    """A tuning is invalid or unreadable (names the key, the value and what is valid)."""
 
 
 def _check(where: str, value: object, key: str) -> float:
@@ -122,7 +122,9 @@ class AxisTuning:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            object.__setattr__(self, f.name, _check(f"AxisTuning.{f.name}", getattr(self, f.name), f.name))
+            object.__setattr__(
+                self, f.name, _check(f"AxisTuning.{f.name}", getattr(self, f.name), f.name)
+            )
 
     def as_dict(self) -> dict[str, float]:
         """``{"rho": ..., "r_ww": ..., "r_vv": ..., "int_penalty": ...}``."""
@@ -183,7 +185,9 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
         ``"<source>: [section].key = value is not valid; valid: ..."``.
     """
     if not isinstance(data, Mapping):
-        raise TuningError(f"{source}: a tuning must be a table (mapping); got {type(data).__name__}")
+        raise TuningError(
+            f"{source}: a tuning must be a table (mapping); got {type(data).__name__}"
+        )
     unknown = [k for k in data if k not in _TOP_LEVEL]
     if unknown:
         raise TuningError(
@@ -196,10 +200,14 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
     axes: dict[str, AxisTuning] = {}
     for axis in AXES:
         if axis not in data:
-            raise TuningError(f"{source}: missing section [{axis}]; a tuning needs [roll] and [pitch]")
+            raise TuningError(
+                f"{source}: missing section [{axis}]; a tuning needs [roll] and [pitch]"
+            )
         section = data[axis]
         if not isinstance(section, Mapping):
-            raise TuningError(f"{source}: {axis} = {section!r} is not valid; valid: a table [{axis}]")
+            raise TuningError(
+                f"{source}: {axis} = {section!r} is not valid; valid: a table [{axis}]"
+            )
         extra = [k for k in section if k not in _RULES]
         if extra:
             raise TuningError(
@@ -229,7 +237,11 @@ def _tuning_dir() -> Traversable:
 def tuning_names() -> tuple[str, ...]:
     """The shipped tuning names, sorted (each is ``controllers/tunings/<name>.toml``)."""
     return tuple(
-        sorted(p.name.removesuffix(".toml") for p in _tuning_dir().iterdir() if p.name.endswith(".toml"))
+        sorted(
+            p.name.removesuffix(".toml")
+            for p in _tuning_dir().iterdir()
+            if p.name.endswith(".toml")
+        )
     )
 
 
@@ -268,7 +280,9 @@ def load_tuning(name_or_path: str | os.PathLike[str] | None = None) -> Tuning:
         try:
             raw = path.read_bytes()
         except OSError as exc:
-            raise TuningError(f"{source}: cannot read the tuning file: {exc.strerror or exc}") from exc
+            raise TuningError(
+                f"{source}: cannot read the tuning file: {exc.strerror or exc}"
+            ) from exc
     else:
         names = tuning_names()
         if name_or_path not in names:

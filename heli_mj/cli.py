@@ -11,7 +11,7 @@ import json
 import math
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from heli_mj import __version__
@@ -163,6 +163,150 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     return 0
 
 
+# ----- design ------------------------------------------------------------------------------------
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from controllers.analysis import design_axis
+    from controllers.tuning import load_tuning
+    from heli_mj.analytic import analytic_model
+    from heli_mj.linearize import linearize
+    from heli_mj.tables import design_table
+
+    p = _params(args)
+    tuning = load_tuning(args.tuning)
+    lm = linearize(params=p, travel=args.travel).model if args.model == "mujoco" else analytic_model(params=p)
+    out = {}
+    for axis in ("roll", "pitch"):
+        d = design_axis(plant=lm.subsystem(axis).ss(), controller=args.controller, tuning=tuning.axis(axis))
+        out[axis] = d.as_dict()
+    meta = {"controller": args.controller, "tuning": tuning.name, "preset": args.preset, "model": args.model,
+            "travel": args.travel}
+    if args.json:
+        _print_json({**out, **meta})
+        return 0
+    print(design_table(designs=out, meta=meta))
+    return 0
+
+
+# ----- scenarios, simulate, run -------------------------------------------------------------------
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from heli_mj.scenario import load_scenario, scenario_names
+
+    rows = [load_scenario(n).as_dict() for n in scenario_names()]
+    if args.json:
+        _print_json(rows)
+        return 0
+    from heli_mj.tables import format_table
+
+    print(format_table(
+        header=["name", "group", "controller", "tuning", "rig", "duration", "description"],
+        rows=[[r["name"], r["group"], r["controller"], r["tuning"], r["travel"], f"{r['duration_s']:g} s",
+               r["description"]] for r in rows],
+        align="lllllrl",
+    ))
+    return 0
+
+
+def _sim_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    kw: dict[str, Any] = {"params": _params(args)}
+    for name in ("tuning", "duration", "control_period", "seed"):
+        value = getattr(args, name, None)
+        if value is not None:
+            kw[name] = value
+    if getattr(args, "quantize", False):
+        kw["quantize"] = True
+    if getattr(args, "noise_deg", None) is not None:
+        kw["noise_deg"] = args.noise_deg
+    return kw
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from heli_mj.runner import fly, write_outputs
+    from heli_mj.tables import metrics_table
+
+    _check_media_args(args)
+    case = fly(scenario=args.scenario, travel=args.travel, **_sim_kwargs(args))
+    written = []
+    if args.out is not None:
+        written = write_outputs(case=case, out_dir=Path(args.out))
+    written += _write_media(args, case)
+    if args.json:
+        _print_json(case.metrics.as_dict())
+    else:
+        print(metrics_table(cases=[case]))
+        if case.result.status != "ok":
+            print(f"run stopped early: {case.result.status}")
+        for path in written:
+            print(f"wrote {path}")
+    return 1 if (args.strict and not case.metrics.passed) else 0
+
+
+def _check_media_args(args: argparse.Namespace) -> None:
+    """Hook for the recording and video options (validated before any simulation)."""
+
+
+def _write_media(args: argparse.Namespace, case: Any, out_dir: Any = None) -> list[Any]:
+    """Hook for the recording and video options."""
+    return []
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from heli_mj.runner import fly, write_json, write_outputs
+    from heli_mj.scenario import table2_names
+    from heli_mj.tables import metrics_table
+
+    out = Path(args.out)
+    cases = []
+    names_ = table2_names()
+    total = len(names_) * len(args.travel)
+    start = time.perf_counter()
+    for rig in args.travel:
+        for name in names_:
+            k = len(cases) + 1
+            print(f"[{k}/{total}] {name} ({rig} travel) ...", end="", flush=True)
+            t0 = time.perf_counter()
+            case = fly(scenario=name, travel=rig, **_sim_kwargs(args))
+            write_outputs(case=case, out_dir=out)
+            _write_media(args, case, out_dir=out)
+            cases.append(case)
+            verdict = "pass" if case.metrics.passed else "FAIL"
+            print(f" {verdict} ({time.perf_counter() - t0:.1f} s)")
+    summary = {
+        "cases": [{"scenario": c.scenario.name, "travel": c.travel, **c.metrics.as_dict()} for c in cases],
+        "passed": {rig: all(c.metrics.passed for c in cases if c.travel == rig) for rig in args.travel},
+        "wall_time_s": time.perf_counter() - start,
+    }
+    write_json(obj=summary, path=out / "summary.json")
+    print()
+    print(metrics_table(cases=cases))
+    print(f"\nwrote {out}/<scenario>-<travel>.{{csv,npz,json}} and {out / 'summary.json'}")
+    return 1 if (args.strict and not all(c.metrics.passed for c in cases)) else 0
+
+
+# ----- readme ------------------------------------------------------------------------------------
+
+
+def cmd_readme(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from heli_mj.readme import update_readme
+
+    path = Path(args.file)
+    if not path.is_file():
+        raise CliError(f"--file {args.file!r} does not exist; pass the project's README.md")
+    done = update_readme(path=path, names=args.block or None)
+    print(f"updated {', '.join(done)} in {path}")
+    return 0
+
+
 # ----- parser ------------------------------------------------------------------------------------
 
 
@@ -197,13 +341,61 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_linearize)
 
-    for register in _EXTRA_COMMANDS:
-        register(sub)
+    p = sub.add_parser("design", help="design roll and pitch controllers on the linear model")
+    p.add_argument("--controller", choices=("lqr", "lqservo", "lqe", "dofb"), default="dofb")
+    p.add_argument("--tuning", default="table3", help="a shipped tuning name or a TOML file (default table3)")
+    p.add_argument("--model", choices=("mujoco", "analytic"), default="mujoco",
+                   help="design on the MuJoCo linearisation (default) or the report's analytic model")
+    p.add_argument("--travel", choices=("free", "locked"), default="free")
+    _add_params(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_design)
+
+    p = sub.add_parser("scenarios", help="list the shipped scenarios")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_scenarios)
+
+    p = sub.add_parser("simulate", help="fly one scenario in closed loop on the MuJoCo rig")
+    p.add_argument("scenario", help="a shipped scenario name (see 'heli-mj scenarios') or a TOML file")
+    p.add_argument("--travel", choices=("free", "locked"), default=None, help="rig (default: the scenario's)")
+    _add_sim_options(p)
+    p.add_argument("--out", default=None, help="write <scenario>-<travel>.csv/.npz/.json into this folder")
+    p.add_argument("--strict", action="store_true", help="exit 1 if a spec fails")
+    p.add_argument("--json", action="store_true")
+    _add_media_options(p)
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("run", help="every Table 2 case on both rigs, with files under ./out/")
+    p.add_argument("--out", default="out", help="output folder (default ./out)")
+    p.add_argument("--travel", nargs="+", choices=("free", "locked"), default=["locked", "free"])
+    _add_sim_options(p)
+    p.add_argument("--strict", action="store_true", help="exit 1 if any spec fails")
+    _add_run_media_options(p)
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("readme", help="regenerate the README's measured blocks from the code")
+    p.add_argument("--file", default="README.md")
+    p.add_argument("--block", action="append", default=None, help="only this block (repeatable)")
+    p.set_defaults(func=cmd_readme)
     return parser
 
 
-#: Later command groups register themselves here (keeps this module a thin parser).
-_EXTRA_COMMANDS: list[Callable[[Any], None]] = []
+def _add_sim_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tuning", default=None, help="a shipped tuning name or a TOML file (default: the scenario's)")
+    p.add_argument("--duration", type=_finite, default=None, help="seconds (default: the scenario's)")
+    p.add_argument("--control-period", type=_finite, default=None, help="controller period, s (default 0.001)")
+    p.add_argument("--quantize", action="store_true", help="quantise the sensors to the encoders' resolution")
+    p.add_argument("--noise-deg", type=_finite, default=None, help="Gaussian sensor noise, standard deviation, deg")
+    p.add_argument("--seed", type=int, default=None, help="noise seed")
+    _add_params(p, damping=True)
+
+
+def _add_media_options(p: argparse.ArgumentParser) -> None:
+    """Recording and video options of ``simulate`` (added by the recording issue)."""
+
+
+def _add_run_media_options(p: argparse.ArgumentParser) -> None:
+    """Recording and video options of ``run``."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:

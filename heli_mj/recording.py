@@ -8,42 +8,40 @@ by sample. :func:`read_recording` reads an ``.rrd`` back (tests, notebooks).
 Entities
 --------
 
-===================================  ===========  =========================================
-entity path                          unit         source
-===================================  ===========  =========================================
-``rig``                              m            static: view coordinates (right-handed, z up)
-``rig/<body>/.../<body>``            m            ``Transform3D`` of each body relative to its
-                                                  parent body (the MuJoCo kinematic tree, world
-                                                  omitted): static for bodies without joints,
-                                                  per frame (decimated to ``rate_3d_hz``) for
-                                                  bodies with joints, from ``qpos`` by
-                                                  ``mj_kinematics``
-``rig/<body>/.../<geom>``            m            static shapes of the visual geoms (group 2:
-                                                  boxes, capsules, cylinders, spheres,
-                                                  ellipsoids; planes skipped) at their pose in
-                                                  their body, coloured by material / rgba;
-                                                  unnamed geoms are ``<type><k>``
-``rig/<body>/.../thrust_<rotor>``    m            ``Arrows3D`` at the rotor site along its z
-                                                  axis, ``thrust_scale`` m per N (per frame)
-``signals/roll/measured``            deg          ``phi_meas``
-``signals/roll/reference``           deg          ``phi_ref``
-``signals/roll/estimate``            deg          ``est_phi``
-``signals/pitch/measured``           deg          ``theta_meas``
-``signals/pitch/reference``          deg          ``theta_ref``
-``signals/pitch/estimate``           deg          ``est_theta``
-``signals/travel/measured``          deg          ``psi_meas``
-``inputs/V_cyc``, ``inputs/V_coll``  V            the report's inputs as applied
-``inputs/V_front``, ``inputs/V_back``  V          rotor voltages as applied
-``estimator/error/phi``, ``theta``   deg          true - estimate
-``estimator/error/phi_dot``,         deg/s        true - estimate
-``theta_dot``
-``estimator/error/omega_cyc``,       rad/s        true - estimate
-``omega_coll``
-``rotors/omega_front``, ``omega_back``  rad/s     rotor speeds
-``info/scenario``, ``info/tuning``,  (text)       markdown rendering of ``result.metadata``
-``info/specs``                                    keys ``scenario``, ``tuning``, ``specs``
-                                                  (``"not given"`` when absent)
-===================================  ===========  =========================================
+======================================  =====  ==============================================
+entity path                             unit   source
+======================================  =====  ==============================================
+``rig``                                 m      static: view coordinates (right-handed, z up)
+``rig/<body>/.../<body>``               m      ``Transform3D`` of each body relative to its
+                                               parent body (MuJoCo's kinematic tree, world
+                                               omitted: ``rig/pedestal/yoke/boom/heli``);
+                                               static for bodies without joints, per frame
+                                               (decimated to ``rate_3d_hz``) for bodies with
+                                               joints, from ``qpos`` by ``mj_kinematics``
+``rig/<body path>/<geom>``              m      static shapes of the visual geoms (group 2:
+                                               boxes, capsules, cylinders, spheres,
+                                               ellipsoids; planes skipped) at their pose in
+                                               their body, coloured by material or rgba;
+                                               an unnamed geom is ``<type><k>`` (``box0``)
+``rig/<body path>/thrust_<rotor>``      m      ``Arrows3D`` from the rotor site along its z
+                                               axis, ``thrust_scale`` m per N (per frame)
+``signals/roll/measured``               deg    ``phi_meas``
+``signals/roll/reference``              deg    ``phi_ref``
+``signals/roll/estimate``               deg    ``est_phi``
+``signals/pitch/measured``              deg    ``theta_meas``
+``signals/pitch/reference``             deg    ``theta_ref``
+``signals/pitch/estimate``              deg    ``est_theta``
+``signals/travel/measured``             deg    ``psi_meas``
+``inputs/V_cyc``, ``inputs/V_coll``     V      the report's inputs as applied
+``inputs/V_front``, ``inputs/V_back``   V      rotor voltages as applied
+``estimator/error/{phi,theta}``         deg    true - estimate
+``estimator/error/{phi,theta}_dot``     deg/s  true - estimate
+``estimator/error/omega_{cyc,coll}``    rad/s  true - estimate
+``rotors/omega_{front,back}``           rad/s  rotor speeds
+``info/{scenario,tuning,specs}``        text   markdown rendering of ``result.metadata``
+                                               keys ``scenario``, ``tuning``, ``specs``
+                                               (``"not given"`` when absent)
+======================================  =====  ==============================================
 
 Angles (and angular rates of the joints) are logged in **degrees** (deg, deg/s), the
 unit a person reads off a plot; rotor speeds stay in rad/s. A signal missing from the
@@ -59,13 +57,15 @@ holding ``/viewport``, ``/container/<id>`` and ``/view/<id>`` entities;
 :func:`read_recording` returns its views.
 
 Cost: on the 2-core test machine, :func:`record` of a 20-s run at 1 ms (20001 samples,
-60 Hz 3-D) takes about 0.25 s, against 1-2 s to simulate the run.
+60 Hz 3-D, a 6.7 MB file) takes 0.09-0.16 s (median 0.10 s), against 1-2 s to simulate
+the run; the first call in a process also pays ``import rerun`` (0.25-0.45 s).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import uuid
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,8 +84,13 @@ __all__ = [
     "TIMELINE",
     "Recording",
     "View",
+    "body_paths",
+    "model_for",
+    "nearest_samples",
     "read_recording",
+    "readable_mode",
     "record",
+    "to_markdown",
 ]
 
 #: rerun application id of heli-mj recordings (blueprints are per application id).
@@ -150,6 +155,7 @@ def record(
     connect: str | None = None,
     rate_3d_hz: float = 60.0,
     thrust_scale: float = THRUST_SCALE,
+    timeout_s: float = 10.0,
 ) -> Path | None:
     """Turn a run into a rerun recording: 3-D rig, signals, text and a ready layout.
 
@@ -174,6 +180,8 @@ def record(
         sample). Frames are the samples nearest to ``t0 + k / rate_3d_hz``.
     thrust_scale
         Thrust-arrow length per newton, m/N.
+    timeout_s
+        How long to wait for the data to reach the file or the viewer, s.
 
     Returns
     -------
@@ -184,22 +192,37 @@ def record(
     ------
     ValueError
         No destination, a folder that is missing or unwritable, a ``qpos`` that does not
-        fit the model, a non-positive rate or scale, or a result without samples.
+        fit the model, a non-positive rate, scale or timeout, or a result without samples.
+    ConnectionError
+        ``spawn``/``connect``: the viewer could not be reached within ``timeout_s`` (a
+        file asked for with ``path`` is written first and kept).
+    RuntimeError
+        rerun logging is disabled (``RERUN=off``).
     """
     if path is None and not spawn and connect is None:
-        raise ValueError("record() has nowhere to send the recording: give path=, spawn=True or connect=URL")
+        raise ValueError(
+            "record() has nowhere to send the recording: give path=, spawn=True or connect=URL"
+        )
     if not (isinstance(rate_3d_hz, int | float) and np.isfinite(rate_3d_hz) and rate_3d_hz > 0):
         raise ValueError(f"rate_3d_hz={rate_3d_hz!r} must be a positive number of Hz")
-    if not (isinstance(thrust_scale, int | float) and np.isfinite(thrust_scale) and thrust_scale > 0):
-        raise ValueError(f"thrust_scale={thrust_scale!r} must be a positive length per newton (m/N)")
-    if connect is not None and not connect.startswith(("rerun://", "rerun+http://", "rerun+https://")):
+    if not (
+        isinstance(thrust_scale, int | float) and np.isfinite(thrust_scale) and thrust_scale > 0
+    ):
+        raise ValueError(
+            f"thrust_scale={thrust_scale!r} must be a positive length per newton (m/N)"
+        )
+    if not (isinstance(timeout_s, int | float) and timeout_s > 0):
+        raise ValueError(f"timeout_s={timeout_s!r} must be a positive number of seconds")
+    if connect is not None and not connect.startswith(
+        ("rerun://", "rerun+http://", "rerun+https://")
+    ):
         raise ValueError(
             f"connect={connect!r} is not a rerun gRPC URL; valid schemes: rerun://, rerun+http://, "
             "rerun+https:// (e.g. 'rerun+http://127.0.0.1:9876/proxy')"
         )
     if result.n < 1:
         raise ValueError("result has no samples; nothing to record")
-    model = _model_for(result=result, model=model)
+    model = model_for(result=result, model=model)
     target = Path(path) if path is not None else None
     if target is not None:
         if target.suffix != ".rrd":
@@ -210,37 +233,63 @@ def record(
     import rerun as rr
 
     blueprint = _blueprint(model)
-    rec = rr.RecordingStream(APPLICATION_ID, send_properties=False)
-    if not rr.is_enabled(rec):
-        raise RuntimeError("rerun logging is disabled (environment variable RERUN=off); unset it to record")
+    recording_id = uuid.uuid4().hex
+
+    def send(sinks: list[Any], *, live: bool) -> None:
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
+        if not rr.is_enabled(rec):
+            raise RuntimeError(
+                "rerun logging is disabled (environment variable RERUN=off); unset it to record"
+            )
+        try:
+            if live and spawn:
+                rec.spawn(port=SPAWN_PORT, connect=False)
+            rec.set_sinks(*sinks, default_blueprint=blueprint)
+            if live:
+                # A running viewer may hold an older layout for this application: replace it.
+                rec.send_blueprint(blueprint, make_active=True, make_default=True)
+            _log_all(
+                rec,
+                result=result,
+                model=model,
+                rate_3d_hz=float(rate_3d_hz),
+                thrust_scale=float(thrust_scale),
+            )
+            rec.flush(timeout_sec=float(timeout_s))
+        finally:
+            rec.disconnect()
+
+    if target is not None:
+        with atomic_path(target, suffix=".rrd") as tmp:
+            send([rr.FileSink(tmp)], live=False)
+            readable_mode(tmp)
     urls: list[str] = []
     if spawn:
-        rr.spawn(port=SPAWN_PORT, connect=False, recording=rec)
         urls.append(f"rerun+http://127.0.0.1:{SPAWN_PORT}/proxy")
     if connect is not None and connect not in urls:
         urls.append(connect)
-
-    def send(file: Path | None) -> None:
-        sinks: list[Any] = [rr.GrpcSink(url) for url in urls]
-        if file is not None:
-            sinks.append(rr.FileSink(file))
-        rec.set_sinks(*sinks, default_blueprint=blueprint)
-        if urls:
-            rec.send_blueprint(blueprint, make_active=True, make_default=True)
-        _log_all(rec, result=result, model=model, rate_3d_hz=float(rate_3d_hz),
-                 thrust_scale=float(thrust_scale))
-        rec.flush()
-        rec.disconnect()
-
-    if target is None:
-        send(None)
-        return None
-    with atomic_path(target, suffix=".rrd") as tmp:
-        send(tmp)
+    if urls:
+        try:
+            send([rr.GrpcSink(url) for url in urls], live=True)
+        except RuntimeError as err:
+            raise ConnectionError(
+                f"could not stream the recording to {', '.join(urls)}: {err}"
+            ) from err
     return target
 
 
-def _model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel:
+def readable_mode(path: Path) -> None:
+    """Give a finished temporary file the mode a plain ``open()`` would (``0o666 & ~umask``).
+
+    ``tempfile.mkstemp`` (behind :func:`heli_mj.files.atomic_path`) creates files ``0o600``.
+    """
+    mask = os.umask(0o022)
+    os.umask(mask)
+    path.chmod(0o666 & ~mask)
+
+
+def model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel:
+    """``model``, or the nominal scene model matching ``result.qpos``'s width; checks the shape."""
     qpos = np.asarray(result.qpos)
     if model is None:
         from heli_mj.model import build_model
@@ -254,12 +303,15 @@ def _model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjMode
             )
         model = build_model(travel=widths[width])  # type: ignore[arg-type]
     if qpos.shape != (result.n, model.nq):
-        raise ValueError(f"result.qpos has shape {qpos.shape}; the model needs ({result.n}, {model.nq})")
+        raise ValueError(
+            f"result.qpos has shape {qpos.shape}; the model needs ({result.n}, {model.nq})"
+        )
     return model
 
 
-def _log_all(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float,
-             thrust_scale: float) -> None:
+def _log_all(
+    rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float, thrust_scale: float
+) -> None:
     _log_rig(rec, result=result, model=model, rate_3d_hz=rate_3d_hz, thrust_scale=thrust_scale)
     _log_signals(rec, result=result)
     _log_info(rec, result=result)
@@ -306,39 +358,66 @@ def _log_geoms(rec: Any, model: mujoco.MjModel, paths: Mapping[int, str]) -> Non
         xyzw = _xyzw(quat)
         solid = rr.components.FillMode.Solid
         if gtype == mujoco.mjtGeom.mjGEOM_BOX:
-            shape = rr.Boxes3D(half_sizes=[size], centers=[pos], quaternions=[xyzw],
-                               colors=[color], fill_mode=solid)
+            shape = rr.Boxes3D(
+                half_sizes=[size],
+                centers=[pos],
+                quaternions=[xyzw],
+                colors=[color],
+                fill_mode=solid,
+            )
         elif gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
             # rerun's capsule runs from its translation along +z for `length`.
             rot = np.empty(9)
             mujoco.mju_quat2Mat(rot, quat)
             start = pos - rot.reshape(3, 3)[:, 2] * size[1]
-            shape = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[start],
-                                  quaternions=[xyzw], colors=[color])
+            shape = rr.Capsules3D(
+                lengths=[2 * size[1]],
+                radii=[size[0]],
+                translations=[start],
+                quaternions=[xyzw],
+                colors=[color],
+            )
         elif gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
-            shape = rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[pos],
-                                   quaternions=[xyzw], colors=[color], fill_mode=solid)
+            shape = rr.Cylinders3D(
+                lengths=[2 * size[1]],
+                radii=[size[0]],
+                centers=[pos],
+                quaternions=[xyzw],
+                colors=[color],
+                fill_mode=solid,
+            )
         else:
             half = [size[0]] * 3 if gtype == mujoco.mjtGeom.mjGEOM_SPHERE else size
-            shape = rr.Ellipsoids3D(half_sizes=[half], centers=[pos], quaternions=[xyzw],
-                                    colors=[color], fill_mode=solid)
+            shape = rr.Ellipsoids3D(
+                half_sizes=[half],
+                centers=[pos],
+                quaternions=[xyzw],
+                colors=[color],
+                fill_mode=solid,
+            )
         rec.log(f"{paths[body]}/{name}", shape, static=True)
+
+
+def nearest_samples(time: NDArray, t: NDArray) -> NDArray[np.intp]:
+    """Index of the sample of ``time`` (increasing) nearest to each of ``t``."""
+    n = time.shape[0]
+    if n == 1:
+        return np.zeros(t.shape[0], dtype=np.intp)
+    right = np.clip(np.searchsorted(time, t), 1, n - 1)
+    left = right - 1
+    return np.where(t - time[left] <= time[right] - t, left, right)
 
 
 def _frame_indices(time: NDArray, rate_hz: float) -> NDArray[np.intp]:
     """Indices of the samples nearest to ``t0 + k / rate_hz`` (unique, increasing)."""
-    if time.shape[0] == 1:
-        return np.zeros(1, dtype=np.intp)
     t0, t1 = float(time[0]), float(time[-1])
     grid = t0 + np.arange(int(np.floor((t1 - t0) * rate_hz + 1e-9)) + 1) / rate_hz
-    right = np.clip(np.searchsorted(time, grid), 1, time.shape[0] - 1)
-    left = right - 1
-    nearest = np.where(grid - time[left] <= time[right] - grid, left, right)
-    return np.unique(nearest)
+    return np.unique(nearest_samples(time, grid))
 
 
-def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float,
-             thrust_scale: float) -> None:
+def _log_rig(
+    rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float, thrust_scale: float
+) -> None:
     import rerun as rr
 
     paths = body_paths(model)
@@ -359,12 +438,18 @@ def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: flo
         parent = int(model.body_parentid[b])
         moving = int(model.body_jntnum[b]) > 0 or int(model.body_mocapid[b]) >= 0
         if not moving:
-            rec.log(paths[b], rr.Transform3D(translation=model.body_pos[b],
-                                             quaternion=_xyzw(model.body_quat[b])), static=True)
+            rec.log(
+                paths[b],
+                rr.Transform3D(translation=model.body_pos[b], quaternion=_xyzw(model.body_quat[b])),
+                static=True,
+            )
             continue
         trans, quat = _relative_pose(xpos[:, parent], xquat[:, parent], xpos[:, b], xquat[:, b])
-        rec.send_columns(paths[b], indexes=times,
-                         columns=rr.Transform3D.columns(translation=trans, quaternion=_xyzw(quat)))
+        rec.send_columns(
+            paths[b],
+            indexes=times,
+            columns=rr.Transform3D.columns(translation=trans, quaternion=_xyzw(quat)),
+        )
 
     for rotor, signal in ((names.ROTOR_FRONT, "thrust_front"), (names.ROTOR_BACK, "thrust_back")):
         sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, rotor)
@@ -376,21 +461,28 @@ def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: flo
         thrust = np.nan_to_num(np.asarray(result.signals[signal])[frames])
         entity = f"{paths[int(model.site_bodyid[sid])]}/thrust_{rotor}"
         rec.log(entity, rr.Arrows3D.from_fields(colors=[(255, 80, 0)], radii=[0.006]), static=True)
-        rec.send_columns(entity, indexes=times, columns=rr.Arrows3D.columns(
-            vectors=thrust[:, None] * thrust_scale * axis[None, :],
-            origins=np.tile(model.site_pos[sid], (nf, 1)),
-        ))
+        rec.send_columns(
+            entity,
+            indexes=times,
+            columns=rr.Arrows3D.columns(
+                vectors=thrust[:, None] * thrust_scale * axis[None, :],
+                origins=np.tile(model.site_pos[sid], (nf, 1)),
+            ),
+        )
 
 
 def _quat_mul(a: NDArray, b: NDArray) -> NDArray:
     aw, ax, ay, az = np.moveaxis(a, -1, 0)
     bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ], axis=-1)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
 
 
 def _rotate(q: NDArray, v: NDArray) -> NDArray:
@@ -400,7 +492,9 @@ def _rotate(q: NDArray, v: NDArray) -> NDArray:
     return _quat_mul(_quat_mul(q, qv), conj)[..., 1:]
 
 
-def _relative_pose(p_pos: NDArray, p_quat: NDArray, c_pos: NDArray, c_quat: NDArray) -> tuple[NDArray, NDArray]:
+def _relative_pose(
+    p_pos: NDArray, p_quat: NDArray, c_pos: NDArray, c_quat: NDArray
+) -> tuple[NDArray, NDArray]:
     """Pose of the child in the parent's frame (translations (n x 3), quaternions (n x 4) wxyz)."""
     inv = p_quat * np.array([1.0, -1.0, -1.0, -1.0])
     return _rotate(inv, c_pos - p_pos), _quat_mul(inv, c_quat)
@@ -427,7 +521,14 @@ def _log_signals(rec: Any, *, result: Result) -> None:
         values = sig.get(name)
         if _usable(values):
             send(entity, np.asarray(values, dtype=np.float64) * scale, label, color)
-    palette = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75))
+    palette = (
+        (31, 119, 180),
+        (255, 127, 14),
+        (44, 160, 44),
+        (214, 39, 40),
+        (148, 103, 189),
+        (140, 86, 75),
+    )
     for (state, scale, unit), color in zip(_ERRORS, palette, strict=True):
         true, est = sig.get(state), sig.get(f"est_{state}")
         if not (_usable(true) and _usable(est)):
@@ -475,7 +576,9 @@ def to_markdown(value: Any, *, title: str, level: int = 2) -> str:
         lines = ["| | " + " | ".join(_cell(c) for c in cols) + " |", "|---" * (len(cols) + 1) + "|"]
         for k, v in value.items():
             flat = {str(c): x for c, x in v.items()}
-            lines.append(f"| {_cell(k)} | " + " | ".join(_cell(flat.get(c, "")) for c in cols) + " |")
+            lines.append(
+                f"| {_cell(k)} | " + " | ".join(_cell(flat.get(c, "")) for c in cols) + " |"
+            )
         return head + "\n".join(lines) + "\n"
     parts = [head.rstrip("\n") + "\n"]
     flat = {k: v for k, v in value.items() if _scalar(v)}
@@ -507,8 +610,9 @@ def _blueprint(model: mujoco.MjModel) -> Any:
     eye = None
     cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, names.CAMERA_OVERVIEW)
     if cam >= 0 and int(model.cam_bodyid[cam]) == 0:
-        eye = rrb.EyeControls3D(position=model.cam_pos[cam], look_target=model.stat.center,
-                                eye_up=[0.0, 0.0, 1.0])
+        eye = rrb.EyeControls3D(
+            position=model.cam_pos[cam], look_target=model.stat.center, eye_up=[0.0, 0.0, 1.0]
+        )
     rig = rrb.Spatial3DView(origin="rig", name="rig", eye_controls=eye, line_grid=True)
     text = rrb.Tabs(*(rrb.TextDocumentView(origin=f"info/{k}", name=k) for k in _INFO_KEYS))
     series = rrb.Vertical(
@@ -530,7 +634,7 @@ def _blueprint(model: mujoco.MjModel) -> Any:
 
 @dataclass(frozen=True)
 class View:
-    """One view of a stored blueprint: rerun class (``"3D"``, ``"TimeSeries"``, ...), name, origin."""
+    """A view of a stored blueprint: rerun class (``"3D"``, ``"TimeSeries"``, ...), name, origin."""
 
     kind: str
     name: str
@@ -549,7 +653,9 @@ class Recording:
     """
 
     application_id: str
-    temporal: dict[str, dict[str, tuple[NDArray[np.float64], list[Any]]]] = field(default_factory=dict)
+    temporal: dict[str, dict[str, tuple[NDArray[np.float64], list[Any]]]] = field(
+        default_factory=dict
+    )
     static: dict[str, dict[str, Any]] = field(default_factory=dict)
     views: list[View] = field(default_factory=list)
     blueprint_entities: list[str] = field(default_factory=list)
@@ -565,15 +671,21 @@ class Recording:
         try:
             t, rows = self.temporal[entity]["Scalars:scalars"]
         except KeyError:
-            raise KeyError(f"no scalar series at {entity!r}; entities: {', '.join(self.entities)}") from None
+            raise KeyError(
+                f"no scalar series at {entity!r}; entities: {', '.join(self.entities)}"
+            ) from None
         return t, np.array([r[0] if r else np.nan for r in rows], dtype=np.float64)
 
-    def column(self, entity: str, component: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def column(
+        self, entity: str, component: str
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(times, values)`` of a one-instance-per-row component, values ``(n x ...)``."""
         try:
             t, rows = self.temporal[entity][component]
         except KeyError:
-            raise KeyError(f"no {component!r} at {entity!r}; entities: {', '.join(self.entities)}") from None
+            raise KeyError(
+                f"no {component!r} at {entity!r}; entities: {', '.join(self.entities)}"
+            ) from None
         return t, np.array([r[0] for r in rows], dtype=np.float64)
 
     def text(self, entity: str) -> str:
@@ -581,7 +693,9 @@ class Recording:
         try:
             return str(self.static[entity]["TextDocument:text"][0])
         except KeyError:
-            raise KeyError(f"no text document at {entity!r}; entities: {', '.join(self.entities)}") from None
+            raise KeyError(
+                f"no text document at {entity!r}; entities: {', '.join(self.entities)}"
+            ) from None
 
 
 def _data_columns(batch: Any) -> dict[str, list[Any]]:
@@ -644,10 +758,16 @@ def read_recording(path: str | Path) -> Recording:
             out.blueprint_entities.append(entity)
             cols = _data_columns(chunk.to_record_batch())
             if "ViewBlueprint:class_identifier" in cols:
+
                 def first(key: str, cols: dict[str, list[Any]] = cols) -> str:
                     rows = cols.get(key) or [None]
                     return str(rows[-1][0]) if rows[-1] else ""
-                out.views.append(View(kind=first("ViewBlueprint:class_identifier"),
-                                      name=first("ViewBlueprint:display_name"),
-                                      origin=first("ViewBlueprint:space_origin")))
+
+                out.views.append(
+                    View(
+                        kind=first("ViewBlueprint:class_identifier"),
+                        name=first("ViewBlueprint:display_name"),
+                        origin=first("ViewBlueprint:space_origin"),
+                    )
+                )
     return out

@@ -60,3 +60,65 @@ def linearization_table(
         ),
     ]
     return "\n".join(out)
+
+
+def _fmt(value: Any, spec: str = ".3g") -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return format(value, spec)
+
+
+def metrics_table(*, cases: list[Any]) -> str:
+    """One row per flown case: the commanded axis's step metrics, the held axis, travel, voltages, verdict."""
+    rows = []
+    for c in cases:
+        m = c.metrics
+        cmd = c.scenario.commanded_axes[0] if c.scenario.commanded_axes else "roll"
+        held = "pitch" if cmd == "roll" else "roll"
+        a, b = m.axes[cmd], m.axes[held]
+        failed = [k for k, s in m.specs.items() if not s.passed]
+        rows.append([
+            c.scenario.name, c.travel, cmd,
+            _fmt(a.final_deg, ".3f"), _fmt(a.steady_state_error_deg, ".3f"), _fmt(a.rise_time_s, ".2f"),
+            _fmt(a.settling_time_s, ".2f"), _fmt(a.overshoot_pct, ".1f"), _fmt(b.max_deviation_deg, ".2f"),
+            _fmt(m.axes["travel"]["max_rate_deg_s"], ".1f"), _fmt(m.peak_V_cyc, ".2f"), _fmt(m.peak_dV_coll, ".2f"),
+            "pass" if m.passed else "FAIL: " + ", ".join(failed),
+        ])
+    return format_table(
+        header=["scenario", "rig", "axis", "final deg", "sse deg", "rise s", "settle s", "OS %", "held dev deg",
+                "travel max deg/s", "|Vcyc| V", "|dVcoll| V", "verdict"],
+        rows=rows, align="lll" + "r" * 9 + "l",
+    )
+
+
+def design_table(*, designs: dict[str, dict[str, Any]], meta: dict[str, Any]) -> str:
+    """The ``design`` command's per-axis summary."""
+    lines = [(f"{meta['controller']} design, tuning {meta['tuning']}, on the {meta['model']} linear model "
+             f"({meta['preset']} parameters)")]
+    for axis, d in designs.items():
+        lines.append(f"\n{axis}")
+        lines.append(f"  K      {_vec(d['K'])}")
+        if d.get("Nbar") is not None:
+            lines.append(f"  Nbar   {d['Nbar']:.6g}")
+        if d.get("L") is not None:
+            lines.append(f"  L      {_vec(d['L'])}")
+        if d["closed_loop_poles"]:
+            lines.append(f"  closed-loop poles  {_poles(d['closed_loop_poles'])}")
+        if d["estimator_poles"]:
+            lines.append(f"  estimator poles    {_poles(d['estimator_poles'])}")
+        lines.append(f"  gain margin {_fmt(d['gain_margin_db'], '.3g')} dB, phase margin {_fmt(d['phase_margin_deg'], '.3g')} deg")
+        st = d["step"]
+        lines.append(f"  step: rise {_fmt(st['rise_time_s'], '.3g')} s, settling {_fmt(st['settling_time_s'], '.3g')} s, "
+                     f"overshoot {_fmt(st['overshoot_pct'], '.3g')} %, peak input {_fmt(st['peak_input_V'], '.3g')} V")
+        lines.append(f"  tuning {d['tuning']}")
+    return "\n".join(lines)
+
+
+def _vec(v: Any) -> str:
+    return "[" + ", ".join(f"{float(x):.5g}" for x in v) + "]"
+
+
+def _poles(p: list[list[float]]) -> str:
+    return ", ".join(f"{re:.4g}{im:+.4g}j" if abs(im) > 0 else f"{re:.4g}" for re, im in p)

@@ -12,6 +12,7 @@ speeds ``act * rotor_speed_per_volt``, thrusts from ``data.actuator_force``.
 from __future__ import annotations
 
 import functools
+import os
 
 import mujoco
 import numpy as np
@@ -24,8 +25,12 @@ from heli_mj.result import UNITS, Result
 
 #: Constant offsets added to the true state to make the "estimate" (unit of the state).
 EST_OFFSET = {
-    "phi": 0.01, "phi_dot": -0.02, "omega_cyc": 0.5,
-    "theta": -0.005, "theta_dot": 0.01, "omega_coll": -0.3,
+    "phi": 0.01,
+    "phi_dot": -0.02,
+    "omega_cyc": 0.5,
+    "theta": -0.005,
+    "theta_dot": 0.01,
+    "omega_coll": -0.3,
 }
 PHI_REF = 0.1
 THETA_REF = 0.0
@@ -57,21 +62,33 @@ def _cached(duration: float, dv: float, bias_s: float) -> Result:
         psi = data.qpos[idx.qpos[names.JOINT_TRAVEL]]
         omega_f, omega_b = data.act[af] * k_omega, data.act[ab] * k_omega
         true = {
-            "phi": phi, "theta": theta, "psi": psi,
+            "phi": phi,
+            "theta": theta,
+            "psi": psi,
             "phi_dot": data.qvel[idx.dof[names.JOINT_ROLL]],
             "theta_dot": data.qvel[idx.dof[names.JOINT_PITCH]],
             "psi_dot": data.qvel[idx.dof[names.JOINT_TRAVEL]],
-            "omega_front": omega_f, "omega_back": omega_b,
-            "omega_cyc": omega_f - omega_b, "omega_coll": omega_f + omega_b,
+            "omega_front": omega_f,
+            "omega_back": omega_b,
+            "omega_cyc": omega_f - omega_b,
+            "omega_coll": omega_f + omega_b,
         }
         v_cyc, v_coll = unmix(V_front=v_front, V_back=v_back, params=params)
         row = {
-            "time": data.time, **true,
-            "phi_meas": phi, "theta_meas": theta, "psi_meas": psi,
-            "phi_ref": PHI_REF, "theta_ref": THETA_REF,
+            "time": data.time,
+            **true,
+            "phi_meas": phi,
+            "theta_meas": theta,
+            "psi_meas": psi,
+            "phi_ref": PHI_REF,
+            "theta_ref": THETA_REF,
             **{f"est_{k}": true[k] + off for k, off in EST_OFFSET.items()},
-            "V_cyc": v_cyc, "V_coll": v_coll, "V_front": v_front, "V_back": v_back,
-            "thrust_front": data.actuator_force[jf], "thrust_back": data.actuator_force[jb],
+            "V_cyc": v_cyc,
+            "V_coll": v_coll,
+            "V_front": v_front,
+            "V_back": v_back,
+            "thrust_front": data.actuator_force[jf],
+            "thrust_back": data.actuator_force[jb],
             "stop_contact": 0.0,
         }
         for k in UNITS:
@@ -80,11 +97,20 @@ def _cached(duration: float, dv: float, bias_s: float) -> Result:
         data.ctrl[jf], data.ctrl[jb] = v_front, v_back
     signals = {k: np.asarray(v, dtype=np.float64) for k, v in rows.items()}
     metadata = {
-        "scenario": {"name": "synthetic roll kick", "duration_s": duration,
-                     "cyclic_bias_V": dv, "bias_s": bias_s},
-        "tuning": {"roll": {"Q": [1.0, 0.1, 0.0], "R": 1.0}, "pitch": {"Q": [1.0, 0.1, 0.0], "R": 2.0}},
-        "specs": {"roll overshoot": {"value": 0.05, "limit": 0.1, "unit": "1", "pass": True},
-                  "pitch rise time": {"value": 1.2, "limit": 2.0, "unit": "s", "pass": True}},
+        "scenario": {
+            "name": "synthetic roll kick",
+            "duration_s": duration,
+            "cyclic_bias_V": dv,
+            "bias_s": bias_s,
+        },
+        "tuning": {
+            "roll": {"Q": [1.0, 0.1, 0.0], "R": 1.0},
+            "pitch": {"Q": [1.0, 0.1, 0.0], "R": 2.0},
+        },
+        "specs": {
+            "roll overshoot": {"value": 0.05, "limit": 0.1, "unit": "1", "pass": True},
+            "pitch rise time": {"value": 1.2, "limit": 2.0, "unit": "s", "pass": True},
+        },
     }
     return Result(signals=signals, qpos=qpos, metadata=metadata, status="ok")
 
@@ -98,3 +124,44 @@ def synthetic_result(*, duration: float = 2.0, dv: float = 0.3, bias_s: float = 
         metadata=dict(r.metadata),
         status=r.status,
     )
+
+
+_SHIM = """#!/bin/sh
+# mediapy 1.2.7 reads videos with '-vsync', which ffmpeg 7+ removed: map it to '-fps_mode'.
+real="$1"; shift
+for arg in "$@"; do
+  shift
+  if [ "$skip" = 1 ]; then
+    skip=0
+    case "$arg" in 0) arg=passthrough;; 1) arg=cfr;; 2) arg=vfr;; esac
+    set -- "$@" -fps_mode "$arg"
+    continue
+  fi
+  if [ "$arg" = "-vsync" ]; then skip=1; continue; fi
+  set -- "$@" "$arg"
+done
+exec "$real" "$@"
+"""
+
+
+def read_video(path: str | os.PathLike, *, folder: str | os.PathLike) -> np.ndarray:
+    """``mediapy.read_video`` through a shim that makes mediapy 1.2.7 work with ffmpeg 9.
+
+    The shim (a shell script written into ``folder``) rewrites ``-vsync`` to ``-fps_mode``;
+    mediapy is pointed back at the real ffmpeg afterwards.
+    """
+    import stat
+    from pathlib import Path
+
+    import imageio_ffmpeg
+    import mediapy
+
+    real = imageio_ffmpeg.get_ffmpeg_exe()
+    shim = Path(folder) / "ffmpeg-vsync-shim"
+    shim.write_text(_SHIM.replace('real="$1"; shift', f'real="{real}"'))
+    shim.chmod(shim.stat().st_mode | stat.S_IXUSR)
+    mediapy.set_ffmpeg(str(shim))
+    try:
+        return mediapy.read_video(os.fspath(path))
+    finally:
+        mediapy.set_ffmpeg(real)

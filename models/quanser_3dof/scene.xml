@@ -21,6 +21,6 @@
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
     <light pos="1.5 -1.5 2.5" dir="-0.5 0.5 -1" diffuse="0.4 0.4 0.4"/>
     <geom name="floor" size="0 0 0.05" type="plane" material="groundplane"/>
-    <camera name="overview" pos="1.6 -1.6 1.3" xyaxes="0.707 0.707 0 -0.3 0.3 0.905" fovy="45"/>
+    <camera name="overview" pos="1.012 -1.528 0.966" xyaxes="0.883 0.469 0 -0.129 0.243 0.961" fovy="45"/>
   </worldbody>
 </mujoco>

@@ -1,0 +1,401 @@
+"""Linear analysis of one axis: poles, step information, margins and Bode data.
+
+:func:`design_axis` designs one of the report's controllers on a SISO plant and
+analyses it on the linear model:
+
+* poles: regulator ``eig(A - B K)`` (or ``eig(A_aug - B_aug K)``), estimator
+  ``eig(A - L C)``, and the closed loop's;
+* the step response from ``r`` to ``y`` (:func:`control.step_info` with a 2 %
+  settling band and 10-90 % rise time) and the peak ``|u|`` it needs;
+* gain and phase margins with the loop broken at the plant input
+  (:func:`control.stability_margins` on :math:`L(s)`, negative-feedback
+  convention). LQR loops have guaranteed margins (phase >= 60 deg, gain
+  reduction to 1/2); LQG (DOFB) loops have none, and what is computed is
+  reported as is;
+* Bode data of :math:`L(j\\omega)` for plots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Final
+
+import control
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers._checks import frozen, siso_plant
+from controllers.estimator import LqeDesign, lqe
+from controllers.output_feedback import DofbDesign, dofb
+from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
+from controllers.tuning import AxisTuning
+
+__all__ = [
+    "CONTROLLERS",
+    "DEFAULT_STEP_SIZE",
+    "AxisDesign",
+    "BodeData",
+    "Margins",
+    "StepMetrics",
+    "bode_data",
+    "design_axis",
+    "loop_margins",
+    "step_metrics",
+]
+
+#: Controller names accepted by :func:`design_axis`.
+CONTROLLERS: Final = ("lqr", "lqservo", "lqe", "dofb")
+
+#: The reference step of :func:`design_axis`: 20 degrees in rad (the report's q4.m/q5.m step).
+DEFAULT_STEP_SIZE: Final = math.radians(20.0)
+
+#: Settling band and rise-time limits of the step information.
+SETTLING_THRESHOLD: Final = 0.02
+RISE_TIME_LIMITS: Final = (0.1, 0.9)
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """Step response from ``r`` to ``y`` of the linear closed loop.
+
+    Attributes
+    ----------
+    rise_time_s : float
+        10 % to 90 % of the final value, s.
+    settling_time_s : float
+        Last entry into the 2 % band around the final value, s.
+    overshoot_pct : float
+        Peak above the final value, % of the final value.
+    peak_input_V : float
+        ``max |u(t)|`` for a step of :attr:`step_size` (the plant's input unit, V).
+    step_size : float
+        The reference step, in the plant's output unit (rad).
+    """
+
+    rise_time_s: float
+    settling_time_s: float
+    overshoot_pct: float
+    peak_input_V: float
+    step_size: float
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Classical margins of a loop transfer function :math:`L(s)` (negative feedback).
+
+    Attributes
+    ----------
+    gain_margin : float
+        Factor by which the loop gain may change at the phase crossover (``inf``
+        if the phase never crosses -180 deg; ``< 1`` is a gain-reduction margin).
+    gain_margin_db : float
+        ``20 log10(gain_margin)``, dB (``inf`` when ``gain_margin`` is).
+    phase_margin_deg : float
+        Phase margin, deg (``inf`` if ``|L|`` never crosses 1).
+    phase_crossover_rad_s, gain_crossover_rad_s : float
+        Frequencies of the two crossovers, rad/s (``nan`` where there is none).
+    """
+
+    gain_margin: float
+    gain_margin_db: float
+    phase_margin_deg: float
+    phase_crossover_rad_s: float
+    gain_crossover_rad_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class BodeData:
+    """Frequency response of a SISO system.
+
+    Attributes
+    ----------
+    omega_rad_s : (nfreq,) array
+        Frequency, rad/s.
+    magnitude_db : (nfreq,) array
+        ``20 log10 |H(j omega)|``, dB.
+    phase_deg : (nfreq,) array
+        Unwrapped phase of ``H(j omega)``, deg.
+    """
+
+    omega_rad_s: NDArray[np.float64]
+    magnitude_db: NDArray[np.float64]
+    phase_deg: NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class AxisDesign:
+    """One controller designed and analysed on one axis's linear model.
+
+    Attributes
+    ----------
+    controller : str
+        One of :data:`CONTROLLERS`.
+    tuning : AxisTuning
+    design : LqrDesign | LqServoDesign | LqeDesign | DofbDesign
+    K : (n,) or (n + 1,) array or None
+        Regulator gain; for ``lqservo`` and ``dofb`` the last entry is the
+        integrator gain; ``None`` for ``lqe``.
+    Nbar : float or None
+        Reference gain (``lqr`` only).
+    L : (n,) array or None
+        Estimator gain (``lqe`` and ``dofb``).
+    regulator_poles, estimator_poles, closed_loop_poles : complex arrays
+        Sorted by real part. ``estimator_poles`` is empty for ``lqr`` and
+        ``lqservo``; ``regulator_poles`` is empty for ``lqe``; for ``lqe``
+        ``closed_loop_poles`` are the poles of the estimation error dynamics
+        ``eig(A - L C)`` (there is no loop).
+    margins : Margins or None
+        At the plant input; ``None`` for ``lqe``.
+    step : StepMetrics or None
+        ``None`` for ``lqe``.
+    bode : BodeData or None
+        Of the loop transfer function; ``None`` for ``lqe``.
+    """
+
+    controller: str
+    tuning: AxisTuning
+    design: LqrDesign | LqServoDesign | LqeDesign | DofbDesign
+    K: NDArray[np.float64] | None
+    Nbar: float | None
+    L: NDArray[np.float64] | None
+    regulator_poles: NDArray[np.complex128]
+    estimator_poles: NDArray[np.complex128]
+    closed_loop_poles: NDArray[np.complex128]
+    margins: Margins | None
+    step: StepMetrics | None
+    bode: BodeData | None
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready summary with exactly the keys ``K, Nbar, L, closed_loop_poles,
+        estimator_poles, gain_margin_db, phase_margin_deg, step, tuning``.
+
+        Poles are lists of ``[re, im]``. Not-applicable values are ``null``
+        (``None``), and so are infinite margins (a loop whose phase never
+        crosses -180 deg has an infinite gain margin: reported as ``null``).
+        ``step`` always has the keys ``rise_time_s, settling_time_s,
+        overshoot_pct, peak_input_V`` (all ``null`` for ``lqe``).
+        """
+        step_keys = ("rise_time_s", "settling_time_s", "overshoot_pct", "peak_input_V")
+        if self.step is None:
+            step = dict.fromkeys(step_keys)
+        else:
+            step = {k: _finite_or_none(getattr(self.step, k)) for k in step_keys}
+        return {
+            "K": None if self.K is None else [float(k) for k in self.K],
+            "Nbar": None if self.Nbar is None else float(self.Nbar),
+            "L": None if self.L is None else [float(v) for v in self.L],
+            "closed_loop_poles": _pole_list(self.closed_loop_poles),
+            "estimator_poles": _pole_list(self.estimator_poles),
+            "gain_margin_db": None
+            if self.margins is None
+            else _finite_or_none(self.margins.gain_margin_db),
+            "phase_margin_deg": None
+            if self.margins is None
+            else _finite_or_none(self.margins.phase_margin_deg),
+            "step": step,
+            "tuning": self.tuning.as_dict(),
+        }
+
+
+def _finite_or_none(value: float) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _pole_list(poles: NDArray[np.complex128]) -> list[list[float]]:
+    return [[float(p.real), float(p.imag)] for p in poles]
+
+
+def _step_time(poles: NDArray[np.complex128], n_points: int) -> NDArray[np.float64]:
+    """A time grid long enough for the slowest pole to settle well inside 2 %."""
+    slowest = float(np.min(np.abs(np.real(poles))))
+    t_final = min(20.0 / max(slowest, 1e-3), 2.0e4)
+    return np.linspace(0.0, t_final, n_points)
+
+
+def step_metrics(
+    *, closed_loop: control.StateSpace, step_size: float = DEFAULT_STEP_SIZE, n_points: int = 20001
+) -> StepMetrics:
+    """Step information of a closed loop with input ``r`` and outputs ``[y, u]``.
+
+    Rise time (10-90 %), settling time (2 %) and overshoot from
+    ``control.step_info(..., SettlingTimeThreshold=0.02, RiseTimeLimits=(0.1, 0.9))``
+    on ``r -> y``; ``peak_input_V = step_size * max |u(t)|`` from the step
+    response ``r -> u`` on the same grid.
+
+    Parameters
+    ----------
+    closed_loop
+        Continuous, stable, 1 input (``r``), 2 outputs (``y``, ``u``), e.g.
+        ``LqrDesign.closed_loop``.
+    step_size
+        Reference step (plant output unit, rad), finite and non-zero.
+    n_points
+        Samples of the time grid (its length adapts to the slowest pole).
+    """
+    if (closed_loop.ninputs, closed_loop.noutputs) != (1, 2):
+        raise ValueError(
+            f"closed_loop must have 1 input (r) and 2 outputs (y, u); got "
+            f"{closed_loop.ninputs} inputs and {closed_loop.noutputs} outputs"
+        )
+    step_size = float(step_size)
+    if not math.isfinite(step_size) or step_size == 0.0:
+        raise ValueError(
+            f"step_size={step_size!r} must be a finite non-zero number (plant output unit)"
+        )
+    poles = np.linalg.eigvals(np.asarray(closed_loop.A))
+    if np.any(np.real(poles) >= 0.0):
+        raise ValueError(f"closed loop is not asymptotically stable: poles {poles.tolist()!r}")
+    t = _step_time(poles, n_points)
+    info = control.step_info(
+        closed_loop[0, 0],
+        T=t,
+        SettlingTimeThreshold=SETTLING_THRESHOLD,
+        RiseTimeLimits=RISE_TIME_LIMITS,
+    )
+    response = control.step_response(closed_loop, T=t, squeeze=False)
+    u = np.asarray(response.outputs)[1, 0, :]
+    return StepMetrics(
+        rise_time_s=float(info["RiseTime"]),
+        settling_time_s=float(info["SettlingTime"]),
+        overshoot_pct=float(info["Overshoot"]),
+        peak_input_V=float(abs(step_size) * np.max(np.abs(u))),
+        step_size=step_size,
+    )
+
+
+def loop_margins(*, loop: control.StateSpace) -> Margins:
+    """Gain and phase margins of a SISO loop transfer function (``control.stability_margins``).
+
+    .. math:: GM = \\frac{1}{|L(j\\omega_{pc})|},\\ \\angle L(j\\omega_{pc}) = -180^\\circ;
+              \\qquad PM = 180^\\circ + \\angle L(j\\omega_{gc}),\\ |L(j\\omega_{gc})| = 1
+    """
+    gm, pm, _sm, wpc, wgc, _wms = control.stability_margins(loop)
+    gm = float(gm)
+    gm_db = 20.0 * math.log10(gm) if math.isfinite(gm) and gm > 0.0 else math.inf
+    return Margins(
+        gain_margin=gm,
+        gain_margin_db=gm_db,
+        phase_margin_deg=float(pm),
+        phase_crossover_rad_s=float(wpc),
+        gain_crossover_rad_s=float(wgc),
+    )
+
+
+def bode_data(*, system: control.StateSpace, omega: ArrayLike | None = None) -> BodeData:
+    """Magnitude (dB) and unwrapped phase (deg) of a SISO system on a frequency grid.
+
+    Parameters
+    ----------
+    system
+        SISO LTI system.
+    omega
+        ``(nfreq,)`` frequencies in rad/s, > 0; default 500 points from 1e-2 to 1e3.
+    """
+    w = (
+        np.logspace(-2.0, 3.0, 500)
+        if omega is None
+        else np.asarray(omega, dtype=np.float64).reshape(-1)
+    )
+    if w.size == 0 or not np.all(np.isfinite(w)) or np.any(w <= 0.0):
+        raise ValueError(f"omega must be finite frequencies > 0 rad/s; got {w.tolist()!r}")
+    if (system.ninputs, system.noutputs) != (1, 1):
+        raise ValueError(
+            f"system must be SISO; got {system.ninputs} inputs and {system.noutputs} outputs"
+        )
+    h = np.asarray(control.frequency_response(system, w).complex).reshape(-1)
+    with np.errstate(divide="ignore"):
+        mag_db = 20.0 * np.log10(np.abs(h))
+    return BodeData(
+        omega_rad_s=frozen(w),
+        magnitude_db=frozen(mag_db),
+        phase_deg=frozen(np.degrees(np.unwrap(np.angle(h)))),
+    )
+
+
+def design_axis(
+    *,
+    plant: control.StateSpace,
+    controller: str,
+    tuning: AxisTuning,
+    step_size: float = DEFAULT_STEP_SIZE,
+) -> AxisDesign:
+    """Design ``controller`` on one axis with ``tuning`` and analyse it on the linear model.
+
+    Parameters
+    ----------
+    plant
+        Continuous SISO plant (e.g. ``analytic_model().subsystem("roll").ss()``).
+    controller
+        ``"lqr"`` (uses ``tuning.rho``), ``"lqservo"`` (``rho``,
+        ``int_penalty``), ``"lqe"`` (``r_ww``, ``r_vv``) or ``"dofb"`` (all four).
+    tuning
+        The axis's weights.
+    step_size
+        Reference step for the step metrics (plant output unit, rad).
+
+    Returns
+    -------
+    AxisDesign
+
+    Raises
+    ------
+    ValueError
+        Unknown controller (the message lists :data:`CONTROLLERS`), bad plant or
+        no stabilising design.
+    """
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller={controller!r} is unknown; valid: {', '.join(CONTROLLERS)}")
+    if not isinstance(tuning, AxisTuning):
+        raise TypeError(f"tuning must be an AxisTuning; got {type(tuning).__name__}")
+    siso_plant(plant)
+    empty = np.zeros(0, dtype=np.complex128)
+    if controller == "lqe":
+        est = lqe(plant=plant, r_ww=tuning.r_ww, r_vv=tuning.r_vv)
+        return AxisDesign(
+            controller=controller,
+            tuning=tuning,
+            design=est,
+            K=None,
+            Nbar=None,
+            L=est.L,
+            regulator_poles=empty,
+            estimator_poles=est.poles,
+            closed_loop_poles=est.poles,
+            margins=None,
+            step=None,
+            bode=None,
+        )
+    design: LqrDesign | LqServoDesign | DofbDesign
+    if controller == "lqr":
+        design = lqr(plant=plant, rho=tuning.rho)
+        K, Nbar, L, reg, est_poles, cl = (
+            design.K,
+            design.Nbar,
+            None,
+            design.poles,
+            empty,
+            design.poles,
+        )
+    elif controller == "lqservo":
+        design = lq_servo(plant=plant, rho=tuning.rho, int_penalty=tuning.int_penalty)
+        K, Nbar, L, reg, est_poles, cl = design.K, None, None, design.poles, empty, design.poles
+    else:
+        design = dofb(plant=plant, tuning=tuning)
+        K, Nbar, L = design.K, None, design.L
+        reg, est_poles, cl = design.regulator_poles, design.estimator_poles, design.poles
+    return AxisDesign(
+        controller=controller,
+        tuning=tuning,
+        design=design,
+        K=K,
+        Nbar=Nbar,
+        L=L,
+        regulator_poles=reg,
+        estimator_poles=est_poles,
+        closed_loop_poles=cl,
+        margins=loop_margins(loop=design.loop),
+        step=step_metrics(closed_loop=design.closed_loop, step_size=step_size),
+        bode=bode_data(system=design.loop),
+    )

@@ -1,0 +1,175 @@
+"""Step-response metrics and pass/fail specs of a run.
+
+Definitions (all on the true angle, measured from the step time ``t_s``, step of
+size ``Delta = r - y0`` from the initial angle ``y0`` to the reference ``r``):
+
+- **final**: mean of the last second of the run; **steady-state error**: ``|final - r|``;
+- **rise time**: from 10 % to 90 % of ``Delta`` (python-control ``step_info``);
+- **settling time**: time after ``t_s`` from which ``|y - r| <= 2 % |Delta|`` until the end
+  (``None`` if it never settles);
+- **overshoot**: largest excursion past ``r`` in the step's direction, % of ``|Delta|``;
+- **IAE**: integral of ``|r(t) - y(t)|`` over the run, deg s;
+- held axes: the largest ``|y - y0|``, deg; travel: final angle and largest ``|psi_dot|``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+from heli_mj.result import Result
+from heli_mj.scenario import Scenario
+
+__all__ = ["AxisMetrics", "Metrics", "SpecResult", "compute_metrics", "step_metrics"]
+
+SETTLING_BAND = 0.02
+
+
+@dataclass(frozen=True)
+class AxisMetrics:
+    """One axis, degrees and seconds (``None`` where a metric does not apply)."""
+
+    initial_deg: float
+    reference_deg: float
+    final_deg: float
+    steady_state_error_deg: float
+    rise_time_s: float | None
+    settling_time_s: float | None
+    overshoot_pct: float | None
+    iae_deg_s: float
+    max_deviation_deg: float | None
+
+
+@dataclass(frozen=True)
+class SpecResult:
+    """A spec: its limit, the measured value, whether it passed."""
+
+    limit: float | bool
+    value: float | bool | None
+    passed: bool
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Everything the CLI's ``simulate --json`` prints."""
+
+    scenario: str
+    travel: str
+    duration_s: float
+    axes: dict[str, Any]
+    peak_V_cyc: float
+    peak_dV_coll: float
+    peak_V_front: float
+    peak_V_back: float
+    stop_contact: bool
+    specs: dict[str, SpecResult]
+    passed: bool
+    status: str
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (keys as the CLI documents)."""
+        d = asdict(self)
+        d["axes"] = {k: (asdict(v) if isinstance(v, AxisMetrics) else v) for k, v in self.axes.items()}
+        return d
+
+
+def step_metrics(
+    *, t: NDArray[np.float64], y: NDArray[np.float64], y0: float, r: float, t_step: float
+) -> tuple[float | None, float | None, float | None]:
+    """Rise time (10-90 %), 2 % settling time and overshoot % of a step from ``y0`` to ``r`` at ``t_step``.
+
+    Times are measured from ``t_step``. Returns ``(rise, settling, overshoot)``; ``settling`` is
+    ``None`` if the response is outside the 2 % band at the end, ``rise`` is ``None`` if it never
+    reaches 90 %.
+    """
+    mask = t >= t_step - 1e-12
+    tt, yy = t[mask] - t_step, y[mask] - y0
+    delta = r - y0
+    if delta == 0.0 or tt.size < 2:
+        return None, None, None
+    frac = yy / delta
+    rise = None
+    if np.any(frac >= 0.9):  # python-control's step_info needs the 90 % crossing to exist
+        info = control.step_info(yy, T=tt, yfinal=delta, SettlingTimeThreshold=SETTLING_BAND, RiseTimeLimits=(0.1, 0.9))
+        rise = float(info["RiseTime"])
+    outside = np.abs(yy - delta) > SETTLING_BAND * abs(delta)
+    if outside[-1]:
+        settling = None
+    elif not outside.any():
+        settling = 0.0
+    else:
+        settling = float(tt[np.nonzero(outside)[0][-1] + 1])
+    overshoot = float(max(0.0, (np.max(frac) - 1.0) * 100.0))
+    return rise, settling, overshoot
+
+
+def _spec(limit: float, value: float | None) -> SpecResult:
+    passed = value is not None and math.isfinite(value) and value <= limit + 1e-12
+    return SpecResult(limit=limit, value=value, passed=bool(passed))
+
+
+def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float) -> Metrics:
+    """Metrics and specs of ``result`` for ``scenario`` (``V_coll0``: the design-point collective, V)."""
+    t = result.time
+    duration = float(t[-1]) if t.size else 0.0
+    last = t >= duration - 1.0
+    axes: dict[str, Any] = {}
+    specs = scenario.all_specs()
+    out_specs: dict[str, SpecResult] = {}
+    for axis, sig in (("roll", "phi"), ("pitch", "theta")):
+        y = result[sig]
+        ref = result[f"{sig}_ref"]
+        y0 = scenario.initial(axis)
+        r = scenario.final_reference(axis)
+        final = float(np.mean(y[last]))
+        iae = float(np.trapezoid(np.degrees(np.abs(ref - y)), t))
+        commanded = axis in scenario.commanded_axes
+        if commanded:
+            t_step = min(s.time for s in scenario.steps if s.axis == axis)
+            rise, settling, overshoot = step_metrics(t=t, y=y, y0=y0, r=r, t_step=t_step)
+            dev = None
+        else:
+            rise = settling = overshoot = None
+            dev = float(np.degrees(np.max(np.abs(y - y0))))
+        axes[axis] = AxisMetrics(
+            initial_deg=math.degrees(y0), reference_deg=math.degrees(r), final_deg=math.degrees(final),
+            steady_state_error_deg=abs(math.degrees(final - r)), rise_time_s=rise, settling_time_s=settling,
+            overshoot_pct=overshoot, iae_deg_s=iae, max_deviation_deg=dev,
+        )
+        if commanded:
+            m = axes[axis]
+            out_specs[f"{axis}_steady_state_error_deg"] = _spec(specs["max_steady_state_error_deg"], m.steady_state_error_deg)
+            remaining = duration - t_step
+            out_specs[f"{axis}_settled_before_end_s"] = _spec(remaining, settling)
+            for key, value in (("max_settling_time_s", settling), ("max_rise_time_s", rise),
+                               ("max_overshoot_pct", overshoot), ("max_iae_deg_s", m.iae_deg_s)):
+                if key in specs:
+                    out_specs[f"{axis}_{key.removeprefix('max_')}"] = _spec(specs[key], value)
+        elif "max_held_deviation_deg" in specs:
+            out_specs[f"{axis}_held_deviation_deg"] = _spec(specs["max_held_deviation_deg"], axes[axis].max_deviation_deg)
+    psi = result["psi"]
+    axes["travel"] = {
+        "final_deg": float(math.degrees(np.mean(psi[last]))),
+        "max_rate_deg_s": float(math.degrees(np.max(np.abs(result["psi_dot"])))),
+    }
+    if "max_travel_rate_deg_s" in specs:
+        out_specs["travel_rate_deg_s"] = _spec(specs["max_travel_rate_deg_s"], axes["travel"]["max_rate_deg_s"])
+    peak_cyc = float(np.max(np.abs(result["V_cyc"])))
+    peak_dcoll = float(np.max(np.abs(result["V_coll"] - V_coll0)))
+    out_specs["peak_V_cyc_V"] = _spec(specs["max_abs_V_cyc_V"], peak_cyc)
+    out_specs["peak_dV_coll_V"] = _spec(specs["max_abs_dV_coll_V"], peak_dcoll)
+    contact = bool(np.any(result["stop_contact"] > 0))
+    out_specs["no_stop_contact"] = SpecResult(limit=False, value=contact, passed=not contact)
+    if result.status != "ok":
+        out_specs["ran_to_end"] = SpecResult(limit=True, value=False, passed=False)
+    return Metrics(
+        scenario=scenario.name, travel=str(result.metadata.get("travel", "")), duration_s=duration, axes=axes,
+        peak_V_cyc=peak_cyc, peak_dV_coll=peak_dcoll,
+        peak_V_front=float(np.max(np.abs(result["V_front"]))), peak_V_back=float(np.max(np.abs(result["V_back"]))),
+        stop_contact=contact, specs=out_specs, passed=all(s.passed for s in out_specs.values()), status=result.status,
+    )

@@ -1,0 +1,124 @@
+"""Flying scenarios and writing what they produced: CSV, NPZ, metrics JSON, summaries.
+
+Every file is written to a temporary name beside its target and renamed when
+complete (:func:`heli_mj.files.atomic_path`), so an interrupted run leaves no
+half-written file.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from heli_mj.files import atomic_path
+from heli_mj.metrics import Metrics, compute_metrics
+from heli_mj.result import Result
+from heli_mj.scenario import Scenario, load_scenario
+from heli_mj.simulate import simulate
+
+__all__ = ["CSV_COLUMNS", "Case", "fly", "write_csv", "write_json", "write_outputs"]
+
+#: CSV columns: (header, signal, scale). Angles in degrees, voltages in V.
+CSV_COLUMNS: tuple[tuple[str, str, float], ...] = (
+    ("time_s", "time", 1.0),
+    ("roll_deg", "phi", 180 / math.pi),
+    ("pitch_deg", "theta", 180 / math.pi),
+    ("travel_deg", "psi", 180 / math.pi),
+    ("roll_ref_deg", "phi_ref", 180 / math.pi),
+    ("pitch_ref_deg", "theta_ref", 180 / math.pi),
+    ("roll_est_deg", "est_phi", 180 / math.pi),
+    ("pitch_est_deg", "est_theta", 180 / math.pi),
+    ("roll_meas_deg", "phi_meas", 180 / math.pi),
+    ("pitch_meas_deg", "theta_meas", 180 / math.pi),
+    ("travel_rate_deg_s", "psi_dot", 180 / math.pi),
+    ("V_cyc", "V_cyc", 1.0),
+    ("V_coll", "V_coll", 1.0),
+    ("V_front", "V_front", 1.0),
+    ("V_back", "V_back", 1.0),
+    ("thrust_front_N", "thrust_front", 1.0),
+    ("thrust_back_N", "thrust_back", 1.0),
+    ("stop_contact", "stop_contact", 1.0),
+)
+
+
+@dataclass
+class Case:
+    """One flown scenario: its definition, result and metrics."""
+
+    scenario: Scenario
+    travel: str
+    result: Result
+    metrics: Metrics
+
+    @property
+    def stem(self) -> str:
+        """File stem ``<scenario>-<travel>``."""
+        return f"{self.scenario.name}-{self.travel}"
+
+
+def fly(*, scenario: Scenario | str, travel: str | None = None, **kwargs: Any) -> Case:
+    """:func:`~heli_mj.simulate.simulate` and :func:`~heli_mj.metrics.compute_metrics` in one call."""
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    duration = kwargs.get("duration")
+    if duration is not None:
+        sc = _with_duration(sc, float(duration))
+        kwargs = {k: v for k, v in kwargs.items() if k != "duration"}
+    result = simulate(scenario=sc, travel=travel, **kwargs)  # type: ignore[arg-type]
+    rig = str(result.metadata["travel"])
+    metrics = compute_metrics(result=result, scenario=sc, V_coll0=float(result.metadata["V_coll0"]))
+    return Case(scenario=sc, travel=rig, result=result, metrics=metrics)
+
+
+def _with_duration(sc: Scenario, duration: float) -> Scenario:
+    from dataclasses import replace
+
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration={duration!r} must be a positive number of seconds")
+    late = [s for s in sc.steps if s.time >= duration]
+    if late:
+        raise ValueError(f"duration={duration:g} s ends before the step at t={late[0].time:g} s of {sc.name!r}")
+    return replace(sc, duration=duration)
+
+
+def write_csv(*, result: Result, path: Path) -> None:
+    """Write the run's main signals as CSV (see :data:`CSV_COLUMNS`)."""
+    cols = [np.asarray(result[sig]) * scale for _, sig, scale in CSV_COLUMNS]
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow([h for h, _, _ in CSV_COLUMNS])
+        for row in zip(*cols, strict=True):
+            writer.writerow([f"{v:.9g}" for v in row])
+
+
+def write_json(*, obj: Any, path: Path) -> None:
+    """Write ``obj`` as indented JSON, atomically."""
+    with atomic_path(path) as tmp, open(tmp, "w") as fh:
+        json.dump(obj, fh, indent=2, default=_json_default)
+        fh.write("\n")
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.floating | np.integer | np.bool_):
+        return obj.item()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def write_outputs(*, case: Case, out_dir: Path, extras: list[Callable[[Case, Path], None]] | None = None) -> list[Path]:
+    """Write ``<stem>.csv``, ``<stem>.npz`` and ``<stem>.json`` (metrics) into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / f"{case.stem}.csv", out_dir / f"{case.stem}.npz", out_dir / f"{case.stem}.json"]
+    write_csv(result=case.result, path=paths[0])
+    case.result.save_npz(paths[1])
+    write_json(obj=case.metrics.as_dict(), path=paths[2])
+    for extra in extras or []:
+        extra(case, out_dir)
+    return paths

@@ -1,0 +1,315 @@
+"""Scenarios as data: TOML files shipped in the package, or a user's own file.
+
+Schema (angles in degrees, times in seconds; every key is checked, unknown keys
+are refused)::
+
+    name = "roll+15"                 # optional; default: the file's stem
+    description = "..."              # optional
+    group = "table2"                 # optional label (the shipped groups: table2, figures)
+    order = 1                        # optional: position within the group (Table 2's row)
+    duration_s = 20.0                # > 0
+    controller = "dofb"              # lqr | lqservo | dofb
+    tuning = "table3"                # a shipped tuning name or a .toml path (relative to this file)
+    travel = "free"                  # free | locked (the CLI's --travel overrides it)
+    control_period_s = 0.001         # optional, a multiple of the model timestep
+
+    [initial]                        # steady trimmed hover at these angles
+    roll_deg = 0.0
+    pitch_deg = 0.0
+
+    [[steps]]                        # zero or more reference steps
+    axis = "roll"                    # roll | pitch
+    size_deg = 15.0
+    time_s = 1.0
+
+    [measurement]                    # optional
+    quantize = false                 # encoder resolution of shared/GUIDE.md
+    noise_deg = 0.0                  # Gaussian noise, standard deviation
+    seed = 0
+
+    [specs]                          # optional: tighten a default or add one (see SPEC_NAMES)
+    max_settling_time_s = 8.0
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from heli_mj import names
+
+__all__ = [
+    "DEFAULT_SPECS",
+    "SPEC_NAMES",
+    "Measurement",
+    "Scenario",
+    "ScenarioError",
+    "Step",
+    "load_scenario",
+    "parse_scenario",
+    "scenario_names",
+    "table2_names",
+]
+
+CONTROLLERS = ("lqr", "lqservo", "dofb")
+
+#: Default specs, what the report states (limits; a scenario can only tighten them).
+DEFAULT_SPECS: dict[str, float] = {
+    "max_abs_V_cyc_V": 5.0,
+    "max_abs_dV_coll_V": 5.0,
+    "max_steady_state_error_deg": 0.05,
+}
+#: Specs a scenario may add (no default: not checked unless given).
+OPTIONAL_SPECS = (
+    "max_settling_time_s",
+    "max_rise_time_s",
+    "max_overshoot_pct",
+    "max_held_deviation_deg",
+    "max_travel_rate_deg_s",
+    "max_iae_deg_s",
+)
+SPEC_NAMES = (*DEFAULT_SPECS, *OPTIONAL_SPECS)
+
+
+class ScenarioError(ValueError):
+    """A scenario file or name is invalid (names the field, the value and what is valid)."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """A reference step on ``axis`` of ``size`` rad at ``time`` s."""
+
+    axis: str
+    size: float
+    time: float
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller's sensors add: encoder quantisation and Gaussian noise (rad)."""
+
+    quantize: bool = False
+    noise: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One test condition. Angles in rad, times in s."""
+
+    name: str
+    description: str
+    duration: float
+    controller: str
+    tuning: str
+    travel: str
+    initial_roll: float
+    initial_pitch: float
+    steps: tuple[Step, ...]
+    measurement: Measurement = field(default_factory=Measurement)
+    specs: dict[str, float] = field(default_factory=dict)
+    control_period: float | None = None
+    source: str = ""
+    group: str = ""
+    order: int = 0
+
+    @property
+    def commanded_axes(self) -> tuple[str, ...]:
+        """Axes with at least one step, in ``roll, pitch`` order."""
+        return tuple(a for a in names.AXES if any(s.axis == a for s in self.steps))
+
+    def initial(self, axis: str) -> float:
+        """Initial angle of ``axis`` (rad)."""
+        return self.initial_roll if axis == "roll" else self.initial_pitch
+
+    def reference(self, axis: str, t: float) -> float:
+        """Reference of ``axis`` at time ``t`` (rad)."""
+        return self.initial(axis) + sum(s.size for s in self.steps if s.axis == axis and t >= s.time)
+
+    def final_reference(self, axis: str) -> float:
+        """Reference of ``axis`` after every step (rad)."""
+        return self.initial(axis) + sum(s.size for s in self.steps if s.axis == axis)
+
+    def all_specs(self) -> dict[str, float]:
+        """Defaults with this scenario's tightenings and additions."""
+        return {**DEFAULT_SPECS, **self.specs}
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dict in the file's units (degrees, seconds)."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "duration_s": self.duration,
+            "controller": self.controller,
+            "tuning": self.tuning,
+            "travel": self.travel,
+            "control_period_s": self.control_period,
+            "group": self.group,
+            "initial": {"roll_deg": math.degrees(self.initial_roll), "pitch_deg": math.degrees(self.initial_pitch)},
+            "steps": [{"axis": s.axis, "size_deg": math.degrees(s.size), "time_s": s.time} for s in self.steps],
+            "measurement": {**asdict(self.measurement), "noise_deg": math.degrees(self.measurement.noise)},
+            "specs": self.all_specs(),
+        }
+
+
+def _where(source: str, key: str) -> str:
+    return f"{source}: {key}" if source else key
+
+
+def _number(data: dict[str, Any], key: str, source: str, *, default: float | None = None, positive: bool = False,
+            nonnegative: bool = False, prefix: str = "") -> float:
+    full = f"{prefix}{key}"
+    if key not in data:
+        if default is None:
+            raise ScenarioError(f"{_where(source, full)} is missing; expected a number")
+        return default
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ScenarioError(f"{_where(source, full)}={value!r} is not a finite number")
+    if positive and value <= 0:
+        raise ScenarioError(f"{_where(source, full)}={value!r} must be > 0")
+    if nonnegative and value < 0:
+        raise ScenarioError(f"{_where(source, full)}={value!r} must be >= 0")
+    return float(value)
+
+
+def _choice(data: dict[str, Any], key: str, valid: tuple[str, ...], source: str, default: str | None = None) -> str:
+    value = data.get(key, default)
+    if value not in valid:
+        raise ScenarioError(f"{_where(source, key)}={value!r} is not valid; valid: {', '.join(valid)}")
+    return str(value)
+
+
+def _no_unknown(data: dict[str, Any], allowed: tuple[str, ...], source: str, prefix: str = "") -> None:
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise ScenarioError(
+            f"{_where(source, prefix + unknown[0])} is not a known key; valid: {', '.join(allowed)}"
+        )
+
+
+def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_dir: Path | None = None) -> Scenario:
+    """Validate a scenario mapping (as read from TOML) and build a :class:`Scenario`."""
+    top = ("name", "description", "group", "order", "duration_s", "controller", "tuning", "travel", "control_period_s",
+           "initial", "steps", "measurement", "specs")
+    _no_unknown(data, top, source)
+    duration = _number(data, "duration_s", source, positive=True)
+    controller = _choice(data, "controller", CONTROLLERS, source)
+    travel = _choice(data, "travel", ("free", "locked"), source, default="free")
+    tuning = data.get("tuning", "table3")
+    if not isinstance(tuning, str) or not tuning:
+        raise ScenarioError(f"{_where(source, 'tuning')}={tuning!r} must be a tuning name or a file path")
+    if tuning.endswith(".toml") and base_dir is not None and not Path(tuning).is_absolute():
+        tuning = str(base_dir / tuning)
+    period = None
+    if "control_period_s" in data:
+        period = _number(data, "control_period_s", source, positive=True)
+    initial = data.get("initial", {})
+    if not isinstance(initial, dict):
+        raise ScenarioError(f"{_where(source, 'initial')} must be a table with roll_deg and pitch_deg")
+    _no_unknown(initial, ("roll_deg", "pitch_deg"), source, "initial.")
+    roll0 = math.radians(_number(initial, "roll_deg", source, default=0.0, prefix="initial."))
+    pitch0 = math.radians(_number(initial, "pitch_deg", source, default=0.0, prefix="initial."))
+    raw_steps = data.get("steps", [])
+    if not isinstance(raw_steps, list):
+        raise ScenarioError(f"{_where(source, 'steps')} must be an array of tables ([[steps]])")
+    steps = []
+    for i, st in enumerate(raw_steps):
+        prefix = f"steps[{i}]."
+        if not isinstance(st, dict):
+            raise ScenarioError(f"{_where(source, f'steps[{i}]')} must be a table with axis, size_deg, time_s")
+        _no_unknown(st, ("axis", "size_deg", "time_s"), source, prefix)
+        axis = st.get("axis")
+        if axis not in names.AXES:
+            raise ScenarioError(f"{_where(source, prefix + 'axis')}={axis!r} is not valid; valid: {', '.join(names.AXES)}")
+        size = math.radians(_number(st, "size_deg", source, prefix=prefix))
+        time = _number(st, "time_s", source, nonnegative=True, prefix=prefix)
+        if time >= duration:
+            raise ScenarioError(f"{_where(source, prefix + 'time_s')}={time!r} is not before duration_s={duration!r}")
+        steps.append(Step(axis=str(axis), size=size, time=time))
+    meas = data.get("measurement", {})
+    if not isinstance(meas, dict):
+        raise ScenarioError(f"{_where(source, 'measurement')} must be a table")
+    _no_unknown(meas, ("quantize", "noise_deg", "seed"), source, "measurement.")
+    quantize = meas.get("quantize", False)
+    if not isinstance(quantize, bool):
+        raise ScenarioError(f"{_where(source, 'measurement.quantize')}={quantize!r} must be true or false")
+    noise = math.radians(_number(meas, "noise_deg", source, default=0.0, nonnegative=True, prefix="measurement."))
+    seed = meas.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"{_where(source, 'measurement.seed')}={seed!r} must be a non-negative integer")
+    specs_in = data.get("specs", {})
+    if not isinstance(specs_in, dict):
+        raise ScenarioError(f"{_where(source, 'specs')} must be a table")
+    _no_unknown(specs_in, SPEC_NAMES, source, "specs.")
+    specs = {}
+    for key in specs_in:
+        value = _number(specs_in, key, source, nonnegative=True, prefix="specs.")
+        if key in DEFAULT_SPECS and value > DEFAULT_SPECS[key]:
+            raise ScenarioError(
+                f"{_where(source, 'specs.' + key)}={value!r} loosens the default {DEFAULT_SPECS[key]!r}; "
+                "a scenario can only tighten a default spec"
+            )
+        specs[key] = value
+    description = data.get("description", "")
+    group = data.get("group", "")
+    for key, value in (("description", description), ("group", group)):
+        if not isinstance(value, str):
+            raise ScenarioError(f"{_where(source, key)}={value!r} must be a string")
+    order = data.get("order", 0)
+    if isinstance(order, bool) or not isinstance(order, int):
+        raise ScenarioError(f"{_where(source, 'order')}={order!r} must be an integer")
+    return Scenario(
+        name=str(data.get("name", name)), description=description, duration=duration, controller=controller,
+        tuning=tuning, travel=travel, initial_roll=roll0, initial_pitch=pitch0, steps=tuple(steps),
+        measurement=Measurement(quantize=quantize, noise=noise, seed=seed), specs=specs, control_period=period,
+        source=source, group=group, order=order,
+    )
+
+
+def _scenario_dir() -> Any:
+    return importlib.resources.files("heli_mj") / "scenarios"
+
+
+def scenario_names(*, group: str | None = None) -> tuple[str, ...]:
+    """Names of the shipped scenarios, sorted; only those of ``group`` if given (e.g. ``"table2"``)."""
+    all_names = sorted(p.name[: -len(".toml")] for p in _scenario_dir().iterdir() if p.name.endswith(".toml"))
+    if group is None:
+        return tuple(all_names)
+    return tuple(n for n in all_names if load_scenario(n).group == group)
+
+
+def table2_names() -> tuple[str, ...]:
+    """The report's Table 2 scenarios in its row order (appendices 7-12): what ``heli-mj run`` flies."""
+    rows = {n: load_scenario(n).order for n in scenario_names(group="table2")}
+    return tuple(sorted(rows, key=rows.__getitem__))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A shipped scenario by name, or a TOML file by path.
+
+    Raises
+    ------
+    ScenarioError
+        Unknown name (lists the valid names), unreadable file, TOML syntax error, or a bad field.
+    """
+    text_path = str(name_or_path)
+    if text_path in scenario_names():
+        resource = _scenario_dir() / f"{text_path}.toml"
+        return parse_scenario(tomllib.loads(resource.read_text()), name=text_path, source=f"{text_path}.toml")
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        raise ScenarioError(f"unknown scenario {text_path!r}; valid names: {', '.join(scenario_names())} (or a .toml file)")
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario file {text_path!r}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{text_path}: not valid TOML: {exc}") from None
+    return parse_scenario(data, name=path.stem, source=str(path), base_dir=path.parent)

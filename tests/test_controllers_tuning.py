@@ -1,0 +1,209 @@
+"""Tunings as TOML data: shipped files, the default, and errors that name the key and value."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from controllers import (
+    DEFAULT_TUNING,
+    AxisTuning,
+    Tuning,
+    TuningError,
+    load_tuning,
+    parse_tuning,
+    tuning_names,
+)
+
+GOOD = """\
+description = "test"
+[roll]
+rho = 0.1
+r_ww = 1.0
+r_vv = 0.01
+int_penalty = 100
+[pitch]
+rho = 0.15
+r_ww = 10.0
+r_vv = 0.2
+int_penalty = 20
+"""
+
+SHIPPED = {
+    "table3": ((0.1, 1.0, 0.01, 100.0), (0.15, 10.0, 0.2, 20.0)),
+    "report-lqr": ((0.02, 1.0, 0.01, 100.0), (0.02, 10.0, 0.2, 20.0)),
+    "report-lqservo": ((0.05, 1.0, 0.01, 300.0), (0.05, 10.0, 0.2, 300.0)),
+    "report-lqe": ((0.1, 0.1, 0.4, 100.0), (0.15, 1.0, 0.4, 20.0)),
+    "report-dofb-first": ((0.01, 1.0, 0.4, 300.0), (0.01, 1.0, 0.4, 300.0)),
+}
+
+
+def _axis(values: tuple[float, float, float, float]) -> AxisTuning:
+    rho, r_ww, r_vv, q = values
+    return AxisTuning(rho=rho, r_ww=r_ww, r_vv=r_vv, int_penalty=q)
+
+
+def test_default_is_table3() -> None:
+    t = load_tuning()
+    assert DEFAULT_TUNING == "table3"
+    assert t.name == "table3"
+    assert t.roll == AxisTuning(rho=0.1, r_ww=1.0, r_vv=0.01, int_penalty=100.0)
+    assert t.pitch == AxisTuning(rho=0.15, r_ww=10.0, r_vv=0.2, int_penalty=20.0)
+    assert "Table 3" in t.description
+
+
+def test_shipped_names() -> None:
+    assert set(tuning_names()) == set(SHIPPED)
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_each_shipped_tuning_loads(name: str) -> None:
+    t = load_tuning(name)
+    assert isinstance(t, Tuning)
+    assert t.name == name
+    assert t.description
+    roll, pitch = SHIPPED[name]
+    assert t.roll == _axis(roll)
+    assert t.pitch == _axis(pitch)
+    assert t.axis("roll") is t.roll
+    assert t.as_dict()["pitch"] == t.pitch.as_dict()
+
+
+def test_report_lqr_says_only_rho_is_used() -> None:
+    assert "Only rho is used by LQR" in load_tuning("report-lqr").description
+
+
+def test_shipped_files_are_package_resources() -> None:
+    folder = resources.files("controllers").joinpath("tunings")
+    for name in tuning_names():
+        assert tomllib.loads(folder.joinpath(f"{name}.toml").read_text(encoding="utf-8"))
+
+
+def test_load_from_path(tmp_path: Path) -> None:
+    path = tmp_path / "mine.toml"
+    path.write_text(GOOD, encoding="utf-8")
+    for arg in (path, str(path)):
+        t = load_tuning(arg)
+        assert t.name == "mine"
+        assert t.description == "test"
+        assert t == Tuning(
+            name="mine", description="test", roll=load_tuning().roll, pitch=load_tuning().pitch
+        )
+
+
+def test_description_is_optional() -> None:
+    data = tomllib.loads(GOOD.replace('description = "test"\n', ""))
+    assert parse_tuning(data, source="x.toml").description == ""
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        (
+            "rho = 0.1",
+            "rho = 0.0",
+            r"\[roll\]\.rho = 0\.0 is not valid; valid: a finite number > 0",
+        ),
+        ("rho = 0.15", "rho = -1", r"\[pitch\]\.rho = -1 is not valid"),
+        (
+            "r_ww = 1.0",
+            "r_ww = -0.5",
+            r"\[roll\]\.r_ww = -0\.5 is not valid; valid: a finite number >= 0",
+        ),
+        ("r_vv = 0.2", "r_vv = 0", r"\[pitch\]\.r_vv = 0 is not valid; valid: a finite number > 0"),
+        ("r_vv = 0.01", "r_vv = nan", r"\[roll\]\.r_vv = nan is not valid"),
+        ("int_penalty = 20", "int_penalty = inf", r"\[pitch\]\.int_penalty = inf is not valid"),
+        ("int_penalty = 100", "int_penalty = 0", r"\[roll\]\.int_penalty = 0 is not valid"),
+        ("rho = 0.1", 'rho = "0.1"', r"\[roll\]\.rho = '0\.1' is not a number"),
+        ("rho = 0.15", "rho = true", r"\[pitch\]\.rho = True is not a number"),
+        ("r_ww = 10.0", "r_ww = [1.0]", r"\[pitch\]\.r_ww = \[1\.0\] is not a number"),
+        ("rho = 0.1\n", "", r"missing key \[roll\]\.rho"),
+        (
+            "rho = 0.15\n",
+            "rho = 0.15\ngain = 2\n",
+            r"unknown key\(s\) \[pitch\]\.gain; valid keys: rho",
+        ),
+        ("[pitch]", "[yaw]\nrho = 1\n[pitch]", r"unknown top-level key\(s\) or section\(s\) 'yaw'"),
+        (
+            'description = "test"',
+            "description = 3",
+            r"description = 3 is not valid; valid: a string",
+        ),
+        ('description = "test"', "travel = 1", r"unknown top-level .* 'travel'"),
+    ],
+)
+def test_bad_files_name_key_and_value(tmp_path: Path, old: str, new: str, expected: str) -> None:
+    assert old in GOOD
+    path = tmp_path / "bad.toml"
+    path.write_text(GOOD.replace(old, new, 1), encoding="utf-8")
+    with pytest.raises(TuningError, match=expected) as info:
+        load_tuning(path)
+    assert str(path) in str(info.value)
+    assert isinstance(info.value, ValueError)
+
+
+def test_missing_section(tmp_path: Path) -> None:
+    path = tmp_path / "half.toml"
+    path.write_text(GOOD.split("[pitch]")[0], encoding="utf-8")
+    with pytest.raises(TuningError, match=r"missing section \[pitch\]"):
+        load_tuning(path)
+
+
+def test_section_must_be_a_table() -> None:
+    data = tomllib.loads(GOOD)
+    data["roll"] = 3
+    with pytest.raises(TuningError, match=r"roll = 3 is not valid; valid: a table \[roll\]"):
+        parse_tuning(data, source="memory")
+
+
+def test_unknown_name_lists_valid_names() -> None:
+    with pytest.raises(
+        TuningError, match=r"unknown tuning 'tabel3'; valid names: .*table3"
+    ) as info:
+        load_tuning("tabel3")
+    for name in SHIPPED:
+        assert name in str(info.value)
+
+
+def test_unreadable_files(tmp_path: Path) -> None:
+    with pytest.raises(TuningError, match=r"missing\.toml: cannot read the tuning file"):
+        load_tuning(tmp_path / "missing.toml")
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
+    with pytest.raises(TuningError, match=r"cannot read the tuning file"):
+        load_tuning(folder)
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\xff\xfe\x00rho")
+    with pytest.raises(TuningError, match=r"not UTF-8"):
+        load_tuning(binary)
+
+
+def test_toml_syntax_error(tmp_path: Path) -> None:
+    path = tmp_path / "broken.toml"
+    path.write_text("[roll\nrho = 0.1\n", encoding="utf-8")
+    with pytest.raises(TuningError, match=r"broken\.toml: TOML syntax error"):
+        load_tuning(path)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("rho", 0.0), ("r_ww", -1.0), ("r_vv", math.nan), ("int_penalty", "1")]
+)
+def test_axis_tuning_validates(field: str, value: object) -> None:
+    kwargs: dict[str, object] = {
+        "rho": 0.1,
+        "r_ww": 1.0,
+        "r_vv": 0.1,
+        "int_penalty": 1.0,
+        field: value,
+    }
+    with pytest.raises(TuningError, match=rf"AxisTuning\.{field} = "):
+        AxisTuning(**kwargs)  # type: ignore[arg-type]
+
+
+def test_axis_name_is_checked() -> None:
+    with pytest.raises(ValueError, match=r"axis 'travel' is not tuned; valid axes: roll, pitch"):
+        load_tuning().axis("travel")

@@ -1,0 +1,251 @@
+"""The rerun recording: entities, values read back, the blueprint, errors."""
+
+from __future__ import annotations
+
+import os
+
+os.environ["MUJOCO_GL"] = "egl"
+os.environ["RERUN_ANALYTICS"] = "0"
+
+import math
+import socket
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _synthetic import synthetic_result
+
+from heli_mj.model import build_model
+from heli_mj.recording import THRUST_SCALE, Recording, read_recording, record
+from heli_mj.result import Result
+
+DEG = 180.0 / math.pi
+
+SCALAR_ENTITIES = {
+    "signals/roll/measured": ("phi_meas", DEG),
+    "signals/roll/reference": ("phi_ref", DEG),
+    "signals/roll/estimate": ("est_phi", DEG),
+    "signals/pitch/measured": ("theta_meas", DEG),
+    "signals/pitch/reference": ("theta_ref", DEG),
+    "signals/pitch/estimate": ("est_theta", DEG),
+    "signals/travel/measured": ("psi_meas", DEG),
+    "inputs/V_cyc": ("V_cyc", 1.0),
+    "inputs/V_coll": ("V_coll", 1.0),
+    "inputs/V_front": ("V_front", 1.0),
+    "inputs/V_back": ("V_back", 1.0),
+    "rotors/omega_front": ("omega_front", 1.0),
+    "rotors/omega_back": ("omega_back", 1.0),
+}
+ERROR_STATES = {
+    "phi": DEG,
+    "phi_dot": DEG,
+    "omega_cyc": 1.0,
+    "theta": DEG,
+    "theta_dot": DEG,
+    "omega_coll": 1.0,
+}
+HELI = "rig/pedestal/yoke/boom/heli"
+
+
+@pytest.fixture(scope="module")
+def result() -> Result:
+    return synthetic_result(duration=2.0)
+
+
+@pytest.fixture(scope="module")
+def rrd(result: Result, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("rrd") / "run.rrd"
+    assert record(result=result, path=path) == path
+    return path
+
+
+@pytest.fixture(scope="module")
+def rec(rrd: Path) -> Recording:
+    return read_recording(rrd)
+
+
+def test_file_written_without_temporaries(rrd: Path) -> None:
+    assert [p.name for p in rrd.parent.iterdir()] == ["run.rrd"]
+    assert rrd.stat().st_size > 0
+
+
+def test_entity_paths(rec: Recording) -> None:
+    expected = (
+        set(SCALAR_ENTITIES)
+        | {f"estimator/error/{s}" for s in ERROR_STATES}
+        | {
+            "info/scenario",
+            "info/tuning",
+            "info/specs",
+            "rig",
+            "rig/pedestal/yoke",
+            "rig/pedestal/yoke/boom",
+            HELI,
+            f"{HELI}/thrust_rotor_front",
+            f"{HELI}/thrust_rotor_back",
+        }
+    )
+    assert expected <= set(rec.entities), expected - set(rec.entities)
+    assert rec.application_id == "heli_mj"
+
+
+@pytest.mark.parametrize("entity", sorted(SCALAR_ENTITIES))
+def test_scalar_values_equal_result(rec: Recording, result: Result, entity: str) -> None:
+    signal, scale = SCALAR_ENTITIES[entity]
+    t, v = rec.scalars(entity)
+    assert t.shape == v.shape == (result.n,)
+    np.testing.assert_allclose(t, result.time, atol=1e-8)
+    np.testing.assert_allclose(v, result[signal] * scale, rtol=1e-12, atol=1e-12)
+
+
+def test_angles_are_degrees(rec: Recording, result: Result) -> None:
+    _, v = rec.scalars("signals/roll/measured")
+    assert np.max(np.abs(v)) == pytest.approx(np.max(np.abs(result["phi_meas"])) * DEG)
+    assert np.max(np.abs(v)) > 3.0  # the rig rolled by several degrees
+
+
+@pytest.mark.parametrize("state", sorted(ERROR_STATES))
+def test_estimator_error_is_true_minus_estimate(rec: Recording, result: Result, state: str) -> None:
+    t, v = rec.scalars(f"estimator/error/{state}")
+    assert t.shape == (result.n,)
+    np.testing.assert_allclose(
+        v, (result[state] - result[f"est_{state}"]) * ERROR_STATES[state], atol=1e-9
+    )
+
+
+def test_visual_geoms_are_static_shapes(rec: Recording) -> None:
+    model = build_model()
+    n_visual = sum(
+        1 for g in range(model.ngeom) if model.geom_group[g] == 2 and model.geom_type[g] != 0
+    )
+    shapes = [
+        e
+        for e, comps in rec.static.items()
+        if any(
+            c.split(":")[0] in {"Boxes3D", "Capsules3D", "Cylinders3D", "Ellipsoids3D"}
+            for c in comps
+        )
+    ]
+    assert len(shapes) == n_visual
+    assert all(e.startswith("rig/") for e in shapes)
+    assert f"{HELI}/box0" in shapes
+
+
+def test_body_transforms_follow_qpos(rec: Recording, result: Result) -> None:
+    t, quat = rec.column(HELI, "Transform3D:quaternion")  # xyzw, relative to the boom
+    assert t.shape[0] == math.floor(2.0 * 60.0) + 1
+    k = np.searchsorted(result.time, t - 1e-7)
+    phi = result["phi"][k]
+    # roll is about -x: q = (cos(phi/2), -sin(phi/2) x)
+    np.testing.assert_allclose(quat[:, 0], -np.sin(phi / 2), atol=1e-6)
+    np.testing.assert_allclose(quat[:, 3], np.cos(phi / 2), atol=1e-6)
+    _, yoke = rec.column("rig/pedestal/yoke", "Transform3D:quaternion")
+    psi = result["psi"][k]
+    np.testing.assert_allclose(yoke[:, 2], np.sin(psi / 2), atol=1e-6)
+
+
+def test_thrust_arrows_scale_with_thrust(rec: Recording, result: Result) -> None:
+    for rotor in ("front", "back"):
+        t, vectors = rec.column(f"{HELI}/thrust_rotor_{rotor}", "Arrows3D:vectors")
+        k = np.searchsorted(result.time, t - 1e-7)
+        np.testing.assert_allclose(
+            vectors[:, 2], result[f"thrust_{rotor}"][k] * THRUST_SCALE, rtol=1e-6
+        )
+        np.testing.assert_allclose(vectors[:, :2], 0.0, atol=1e-9)
+
+
+def test_text_documents_render_metadata(rec: Recording) -> None:
+    assert "synthetic roll kick" in rec.text("info/scenario")
+    assert "| roll overshoot | 0.05 | 0.1 | 1 | True |" in rec.text("info/specs")
+    assert "pitch" in rec.text("info/tuning")
+
+
+def test_blueprint_is_stored(rrd: Path, rec: Recording) -> None:
+    from rerun.chunk import RrdReader
+
+    assert len(RrdReader(rrd).blueprints()) >= 1
+    assert "viewport" in rec.blueprint_entities
+    by_origin = {v.origin: v.kind for v in rec.views}
+    assert by_origin["rig"] == "3D"
+    for origin in (
+        "signals/roll",
+        "signals/pitch",
+        "signals/travel",
+        "inputs",
+        "estimator/error",
+        "rotors",
+    ):
+        assert by_origin[origin] == "TimeSeries", origin
+    assert {"info/scenario", "info/tuning", "info/specs"} <= {
+        v.origin for v in rec.views if v.kind == "TextDocument"
+    }
+
+
+def test_missing_metadata_and_nan_estimates(result: Result, tmp_path: Path) -> None:
+    bare = Result(
+        signals={k: v.copy() for k, v in result.signals.items()}, qpos=result.qpos, metadata={}
+    )
+    for k in list(bare.signals):
+        if k.startswith("est_"):
+            bare.signals[k][:] = np.nan
+    got = read_recording(record(result=bare, path=tmp_path / "bare.rrd", rate_3d_hz=10.0))
+    assert "not given" in got.text("info/specs")
+    assert "not given" in got.text("info/tuning")
+    assert not any(e.startswith("estimator/") for e in got.entities)
+    assert "signals/roll/estimate" not in got.entities
+    assert "signals/roll/measured" in got.entities
+    t, _ = got.column("rig/pedestal/yoke", "Transform3D:translation")
+    assert t.shape[0] == math.floor(2.0 * 10.0) + 1
+
+
+def test_locked_rig_recorded(tmp_path: Path) -> None:
+    # A locked-rig result (no travel column) gets the locked model by qpos width.
+    r = synthetic_result(duration=0.2)
+    locked = Result(signals=r.signals, qpos=r.qpos[:, 1:], metadata=r.metadata)
+    got = read_recording(record(result=locked, path=tmp_path / "locked.rrd"))
+    assert "rig/pedestal/yoke/boom/heli" in got.entities
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_streams_to_a_running_server(result: Result) -> None:
+    import rerun as rr
+
+    server = rr.RecordingStream("heli_mj_test_server")
+    url = server.serve_grpc(grpc_port=_free_port())
+    try:
+        assert record(result=result, connect=url, rate_3d_hz=10.0) is None
+    finally:
+        server.disconnect()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({}, "nowhere"),
+        ({"path": "missing_folder/run.rrd"}, "does not exist"),
+        ({"path": "run.txt"}, r"\.rrd"),
+        ({"path": "run.rrd", "rate_3d_hz": 0.0}, "rate_3d_hz"),
+        ({"connect": "http://localhost:9876"}, "rerun"),
+    ],
+)
+def test_bad_arguments(
+    result: Result, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kwargs: dict, match: str
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError, match=match):
+        record(result=result, **kwargs)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_qpos_must_fit_the_model(result: Result, tmp_path: Path) -> None:
+    bad = Result(signals=result.signals, qpos=result.qpos[:, :1], metadata={})
+    with pytest.raises(ValueError, match="qpos"):
+        record(result=bad, path=tmp_path / "x.rrd")
+    with pytest.raises(ValueError, match="qpos"):
+        record(result=result, path=tmp_path / "x.rrd", model=build_model(travel="locked"))
+    assert list(tmp_path.iterdir()) == []

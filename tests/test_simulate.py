@@ -1,0 +1,172 @@
+"""Closed loop in MuJoCo: the report's Table 2 cases, the figures' cases, metrics, determinism, errors."""
+
+import math
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controllers.tuning import load_tuning
+from heli_mj import simulate as sim_module
+from heli_mj.metrics import step_metrics
+from heli_mj.params import Params
+from heli_mj.prediction import linear_prediction, rms_difference
+from heli_mj.runner import fly
+from heli_mj.scenario import load_scenario, table2_names
+from heli_mj.simulate import design_controllers, simulate
+from heli_mj.tables import metrics_table
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def table2():
+    """Every Table 2 case on both rigs (the README's table), flown once for this module."""
+    return {(name, rig): fly(scenario=name, travel=rig) for rig in ("locked", "free") for name in table2_names()}
+
+
+def test_table2_is_the_reports_six_cases():
+    assert table2_names() == ("roll+15", "roll-15", "roll+15-pitch10", "roll-15-pitch10", "pitch+15", "pitch+15-roll20")
+    sc = load_scenario("pitch+15-roll20")
+    assert math.degrees(sc.initial_pitch) == pytest.approx(-5.0)
+    assert math.degrees(sc.initial_roll) == pytest.approx(20.0)
+    assert [(s.axis, round(math.degrees(s.size), 9), s.time) for s in sc.steps] == [("pitch", 15.0, 1.0)]
+    assert sc.duration == 20.0
+    assert sc.controller == "dofb"
+    assert sc.tuning == "table3"
+
+
+@pytest.mark.parametrize("name", table2_names())
+def test_locked_rig_meets_specs_and_follows_linear_prediction(table2, name):
+    case = table2[(name, "locked")]
+    failed = {k: v for k, v in case.metrics.specs.items() if not v.passed}
+    assert case.metrics.passed, failed
+    assert case.result.status == "ok"
+    designs = design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params(), travel="locked")
+    pred = linear_prediction(scenario=case.scenario, designs=designs, t=case.result.time)
+    axis = case.scenario.commanded_axes[0]
+    sig = {"roll": "phi", "pitch": "theta"}[axis]
+    step = case.scenario.steps[0].size
+    # Whole trajectories, not only the settling time: RMS difference within 2 % of the step.
+    assert rms_difference(a=case.result[sig], b=pred[axis]["y"], scale=step) < 0.02
+    held = "pitch" if axis == "roll" else "roll"
+    assert case.metrics.axes[held].max_deviation_deg < 1.0
+
+
+def test_free_rig_is_measured_and_reported_in_readme(table2):
+    """The decoupled design on the free rig: travel spins up. The README's table is this table."""
+    for name in table2_names():
+        free = table2[(name, "free")]
+        if abs(free.scenario.initial_roll) > 0 or free.scenario.commanded_axes == ("roll",):
+            assert free.metrics.axes["travel"]["max_rate_deg_s"] > 10.0  # rolled thrust turns the rig
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- run-table:start -->\n```\n(.*?)\n```\n<!-- run-table:end -->", readme, re.DOTALL)
+    assert block, "README has no run-table block"
+    expected = metrics_table(cases=[table2[(n, r)] for r in ("locked", "free") for n in table2_names()])
+    assert [line.rstrip() for line in block.group(1).splitlines()] == [line.rstrip() for line in expected.splitlines()]
+
+
+def test_lqr_roll20_matches_report_claim():
+    case = fly(scenario="lqr-roll20")
+    roll = case.metrics.axes["roll"]
+    assert roll.settling_time_s == pytest.approx(1.5, abs=0.3)
+    assert case.metrics.peak_V_cyc <= 5.0
+
+
+def test_lqservo_pitch20_has_no_steady_state_error():
+    case = fly(scenario="lqservo-pitch20")
+    assert case.metrics.axes["pitch"].steady_state_error_deg < 0.01
+    assert case.metrics.passed
+
+
+def test_same_seed_same_result_bit_for_bit():
+    kw = {"scenario": "roll+15", "travel": "free", "duration": 3.0, "noise_deg": 0.05, "quantize": True, "seed": 3}
+    a, b = simulate(**kw), simulate(**kw)
+    for key in a.signals:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    np.testing.assert_array_equal(a.qpos, b.qpos)
+    c = simulate(**{**kw, "seed": 4})
+    assert not np.array_equal(a["phi_meas"], c["phi_meas"])
+
+
+def test_quantisation_and_noise_change_the_measurement_not_the_plant():
+    base = simulate(scenario="roll+15", travel="locked", duration=2.0)
+    q = simulate(scenario="roll+15", travel="locked", duration=2.0, quantize=True)
+    count = 2 * math.pi / Params().counts_roll
+    steps = q["phi_meas"] / count
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)  # whole encoder counts
+    assert np.max(np.abs(q["phi_meas"] - q["phi"])) <= count / 2 + 1e-12
+    np.testing.assert_array_equal(base["phi_meas"], base["phi"])  # no sensor model: exact
+    noisy = simulate(scenario="roll+15", travel="locked", duration=2.0, noise_deg=0.1, seed=1)
+    err = noisy["phi_meas"] - noisy["phi"]
+    assert np.std(err) == pytest.approx(math.radians(0.1), rel=0.1)
+    # Same plant: the rig's initial state and parameters do not depend on the sensor model.
+    assert noisy["phi"][0] == base["phi"][0] == q["phi"][0]
+    assert noisy.metadata["params"] == base.metadata["params"]
+
+
+def test_result_carries_named_signals_and_metadata():
+    r = simulate(scenario="pitch+15", travel="free", duration=1.5)
+    assert r.n == 1501
+    for key in ("phi", "theta", "psi", "est_phi", "est_theta", "phi_ref", "V_cyc", "V_coll", "V_front", "V_back",
+                "thrust_front", "thrust_back"):
+        assert r[key].shape == (1501,)
+    assert r.units["V_front"] == "V"
+    assert r.units["theta"] == "rad"
+    for key in ("scenario", "tuning", "params", "versions", "seed", "travel"):
+        assert key in r.metadata
+    assert r.metadata["versions"]["mujoco"].startswith("4.")
+    # Bumpless start: at rest, the first commanded voltages equal the trim.
+    assert r["V_coll"][0] == pytest.approx(r.metadata["initial_trim"]["V_coll"], abs=1e-9)
+    assert np.max(np.abs(r["theta"][:900] - r["theta"][0])) < 1e-6  # still until the step at 1 s
+
+
+def test_saturation_at_the_amplifier_with_anti_windup():
+    sc = replace(load_scenario("pitch+15"), steps=(replace(load_scenario("pitch+15").steps[0], size=math.radians(35)),))
+    r = simulate(scenario=sc, travel="locked", duration=6.0, tuning="report-dofb-first")
+    assert np.max(np.abs(r["V_front"])) <= 24.0
+    assert np.max(np.abs(r["V_back"])) <= 24.0
+
+
+def test_unstable_run_stops_early_with_a_reason(monkeypatch):
+    monkeypatch.setattr(sim_module, "MAX_TRAVEL_RATE", 0.2)
+    r = simulate(scenario="roll+15", travel="free")
+    assert r.status.startswith("unstable: |travel rate| exceeds 0.2 rad/s at t=")
+    assert r.n < 20001
+    assert np.all(np.abs(r["psi_dot"][:-1]) <= 0.2)
+    assert all(v.shape == (r.n,) for v in r.signals.values())
+    case = fly(scenario="roll+15", travel="free", duration=20.0)
+    assert case.metrics.passed is False or case.result.status == "ok"
+
+
+def test_check_reports_nan():
+    import mujoco
+
+    from heli_mj.model import build_model
+
+    model = build_model(scene=False)
+    data = mujoco.MjData(model)
+    data.qpos[0] = np.nan
+    assert sim_module._check(data, 0.0).startswith("nan")
+
+
+def test_step_metrics_known_answers():
+    t = np.linspace(0.0, 10.0, 10001)
+    # First-order step from 2 to 5 at t = 1 with time constant 0.5: rise = tau ln 9, 2 % settling = tau ln 50.
+    y = np.where(t < 1.0, 2.0, 5.0 - 3.0 * np.exp(-(t - 1.0) / 0.5))
+    rise, settle, overshoot = step_metrics(t=t, y=y, y0=2.0, r=5.0, t_step=1.0)
+    assert rise == pytest.approx(0.5 * math.log(9), abs=2e-3)
+    assert settle == pytest.approx(0.5 * math.log(50), abs=2e-3)
+    assert overshoot == pytest.approx(0.0, abs=1e-9)
+    # Second-order, zeta = 0.5: overshoot exp(-pi zeta / sqrt(1 - zeta^2)) = 16.3 %; negative step.
+    zeta, wn = 0.5, 4.0
+    wd = wn * math.sqrt(1 - zeta**2)
+    s = 1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * t))
+    rise, settle, overshoot = step_metrics(t=t, y=-15.0 * s, y0=0.0, r=-15.0, t_step=0.0)
+    assert overshoot == pytest.approx(100 * math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2)), rel=1e-3)
+    # Never settles and never reaches 90 %: a 15 % steady-state error.
+    rise, settle, overshoot = step_metrics(t=t, y=0.85 * (1 - np.exp(-t)), y0=0.0, r=1.0, t_step=0.0)
+    assert settle is None
+    assert rise is None
