@@ -34,6 +34,9 @@ def atomic_path(path: Path, *, suffix: str | None = None) -> Iterator[Path]:
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix if suffix is not None else path.suffix, dir=path.parent if str(path.parent) else ".")
     os.close(fd)
     tmp = Path(tmp_name)
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp.chmod(0o666 & ~umask)  # mkstemp makes owner-only files; give the result ordinary permissions
     try:
         yield tmp
         os.replace(tmp, path)

@@ -21,7 +21,14 @@ from heli_mj.files import atomic_path, check_writable
 from heli_mj.model import Travel, build_model, indices
 from heli_mj.params import Params
 from heli_mj.recording import readable_mode
-from heli_mj.video import check_camera, check_quality, check_size, open_renderer, set_quality
+from heli_mj.video import (
+    Quality,
+    check_camera,
+    check_quality,
+    check_size,
+    open_renderer,
+    set_quality,
+)
 
 __all__ = ["render_picture"]
 
@@ -37,7 +44,7 @@ def render_picture(
     roll_deg: float = 15.0,
     travel_deg: float = 0.0,
     travel: Travel = "free",
-    quality: str = "high",
+    quality: Quality = "high",
 ) -> Path:
     """Render the rig at a fixed attitude to a PNG.
 

@@ -289,24 +289,47 @@ def readable_mode(path: Path) -> None:
 
 
 def model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel:
-    """``model``, or the nominal scene model matching ``result.qpos``'s width; checks the shape."""
+    """``model``, or the scene model the run came from; checks ``qpos``'s shape against it.
+
+    Without ``model``: the rig of ``result.metadata["travel"]`` (else by ``qpos``'s width:
+    3 free, 2 locked) built with ``result.metadata["params"]`` (as
+    :meth:`~heli_mj.params.Params.as_dict` writes it; nominal when absent), so the
+    geometry (boom length, rotor spacing) is the run's.
+    """
     qpos = np.asarray(result.qpos)
     if model is None:
         from heli_mj.model import build_model
 
+        md = result.metadata or {}
         widths = {3: "free", 2: "locked"}
         width = qpos.shape[1] if qpos.ndim == 2 else None
-        if width not in widths:
+        rig = md.get("travel") if md.get("travel") in widths.values() else widths.get(width)
+        if rig is None:
             raise ValueError(
                 f"result.qpos has shape {qpos.shape}; expected (n x 3) for the free rig or (n x 2) "
                 "for the locked rig (or pass model=)"
             )
-        model = build_model(travel=widths[width])  # type: ignore[arg-type]
+        model = build_model(params=_params_of(md), travel=rig)
     if qpos.shape != (result.n, model.nq):
         raise ValueError(
             f"result.qpos has shape {qpos.shape}; the model needs ({result.n}, {model.nq})"
         )
     return model
+
+
+def _params_of(metadata: Mapping[str, Any]) -> Any:
+    """The run's :class:`~heli_mj.params.Params` from its metadata, or ``None`` (nominal)."""
+    from heli_mj.params import ParameterError, Params
+
+    fields = metadata.get("params")
+    if not isinstance(fields, Mapping):
+        return None
+    for extra in ({}, {"allow_out_of_range": True}):
+        try:
+            return Params(**fields, **extra)
+        except (TypeError, ParameterError):
+            continue
+    return None
 
 
 def _log_all(

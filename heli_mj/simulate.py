@@ -47,28 +47,30 @@ from controllers.output_feedback import DofbDesign, dofb
 from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
 from controllers.tuning import Tuning, load_tuning
 from heli_mj import names
+from heli_mj.engine import EngineInputs, SingleBackend, run_engine
 from heli_mj.linearize import Linearization, linearize
-from heli_mj.mixer import mix, unmix
-from heli_mj.model import Travel, build_model, indices
+from heli_mj.model import Indices, Travel, build_model, indices
 from heli_mj.params import Params
 from heli_mj.result import Result
 from heli_mj.scenario import Scenario, load_scenario
-from heli_mj.trim import apply_trim, hover_trim
+from heli_mj.trim import TrimPoint, apply_trim, hover_trim
 
-__all__ = ["MAX_TRAVEL_RATE", "Design", "design_controllers", "simulate"]
+__all__ = [
+    "MAX_TRAVEL_RATE",
+    "Design",
+    "Prepared",
+    "RunOptions",
+    "design_controllers",
+    "make_result",
+    "prepare_runs",
+    "resolve_options",
+    "simulate",
+]
 
 #: A run stops early (status ``unstable``) if |psi_dot| exceeds this, rad/s.
 MAX_TRAVEL_RATE = 50.0
-#: Divergence checks run every this many steps (the first bad sample is then found in the record).
-CHECK_EVERY = 20
 
 Design = LqrDesign | LqServoDesign | DofbDesign
-
-_AXIS_SIGNALS = {
-    "roll": ("phi", "phi_dot", "omega_cyc"),
-    "pitch": ("theta", "theta_dot", "omega_coll"),
-}
-
 
 @functools.lru_cache(maxsize=64)
 def _linearization(params: Params, travel: str) -> Linearization:
@@ -116,25 +118,6 @@ def design_controllers(
     return out
 
 
-@dataclass(frozen=True)
-class _Sensors:
-    """What the controller sees: quantisation step per joint (rad, 0 = none) and noise (rad)."""
-
-    step: dict[str, float]
-    noise: float
-    rng: np.random.Generator
-
-    def read(self, true: dict[str, float]) -> dict[str, float]:
-        out = {}
-        for joint, value in true.items():
-            q = self.step[joint]
-            v = round(value / q) * q if q > 0 else value
-            if self.noise > 0:
-                v += float(self.rng.normal(0.0, self.noise))
-            out[joint] = v
-        return out
-
-
 def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for pkg in ("heli-mj", "mujoco", "numpy", "scipy", "control"):
@@ -143,6 +126,164 @@ def _versions() -> dict[str, str]:
         except Exception:  # noqa: BLE001 - a missing distribution is reported, not fatal
             out[pkg] = "unknown"
     return out
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """A run's options, resolved from the scenario and the caller's overrides (SI units)."""
+
+    scenario: Scenario
+    travel: str
+    tuning: Tuning
+    duration: float
+    period: float
+    every: int
+    n: int
+    quantize: bool
+    noise: float
+    seed: int
+
+
+def resolve_options(
+    *,
+    scenario: Scenario | str,
+    travel: str | None = None,
+    tuning: Tuning | str | None = None,
+    duration: float | None = None,
+    control_period: float | None = None,
+    quantize: bool | None = None,
+    noise_deg: float | None = None,
+    seed: int | None = None,
+    timestep: float = 0.001,
+) -> RunOptions:
+    """Validate the caller's overrides against the scenario (``ValueError`` naming the bad value)."""
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    rig = travel if travel is not None else sc.travel
+    if rig not in ("free", "locked"):
+        raise ValueError(f"travel={rig!r} is not a rig; valid: free, locked")
+    tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning if tuning is not None else sc.tuning)
+    T_end = float(duration if duration is not None else sc.duration)
+    if not (math.isfinite(T_end) and T_end > 0):
+        raise ValueError(f"duration={duration!r} must be a positive number of seconds")
+    late = [st for st in sc.steps if st.time >= T_end]
+    if late:
+        raise ValueError(f"duration={T_end:g} s ends before the step at t={late[0].time:g} s of {sc.name!r}")
+    period = control_period if control_period is not None else (sc.control_period or timestep)
+    ratio = period / timestep
+    if not (math.isfinite(ratio) and ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):
+        raise ValueError(f"control_period={period!r} s must be a positive multiple of the timestep {timestep:g} s")
+    noise = sc.measurement.noise if noise_deg is None else math.radians(noise_deg)
+    if not (math.isfinite(noise) and noise >= 0):
+        raise ValueError(f"noise_deg={noise_deg!r} must be a non-negative number")
+    rng_seed = sc.measurement.seed if seed is None else seed
+    if isinstance(rng_seed, bool) or not isinstance(rng_seed, int) or rng_seed < 0:
+        raise ValueError(f"seed={rng_seed!r} must be a non-negative integer")
+    return RunOptions(
+        scenario=sc, travel=rig, tuning=tun, duration=T_end, period=float(period), every=round(ratio),
+        n=round(T_end / timestep), quantize=sc.measurement.quantize if quantize is None else bool(quantize),
+        noise=noise, seed=rng_seed,
+    )
+
+
+@dataclass
+class Prepared:
+    """Runs built, trimmed and initialised, ready for :func:`heli_mj.engine.run_engine`."""
+
+    models: list[mujoco.MjModel]
+    datas: list[mujoco.MjData]
+    trims: list[TrimPoint]
+    inputs: EngineInputs
+    controllers: dict[str, Any]
+    y0: dict[str, np.ndarray]
+    designs: dict[str, Design]
+
+
+def _axis_state(data: mujoco.MjData, idx: Indices, axis: str, w: float, omega0: float) -> np.ndarray:
+    """True deviation state ``(angle, rate, omega - omega0)`` of ``axis`` (rad, rad/s, rad/s)."""
+    af, ab = data.act[idx.rotor_act[0]], data.act[idx.rotor_act[1]]
+    omega = w * (af - ab) if axis == "roll" else w * (af + ab) - omega0
+    return np.array([data.qpos[idx.qpos[axis]], data.qvel[idx.dof[axis]], omega])
+
+
+def prepare_runs(
+    *,
+    opts: RunOptions,
+    params: list[Params],
+    design_params: Params,
+    seeds: list[int],
+    initial_offsets: list[tuple[float, float]] | None = None,
+    keep_qpos: bool = True,
+) -> Prepared:
+    """Build, trim and initialise ``len(params)`` runs of one scenario (shared by single and batched runs).
+
+    ``initial_offsets`` (rad, per run: roll, pitch) start a run trimmed away from
+    the scenario's initial angles; its reference still follows the scenario.
+    """
+    sc, nsim = opts.scenario, len(params)
+    offsets = initial_offsets or [(0.0, 0.0)] * nsim
+    models, datas, trims = [], [], []
+    for p, (d_roll, d_pitch) in zip(params, offsets, strict=True):
+        model = build_model(params=p, travel=opts.travel, scene=False)  # type: ignore[arg-type]
+        data = mujoco.MjData(model)
+        trim = hover_trim(pitch=sc.initial_pitch + d_pitch, roll=sc.initial_roll + d_roll, params=p, model=model)
+        apply_trim(model, data, trim)
+        models.append(model)
+        datas.append(data)
+        trims.append(trim)
+    idx = indices(models[0])
+    designs = design_controllers(
+        controller=sc.controller, tuning=opts.tuning, params=design_params, travel=opts.travel  # type: ignore[arg-type]
+    )
+    ctrls = {
+        axis: discrete_controller(design=designs[axis], period=opts.period, batch_shape=(nsim,)) for axis in names.AXES
+    }
+    n_ticks = opts.n // opts.every + 1
+    h = float(models[0].opt.timestep)
+    quant = {
+        j: (2 * math.pi / getattr(params[0], f"counts_{j}") if opts.quantize else 0.0)
+        for j in ("roll", "pitch", "travel")
+    }
+    noise = None
+    if opts.noise > 0:
+        noise = np.stack([np.random.default_rng(s).normal(0.0, opts.noise, size=(n_ticks, 3)) for s in seeds], axis=1)
+    tick_times = np.arange(n_ticks) * opts.every * h
+    refs = {
+        a: np.repeat(np.array([sc.reference(a, float(t)) for t in tick_times])[:, None], nsim, axis=1)
+        for a in names.AXES
+    }
+    u_design = {"roll": 0.0, "pitch": design_params.V_coll0}
+    omega0 = {"roll": 0.0, "pitch": design_params.omega_coll0}
+    loss = idx.loss_ctrl
+    inp = EngineInputs(
+        idx=idx, n=opts.n, every=opts.every, refs=refs, noise=noise, quant=quant, u_design=u_design, omega0=omega0,
+        w=np.array([p.rotor_speed_per_volt for p in params]),
+        rotor_gain=np.array([float(m.actuator_gainprm[idx.rotor_ctrl[0], 0]) for m in models]),
+        loss_gain=np.array([float(m.actuator_gainprm[loss, 0]) if loss is not None else 0.0 for m in models]),
+        vmax=float(models[0].actuator_ctrlrange[idx.rotor_ctrl[0], 1]),
+        cyc_mix=np.array([p.cyc_mix for p in params]),
+        max_travel_rate=MAX_TRAVEL_RATE, is_dofb=sc.controller == "dofb", keep_qpos=keep_qpos,
+    )
+    # Bumpless start: reference = the initial angle, measurement as the sensors see it,
+    # input = the trim's deviation from the design point.
+    y0 = {}
+    for j, joint in enumerate(("roll", "pitch", "travel")):
+        if joint not in idx.sensor:
+            continue
+        v = np.array([d.sensordata[idx.sensor[joint]] for d in datas])
+        if quant[joint] > 0:
+            v = np.round(v / quant[joint]) * quant[joint]
+        y0[joint] = v if noise is None else v + noise[0, :, j]
+    for axis in names.AXES:
+        u0 = np.array([t.V_cyc if axis == "roll" else t.V_coll for t in trims]) - u_design[axis]
+        r0 = np.array([t.roll if axis == "roll" else t.pitch for t in trims])
+        x0 = None
+        if sc.controller != "dofb":
+            x0 = np.array([
+                _axis_state(d, idx, axis, p.rotor_speed_per_volt, omega0[axis])
+                for d, p in zip(datas, params, strict=True)
+            ])
+        ctrls[axis].initialize(r=r0, y=y0[axis], x=x0, u=u0)
+    return Prepared(models=models, datas=datas, trims=trims, inputs=inp, controllers=ctrls, y0=y0, designs=designs)
 
 
 def simulate(
@@ -185,184 +326,58 @@ def simulate(
     Result
         See :mod:`heli_mj.result` for the signals.
     """
-    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    rig: str = travel if travel is not None else sc.travel
-    if rig not in ("free", "locked"):
-        raise ValueError(f"travel={rig!r} is not a rig; valid: free, locked")
-    tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning if tuning is not None else sc.tuning)
     p = params if params is not None else Params()
     dp = design_params if design_params is not None else p
-    T_end = float(duration if duration is not None else sc.duration)
-    if not (math.isfinite(T_end) and T_end > 0):
-        raise ValueError(f"duration={duration!r} must be a positive number of seconds")
-    model = build_model(params=p, travel=rig, scene=False)  # type: ignore[arg-type]
-    h = float(model.opt.timestep)
-    period = control_period if control_period is not None else (sc.control_period or h)
-    ratio = period / h
-    if not (math.isfinite(ratio) and ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):
-        raise ValueError(f"control_period={period!r} s must be a positive multiple of the timestep {h:g} s")
-    every = round(ratio)
-    meas = sc.measurement
-    q_on = meas.quantize if quantize is None else quantize
-    noise = meas.noise if noise_deg is None else math.radians(noise_deg)
-    if not (math.isfinite(noise) and noise >= 0):
-        raise ValueError(f"noise_deg={noise_deg!r} must be a non-negative number")
-    rng_seed = meas.seed if seed is None else seed
-    sensors = _Sensors(
-        step={
-            "roll": 2 * math.pi / p.counts_roll if q_on else 0.0,
-            "pitch": 2 * math.pi / p.counts_pitch if q_on else 0.0,
-            "travel": 2 * math.pi / p.counts_travel if q_on else 0.0,
-        },
-        noise=noise,
-        rng=np.random.default_rng(rng_seed),
+    opts = resolve_options(
+        scenario=scenario, travel=travel, tuning=tuning, duration=duration, control_period=control_period,
+        quantize=quantize, noise_deg=noise_deg, seed=seed, timestep=_timestep(p),
     )
+    prep = prepare_runs(opts=opts, params=[p], design_params=dp, seeds=[opts.seed])
+    backend = SingleBackend(prep.models[0], prep.datas[0])
+    sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs, y0=prep.y0)
+    return make_result(opts=opts, prep=prep, sim=0, sig=sig, qpos=qpos, kept=int(kept[0]), status=status[0],
+                       params=p, design_params=dp, seed=opts.seed)
 
-    designs = design_controllers(controller=sc.controller, tuning=tun, params=dp, travel=rig)  # type: ignore[arg-type]
-    ctrls = {axis: discrete_controller(design=designs[axis], period=period * 1.0) for axis in names.AXES}
-    idx = indices(model)
-    data = mujoco.MjData(model)
-    trim0 = hover_trim(pitch=sc.initial_pitch, roll=sc.initial_roll, params=p, model=model)
-    apply_trim(model, data, trim0)
 
-    V0 = dp.V_coll0  # the design point's collective (feed-forward)
-    w = p.rotor_speed_per_volt
-    omega0 = {"roll": 0.0, "pitch": dp.omega_coll0}
-    u_design = {"roll": 0.0, "pitch": V0}
-    qa = {j: idx.qpos[j] for j in idx.qpos}
-    da = {j: idx.dof[j] for j in idx.dof}
-    sa = idx.sensor
-    act_f, act_b = idx.rotor_act
-    c_f, c_b = idx.rotor_ctrl
-    g_rotor = float(model.actuator_gainprm[c_f, 0])
-    g_loss = float(model.actuator_gainprm[idx.loss_ctrl, 0]) if idx.loss_ctrl is not None else 0.0
-    vmax = float(model.actuator_ctrlrange[c_f, 1])
-    free = idx.travel_free
-    limit_type = int(mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT)
+@functools.lru_cache(maxsize=8)
+def _timestep(params: Params) -> float:
+    return float(build_model(params=params, scene=False).opt.timestep)
 
-    def axis_state(axis: str) -> np.ndarray:
-        joint = axis
-        af, ab = data.act[act_f], data.act[act_b]
-        omega = w * (af - ab) if axis == "roll" else w * (af + ab) - omega0["pitch"]
-        return np.array([data.qpos[qa[joint]], data.qvel[da[joint]], omega])
 
-    # Bumpless start: references = initial angles, inputs = the trim's deviation from the design point.
-    y_init = sensors.read({"roll": sc.initial_roll, "pitch": sc.initial_pitch})
-    u_init = {"roll": trim0.V_cyc - u_design["roll"], "pitch": trim0.V_coll - u_design["pitch"]}
-    for axis in names.AXES:
-        ctrls[axis].initialize(r=sc.initial(axis), y=y_init[axis], x=axis_state(axis), u=u_init[axis])
-
-    n = round(T_end / h)
-    keys = ("time", "phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot", "omega_cyc", "omega_coll",
-            "omega_front", "omega_back", "phi_meas", "theta_meas", "psi_meas", "phi_ref", "theta_ref",
-            "est_phi", "est_phi_dot", "est_omega_cyc", "est_theta", "est_theta_dot", "est_omega_coll",
-            "V_cyc", "V_coll", "V_front", "V_back", "thrust_front", "thrust_back", "stop_contact")
-    sig = {k: np.full(n + 1, np.nan) for k in keys}
-    qpos = np.zeros((n + 1, model.nq))
-    status = "ok"
-    is_dofb = sc.controller == "dofb"
-    y: dict[str, float] = dict(y_init)
-    refs = {a: sc.initial(a) for a in names.AXES}
-    applied = {"V_cyc": trim0.V_cyc, "V_coll": trim0.V_coll, "V_front": trim0.V_front, "V_back": trim0.V_back}
-    last = n
-    for k in range(n + 1):
-        if idx.loss_ctrl is not None:
-            data.ctrl[idx.loss_ctrl] = data.qvel[da[names.JOINT_TRAVEL]]
-        mujoco.mj_step1(model, data)
-        t = data.time
-        est = {}
-        if k % every == 0:
-            true_angles = {"roll": data.sensordata[sa["roll"]], "pitch": data.sensordata[sa["pitch"]]}
-            if free:
-                true_angles["travel"] = data.sensordata[sa["travel"]]
-            y = sensors.read(true_angles)
-            refs = {a: sc.reference(a, t) for a in names.AXES}
-            u_cmd = {}
-            for axis in names.AXES:
-                x = None if is_dofb else axis_state(axis)
-                u_cmd[axis] = float(ctrls[axis].output(r=refs[axis], y=y[axis], x=x))
-            v_cyc = u_design["roll"] + u_cmd["roll"]
-            v_coll = u_design["pitch"] + u_cmd["pitch"]
-            vf, vb = mix(V_cyc=v_cyc, V_coll=v_coll, params=p)
-            vf_a, vb_a = min(max(vf, -vmax), vmax), min(max(vb, -vmax), vmax)
-            v_cyc_a, v_coll_a = unmix(V_front=vf_a, V_back=vb_a, params=p)
-            clipped = vf_a != vf or vb_a != vb
-            u_app = {"roll": v_cyc_a - u_design["roll"], "pitch": v_coll_a - u_design["pitch"]}
-            if is_dofb:
-                for axis, (s0, s1, s2) in _AXIS_SIGNALS.items():
-                    xh = ctrls[axis].estimator.estimate
-                    est = est | {s0: xh[0], s1: xh[1], s2: xh[2] + omega0[axis]}
-            for axis in names.AXES:
-                ctrls[axis].update(r=refs[axis], y=y[axis], u_applied=u_app[axis], saturated=clipped)
-            data.ctrl[c_f], data.ctrl[c_b] = vf_a, vb_a
-            applied = {"V_cyc": v_cyc_a, "V_coll": v_coll_a, "V_front": vf_a, "V_back": vb_a}
-        # Record sample k (the state at t and the input held over [t, t + h)).
-        af, ab = data.act[act_f], data.act[act_b]
-        row = {
-            "time": t, "phi": data.qpos[qa["roll"]], "theta": data.qpos[qa["pitch"]],
-            "phi_dot": data.qvel[da["roll"]], "theta_dot": data.qvel[da["pitch"]],
-            "omega_front": w * af, "omega_back": w * ab, "omega_cyc": w * (af - ab), "omega_coll": w * (af + ab),
-            "phi_meas": y["roll"], "theta_meas": y["pitch"], "phi_ref": refs["roll"], "theta_ref": refs["pitch"],
-            "thrust_back": g_rotor * ab, **applied,
-        }
-        psi_dot = data.qvel[da[names.JOINT_TRAVEL]] if free else 0.0
-        row["psi"] = data.qpos[qa[names.JOINT_TRAVEL]] if free else 0.0
-        row["psi_dot"] = psi_dot
-        row["psi_meas"] = y.get("travel", 0.0)
-        row["thrust_front"] = g_rotor * af + g_loss * psi_dot
-        contact = data.nefc > 0 and bool(np.any(data.efc_type[: data.nefc] == limit_type))
-        row["stop_contact"] = 1.0 if contact else 0.0
-        for key, value in row.items():
-            sig[key][k] = value
-        for key, value in est.items():
-            sig[f"est_{key}"][k] = value
-        if is_dofb and not est and k > 0:  # between control ticks the estimate is held
-            for key in ("est_phi", "est_phi_dot", "est_omega_cyc", "est_theta", "est_theta_dot", "est_omega_coll"):
-                sig[key][k] = sig[key][k - 1]
-        qpos[k] = data.qpos
-        if k % CHECK_EVERY == 0 or k == n:
-            status = _check(data, psi_dot)
-            if status != "ok":
-                # The first bad sample since the last check ends the run.
-                bad = ~np.isfinite(qpos[: k + 1]).all(axis=1) | (np.abs(sig["psi_dot"][: k + 1]) > MAX_TRAVEL_RATE)
-                first = int(np.argmax(bad)) if bad.any() else k
-                last = first - 1 if status.startswith("nan") else first
-                status = status.replace("{t}", f"{sig['time'][max(first, 0)]:.4f}")
-                break
-        if k < n:
-            mujoco.mj_step2(model, data)
-    keep = max(last + 1, 0)
-    signals = {key: v[:keep].copy() for key, v in sig.items()}
+def make_result(
+    *,
+    opts: RunOptions,
+    prep: Prepared,
+    sim: int,
+    sig: dict[str, np.ndarray],
+    qpos: np.ndarray | None,
+    kept: int,
+    status: str,
+    params: Params,
+    design_params: Params,
+    seed: int,
+) -> Result:
+    """Simulation ``sim``'s :class:`~heli_mj.result.Result` out of the engine's ``(n+1, nsim)`` record."""
+    signals = {key: np.ascontiguousarray(v[:kept, sim]) for key, v in sig.items()}
+    q = np.ascontiguousarray(qpos[:kept, sim]) if qpos is not None else np.zeros((kept, 0))
     metadata: dict[str, Any] = {
-        "scenario": sc.as_dict(),
-        "tuning": tun.as_dict(),
-        "controller": sc.controller,
-        "travel": rig,
-        "params": p.as_dict(),
-        "design_params": dp.as_dict(),
-        "control_period_s": period,
-        "timestep_s": h,
-        "quantize": q_on,
-        "noise_deg": math.degrees(noise),
-        "seed": rng_seed,
-        "V_coll0": V0,
-        "initial_trim": trim0.as_dict(),
-        "gains": {axis: _gains(designs[axis]) for axis in names.AXES},
+        "scenario": opts.scenario.as_dict(),
+        "tuning": opts.tuning.as_dict(),
+        "controller": opts.scenario.controller,
+        "travel": opts.travel,
+        "params": params.as_dict(),
+        "design_params": design_params.as_dict(),
+        "control_period_s": opts.period,
+        "timestep_s": float(prep.models[sim].opt.timestep),
+        "quantize": opts.quantize,
+        "noise_deg": math.degrees(opts.noise),
+        "seed": seed,
+        "V_coll0": design_params.V_coll0,
+        "initial_trim": prep.trims[sim].as_dict(),
+        "gains": {axis: _gains(prep.designs[axis]) for axis in names.AXES},
         "versions": _versions(),
     }
-    return Result(signals=signals, qpos=qpos[:keep].copy(), metadata=metadata, status=status)
-
-
-def _check(data: mujoco.MjData, psi_dot: float) -> str:
-    """``"ok"`` or why the run must stop (``{t}`` is filled in by the caller)."""
-    if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all() and np.isfinite(data.act).all()):
-        return "nan: the state became non-finite at t={t} s"
-    if abs(psi_dot) > MAX_TRAVEL_RATE:
-        return f"unstable: |travel rate| exceeds {MAX_TRAVEL_RATE:g} rad/s at t={{t}} s"
-    bad = [mujoco.mjtWarning(i).name for i, wn in enumerate(data.warning) if wn.number]
-    if bad:
-        return f"unstable: MuJoCo warning {', '.join(bad)} by t={{t}} s"
-    return "ok"
+    return Result(signals=signals, qpos=q, metadata=metadata, status=status)
 
 
 def _gains(design: Design) -> dict[str, Any]:

@@ -15,10 +15,11 @@ was not imported before), and falls back to EGL, then OSMesa, if the configured
 backend cannot create a context.
 
 Cost per 640 x 480 frame on the 2-core test machine (Mesa software GL through EGL,
-no GPU), render only: ``quality="fast"`` (no shadows, no reflections) about 40 ms;
-``quality="high"`` (shadows and floor reflection) about 230 ms, ~6x slower. With
-ffmpeg encoding and the overlay, ``"fast"`` makes about 20 frames/s: a 20-s run at
-30 fps (601 frames) takes ~30 s.
+no GPU), ``update_scene`` + ``render`` only, median of 20 frames: ``quality="fast"``
+(no shadows, no reflections) 33-41 ms; ``quality="high"`` (shadows and the floor's
+reflection) 206-244 ms, about 6x slower. Opening a renderer costs 0.3-0.4 s (1.2 s for
+the first EGL context of a process). End to end with ffmpeg encoding and the overlay,
+``"fast"`` takes about 61 ms per frame: a 20-s run at 30 fps (601 frames) in 37 s.
 """
 
 from __future__ import annotations
@@ -41,7 +42,21 @@ from heli_mj.files import atomic_path, check_writable
 from heli_mj.recording import model_for, nearest_samples, readable_mode
 from heli_mj.result import Result
 
-__all__ = ["QUALITIES", "VIDEO_SUFFIXES", "Quality", "render_video"]
+__all__ = [
+    "BACKENDS",
+    "QUALITIES",
+    "VIDEO_SUFFIXES",
+    "Quality",
+    "camera_names",
+    "check_camera",
+    "check_quality",
+    "check_size",
+    "draw_overlay",
+    "frame_times",
+    "open_renderer",
+    "render_video",
+    "set_quality",
+]
 
 Quality = Literal["fast", "high"]
 QUALITIES: tuple[str, ...] = ("fast", "high")
@@ -288,8 +303,8 @@ def render_video(
     overlay
         Draw the time and the true roll, pitch and travel (deg) in the top-left corner.
     quality
-        ``"fast"``: no shadows, no reflections (~40 ms per 640 x 480 frame on software GL);
-        ``"high"``: both (~230 ms per frame).
+        ``"fast"``: no shadows, no reflections (~40 ms to render a 640 x 480 frame on
+        software GL); ``"high"``: both (~230 ms per frame).
 
     Returns
     -------

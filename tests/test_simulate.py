@@ -137,19 +137,32 @@ def test_unstable_run_stops_early_with_a_reason(monkeypatch):
     assert r.n < 20001
     assert np.all(np.abs(r["psi_dot"][:-1]) <= 0.2)
     assert all(v.shape == (r.n,) for v in r.signals.values())
-    case = fly(scenario="roll+15", travel="free", duration=20.0)
-    assert case.metrics.passed is False or case.result.status == "ok"
+    case = fly(scenario="roll+15", travel="free", duration=5.0)
+    assert case.result.status.startswith("unstable")
+    assert case.metrics.specs["ran_to_end"].passed is False
+    assert case.metrics.passed is False
 
 
-def test_check_reports_nan():
-    import mujoco
+def test_nan_run_stops_early_and_keeps_only_finite_samples(monkeypatch):
+    """A sensor that starts reading NaN at t = 0.5 s makes the controller output NaN: the run stops there."""
+    from heli_mj import engine
 
-    from heli_mj.model import build_model
+    real_read = engine._read
 
-    model = build_model(scene=False)
-    data = mujoco.MjData(model)
-    data.qpos[0] = np.nan
-    assert sim_module._check(data, 0.0).startswith("nan")
+    def failing_read(backend, idx, inp, tick):
+        out = real_read(backend, idx, inp, tick)
+        if tick >= 500:
+            out["roll"] = out["roll"] * np.nan
+        return out
+
+    monkeypatch.setattr(engine, "_read", failing_read)
+    r = simulate(scenario="roll+15", travel="locked", duration=2.0)
+    # The compensator is strictly proper: y_k reaches u from k + 1 on.
+    assert r.status == "nan: the controller's output became non-finite at t=0.5010 s"
+    assert r.n == 501
+    for key in ("phi", "theta", "phi_dot", "omega_cyc"):
+        assert np.all(np.isfinite(r[key])), key
+    assert np.isfinite(r.qpos).all()
 
 
 def test_step_metrics_known_answers():

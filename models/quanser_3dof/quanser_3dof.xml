@@ -8,7 +8,10 @@
        and tilts the thrust towards +y, the direction of positive travel at the heli end. -->
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81">
+    <!-- A diverging run must show as NaN (and be stopped by heli-mj), never as a silent reset. -->
+    <flag autoreset="disable"/>
+  </option>
 
   <default>
     <default class="quanser_3dof">

@@ -1,0 +1,336 @@
+"""The closed-loop stepping engine, vectorised over simulations; one code path for one run and many.
+
+A run of ``nsim`` simulations of one scenario is a loop over physics steps on
+``(nsim, ...)`` arrays. The physics is advanced by a *backend*: one
+``MjData`` (:class:`SingleBackend`, ``mj_step1``/``mj_step2``) or a
+``mujoco.batch.Batch`` on a thread pool (:class:`BatchBackend`, persistent,
+``step(stage=mjSTAGE_VEL)``). Both leave the position and velocity stages, and so
+the jointpos sensors, current at the state the controller sees, and MuJoCo's
+batch is bit-identical to a loop over single ``MjData``; the controllers are
+the same NumPy code on the same arrays. So :func:`heli_mj.simulate.simulate` (one
+run) and :func:`heli_mj.batch.simulate_batch` (many) give the same numbers.
+
+Per step ``k`` (time ``t_k = k h``):
+
+1. the K_v actuator's control is set to the travel rate;
+2. at control ticks (``k % every == 0``): read the jointpos sensors, quantise,
+   add the pre-drawn noise, compute the controllers' outputs, mix, saturate each
+   rotor at the amplifier limit, advance the controllers with the applied inputs
+   (integrators frozen while a rotor is clipped), hold the rotor voltages;
+3. record sample ``k``; check for divergence (non-finite state or travel rate
+   above the limit), which stops that simulation (its record ends there);
+4. advance the physics by one step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from heli_mj import names
+from heli_mj.model import Indices
+
+__all__ = ["SIGNALS", "BatchBackend", "EngineInputs", "SingleBackend", "run_engine"]
+
+#: Signals recorded every step, in :mod:`heli_mj.result`'s names.
+SIGNALS: tuple[str, ...] = (
+    "time", "phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot", "omega_cyc", "omega_coll",
+    "omega_front", "omega_back", "phi_meas", "theta_meas", "psi_meas", "phi_ref", "theta_ref",
+    "est_phi", "est_phi_dot", "est_omega_cyc", "est_theta", "est_theta_dot", "est_omega_coll",
+    "V_cyc", "V_coll", "V_front", "V_back", "thrust_front", "thrust_back", "stop_contact",
+)
+
+_EST = {
+    "roll": ("est_phi", "est_phi_dot", "est_omega_cyc"),
+    "pitch": ("est_theta", "est_theta_dot", "est_omega_coll"),
+}
+
+
+class Backend(Protocol):
+    """Live ``(nsim, ...)`` views of the physics state and a step."""
+
+    qpos: NDArray[np.float64]
+    qvel: NDArray[np.float64]
+    act: NDArray[np.float64]
+    ctrl: NDArray[np.float64]
+    sensordata: NDArray[np.float64]
+    nefc: NDArray[Any]
+    time: NDArray[np.float64]
+
+    def prepare(self) -> None:
+        """Compute the position and velocity stages at the current state."""
+
+    def advance(self, active: NDArray[np.bool_]) -> None:
+        """Step the ``active`` simulations once; stages current at the new state."""
+
+
+class SingleBackend:
+    """One ``MjData``: ``mj_step2`` then ``mj_step1`` (sensors current at the new state)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.model, self.data = model, data
+        self.qpos = data.qpos[None, :]
+        self.qvel = data.qvel[None, :]
+        self.act = data.act[None, :]
+        self.ctrl = data.ctrl[None, :]
+        self.sensordata = data.sensordata[None, :]
+
+    @property
+    def nefc(self) -> NDArray[Any]:
+        return np.array([self.data.nefc])
+
+    @property
+    def time(self) -> NDArray[np.float64]:
+        return np.array([self.data.time])
+
+    def prepare(self) -> None:
+        mujoco.mj_step1(self.model, self.data)
+
+    def advance(self, active: NDArray[np.bool_]) -> None:
+        mujoco.mj_step2(self.model, self.data)
+        mujoco.mj_step1(self.model, self.data)
+
+
+class BatchBackend:
+    """``mujoco.batch.Batch`` (persistent) over caller models, on ``nthread`` threads (0: all)."""
+
+    def __init__(self, models: list[mujoco.MjModel], datas: list[mujoco.MjData], nthread: int = 0) -> None:
+        from mujoco.batch import Batch
+
+        self.batch = Batch(models[0], nsim=len(models), nthread=nthread, persistent=True)
+        self.batch.set_models(models)
+        self.qpos = self.batch.bind("qpos")
+        self.qvel = self.batch.bind("qvel")
+        self.act = self.batch.bind("act")
+        self.ctrl = self.batch.bind("ctrl")
+        self.time_view = self.batch.bind("time")
+        for i, d in enumerate(datas):
+            self.qpos[i], self.qvel[i], self.act[i], self.ctrl[i] = d.qpos, d.qvel, d.act, d.ctrl
+            self.time_view[i] = d.time
+        self.sensordata = self.batch.bind("sensordata")
+        self.nefc = self.batch.bind("nefc")
+        self._all = np.arange(len(models))
+
+    @property
+    def time(self) -> NDArray[np.float64]:
+        return self.time_view
+
+    def prepare(self) -> None:
+        self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def advance(self, active: NDArray[np.bool_]) -> None:
+        ids = None if active.all() else self._all[active]
+        self.batch.step(ids=ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+
+@dataclass
+class EngineInputs:
+    """Everything the loop needs, per simulation (leading axis ``nsim``) or shared.
+
+    ``refs[axis]`` is ``(n_ticks, nsim)`` (rad); ``noise`` is ``(n_ticks, nsim, 3)`` (rad, roll,
+    pitch, travel); ``quant`` the quantisation step per joint (rad, 0 = none);
+    ``u_design`` the design point's inputs (V); ``omega0`` the design point's rotor
+    speed per axis (rad/s); ``rotor_gain``, ``loss_gain`` the thrust per volt of
+    activation and the K_v gain (per simulation); ``w`` the rotor speed per volt.
+    """
+
+    idx: Indices
+    n: int
+    every: int
+    refs: dict[str, NDArray[np.float64]]
+    noise: NDArray[np.float64] | None
+    quant: dict[str, float]
+    u_design: dict[str, float]
+    omega0: dict[str, float]
+    w: NDArray[np.float64]
+    rotor_gain: NDArray[np.float64]
+    loss_gain: NDArray[np.float64]
+    vmax: float
+    cyc_mix: NDArray[np.float64]
+    max_travel_rate: float
+    is_dofb: bool
+    keep_qpos: bool = True
+
+
+def _read(backend: Backend, idx: Indices, inp: EngineInputs, tick: int) -> dict[str, NDArray[np.float64]]:
+    out = {}
+    for j, joint in enumerate(("roll", "pitch", "travel")):
+        if joint not in idx.sensor:
+            continue
+        v = backend.sensordata[:, idx.sensor[joint]].copy()
+        q = inp.quant[joint]
+        if q > 0:
+            v = np.round(v / q) * q
+        if inp.noise is not None:
+            v = v + inp.noise[tick, :, j]
+        out[joint] = v
+    return out
+
+
+def run_engine(
+    *, backend: Backend, controllers: dict[str, Any], inp: EngineInputs, y0: dict[str, NDArray[np.float64]]
+) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.float64] | None, NDArray[np.int64], list[str]]:
+    """Run the loop.
+
+    Per physics step only the raw state is recorded (``qpos``, ``qvel``, ``act``,
+    whether a constraint is active); per control tick the measurements,
+    references, applied voltages and estimates. Every signal of
+    :data:`SIGNALS` is derived from these after the loop, vectorised.
+
+    Returns
+    -------
+    signals : dict of ``(n+1, nsim)`` arrays
+    qpos : ``(n+1, nsim, nq)`` array, or None unless ``inp.keep_qpos``
+    kept : ``(nsim,)`` int array, the number of valid samples per simulation
+    status : list of str, ``"ok"`` or why the simulation stopped early
+    """
+    idx = inp.idx
+    nsim = backend.qpos.shape[0]
+    n, every = inp.n, inp.every
+    n_ticks = n // every + 1
+    nq, nv, na = backend.qpos.shape[1], backend.qvel.shape[1], backend.act.shape[1]
+    rec_q = np.full((n + 1, nsim, nq), np.nan)
+    rec_v = np.full((n + 1, nsim, nv), np.nan)
+    rec_a = np.full((n + 1, nsim, na), np.nan)
+    rec_c = np.zeros((n + 1, nsim), dtype=bool)
+    rec_t = np.full((n + 1, nsim), np.nan)
+    tick_keys = ("phi_meas", "theta_meas", "psi_meas", "phi_ref", "theta_ref", "V_cyc", "V_coll", "V_front",
+                 "V_back", *_EST["roll"], *_EST["pitch"])
+    ticks = {k: np.full((n_ticks, nsim), np.nan) for k in tick_keys}
+    qa, da = idx.qpos, idx.dof
+    act_f, act_b = idx.rotor_act
+    c_f, c_b = idx.rotor_ctrl
+    free = idx.travel_free
+    t_dof = da.get(names.JOINT_TRAVEL)
+    loss = idx.loss_ctrl
+    w, r_mix, vmax = inp.w, inp.cyc_mix, inp.vmax
+    u_des, omega0 = inp.u_design, inp.omega0
+    is_dofb = inp.is_dofb
+    ctrl_roll, ctrl_pitch = controllers["roll"], controllers["pitch"]
+    active = np.ones(nsim, dtype=bool)
+    kept = np.full(nsim, n + 1, dtype=np.int64)
+    status = ["ok"] * nsim
+    backend.prepare()
+    last_checked = -1
+    for k in range(n + 1):
+        if loss is not None:
+            backend.ctrl[:, loss] = backend.qvel[:, t_dof]
+        if k % every == 0:
+            tick = k // every
+            y = _read(backend, idx, inp, tick)
+            r_roll, r_pitch = inp.refs["roll"][tick], inp.refs["pitch"][tick]
+            x_roll = x_pitch = None
+            if not is_dofb:
+                af, ab = backend.act[:, act_f], backend.act[:, act_b]
+                x_roll = np.stack([backend.qpos[:, qa["roll"]], backend.qvel[:, da["roll"]], w * (af - ab)], axis=-1)
+                x_pitch = np.stack(
+                    [backend.qpos[:, qa["pitch"]], backend.qvel[:, da["pitch"]], w * (af + ab) - omega0["pitch"]],
+                    axis=-1,
+                )
+            v_cyc = u_des["roll"] + ctrl_roll.output(r=r_roll, y=y["roll"], x=x_roll)
+            v_coll = u_des["pitch"] + ctrl_pitch.output(r=r_pitch, y=y["pitch"], x=x_pitch)
+            vf = 0.5 * (v_coll + r_mix * v_cyc)
+            vb = 0.5 * (v_coll - r_mix * v_cyc)
+            vf_a = np.minimum(np.maximum(vf, -vmax), vmax)
+            vb_a = np.minimum(np.maximum(vb, -vmax), vmax)
+            clipped = (vf_a != vf) | (vb_a != vb)
+            v_cyc_a = (vf_a - vb_a) / r_mix
+            v_coll_a = vf_a + vb_a
+            if is_dofb:
+                for axis, ctrl in (("roll", ctrl_roll), ("pitch", ctrl_pitch)):
+                    xh = ctrl.estimator.estimate
+                    e0, e1, e2 = _EST[axis]
+                    ticks[e0][tick] = xh[:, 0]
+                    ticks[e1][tick] = xh[:, 1]
+                    ticks[e2][tick] = xh[:, 2] + omega0[axis]
+            ctrl_roll.update(r=r_roll, y=y["roll"], u_applied=v_cyc_a - u_des["roll"], saturated=clipped)
+            ctrl_pitch.update(r=r_pitch, y=y["pitch"], u_applied=v_coll_a - u_des["pitch"], saturated=clipped)
+            backend.ctrl[:, c_f] = vf_a
+            backend.ctrl[:, c_b] = vb_a
+            bad_u = ~(np.isfinite(vf_a) & np.isfinite(vb_a)) & active
+            if bad_u.any():  # MuJoCo would zero a non-finite control silently: stop instead
+                for i in np.nonzero(bad_u)[0]:
+                    kept[i] = k
+                    status[i] = f"nan: the controller's output became non-finite at t={float(backend.time[i]):.4f} s"
+                active &= ~bad_u
+            ticks["phi_meas"][tick] = y["roll"]
+            ticks["theta_meas"][tick] = y["pitch"]
+            if free:
+                ticks["psi_meas"][tick] = y["travel"]
+            ticks["phi_ref"][tick] = r_roll
+            ticks["theta_ref"][tick] = r_pitch
+            ticks["V_cyc"][tick] = v_cyc_a
+            ticks["V_coll"][tick] = v_coll_a
+            ticks["V_front"][tick] = vf_a
+            ticks["V_back"][tick] = vb_a
+        rec_q[k] = backend.qpos
+        rec_v[k] = backend.qvel
+        rec_a[k] = backend.act
+        rec_c[k] = backend.nefc > 0
+        rec_t[k] = backend.time
+        if k % _CHECK_EVERY == 0 or k == n:
+            lo = last_checked + 1
+            bad = ~np.isfinite(rec_v[lo : k + 1]).all(axis=2) | ~np.isfinite(rec_q[lo : k + 1]).all(axis=2)
+            bad |= ~np.isfinite(rec_a[lo : k + 1]).all(axis=2)
+            fast = np.abs(rec_v[lo : k + 1, :, t_dof]) > inp.max_travel_rate if free else np.zeros_like(bad)
+            stop = (bad | fast).any(axis=0) & active
+            for i in np.nonzero(stop)[0]:
+                first_bad = int(np.argmax(bad[:, i])) if bad[:, i].any() else None
+                first_fast = int(np.argmax(fast[:, i])) if fast[:, i].any() else None
+                if first_bad is not None and (first_fast is None or first_bad <= first_fast):
+                    kept[i] = lo + first_bad
+                    status[i] = f"nan: the state became non-finite at t={rec_t[lo + first_bad, i]:.4f} s"
+                else:
+                    kept[i] = lo + first_fast + 1
+                    t_stop = rec_t[lo + first_fast, i]
+                    status[i] = f"unstable: |travel rate| exceeds {inp.max_travel_rate:g} rad/s at t={t_stop:.4f} s"
+            active &= ~stop
+            last_checked = k
+        if not active.any():
+            break
+        if k < n:
+            backend.advance(active)
+    return _derive(rec_q, rec_v, rec_a, rec_c, rec_t, ticks, inp), (rec_q if inp.keep_qpos else None), kept, status
+
+
+#: Divergence checks run every this many steps on the recorded block (the first bad sample ends the run).
+_CHECK_EVERY = 10
+
+
+def _derive(
+    rec_q: NDArray[np.float64], rec_v: NDArray[np.float64], rec_a: NDArray[np.float64], rec_c: NDArray[np.bool_],
+    rec_t: NDArray[np.float64], ticks: dict[str, NDArray[np.float64]], inp: EngineInputs,
+) -> dict[str, NDArray[np.float64]]:
+    """Every signal of :data:`SIGNALS`, ``(n+1, nsim)``, from the raw record (tick values held between ticks)."""
+    idx = inp.idx
+    n1 = rec_q.shape[0]
+    hold = np.arange(n1) // inp.every
+    af, ab = rec_a[:, :, idx.rotor_act[0]], rec_a[:, :, idx.rotor_act[1]]
+    w = inp.w[None, :]
+    free = idx.travel_free
+    psi_dot = rec_v[:, :, idx.dof[names.JOINT_TRAVEL]] if free else np.zeros_like(af)
+    out = {
+        "time": rec_t,
+        "phi": rec_q[:, :, idx.qpos["roll"]],
+        "theta": rec_q[:, :, idx.qpos["pitch"]],
+        "psi": rec_q[:, :, idx.qpos[names.JOINT_TRAVEL]] if free else np.zeros_like(af),
+        "phi_dot": rec_v[:, :, idx.dof["roll"]],
+        "theta_dot": rec_v[:, :, idx.dof["pitch"]],
+        "psi_dot": psi_dot,
+        "omega_front": w * af,
+        "omega_back": w * ab,
+        "omega_cyc": w * (af - ab),
+        "omega_coll": w * (af + ab),
+        "thrust_front": inp.rotor_gain[None, :] * af + inp.loss_gain[None, :] * psi_dot,
+        "thrust_back": inp.rotor_gain[None, :] * ab,
+        "stop_contact": rec_c.astype(np.float64),
+    }
+    for key, value in ticks.items():
+        out[key] = value[hold]
+    if not free:
+        out["psi_meas"] = np.zeros_like(af)
+    return {k: np.ascontiguousarray(out[k]) for k in SIGNALS}
