@@ -247,12 +247,95 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _check_media_args(args: argparse.Namespace) -> None:
-    """Hook for the recording and video options (validated before any simulation)."""
+    """Validate the recording and video options before any simulation (bad values: exit 2)."""
+    from pathlib import Path
+
+    from heli_mj.files import check_writable
+
+    if getattr(args, "rrd", None):
+        path = Path(args.rrd)
+        if path.suffix != ".rrd":
+            raise CliError(f"--rrd {args.rrd!r} must end in .rrd")
+        check_writable(path)
+    if getattr(args, "video", None) or getattr(args, "videos", True):
+        from heli_mj.model import build_model
+        from heli_mj.video import VIDEO_SUFFIXES, check_camera, check_quality, check_size
+
+        if getattr(args, "video", None):
+            path = Path(args.video)
+            if path.suffix.lower() not in VIDEO_SUFFIXES:
+                raise CliError(f"--video {args.video!r} must end in one of {', '.join(VIDEO_SUFFIXES)}")
+            check_writable(path)
+        if not (math.isfinite(args.fps) and args.fps > 0):
+            raise CliError(f"--fps {args.fps!r} must be a positive number of frames per second")
+        check_quality(args.quality)
+        scene = build_model()
+        check_camera(scene, args.camera)
+        check_size(scene, width=args.width, height=args.height, even=True)
 
 
 def _write_media(args: argparse.Namespace, case: Any, out_dir: Any = None) -> list[Any]:
-    """Hook for the recording and video options."""
-    return []
+    """Write the recording and the video asked for (``simulate``: --rrd/--video; ``run``: both per case)."""
+    from pathlib import Path
+
+    from heli_mj.model import build_model
+
+    written: list[Any] = []
+    result = case.result
+    result.metadata["specs"] = {k: vars(v) for k, v in case.metrics.specs.items()}
+    rrd = Path(out_dir) / f"{case.stem}.rrd" if out_dir is not None and args.rrds else getattr(args, "rrd", None)
+    video = Path(out_dir) / f"{case.stem}.mp4" if out_dir is not None and args.videos else getattr(args, "video", None)
+    spawn, connect = getattr(args, "spawn", False), getattr(args, "connect", None)
+    scene = None
+    if rrd or spawn or connect or video:
+        from heli_mj.params import Params
+
+        scene = build_model(params=Params(**result.metadata["params"]), travel=case.travel)
+    if rrd or spawn or connect:
+        from heli_mj.recording import record
+
+        out = record(result=result, path=rrd, model=scene, spawn=spawn, connect=connect)
+        if out is not None:
+            written.append(out)
+    if video:
+        from heli_mj.video import render_video
+
+        written.append(render_video(
+            result=result, path=video, model=scene, fps=args.fps, width=args.width, height=args.height,
+            camera=args.camera, overlay=not args.no_overlay, quality=args.quality,
+        ))
+    return written
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    path = Path(args.file)
+    if not path.is_file() or path.suffix != ".rrd":
+        raise CliError(f"{args.file!r} is not an .rrd file")
+    viewer = shutil.which("rerun")
+    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if viewer is None or not has_display or args.print_only:
+        where = viewer or "the 'rerun' command (installed with rerun-sdk)"
+        print(f"no display here: to inspect {path}, run on a machine with a screen:\n  rerun {path}\n"
+              f"(the viewer is {where}; the web viewer: rerun --web-viewer {path})")
+        return 0
+    return subprocess.call([viewer, str(path)])
+
+
+def cmd_picture(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from heli_mj.model import model_dir
+    from heli_mj.picture import render_picture
+
+    target = Path(args.out) if args.out else model_dir() / "quanser_3dof.png"
+    render_picture(path=target, camera=args.camera, width=args.width, height=args.height,
+                   pitch_deg=args.pitch_deg, roll_deg=args.roll_deg)
+    print(f"wrote {target}")
+    return 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -264,10 +347,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     from heli_mj.tables import metrics_table
 
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {args.out!r} exists and is not a folder")
+    _check_media_args(args)
     cases = []
     names_ = table2_names()
     total = len(names_) * len(args.travel)
     start = time.perf_counter()
+    videos = args.videos
+    args.videos = False  # videos are rendered below, in parallel, once every case has flown
     for rig in args.travel:
         for name in names_:
             k = len(cases) + 1
@@ -279,6 +367,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             cases.append(case)
             verdict = "pass" if case.metrics.passed else "FAIL"
             print(f" {verdict} ({time.perf_counter() - t0:.1f} s)")
+    args.videos = videos
+    if videos:
+        _render_videos(args, cases, out)
     summary = {
         "cases": [{"scenario": c.scenario.name, "travel": c.travel, **c.metrics.as_dict()} for c in cases],
         "passed": {rig: all(c.metrics.passed for c in cases if c.travel == rig) for rig in args.travel},
@@ -287,8 +378,98 @@ def cmd_run(args: argparse.Namespace) -> int:
     write_json(obj=summary, path=out / "summary.json")
     print()
     print(metrics_table(cases=cases))
-    print(f"\nwrote {out}/<scenario>-<travel>.{{csv,npz,json}} and {out / 'summary.json'}")
+    kinds = ["csv", "npz", "json"] + (["rrd"] if args.rrds else []) + (["mp4"] if args.videos else [])
+    print(f"\nwrote {out}/<scenario>-<travel>.{{{','.join(kinds)}}} and {out / 'summary.json'} "
+          f"in {time.perf_counter() - start:.0f} s")
     return 1 if (args.strict and not all(c.metrics.passed for c in cases)) else 0
+
+
+def _render_one(job: dict[str, Any]) -> str:
+    """Render one case's video in a worker process (module-level, so it pickles)."""
+    from heli_mj.model import build_model
+    from heli_mj.params import Params
+    from heli_mj.video import render_video
+
+    result = job["result"]
+    scene = build_model(params=Params(**result.metadata["params"]), travel=job["travel"])
+    render_video(result=result, path=job["path"], model=scene, **job["options"])
+    return str(job["path"])
+
+
+def _render_videos(args: argparse.Namespace, cases: list[Any], out: Any) -> None:
+    """Render every case's video on all cores (one EGL context per worker process)."""
+    import concurrent.futures
+    import multiprocessing
+
+    options = {"fps": args.fps, "width": args.width, "height": args.height, "camera": args.camera,
+               "overlay": not args.no_overlay, "quality": args.quality}
+    jobs = [{"result": c.result, "travel": c.travel, "path": out / f"{c.stem}.mp4", "options": options}
+            for c in cases]
+    workers = max(1, min(len(jobs), os.cpu_count() or 1))
+    print(f"rendering {len(jobs)} videos on {workers} processes ...", flush=True)
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        for k, path in enumerate(pool.map(_render_one, jobs), start=1):
+            print(f"  [{k}/{len(jobs)}] {path}", flush=True)
+
+
+# ----- sweep -------------------------------------------------------------------------------------
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import sys as _sys
+    from pathlib import Path
+
+    from heli_mj.runner import write_json
+    from heli_mj.sweep import parse_range, sweep
+
+    grid = args.lp is not None or args.mq is not None
+    if grid and args.samples is not None:
+        raise CliError("give either a grid (--lp/--mq) or --samples, not both")
+    if not grid and args.samples is None:
+        raise CliError("give a grid (--lp A:B:N and/or --mq A:B:N) or --samples N")
+    if args.samples is not None and args.samples < 1:
+        raise CliError(f"--samples {args.samples} must be at least 1")
+    lp = parse_range(text=args.lp, name="lp") if args.lp else None
+    mq = parse_range(text=args.mq, name="mq") if args.mq else None
+    out = Path(args.out) if args.out else None
+    if out is not None and out.exists() and not out.is_dir():
+        raise CliError(f"--out {args.out!r} exists and is not a folder")
+
+    def progress(done: int, total: int) -> None:
+        width = 30
+        filled = int(width * done / total)
+        print(f"\rsweep [{'#' * filled}{'.' * (width - filled)}] {done}/{total}", end="", file=_sys.stderr, flush=True)
+        if done == total:
+            print(file=_sys.stderr)
+
+    res = sweep(scenario=args.scenario, travel=args.travel, tuning=args.tuning, lp=lp, mq=mq,
+                samples=args.samples, seed=args.seed, duration=args.duration, metric=args.metric,
+                chunk_size=args.chunk_size, progress=progress)
+    written = []
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        stem = f"sweep-{res.scenario}-{res.travel}"
+        res.write_csv(out / f"{stem}.csv")
+        written.append(out / f"{stem}.csv")
+        if res.write_parquet(out / f"{stem}.parquet"):
+            written.append(out / f"{stem}.parquet")
+        if res.write_heatmap(out / f"{stem}.png"):
+            written.append(out / f"{stem}.png")
+        summary = {k: v for k, v in res.as_dict().items() if k != "samples"}
+        write_json(obj=summary, path=out / f"{stem}.json")
+        written.append(out / f"{stem}.json")
+    if args.json:
+        _print_json(res.as_dict())
+        return 0
+    w = res.as_dict()["worst"]
+    value = "never settled / stopped early" if w["value"] is None else f"{w['value']:.4g}"
+    print(f"{res.scenario} ({res.travel} travel): {res.n_samples} samples in {res.wall_time_s:.1f} s, "
+          f"pass rate {res.pass_rate:.1%}")
+    print(f"worst {w['axis']} {w['metric']}: {value} at L_p={w['params']['L_p']:.4g}, M_q={w['params']['M_q']:.4g}")
+    for path in written:
+        print(f"wrote {path}")
+    return 0
 
 
 # ----- readme ------------------------------------------------------------------------------------
@@ -373,6 +554,35 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_media_options(p)
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("sweep", help="fly a scenario over a grid or random samples of the damping ranges")
+    p.add_argument("scenario")
+    p.add_argument("--travel", choices=("free", "locked"), default=None)
+    p.add_argument("--tuning", default=None)
+    p.add_argument("--lp", default=None, metavar="A:B:N", help="grid over L_p (report range 0.02:0.2)")
+    p.add_argument("--mq", default=None, metavar="A:B:N", help="grid over M_q (report range 0.1:0.9)")
+    p.add_argument("--samples", type=int, default=None, help="random samples over both ranges instead of a grid")
+    p.add_argument("--seed", type=int, default=0, help="sampling and noise seed (default 0)")
+    p.add_argument("--duration", type=_finite, default=None)
+    p.add_argument("--metric", default="settling_time_s", help="ranking metric of the commanded axis")
+    p.add_argument("--chunk-size", type=int, default=100, help="samples per batch (default 100)")
+    p.add_argument("--out", default=None, help="write CSV (and Parquet), a summary JSON and a heat map here")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("view", help="open a recording in the rerun viewer (or say how, without a display)")
+    p.add_argument("file", help="an .rrd file")
+    p.add_argument("--print-only", action="store_true", help="only print how to open it")
+    p.set_defaults(func=cmd_view)
+
+    p = sub.add_parser("picture", help="render the model README's picture (models/quanser_3dof/quanser_3dof.png)")
+    p.add_argument("--out", default=None, help="PNG path (default: the model folder's quanser_3dof.png)")
+    p.add_argument("--camera", default="overview")
+    p.add_argument("--width", type=int, default=960)
+    p.add_argument("--height", type=int, default=540)
+    p.add_argument("--pitch-deg", type=_finite, default=10.0)
+    p.add_argument("--roll-deg", type=_finite, default=15.0)
+    p.set_defaults(func=cmd_picture)
+
     p = sub.add_parser("readme", help="regenerate the README's measured blocks from the code")
     p.add_argument("--file", default="README.md")
     p.add_argument("--block", action="append", default=None, help="only this block (repeatable)")
@@ -390,12 +600,31 @@ def _add_sim_options(p: argparse.ArgumentParser) -> None:
     _add_params(p, damping=True)
 
 
+def _add_video_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fps", type=_finite, default=30.0, help="video frames per second (default 30)")
+    p.add_argument("--width", type=int, default=640, help="video width, px (default 640)")
+    p.add_argument("--height", type=int, default=480, help="video height, px (default 480)")
+    p.add_argument("--camera", default="tracking", help="camera: tracking (default, follows travel) or overview")
+    p.add_argument("--quality", choices=("fast", "high"), default="fast",
+                   help="fast: no shadows or reflections (default); high: both, ~6x slower per frame")
+    p.add_argument("--no-overlay", action="store_true", help="no time and angle text on the video")
+
+
 def _add_media_options(p: argparse.ArgumentParser) -> None:
-    """Recording and video options of ``simulate`` (added by the recording issue)."""
+    """Recording and video options of ``simulate``."""
+    p.add_argument("--rrd", default=None, help="write a rerun recording (.rrd) of the run")
+    p.add_argument("--spawn", action="store_true", help="stream the recording to a new rerun viewer")
+    p.add_argument("--connect", default=None, metavar="URL", help="stream the recording to a running rerun viewer")
+    p.add_argument("--video", default=None, help="render the run offscreen to a video (.mp4)")
+    _add_video_options(p)
+    p.set_defaults(videos=False, rrds=False)
 
 
 def _add_run_media_options(p: argparse.ArgumentParser) -> None:
-    """Recording and video options of ``run``."""
+    """Recording and video options of ``run`` (both on by default)."""
+    p.add_argument("--no-rrd", dest="rrds", action="store_false", help="skip the .rrd recordings")
+    p.add_argument("--no-video", dest="videos", action="store_false", help="skip the .mp4 videos")
+    _add_video_options(p)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -406,7 +635,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except (CliError, ValueError, KeyError, FileNotFoundError) as exc:
+    except (CliError, ValueError, KeyError, FileNotFoundError, ConnectionError) as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"heli-mj {args.command}: error: {message}", file=sys.stderr)
         return 2

@@ -20,7 +20,6 @@ from heli_mj import names
 from heli_mj.files import atomic_path, check_writable
 from heli_mj.model import Travel, build_model, indices
 from heli_mj.params import Params
-from heli_mj.recording import readable_mode
 from heli_mj.video import (
     Quality,
     check_camera,
@@ -121,5 +120,4 @@ def render_picture(
         renderer.close()
     with atomic_path(target, suffix=".png") as tmp:
         mediapy.write_image(tmp, image)
-        readable_mode(tmp)
     return target

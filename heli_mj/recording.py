@@ -88,7 +88,6 @@ __all__ = [
     "model_for",
     "nearest_samples",
     "read_recording",
-    "readable_mode",
     "record",
     "to_markdown",
 ]
@@ -262,7 +261,6 @@ def record(
     if target is not None:
         with atomic_path(target, suffix=".rrd") as tmp:
             send([rr.FileSink(tmp)], live=False)
-            readable_mode(tmp)
     urls: list[str] = []
     if spawn:
         urls.append(f"rerun+http://127.0.0.1:{SPAWN_PORT}/proxy")
@@ -276,16 +274,6 @@ def record(
                 f"could not stream the recording to {', '.join(urls)}: {err}"
             ) from err
     return target
-
-
-def readable_mode(path: Path) -> None:
-    """Give a finished temporary file the mode a plain ``open()`` would (``0o666 & ~umask``).
-
-    ``tempfile.mkstemp`` (behind :func:`heli_mj.files.atomic_path`) creates files ``0o600``.
-    """
-    mask = os.umask(0o022)
-    os.umask(mask)
-    path.chmod(0o666 & ~mask)
 
 
 def model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel:

@@ -99,7 +99,8 @@ def design_table(*, designs: dict[str, dict[str, Any]], meta: dict[str, Any]) ->
              f"({meta['preset']} parameters)")]
     for axis, d in designs.items():
         lines.append(f"\n{axis}")
-        lines.append(f"  K      {_vec(d['K'])}")
+        if d.get("K") is not None:
+            lines.append(f"  K      {_vec(d['K'])}")
         if d.get("Nbar") is not None:
             lines.append(f"  Nbar   {d['Nbar']:.6g}")
         if d.get("L") is not None:

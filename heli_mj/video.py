@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heli_mj.files import atomic_path, check_writable
-from heli_mj.recording import model_for, nearest_samples, readable_mode
+from heli_mj.recording import model_for, nearest_samples
 from heli_mj.result import Result
 
 __all__ = [
@@ -364,7 +364,6 @@ def render_video(
                     frame = draw_overlay(frame, _overlay_lines(result, int(nearest[k]), float(t)))
                 writer.add_image(frame)
             writer.close()
-            readable_mode(tmp)
     finally:
         renderer.close()
     return target
