@@ -488,6 +488,28 @@ def cmd_readme(args: argparse.Namespace) -> int:
     return 0
 
 
+# ----- report ------------------------------------------------------------------------------------
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from heli_mj.report import build_report
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {args.out!r} is a file, not a folder; give a folder (it is created if missing)")
+    print(f"heli-mj report{' --quick' if args.quick else ''} -> {out}/")
+    report = build_report(out=out, quick=args.quick, progress=print)
+    print("\nclaims of the course report, checked\n")
+    print(report.claims_table())
+    print("\nrobustness of the Table 3 design (designed at nominal damping)\n")
+    print(report.robustness_table())
+    print(f"\nwrote {len(report.figures)} figures, {out / 'report.md'} and {out / 'report.json'} "
+          f"in {report.timings['total']:.1f} s")
+    return 0
+
+
 # ----- parser ------------------------------------------------------------------------------------
 
 
@@ -587,6 +609,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--file", default="README.md")
     p.add_argument("--block", action="append", default=None, help="only this block (repeatable)")
     p.set_defaults(func=cmd_readme)
+
+    p = sub.add_parser("report", help="the course report's figures, tables and claims, recomputed (PNG + report.md)")
+    p.add_argument("--out", default="report", help="output folder (default ./report)")
+    p.add_argument("--quick", action="store_true",
+                   help="fewer MuJoCo runs and a 5-point robustness study on two cases (well under a minute)")
+    p.set_defaults(func=cmd_report)
     return parser
 
 

@@ -33,8 +33,41 @@ def run_table_block() -> str:
     return "```\n" + metrics_table(cases=cases) + "\n```"
 
 
+def gallery_block() -> str:
+    """``heli-mj report``'s gallery: a few figures and the claims; rebuilds ``docs/gallery/``."""
+    from heli_mj.report import gallery_block as block
+
+    return block(out_dir=Path("docs/gallery"))
+
+
+STILL = Path("docs/gallery/still-pitch+15-roll20-free.png")
+
+
+def still_block() -> str:
+    """A still from the video of ``pitch+15-roll20`` on the free rig (t = 12 s), rendered by the video code."""
+    from heli_mj.model import build_model
+    from heli_mj.params import Params
+    from heli_mj.runner import fly
+    from heli_mj.video import render_still
+
+    case = fly(scenario="pitch+15-roll20", travel="free")
+    scene = build_model(params=Params(**case.result.metadata["params"]), travel="free")
+    STILL.parent.mkdir(parents=True, exist_ok=True)
+    render_still(result=case.result, path=STILL, time_s=12.0, model=scene, width=800, height=450)
+    return (
+        f"![a frame of the pitch+15-roll20 video, free rig, t = 12 s]({STILL.as_posix()})\n\n"
+        "*A frame of `heli-mj simulate pitch+15-roll20 --travel free --video x.mp4` at t = 12 s "
+        "(the tracking camera rides on the yoke, so the rig seems still while the room turns: the held "
+        "20° roll has spun the rig up).*"
+    )
+
+
 #: Block name -> the function that computes its content.
-BLOCKS: dict[str, Callable[[], str]] = {"run-table": run_table_block}
+BLOCKS: dict[str, Callable[[], str]] = {
+    "run-table": run_table_block,
+    "gallery": gallery_block,
+    "still": still_block,
+}
 
 
 def update_readme(*, path: Path, names: list[str] | None = None) -> list[str]:

@@ -64,27 +64,17 @@ class Case:
 
 
 def fly(*, scenario: Scenario | str, travel: str | None = None, **kwargs: Any) -> Case:
-    """:func:`~heli_mj.simulate.simulate` and :func:`~heli_mj.metrics.compute_metrics` in one call."""
+    """:func:`~heli_mj.simulate.simulate` and :func:`~heli_mj.metrics.compute_metrics` in one call.
+
+    ``kwargs`` are :func:`~heli_mj.simulate.simulate`'s (``duration``, ``tuning``, ``params``, ...).
+    """
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    duration = kwargs.get("duration")
+    duration = kwargs.pop("duration", None)
     if duration is not None:
-        sc = _with_duration(sc, float(duration))
-        kwargs = {k: v for k, v in kwargs.items() if k != "duration"}
+        sc = sc.with_duration(float(duration))
     result = simulate(scenario=sc, travel=travel, **kwargs)  # type: ignore[arg-type]
-    rig = str(result.metadata["travel"])
     metrics = compute_metrics(result=result, scenario=sc, V_coll0=float(result.metadata["V_coll0"]))
-    return Case(scenario=sc, travel=rig, result=result, metrics=metrics)
-
-
-def _with_duration(sc: Scenario, duration: float) -> Scenario:
-    from dataclasses import replace
-
-    if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"duration={duration!r} must be a positive number of seconds")
-    late = [s for s in sc.steps if s.time >= duration]
-    if late:
-        raise ValueError(f"duration={duration:g} s ends before the step at t={late[0].time:g} s of {sc.name!r}")
-    return replace(sc, duration=duration)
+    return Case(scenario=sc, travel=str(result.metadata["travel"]), result=result, metrics=metrics)
 
 
 def write_csv(*, result: Result, path: Path) -> None:

@@ -36,7 +36,7 @@ from __future__ import annotations
 import importlib.resources
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -133,6 +133,15 @@ class Scenario:
     def final_reference(self, axis: str) -> float:
         """Reference of ``axis`` after every step (rad)."""
         return self.initial(axis) + sum(s.size for s in self.steps if s.axis == axis)
+
+    def with_duration(self, duration: float) -> Scenario:
+        """This scenario lasting ``duration`` s (``ScenarioError`` if not positive or before a step)."""
+        if not (math.isfinite(duration) and duration > 0):
+            raise ScenarioError(f"duration={duration!r} must be a positive number of seconds")
+        late = [s for s in self.steps if s.time >= duration]
+        if late:
+            raise ScenarioError(f"duration={duration:g} s ends before the step at t={late[0].time:g} s of {self.name!r}")
+        return replace(self, duration=float(duration))
 
     def all_specs(self) -> dict[str, float]:
         """Defaults with this scenario's tightenings and additions."""

@@ -162,12 +162,9 @@ def resolve_options(
     if rig not in ("free", "locked"):
         raise ValueError(f"travel={rig!r} is not a rig; valid: free, locked")
     tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning if tuning is not None else sc.tuning)
-    T_end = float(duration if duration is not None else sc.duration)
-    if not (math.isfinite(T_end) and T_end > 0):
-        raise ValueError(f"duration={duration!r} must be a positive number of seconds")
-    late = [st for st in sc.steps if st.time >= T_end]
-    if late:
-        raise ValueError(f"duration={T_end:g} s ends before the step at t={late[0].time:g} s of {sc.name!r}")
+    if duration is not None:
+        sc = sc.with_duration(float(duration))
+    T_end = sc.duration
     period = control_period if control_period is not None else (sc.control_period or timestep)
     ratio = period / timestep
     if not (math.isfinite(ratio) and ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):

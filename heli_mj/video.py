@@ -25,6 +25,7 @@ the first EGL context of a process). End to end with ffmpeg encoding and the ove
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -54,6 +55,7 @@ __all__ = [
     "draw_overlay",
     "frame_times",
     "open_renderer",
+    "render_still",
     "render_video",
     "set_quality",
 ]
@@ -345,27 +347,73 @@ def render_video(
 
     _use_bundled_ffmpeg(mediapy)
     times = frame_times(time=time, fps=float(fps))
+    with atomic_path(target, suffix=target.suffix) as tmp, mediapy.VideoWriter(
+        tmp, shape=(height, width), fps=float(fps)
+    ) as writer:
+        for frame in _frames(result=result, model=model, times=times, camera=camera, width=width,
+                             height=height, overlay=overlay, quality=quality):
+            writer.add_image(frame)
+        writer.close()
+    return target
+
+
+def _frames(
+    *, result: Result, model: mujoco.MjModel, times: NDArray[np.float64], camera: str, width: int, height: int,
+    overlay: bool, quality: str,
+) -> Iterator[NDArray[np.uint8]]:
+    """The rendered frames of ``result`` at ``times`` (qpos interpolated, ``mj_forward``, render)."""
+    time = np.asarray(result.time, dtype=np.float64)
     qpos = _interp_qpos(model, time, np.asarray(result.qpos, dtype=np.float64), times)
     nearest = nearest_samples(time, times)
     data = mujoco.MjData(model)
     renderer = open_renderer(model, width=width, height=height)
     try:
-        with (
-            atomic_path(target, suffix=target.suffix) as tmp,
-            mediapy.VideoWriter(tmp, shape=(height, width), fps=float(fps)) as writer,
-        ):
-            for k, t in enumerate(times):
-                data.qpos[:] = qpos[k]
-                mujoco.mj_forward(model, data)
-                renderer.update_scene(data, camera=camera)
-                set_quality(renderer, quality)
-                frame = renderer.render()
-                if overlay:
-                    frame = draw_overlay(frame, _overlay_lines(result, int(nearest[k]), float(t)))
-                writer.add_image(frame)
-            writer.close()
+        for k, t in enumerate(times):
+            data.qpos[:] = qpos[k]
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=camera)
+            set_quality(renderer, quality)
+            frame = renderer.render()
+            if overlay:
+                frame = draw_overlay(frame, _overlay_lines(result, int(nearest[k]), float(t)))
+            yield frame
     finally:
         renderer.close()
+
+
+def render_still(
+    *,
+    result: Result,
+    path: str | Path,
+    time_s: float,
+    model: mujoco.MjModel | None = None,
+    width: int = 640,
+    height: int = 480,
+    camera: str = "tracking",
+    overlay: bool = True,
+    quality: Quality = "high",
+) -> Path:
+    """One frame of a run's video at ``time_s`` (s), as a PNG (written atomically).
+
+    The same rendering as :func:`render_video` (same camera, overlay and quality options).
+    """
+    target = Path(path)
+    if target.suffix.lower() != ".png":
+        raise ValueError(f"path={str(target)!r} must end in .png")
+    check_writable(target)
+    check_quality(quality)
+    model = model_for(result=result, model=model)
+    check_camera(model, camera)
+    check_size(model, width=width, height=height)
+    t0, t1 = float(result.time[0]), float(result.time[-1])
+    if not (t0 <= time_s <= t1):
+        raise ValueError(f"time_s={time_s!r} is outside the run, [{t0:g}, {t1:g}] s")
+    (frame,) = _frames(result=result, model=model, times=np.array([float(time_s)]), camera=camera, width=width,
+                       height=height, overlay=overlay, quality=quality)
+    import mediapy
+
+    with atomic_path(target, suffix=".png") as tmp:
+        mediapy.write_image(tmp, frame)
     return target
 
 

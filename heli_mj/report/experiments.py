@@ -63,7 +63,12 @@ Array = NDArray[np.float64]
 LQR_SCENARIO = "lqr-roll20"
 LQSERVO_SCENARIO = "lqservo-pitch20"
 #: q5.m's four LQ-servo weight pairs (rho, integration penalty).
-LQSERVO_PAIRS: tuple[tuple[float, float], ...] = ((0.1, 20.0), (0.1, 300.0), (0.05, 20.0), (0.05, 300.0))
+LQSERVO_PAIRS: tuple[tuple[float, float], ...] = (
+    (0.1, 20.0),
+    (0.1, 300.0),
+    (0.05, 20.0),
+    (0.05, 300.0),
+)
 #: q6.m: R_vv = 0.4 on both axes, R_ww = 0.1 (roll) and 1 (pitch).
 LQE_R_VV = 0.4
 LQE_R_WW: dict[str, float] = {"roll": 0.1, "pitch": 1.0}
@@ -95,9 +100,12 @@ def _grid(duration: float) -> Array:
 
 
 def _trim_u0(case: Case) -> dict[str, float]:
-    """Per-axis deviation input at the run's initial trim (V), as :func:`linear_prediction` takes it."""
+    """Per-axis deviation input at the initial trim, V (``u0`` of :func:`linear_prediction`)."""
     trim = case.result.metadata["initial_trim"]
-    return {"roll": float(trim["V_cyc"]), "pitch": float(trim["V_coll"]) - float(case.result.metadata["V_coll0"])}
+    return {
+        "roll": float(trim["V_cyc"]),
+        "pitch": float(trim["V_coll"]) - float(case.result.metadata["V_coll0"]),
+    }
 
 
 # ----- Fig. 1-2: LQR with N-bar (q4.m) ----------------------------------------------------------
@@ -139,7 +147,10 @@ def lqr_experiment() -> LqrExperiment:
     case = fly(scenario=LQR_SCENARIO)
     sc = case.scenario
     designs = design_controllers(
-        controller="lqr", tuning=load_tuning(sc.tuning), params=Params(), travel=case.travel  # type: ignore[arg-type]
+        controller="lqr",
+        tuning=load_tuning(sc.tuning),
+        params=Params(),
+        travel=case.travel,  # type: ignore[arg-type]
     )
     d = designs["roll"]
     assert isinstance(d, LqrDesign)
@@ -152,18 +163,26 @@ def lqr_experiment() -> LqrExperiment:
     y_lqr = np.asarray(control.forced_response(cl, T=t, U=r).outputs)
     pred = linear_prediction(scenario=sc, designs=designs, t=t)
     return LqrExperiment(
-        case=case, t=t, step=step, y_open=y_open, y_lqr=y_lqr, y_nbar=pred["roll"]["y"], u_nbar=pred["roll"]["u"],
+        case=case,
+        t=t,
+        step=step,
+        y_open=y_open,
+        y_lqr=y_lqr,
+        y_nbar=pred["roll"]["y"],
+        u_nbar=pred["roll"]["u"],
         design=d,
     )
 
 
 def nbar_worst_case(*, duration: float = 15.0) -> Case:
-    """``lqr-roll20`` designed at nominal damping, flown on the worst-case plant (N-bar's sensitivity).
+    """``lqr-roll20`` designed at nominal damping, flown on the worst-case plant (N-bar's test).
 
     The run is longer than the scenario's 5 s so that the lightly damped worst-case loop has
     settled before the steady-state error is read (the mean of the last second).
     """
-    return fly(scenario=LQR_SCENARIO, params=preset("worst"), design_params=Params(), duration=duration)
+    return fly(
+        scenario=LQR_SCENARIO, params=preset("worst"), design_params=Params(), duration=duration
+    )
 
 
 # ----- Fig. 3-4: LQ servo (q5.m) ----------------------------------------------------------------
@@ -171,7 +190,7 @@ def nbar_worst_case(*, duration: float = 15.0) -> Case:
 
 @dataclass(frozen=True)
 class ServoRun:
-    """One of q5.m's weight pairs: the MuJoCo run of ``lqservo-pitch20`` with it and its linear prediction.
+    """One of q5.m's weight pairs: ``lqservo-pitch20`` flown with it, and its linear prediction.
 
     ``y`` (rad) and ``u`` (V_coll - V_coll0, V) are the linear prediction at ``case.result.time``.
     """
@@ -186,26 +205,41 @@ class ServoRun:
 def _servo_tuning(rho: float, int_penalty: float) -> Tuning:
     # The LQ servo reads rho and int_penalty only; the noise weights are placeholders.
     axis = AxisTuning(rho=rho, r_ww=1.0, r_vv=1.0, int_penalty=int_penalty)
-    return Tuning(name=f"q5-rho{rho:g}-penalty{int_penalty:g}", description="q5.m weight pair", roll=axis, pitch=axis)
+    return Tuning(
+        name=f"q5-rho{rho:g}-penalty{int_penalty:g}",
+        description="q5.m weight pair",
+        roll=axis,
+        pitch=axis,
+    )
 
 
 def lqservo_experiment(*, pairs: tuple[tuple[float, float], ...] = LQSERVO_PAIRS) -> list[ServoRun]:
-    """Fly ``lqservo-pitch20`` with each (rho, penalty) pair on its rig; linear prediction beside each."""
+    """Fly ``lqservo-pitch20`` with each (rho, penalty) pair, each beside its linear prediction."""
     base = load_scenario(LQSERVO_SCENARIO)
     out = []
     for rho, pen in pairs:
         tun = _servo_tuning(rho, pen)
-        sc = replace(base, name=f"{base.name}-rho{rho:g}-penalty{pen:g}", tuning=tun.name,
-                     description=f"{base.name} with rho = {rho:g}, integration penalty {pen:g} (q5.m)")
+        sc = replace(
+            base,
+            name=f"{base.name}-rho{rho:g}-penalty{pen:g}",
+            tuning=tun.name,
+            description=f"{base.name} with rho = {rho:g}, integration penalty {pen:g} (q5.m)",
+        )
         case = fly(scenario=sc, tuning=tun)
-        designs = design_controllers(controller="lqservo", tuning=tun, params=Params(), travel=case.travel)  # type: ignore[arg-type]
+        designs = design_controllers(
+            controller="lqservo", tuning=tun, params=Params(), travel=case.travel
+        )  # type: ignore[arg-type]
         pred = linear_prediction(scenario=sc, designs=designs, t=case.result.time)
-        out.append(ServoRun(rho=rho, int_penalty=pen, case=case, y=pred["pitch"]["y"], u=pred["pitch"]["u"]))
+        out.append(
+            ServoRun(
+                rho=rho, int_penalty=pen, case=case, y=pred["pitch"]["y"], u=pred["pitch"]["u"]
+            )
+        )
     return out
 
 
 def servo_worst_case() -> Case:
-    """``lqservo-pitch20`` (its own tuning, q5.m's chosen pair) designed at nominal, flown at worst-case damping."""
+    """``lqservo-pitch20`` (q5.m's chosen pair) designed at nominal, flown at worst-case damping."""
     return fly(scenario=LQSERVO_SCENARIO, params=preset("worst"), design_params=Params())
 
 
@@ -320,8 +354,15 @@ def lqe_experiment(*, params: Params | None = None) -> dict[str, LqeRun]:
         x_lin, xhat_lin = _lqe_linear(design, t, LQE_INPUT_V, e0)
         x_mj, xhat_mj, contact = _lqe_mujoco(design, axis, p, t, LQE_INPUT_V, e0)
         out[axis] = LqeRun(
-            axis=axis, design=design, t=t, x_lin=x_lin, xhat_lin=xhat_lin, x_mj=x_mj, xhat_mj=xhat_mj,
-            stop_contact=contact, plant_poles=sub.eigenvalues(),
+            axis=axis,
+            design=design,
+            t=t,
+            x_lin=x_lin,
+            xhat_lin=xhat_lin,
+            x_mj=x_mj,
+            xhat_mj=xhat_mj,
+            stop_contact=contact,
+            plant_poles=sub.eigenvalues(),
         )
     return out
 
@@ -349,14 +390,23 @@ class DofbRun:
 def _dofb_scenario(axis: str) -> Scenario:
     base = load_scenario("roll+15" if axis == "roll" else "pitch+15")
     return replace(
-        base, name=f"q7-{axis}10", group="figures", order=0, travel="locked", duration=WINDOW_S,
-        initial_roll=0.0, initial_pitch=0.0, steps=(Step(axis=axis, size=DOFB_STEP, time=0.0),),
+        base,
+        name=f"q7-{axis}10",
+        group="figures",
+        order=0,
+        travel="locked",
+        duration=WINDOW_S,
+        initial_roll=0.0,
+        initial_pitch=0.0,
+        steps=(Step(axis=axis, size=DOFB_STEP, time=0.0),),
         description=f"q7.m: DOFB {axis} step 0 -> 10 deg at the worst-case damping, locked rig",
     )
 
 
-def dofb_experiment(*, fly_sets: tuple[int, ...] = (5,), params: Params | None = None) -> dict[str, list[DofbRun]]:
-    """q7.m's six sets on roll and pitch, linear; the sets with index in ``fly_sets`` also on MuJoCo."""
+def dofb_experiment(
+    *, fly_sets: tuple[int, ...] = (5,), params: Params | None = None
+) -> dict[str, list[DofbRun]]:
+    """q7.m's six sets on roll and pitch, linear; those in ``fly_sets`` also on MuJoCo."""
     p = params if params is not None else preset("worst")
     t = _grid(WINDOW_S)
     out: dict[str, list[DofbRun]] = {}
@@ -368,12 +418,28 @@ def dofb_experiment(*, fly_sets: tuple[int, ...] = (5,), params: Params | None =
             tun = Tuning(name=f"q7-set{k + 1}", description="q7.m weight set", roll=at, pitch=at)
             designs = design_controllers(controller="dofb", tuning=tun, params=p, travel="locked")
             pred = linear_prediction(scenario=sc, designs=designs, t=t)
-            case = fly(scenario=replace(sc, name=f"{sc.name}-set{k + 1}", tuning=tun.name), tuning=tun, params=p) \
-                if k in fly_sets else None
+            case = (
+                fly(
+                    scenario=replace(sc, name=f"{sc.name}-set{k + 1}", tuning=tun.name),
+                    tuning=tun,
+                    params=p,
+                )
+                if k in fly_sets
+                else None
+            )
             d = designs[axis]
             assert isinstance(d, DofbDesign)
-            runs.append(DofbRun(axis=axis, weights=(rho, r_ww, r_vv, pen), design=d, t=t, y=pred[axis]["y"],
-                                u=pred[axis]["u"], case=case))
+            runs.append(
+                DofbRun(
+                    axis=axis,
+                    weights=(rho, r_ww, r_vv, pen),
+                    design=d,
+                    t=t,
+                    y=pred[axis]["y"],
+                    u=pred[axis]["u"],
+                    case=case,
+                )
+            )
         out[axis] = runs
     return out
 
@@ -395,17 +461,23 @@ class Table2Run:
     rms: float
 
 
-def table2_experiment(*, rigs: tuple[str, ...] = ("locked", "free")) -> dict[tuple[str, str], Table2Run]:
-    """Every Table 2 case on each rig (the scenario's own tuning, Table 3), keyed ``(name, rig)``."""
+def table2_experiment(
+    *, rigs: tuple[str, ...] = ("locked", "free")
+) -> dict[tuple[str, str], Table2Run]:
+    """Every Table 2 case on each rig (Table 3 tuning), keyed ``(name, rig)``."""
     out = {}
     for rig in rigs:
         for name in table2_names():
             case = fly(scenario=name, travel=rig)
             designs = design_controllers(
-                controller=case.scenario.controller, tuning=load_tuning(case.scenario.tuning), params=Params(),
+                controller=case.scenario.controller,
+                tuning=load_tuning(case.scenario.tuning),
+                params=Params(),
                 travel=rig,  # type: ignore[arg-type]
             )
-            pred = linear_prediction(scenario=case.scenario, designs=designs, t=case.result.time, u0=_trim_u0(case))
+            pred = linear_prediction(
+                scenario=case.scenario, designs=designs, t=case.result.time, u0=_trim_u0(case)
+            )
             axis = case.scenario.commanded_axes[0]
             step = case.scenario.final_reference(axis) - case.scenario.initial(axis)
             rms = rms_difference(a=case.result[_SIG[axis]], b=pred[axis]["y"], scale=step)
@@ -417,7 +489,7 @@ def table2_experiment(*, rigs: tuple[str, ...] = ("locked", "free")) -> dict[tup
 
 
 def analysis_experiment() -> dict[str, dict[str, Analysis]]:
-    """:func:`heli_mj.analysis.analyze_all` of the free rig's linearisation and of the report's model (nominal)."""
+    """:func:`heli_mj.analysis.analyze_all` of the free rig's and the report's model, nominal."""
     p = Params()
     return {
         "MuJoCo": analyze_all(linearize(params=p, travel="free").model),

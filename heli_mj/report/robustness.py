@@ -17,6 +17,7 @@ samples (see :func:`_robustness_runs`).
 from __future__ import annotations
 
 import functools
+import inspect
 import math
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
@@ -55,7 +56,10 @@ Sample = dict[str, Any]
 
 def grid_values(*, n: int = GRID_N) -> tuple[list[float], list[float]]:
     """``n`` evenly spaced values over each of Table 1's ranges: ``(L_p values, M_q values)``."""
-    return ([float(v) for v in np.linspace(*L_P_RANGE, n)], [float(v) for v in np.linspace(*M_Q_RANGE, n)])
+    return (
+        [float(v) for v in np.linspace(*L_P_RANGE, n)],
+        [float(v) for v in np.linspace(*M_Q_RANGE, n)],
+    )
 
 
 def corner_points() -> list[tuple[list[float], list[float]]]:
@@ -69,13 +73,22 @@ def _key(lp: float, mq: float) -> tuple[float, float]:
 
 
 def _sample(*, lp: float, mq: float, metrics: dict[str, Any], passed: bool) -> Sample:
-    return {"params": {"L_p": float(lp), "M_q": float(mq)}, "metrics": metrics, "passed": bool(passed)}
+    return {
+        "params": {"L_p": float(lp), "M_q": float(mq)},
+        "metrics": metrics,
+        "passed": bool(passed),
+    }
 
 
 def _fly_point(scenario: str, travel: str, lp: float, mq: float, duration: float | None) -> Sample:
     """One run of the loop path (a module-level function, so an executor can pickle it)."""
-    case = fly(scenario=scenario, travel=travel, params=Params(L_p=lp, M_q=mq), design_params=Params(),
-               duration=duration)
+    case = fly(
+        scenario=scenario,
+        travel=travel,
+        params=Params(L_p=lp, M_q=mq),
+        design_params=Params(),
+        duration=duration,
+    )
     return _sample(lp=lp, mq=mq, metrics=case.metrics.as_dict(), passed=case.metrics.passed)
 
 
@@ -89,7 +102,7 @@ def _robustness_runs(
     executor: Executor | None = None,
     use_sweep: bool = True,
 ) -> list[Sample]:
-    """Fly ``scenario`` on every (L_p, M_q) of the grid ``lp_values x mq_values``, designed at nominal.
+    """Fly ``scenario`` on every (L_p, M_q) of ``lp_values x mq_values``, designed at nominal.
 
     Parameters
     ----------
@@ -114,7 +127,9 @@ def _robustness_runs(
         The sweep engine's samples are reduced to exactly these keys; if it returned other
         points than the grid asked for, the loop flies the grid instead.
     """
-    return _runs(scenario, travel, lp_values, mq_values, duration, executor=executor, use_sweep=use_sweep)[0]
+    return _runs(
+        scenario, travel, lp_values, mq_values, duration, executor=executor, use_sweep=use_sweep
+    )[0]
 
 
 def _runs(
@@ -135,18 +150,44 @@ def _runs(
         except ImportError:
             sweep = None  # type: ignore[assignment]
         if sweep is not None:
-            res = sweep(scenario=scenario, travel=travel, lp=list(lp_values), mq=list(mq_values), duration=duration,
-                        executor=executor)
-            got = [_sample(lp=s["params"]["L_p"], mq=s["params"]["M_q"], metrics=dict(s["metrics"]),
-                           passed=s["passed"]) for s in res.samples]
+            res = sweep(
+                scenario=scenario,
+                travel=travel,
+                duration=duration,
+                executor=executor,
+                **_grid_kwargs(sweep, lp_values, mq_values),
+            )
+            got = [
+                _sample(
+                    lp=s["params"]["L_p"],
+                    mq=s["params"]["M_q"],
+                    metrics=dict(s["metrics"]),
+                    passed=s["passed"],
+                )
+                for s in res.samples
+            ]
             if sorted(_key(g["params"]["L_p"], g["params"]["M_q"]) for g in got) == wanted:
                 return _sorted(got), "heli_mj.sweep.sweep"
-    args = [(scenario, travel, float(lp), float(mq), duration) for lp in lp_values for mq in mq_values]
+    args = [
+        (scenario, travel, float(lp), float(mq), duration) for lp in lp_values for mq in mq_values
+    ]
     if executor is None:
         samples = [_fly_point(*a) for a in args]
     else:
         samples = list(executor.map(_fly_point, *zip(*args, strict=True)))
     return _sorted(samples), "heli_mj.runner.fly"
+
+
+def _grid_kwargs(
+    sweep: Callable[..., Any], lp_values: Sequence[float], mq_values: Sequence[float]
+) -> dict[str, Any]:
+    """The grid in the sweep engine's terms: ``points`` if taken, else ``(start, stop, n)``."""
+    if "points" in inspect.signature(sweep).parameters:
+        return {
+            "points": [{"L_p": float(lp), "M_q": float(mq)} for lp in lp_values for mq in mq_values]
+        }
+    lps, mqs = sorted(set(lp_values)), sorted(set(mq_values))
+    return {"lp": (lps[0], lps[-1], len(lps)), "mq": (mqs[0], mqs[-1], len(mqs))}
 
 
 def _sorted(samples: list[Sample]) -> list[Sample]:
@@ -155,13 +196,15 @@ def _sorted(samples: list[Sample]) -> list[Sample]:
 
 @functools.lru_cache(maxsize=256)
 def linear_max_real(*, lp: float, mq: float, travel: str, axis: str) -> float:
-    """Largest pole real part (1/s) of the nominal Table 3 DOFB on the plant linearised at ``(lp, mq)``.
+    """Largest pole real part (1/s) of the nominal Table 3 DOFB on the plant at ``(lp, mq)``.
 
     The compensator (designed on the rig's linearisation at nominal damping) is closed
     around the perturbed plant ``(A', B', C')``: state ``[x, z]`` with
     ``x' = A' x + B' C_c z``, ``z' = A_c z + B_{c,y} C' x`` (reference zero).
     """
-    design = design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params(), travel=travel)[axis]  # type: ignore[arg-type]
+    design = design_controllers(
+        controller="dofb", tuning=load_tuning("table3"), params=Params(), travel=travel
+    )[axis]  # type: ignore[arg-type]
     assert isinstance(design, DofbDesign)
     plant = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model.subsystem(axis)  # type: ignore[arg-type]
     comp = design.compensator
@@ -191,15 +234,28 @@ class RobustnessRow:
 
     @property
     def n_passed(self) -> int:
-        """Number of points meeting every spec."""
-        return sum(bool(s["passed"]) for s in self.samples)
+        """Number of points that pass (:meth:`ok`)."""
+        return sum(self.ok(s) for s in self.samples)
+
+    def linearly_stable(self, s: Sample) -> bool:
+        """Whether the nominal design's linear loops are stable on this point's plant."""
+        lin = self.linear.get(_key(s["params"]["L_p"], s["params"]["M_q"]))
+        return lin is None or lin[0] < 0.0
+
+    def ok(self, s: Sample) -> bool:
+        """A point passes if its MuJoCo run met every spec *and* the linear loops are stable there.
+
+        A run can meet its specs on an unstable loop when nothing excites the unstable mode
+        (a held roll at exactly 0 on the locked rig); any disturbance would grow, so it fails.
+        """
+        return bool(s["passed"]) and self.linearly_stable(s)
 
     def _axis(self, s: Sample) -> dict[str, Any]:
         return s["metrics"]["axes"][self.axis]
 
     @property
     def worst_settling_s(self) -> float | None:
-        """Largest 2 % settling time, s; ``math.inf`` if a run never settled, ``None`` if nothing was flown."""
+        """Largest 2 % settling time, s (``math.inf``: a run never settled; ``None``: no runs)."""
         if not self.samples:
             return None
         vals = [self._axis(s)["settling_time_s"] for s in self.samples]
@@ -208,7 +264,11 @@ class RobustnessRow:
     @property
     def worst_overshoot_pct(self) -> float | None:
         """Largest overshoot, %."""
-        vals = [self._axis(s)["overshoot_pct"] for s in self.samples if self._axis(s)["overshoot_pct"] is not None]
+        vals = [
+            self._axis(s)["overshoot_pct"]
+            for s in self.samples
+            if self._axis(s)["overshoot_pct"] is not None
+        ]
         return max(vals) if vals else None
 
     @property
@@ -222,7 +282,7 @@ class RobustnessRow:
         return max(float(s["metrics"]["peak_dV_coll"]) for s in self.samples)
 
     def reason(self, s: Sample) -> str:
-        """Why a point failed: the run's status, the failed specs and the linear loop's stability."""
+        """Why a point failed: the run's status, the failed specs, the linear loop's stability."""
         m = s["metrics"]
         parts = []
         if m["status"] != "ok":
@@ -232,22 +292,36 @@ class RobustnessRow:
             parts.append("failed " + ", ".join(failed))
         lin = self.linear.get(_key(s["params"]["L_p"], s["params"]["M_q"]))
         if lin is not None and lin[0] >= 0.0:
+            if s["passed"]:
+                parts.append("MuJoCo run met its specs (the unstable mode was not excited), but")
             parts.append(f"linear {lin[1]} loop unstable (max Re = {lin[0]:+.3f} 1/s)")
-        return "; ".join(parts)
+        return "; ".join(parts).replace("but; ", "but ")
 
     def failures(self) -> list[tuple[float, float, str]]:
         """``(L_p, M_q, reason)`` of every failed point."""
-        return [(s["params"]["L_p"], s["params"]["M_q"], self.reason(s)) for s in self.samples if not s["passed"]]
+        return [
+            (s["params"]["L_p"], s["params"]["M_q"], self.reason(s))
+            for s in self.samples
+            if not self.ok(s)
+        ]
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (without the per-point metrics)."""
         return {
-            "scenario": self.scenario, "rig": self.rig, "axis": self.axis, "points": self.n, "passed": self.n_passed,
-            "worst_settling_s": self.worst_settling_s, "worst_overshoot_pct": self.worst_overshoot_pct,
-            "peak_V_cyc": self.peak_V_cyc, "peak_dV_coll": self.peak_dV_coll,
+            "scenario": self.scenario,
+            "rig": self.rig,
+            "axis": self.axis,
+            "points": self.n,
+            "passed": self.n_passed,
+            "worst_settling_s": self.worst_settling_s,
+            "worst_overshoot_pct": self.worst_overshoot_pct,
+            "peak_V_cyc": self.peak_V_cyc,
+            "peak_dV_coll": self.peak_dV_coll,
             "failures": [{"L_p": lp, "M_q": mq, "reason": r} for lp, mq, r in self.failures()],
-            "linear_max_real": [{"L_p": k[0], "M_q": k[1], "max_real": v[0], "axis": v[1]}
-                                for k, v in sorted(self.linear.items())],
+            "linear_max_real": [
+                {"L_p": k[0], "M_q": k[1], "max_real": v[0], "axis": v[1]}
+                for k, v in sorted(self.linear.items())
+            ],
         }
 
 
@@ -266,7 +340,7 @@ class Robustness:
 
     @property
     def all_passed(self) -> bool:
-        """Whether every point of every row met every spec."""
+        """Whether every point of every row passed (:meth:`RobustnessRow.ok`)."""
         return all(r.n_passed == r.n for r in self.rows)
 
 
@@ -280,7 +354,10 @@ def _plan(quick: bool) -> list[tuple[str, str, list[tuple[list[float], list[floa
 
 
 def robustness_study(
-    *, quick: bool = False, executor: Executor | None = None, progress: Callable[[str], None] | None = None
+    *,
+    quick: bool = False,
+    executor: Executor | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> Robustness:
     """Fly the Table 3 design (designed at nominal) over the damping ranges.
 
@@ -303,7 +380,9 @@ def robustness_study(
         durations[name] = duration
         samples: list[Sample] = []
         for lp_values, mq_values in grids:
-            got, engine = _runs(name, rig, lp_values, mq_values, duration, executor=executor, use_sweep=True)
+            got, engine = _runs(
+                name, rig, lp_values, mq_values, duration, executor=executor, use_sweep=True
+            )
             samples += got
             engines.add(engine)
         axis = load_scenario(name).commanded_axes[0]
@@ -313,8 +392,12 @@ def robustness_study(
             linear[_key(lp, mq)] = max(
                 (linear_max_real(lp=lp, mq=mq, travel=rig, axis=a), a) for a in ("roll", "pitch")
             )
-        row = RobustnessRow(scenario=name, rig=rig, axis=axis, samples=_sorted(samples), linear=linear)
+        row = RobustnessRow(
+            scenario=name, rig=rig, axis=axis, samples=_sorted(samples), linear=linear
+        )
         rows.append(row)
         if progress is not None:
             progress(f"  robustness {name} ({rig}): {row.n_passed}/{row.n} pass")
-    return Robustness(rows=rows, quick=quick, durations=durations, engine=" and ".join(sorted(engines)))
+    return Robustness(
+        rows=rows, quick=quick, durations=durations, engine=" and ".join(sorted(engines))
+    )

@@ -1,0 +1,898 @@
+"""heli-mj's benchmark: the physics floor, the closed loop single and batched, python-control.
+
+Run from the repository root::
+
+    python benchmarks/bench.py            # full run (its duration is printed at the end)
+    python benchmarks/bench.py --quick    # fewer repeats, smaller batches; under ~3 minutes
+    python benchmarks/bench.py --samples 512 --json bench.json
+    python benchmarks/bench.py --quick --profile   # also cProfile the closed loop
+
+Every number is measured in the same process and run with ``time.perf_counter``.
+Each measurement is warmed up first (one untimed call, or a short one), then
+repeated; the table shows the *best* of the repeats (the least disturbed by the
+other load on a shared machine) and their median, and every ratio and target
+uses the best. Rows are described in ``benchmarks/README.md``.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("RERUN_ANALYTICS", "0")
+
+import argparse
+import cProfile
+import io
+import json
+import math
+import platform
+import pstats
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib.metadata import version
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import nonlinear_reference as nlr
+import numpy as np
+from mujoco import rollout
+from mujoco.batch import Batch
+
+from controllers.tuning import load_tuning
+from heli_mj.batch import simulate_batch
+from heli_mj.linearize import linearize
+from heli_mj.model import build_model, indices
+from heli_mj.params import Params
+from heli_mj.result import Result
+from heli_mj.simulate import design_controllers, prepare_runs, resolve_options, simulate
+from heli_mj.sweep import random_points, sweep
+
+DURATION = 20.0  # s, every scenario timed here unless stated
+SCENARIO = "roll+15"
+SWEEP_SCENARIO = "pitch+15"
+STEP_DEG = 15.0
+
+
+# ----- measurement helpers ------------------------------------------------------------------
+
+
+@dataclass
+class Row:
+    """One printed row: the best and median of ``samples`` (in ``unit``), and a note."""
+
+    key: str
+    label: str
+    unit: str
+    samples: list[float]
+    note: str = ""
+    extrapolated: bool = False
+
+    @property
+    def best(self) -> float:
+        return min(self.samples)
+
+    @property
+    def median(self) -> float:
+        return statistics.median(self.samples)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "label": self.label,
+            "unit": self.unit,
+            "best": self.best,
+            "median": self.median,
+            "samples": self.samples,
+            "note": self.note,
+            "extrapolated": self.extrapolated,
+        }
+
+
+@dataclass
+class Bench:
+    rows: dict[str, Row] = field(default_factory=dict)
+    ratios: list[dict[str, Any]] = field(default_factory=list)
+    targets: list[dict[str, Any]] = field(default_factory=list)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def add(
+        self,
+        key: str,
+        label: str,
+        unit: str,
+        samples: list[float],
+        note: str = "",
+        extrapolated: bool = False,
+    ) -> Row:
+        row = Row(key, label, unit, [float(s) for s in samples], note, extrapolated)
+        self.rows[key] = row
+        print(f"  measured {key}: {label}: {_fmt(row.best)} {unit}", flush=True)
+        return row
+
+    def ratio(self, key: str, label: str, value: float) -> None:
+        self.ratios.append({"key": key, "label": label, "value": float(value)})
+
+    def target(
+        self,
+        key: str,
+        label: str,
+        measured: float,
+        limit: float,
+        unit: str,
+        *,
+        at_least: bool = False,
+        note: str = "",
+    ) -> None:
+        ok = measured >= limit if at_least else measured <= limit
+        factor = (limit / measured if at_least else measured / limit) if measured > 0 else math.inf
+        self.targets.append(
+            {
+                "key": key,
+                "label": label,
+                "measured": float(measured),
+                "limit": float(limit),
+                "unit": unit,
+                "at_least": at_least,
+                "passed": bool(ok),
+                "miss_factor": None if ok else float(factor),
+                "note": note,
+            }
+        )
+
+
+def timed(fn: Callable[[], Any], *, repeats: int, warmup: int = 1) -> tuple[list[float], Any]:
+    """Times (s) of ``repeats`` calls of ``fn`` after ``warmup`` untimed ones; the last value."""
+    value = None
+    for _ in range(warmup):
+        value = fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        value = fn()
+        times.append(time.perf_counter() - t0)
+    return times, value
+
+
+def _fmt(x: float) -> str:
+    if not math.isfinite(x):
+        return str(x)
+    a = abs(x)
+    if a >= 1000:
+        return f"{x:,.0f}"
+    if a >= 100:
+        return f"{x:.1f}"
+    if a >= 10:
+        return f"{x:.2f}"
+    if a >= 0.01:
+        return f"{x:.3f}"
+    return f"{x:.3g}"
+
+
+# ----- the machine --------------------------------------------------------------------------
+
+
+def machine() -> dict[str, Any]:
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        affinity = len(os.sched_getaffinity(0))
+    except AttributeError:
+        affinity = os.cpu_count() or 1
+    info = {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "cores_usable": affinity,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
+    for pkg in ("mujoco", "numpy", "scipy", "control", "heli-mj"):
+        try:
+            info[pkg] = version(pkg)
+        except Exception:  # noqa: BLE001 - a missing distribution is printed, not fatal
+            info[pkg] = "unknown"
+    info["blas_threads_env"] = {
+        k: os.environ.get(k, "unset")
+        for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+    }
+    info["load_average_start"] = _loadavg()
+    return info
+
+
+def _loadavg() -> list[float] | None:
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        return None
+
+
+# ----- (a) the physics floor ----------------------------------------------------------------
+
+
+def _hover_state(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """The ``hover`` keyframe's full physics state and its controls."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, indices(model).key_hover)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    return state, data.ctrl.copy()
+
+
+def physics_floor(
+    b: Bench,
+    *,
+    nbatch: int,
+    nthread: int,
+    repeats: int,
+    batch_repeats: int,
+    models_c: list[mujoco.MjModel],
+) -> None:
+    model = build_model(travel="free", scene=False)
+    nstep = round(DURATION / model.opt.timestep)
+    s0, ctrl = _hover_state(model)
+
+    # Single trajectory, calling thread (Rollout(nthread=0)), outputs preallocated.
+    data = mujoco.MjData(model)
+    control = np.ascontiguousarray(np.broadcast_to(ctrl, (1, nstep, model.nu)))
+    state = np.empty((1, nstep, s0.size))
+    sens = np.empty((1, nstep, model.nsensordata))
+    with rollout.Rollout(nthread=0) as ro:
+
+        def single() -> None:
+            ro.rollout(model, data, s0[None], control, state=state, sensordata=sens)
+
+        times, _ = timed(single, repeats=repeats, warmup=1)
+    b.add(
+        "a_single",
+        f"mujoco.rollout, 1 model, 1 thread, {DURATION:g} s ({nstep} steps)",
+        "µs/step",
+        [t / nstep * 1e6 for t in times],
+        note="free rig, nominal, hover keyframe, constant hover controls",
+    )
+    b.extra["a_final_state"] = state[0, -1].tolist()
+
+    # A batch of initial states on all cores, in time segments (bounded memory).
+    rng = np.random.default_rng(0)
+    idx = indices(model)
+    states0 = np.tile(s0, (nbatch, 1))
+    # FULLPHYSICS = [time, qpos, qvel, act, ...]: small roll/pitch offsets, +-2 deg.
+    states0[:, 1 + idx.qpos["roll"]] += np.radians(rng.uniform(-2.0, 2.0, nbatch))
+    states0[:, 1 + idx.qpos["pitch"]] += np.radians(rng.uniform(-2.0, 2.0, nbatch))
+    seg = min(nstep, 2000)
+    nseg = nstep // seg
+    datas = [mujoco.MjData(model) for _ in range(max(nthread, 1))]
+    control_b = np.ascontiguousarray(np.broadcast_to(ctrl, (nbatch, seg, model.nu)))
+    state_b = np.empty((nbatch, seg, s0.size))
+    sens_b = np.empty((nbatch, seg, model.nsensordata))
+    with rollout.Rollout(nthread=nthread) as ro:
+
+        def batch(nsegments: int = nseg) -> None:
+            x = states0
+            for _ in range(nsegments):
+                ro.rollout(model, datas, x, control_b, state=state_b, sensordata=sens_b)
+                x = np.ascontiguousarray(state_b[:, -1])
+
+        batch(1)  # warm-up: one segment
+        times, _ = timed(batch, repeats=batch_repeats, warmup=0)
+    b.add(
+        "a_batch",
+        f"mujoco.rollout, {nbatch} initial states, {nthread} threads, {DURATION:g} s",
+        "µs/sim-step",
+        [t / (nstep * nbatch) * 1e6 for t in times],
+        note=f"roll, pitch offsets +-2 deg; {nseg} segments of {seg} steps",
+    )
+
+    # Diagnostics: the same physics as the closed loops step it.
+    data = mujoco.MjData(model)
+
+    def py_loop() -> None:
+        mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
+        mujoco.mj_step1(model, data)
+        for _ in range(nstep):
+            mujoco.mj_step2(model, data)
+            mujoco.mj_step1(model, data)
+
+    times, _ = timed(py_loop, repeats=repeats, warmup=1)
+    b.add(
+        "a_pyloop",
+        "diag: mj_step2 + mj_step1 from a Python loop, no controller",
+        "µs/step",
+        [t / nstep * 1e6 for t in times],
+        note="the single run's physics calls, as (b) makes them",
+    )
+
+    nb = len(models_c)
+    bsteps = 2000
+    batch_obj = Batch(models_c[0], nsim=nb, nthread=nthread, persistent=True)
+    batch_obj.set_models(models_c)
+    act, ctl = batch_obj.bind("act"), batch_obj.bind("ctrl")
+    for i in range(nb):
+        act[i, :2] = s0[1 + model.nq + model.nv : 1 + model.nq + model.nv + 2]
+        ctl[i] = ctrl
+
+    def batch_step() -> None:
+        batch_obj.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+        for _ in range(bsteps):
+            batch_obj.step(stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    times, _ = timed(batch_step, repeats=batch_repeats, warmup=1)
+    b.add(
+        "a_batchstep",
+        f"diag: mujoco.batch.Batch.step, (c)'s {nb} per-sim models, {nthread} threads",
+        "µs/sim-step",
+        [t / (bsteps * nb) * 1e6 for t in times],
+        note=f"{bsteps} steps, no controller: the physics inside (c)",
+    )
+
+
+# ----- (b), (c): heli-mj's closed loop ------------------------------------------------------
+
+
+def single_run(b: Bench, *, repeats: int) -> Result:
+    n = round(DURATION / 0.001)
+    times, res = timed(
+        lambda: simulate(scenario=SCENARIO, travel="free", duration=DURATION),
+        repeats=repeats,
+        warmup=1,
+    )
+    assert res.status == "ok", res.status
+    b.add("b_wall", f"simulate({SCENARIO}, free), {DURATION:g} s, DOFB", "s", times)
+    b.add("b_step", "  per step", "µs/step", [t / n * 1e6 for t in times])
+    opts = resolve_options(scenario=SCENARIO, travel="free", duration=DURATION)
+    p = Params()
+    setup, _ = timed(
+        lambda: prepare_runs(opts=opts, params=[p], design_params=p, seeds=[opts.seed]),
+        repeats=repeats,
+        warmup=1,
+    )
+    b.add(
+        "b_setup",
+        "  of which setup (build, trim, design, discretise)",
+        "ms",
+        [t * 1e3 for t in setup],
+    )
+    return res
+
+
+def batch_run(b: Bench, *, params: list[Params], repeats: int) -> list[Result]:
+    nsim = len(params)
+    n = round(DURATION / 0.001)
+    simulate_batch(scenario=SCENARIO, params=params[:4], travel="free", duration=1.5)  # warm-up
+    times, res = timed(
+        lambda: simulate_batch(scenario=SCENARIO, params=params, travel="free", duration=DURATION),
+        repeats=repeats,
+        warmup=0,
+    )
+    bad = [r.status for r in res if r.status != "ok"]
+    b.add(
+        "c_wall",
+        f"simulate_batch({SCENARIO}), N = {nsim} plants (L_p, M_q uniform), all cores",
+        "s",
+        times,
+        note=f"{len(bad)} runs stopped early" if bad else "",
+    )
+    b.add("c_step", "  per simulation-step", "µs/sim-step", [t / (n * nsim) * 1e6 for t in times])
+    b.add("c_run", "  per run", "ms/run", [t / nsim * 1e3 for t in times])
+    opts = resolve_options(scenario=SCENARIO, travel="free", duration=DURATION)
+    setup, _ = timed(
+        lambda: prepare_runs(
+            opts=opts, params=params, design_params=Params(), seeds=[0] * nsim, keep_qpos=False
+        ),
+        repeats=1,
+        warmup=0,
+    )
+    b.add("c_setup", f"  of which setup ({nsim} models built, trimmed)", "s", setup)
+    return res
+
+
+def sixty_seconds(b: Bench, *, repeats: int) -> None:
+    times, res = timed(
+        lambda: simulate(scenario=SCENARIO, travel="free", duration=60.0), repeats=repeats, warmup=0
+    )
+    assert res.status == "ok", res.status
+    b.add("t60_wall", f"simulate({SCENARIO}, free), 60 s", "s", times)
+
+
+def sweep_1000(b: Bench, *, samples: int, chunk_size: int) -> None:
+    t0 = time.perf_counter()
+    res = sweep(
+        scenario=SWEEP_SCENARIO,
+        samples=samples,
+        seed=0,
+        duration=DURATION,
+        chunk_size=chunk_size,
+        travel="free",
+    )
+    wall = time.perf_counter() - t0
+    bad = sum(s["status"] != "ok" for s in res.samples)
+    note = f"chunk_size={chunk_size}; pass rate {res.pass_rate:.0%}" + (
+        f"; {bad} stopped early" if bad else ""
+    )
+    b.add(
+        "sweep_wall",
+        f"sweep({SWEEP_SCENARIO}, samples={samples}), {DURATION:g} s each",
+        "s",
+        [wall],
+        note=note,
+    )
+    if samples != 1000:
+        b.add(
+            "sweep_1000",
+            "  extrapolated to 1000 samples (linear in samples)",
+            "s",
+            [wall * 1000 / samples],
+            extrapolated=True,
+        )
+    else:
+        b.rows["sweep_1000"] = b.rows["sweep_wall"]
+
+
+# ----- (d) python-control ----------------------------------------------------------------------
+
+
+def python_control(
+    b: Bench,
+    *,
+    single: Result,
+    params: list[Params],
+    repeats: dict[str, int],
+    sweep_runs: dict[str, int],
+) -> None:
+    designs = design_controllers(
+        controller="dofb", tuning=load_tuning("table3"), params=Params(), travel="free"
+    )
+    nlr.simulate_reference(
+        designs=designs, scenario=SCENARIO, duration=2.0, loop="combined"
+    )  # warm-up
+    nsim = len(params)
+    phi_ref = single["phi"]
+    for loop, label in (
+        ("combined", "one combined nlsys"),
+        ("interconnect", "control.interconnect"),
+    ):
+        times, resp = timed(
+            lambda loop=loop: nlr.simulate_reference(
+                designs=designs, scenario=SCENARIO, duration=DURATION, loop=loop
+            ),
+            repeats=repeats[loop],
+            warmup=0,
+        )
+        b.add(
+            f"d_{loop}_single",
+            f"python-control input_output_response, {label}, {DURATION:g} s",
+            "s",
+            times,
+            note="report's nonlinear eqs., continuous DOFB, RK45 (default)",
+        )
+        phi = np.asarray(resp.outputs[0])
+        if phi.shape == phi_ref.shape:
+            diff = phi - phi_ref
+            rms = float(np.sqrt(np.mean(diff**2)) / math.radians(STEP_DEG))
+            b.add(
+                f"d_{loop}_rms",
+                "  sanity: RMS(roll heli-mj - roll python-control) / 15 deg",
+                "%",
+                [100 * rms],
+                note=f"max |diff| {math.degrees(float(np.max(np.abs(diff)))):.3f} deg",
+            )
+        k = sweep_runs[loop]
+        sw = []
+        for p in params[:k]:
+            t0 = time.perf_counter()
+            nlr.simulate_reference(
+                designs=designs, scenario=SCENARIO, params=p, duration=DURATION, loop=loop
+            )
+            sw.append(time.perf_counter() - t0)
+        mean = sum(sw) / len(sw)
+        b.add(
+            f"d_{loop}_sweep",
+            f"  sweep of N = {nsim}: {k} runs timed (mean {mean:.2f} s) x {nsim}",
+            "s",
+            [mean * nsim],
+            extrapolated=True,
+            note="EXTRAPOLATED",
+        )
+
+
+# ----- (e), (f) -----------------------------------------------------------------------------
+
+
+def design_times(b: Bench, *, repeats: int) -> None:
+    import heli_mj.simulate as hs
+
+    times, _ = timed(lambda: linearize(), repeats=repeats, warmup=1)
+    b.add("e_linearize", "linearize() (free rig, level hover)", "ms", [t * 1e3 for t in times])
+    tuning = load_tuning("table3")
+
+    def design() -> Any:
+        return design_controllers(controller="dofb", tuning=tuning, params=Params(), travel="free")
+
+    times, _ = timed(design, repeats=repeats, warmup=1)
+    b.add(
+        "e_design",
+        "design_controllers(dofb, table3), linearisation cached",
+        "ms",
+        [t * 1e3 for t in times],
+        note="two LQ servos + two LQEs",
+    )
+    cache = getattr(hs, "_linearization", None)
+    if cache is not None and hasattr(cache, "cache_clear"):
+
+        def cold() -> Any:
+            cache.cache_clear()
+            return design()
+
+        times, _ = timed(cold, repeats=repeats, warmup=0)
+        b.add(
+            "e_design_cold",
+            "design_controllers(...) with its linearisation (cache cleared)",
+            "ms",
+            [t * 1e3 for t in times],
+        )
+
+
+def _head(res: Result, seconds: float) -> Result:
+    n = int(np.searchsorted(res.time, res.time[0] + seconds + 1e-9, side="right"))
+    return Result(
+        signals={k: v[:n] for k, v in res.signals.items()},
+        qpos=res.qpos[:n],
+        metadata=res.metadata,
+        status=res.status,
+    )
+
+
+def outputs_cost(b: Bench, *, res: Result, repeats: int, video_repeats: int) -> None:
+    from heli_mj.recording import record
+    from heli_mj.video import render_video
+
+    run_wall = b.rows["b_wall"].best
+    with tempfile.TemporaryDirectory(prefix="heli-bench-") as tmp:
+        rrd = Path(tmp) / "run.rrd"
+        times, _ = timed(lambda: record(result=res, path=rrd), repeats=repeats, warmup=1)
+        b.add(
+            "f_record",
+            f"record() of the {DURATION:g}-s run ({res.n} samples)",
+            "s",
+            times,
+            note=f"file {rrd.stat().st_size / 1e6:.1f} MB",
+        )
+        b.add(
+            "f_record_pct",
+            "  relative to the run's wall time (b)",
+            "%",
+            [100 * t / run_wall for t in times],
+        )
+        fps, seconds = 30, 3.0
+        clip = _head(res, seconds)
+        mp4 = Path(tmp) / "run.mp4"
+        render_video(
+            result=_head(res, 0.2), path=mp4, fps=fps, width=640, height=480
+        )  # warm-up: GL context
+        frames = math.floor(seconds * fps) + 1
+        times, _ = timed(
+            lambda: render_video(result=clip, path=mp4, fps=fps, width=640, height=480),
+            repeats=video_repeats,
+            warmup=0,
+        )
+        b.add(
+            "f_video",
+            f"render_video of {seconds:g} s at 640x480, {fps} fps ({frames} frames)",
+            "s",
+            times,
+            note="end to end: renderer, overlay, ffmpeg",
+        )
+        b.add("f_video_frame", "  per frame", "ms/frame", [t / frames * 1e3 for t in times])
+        frames20 = math.floor(DURATION * fps) + 1
+        b.add(
+            "f_video_20s",
+            f"  the {DURATION:g}-s run's video ({frames20} frames)",
+            "s",
+            [t / frames * frames20 for t in times],
+            extrapolated=True,
+            note="EXTRAPOLATED from the 3-s clip",
+        )
+        b.add(
+            "f_video_pct",
+            "  relative to the run's wall time (b)",
+            "%",
+            [100 * t / frames * frames20 / run_wall for t in times],
+            extrapolated=True,
+        )
+
+
+# ----- the profile ----------------------------------------------------------------------------
+
+_PHYSICS = ("mj_step1", "mj_step2", "mj_step", "mujoco._batch.step", "batch.step")
+
+
+def profile(label: str, fn: Callable[[], Any]) -> dict[str, Any]:
+    """cProfile ``fn``: total, the share inside MuJoCo's step functions, and the top functions."""
+    pr = cProfile.Profile()
+    pr.enable()
+    fn()
+    pr.disable()
+    st = pstats.Stats(pr)
+    total = st.total_tt  # type: ignore[attr-defined]
+    stats = st.stats  # type: ignore[attr-defined]
+    physics = sum(v[2] for k, v in stats.items() if any(name in k[2] for name in _PHYSICS))
+    buf = io.StringIO()
+    pstats.Stats(pr, stream=buf).sort_stats("tottime").print_stats(12)
+    lines = [ln for ln in buf.getvalue().splitlines() if ln.strip()]
+    start = next((i for i, ln in enumerate(lines) if ln.lstrip().startswith("ncalls")), 0)
+    print(
+        f"\nprofile: {label}: {total:.2f} s under cProfile, MuJoCo step functions {physics:.2f} s "
+        f"({100 * physics / total:.0f}%), the rest Python {100 * (1 - physics / total):.0f}%"
+    )
+    print("\n".join(lines[start : start + 13]))
+    return {
+        "label": label,
+        "total_s": total,
+        "physics_s": physics,
+        "physics_share": physics / total,
+    }
+
+
+# ----- printing -------------------------------------------------------------------------------
+
+
+def print_table(b: Bench, info: dict[str, Any], mode: str, notes: list[str]) -> None:
+    print()
+    print(f"heli-mj benchmark ({mode})")
+    print(
+        f"machine: {info['cpu']}, {info['cores']} cores ({info['cores_usable']} usable), "
+        f"python {info['python']}, mujoco {info['mujoco']}, numpy {info['numpy']}, "
+        f"control {info['control']}, scipy {info['scipy']}"
+    )
+    blas = ", ".join(f"{k}={v}" for k, v in info["blas_threads_env"].items())
+    print(f"thread settings: {blas}")
+    print(
+        f"load average (1, 5, 15 min) at start {info['load_average_start']}, "
+        f"at end {info.get('load_average_end')}"
+    )
+    print(
+        "statistic: best of n repeats after a warm-up (median beside it); time.perf_counter; "
+        "ratios and targets use the best"
+    )
+    for n in notes:
+        print(n)
+    print()
+    w = 76
+    print(
+        f"{'row':<7} {'measurement':<{w}} {'best':>10} {'median':>10}  {'unit':<12} {'n':>2}  note"
+    )
+    groups = {
+        "a": "(a)",
+        "b": "(b)",
+        "c": "(c)",
+        "t": "(60 s)",
+        "s": "(sweep)",
+        "d": "(d)",
+        "e": "(e)",
+        "f": "(f)",
+    }
+    for key, row in b.rows.items():
+        if key == "sweep_1000" and row is b.rows.get("sweep_wall"):
+            continue
+        tag = groups.get(key[0], "")
+        med = _fmt(row.median) if len(row.samples) > 1 else ""
+        print(
+            f"{tag:<7} {row.label:<{w}} {_fmt(row.best):>10} {med:>10}  {row.unit:<12} "
+            f"{len(row.samples):>2}  {row.note}"
+        )
+    print("\nratios")
+    for r in b.ratios:
+        print(f"  {r['label']:<96} {_fmt(r['value']):>8}")
+    print("\ntargets")
+    for t in b.targets:
+        verdict = "PASS" if t["passed"] else f"MISS by {t['miss_factor']:.1f}x"
+        rel = ">=" if t["at_least"] else "<="
+        print(
+            f"  {t['label']:<68} {_fmt(t['measured']):>9} {rel} {_fmt(t['limit']):<7} "
+            f"{t['unit']:<12} "
+            f"{verdict:<14} {t['note']}"
+        )
+
+
+# ----- main -----------------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument(
+        "--quick", action="store_true", help="fewer repeats and a 200-sample sweep (extrapolated)"
+    )
+    ap.add_argument(
+        "--samples",
+        type=int,
+        default=None,
+        help="N of the batched closed loop (c) and of the python-control sweep (default 256)",
+    )
+    ap.add_argument(
+        "--json", type=Path, default=None, help="write every measured number to this file"
+    )
+    ap.add_argument("--chunk-size", type=int, default=200, help="sweep chunk size (default 200)")
+    ap.add_argument(
+        "--profile",
+        action="store_true",
+        help="also cProfile the single and the batched closed loop",
+    )
+    args = ap.parse_args(argv)
+    start = time.perf_counter()
+    quick = args.quick
+    nsim = args.samples if args.samples is not None else 256
+    if nsim < 3:
+        ap.error(f"--samples={nsim} must be at least 3")
+    nthread = os.cpu_count() or 1
+    mode = "quick" if quick else "full"
+    rep = {
+        "a": 3 if quick else 7,
+        "a_batch": 1 if quick else 3,
+        "b": 3 if quick else 5,
+        "c": 1 if quick else 2,
+        "t60": 1 if quick else 3,
+        "e": 3 if quick else 7,
+        "f": 2 if quick else 3,
+        "video": 1 if quick else 2,
+    }
+    sweep_samples = 200 if quick else 1000
+    info = machine()
+    print(f"heli-mj benchmark ({mode}) starting; the table is printed at the end", flush=True)
+    b = Bench()
+    params = [Params(**pt) for pt in random_points(n=nsim, seed=0)]
+
+    models_c = [build_model(params=p, travel="free", scene=False) for p in params]  # (c)'s plants
+    physics_floor(
+        b,
+        nbatch=nsim,
+        nthread=nthread,
+        repeats=rep["a"],
+        batch_repeats=rep["a_batch"],
+        models_c=models_c,
+    )
+    del models_c
+    res = single_run(b, repeats=rep["b"])
+    batch_run(b, params=params, repeats=rep["c"])
+    sixty_seconds(b, repeats=rep["t60"])
+    sweep_1000(b, samples=sweep_samples, chunk_size=args.chunk_size)
+    python_control(
+        b,
+        single=res,
+        params=params,
+        repeats={"combined": 2 if quick else 3, "interconnect": 1 if quick else 3},
+        sweep_runs={"combined": 3, "interconnect": 1 if quick else 3},
+    )
+    design_times(b, repeats=rep["e"])
+    outputs_cost(b, res=res, repeats=rep["f"], video_repeats=rep["video"])
+
+    r = b.rows
+    a1, ab = r["a_single"].best, r["a_batch"].best
+    b.ratio(
+        "b_over_a",
+        "(b)/(a): single closed loop per step / physics floor per step (1 thread)",
+        r["b_step"].best / a1,
+    )
+    b.ratio(
+        "b_over_pyloop",
+        "(b)/(a2): single closed loop / the same mj_step1+mj_step2 calls alone",
+        r["b_step"].best / r["a_pyloop"].best,
+    )
+    b.ratio(
+        "c_over_a",
+        "(c)/(a): batched closed loop per sim-step (all cores) / floor per step (1 thread)",
+        r["c_step"].best / a1,
+    )
+    b.ratio(
+        "c_over_abatch",
+        "(c)/(a, batch): batched closed loop / rollout batch, both per sim-step on all cores",
+        r["c_step"].best / ab,
+    )
+    b.ratio(
+        "a_speedup",
+        f"(a) rollout speed-up on {nthread} threads (1-thread / batch per sim-step)",
+        a1 / ab,
+    )
+    b.ratio(
+        "b_speedup_c",
+        "(c) vs (b): batch speed-up per run over the single run",
+        r["b_wall"].best / (r["c_wall"].best / nsim),
+    )
+    pc_single = min(r["d_combined_single"].best, r["d_interconnect_single"].best)
+    pc_sweep = min(r["d_combined_sweep"].best, r["d_interconnect_sweep"].best)
+    for loop in ("combined", "interconnect"):
+        b.ratio(
+            f"d_single_{loop}",
+            f"python-control single ({loop}) / heli-mj single (b): >1 = heli-mj faster",
+            r[f"d_{loop}_single"].best / r["b_wall"].best,
+        )
+        b.ratio(
+            f"d_sweep_{loop}",
+            f"python-control sweep of {nsim} ({loop}, extrapolated) / heli-mj batch (c)",
+            r[f"d_{loop}_sweep"].best / r["c_wall"].best,
+        )
+
+    b.target(
+        "t_b_over_a", "(b)/(a) single closed loop vs physics floor", r["b_step"].best / a1, 2.0, "x"
+    )
+    b.target(
+        "t_c",
+        f"(c) per sim-step on {nthread} cores <= (a)/1.5",
+        r["c_step"].best,
+        a1 / 1.5,
+        "µs/sim-step",
+    )
+    b.target("t_60s", "60-s scenario, single run", r["t60_wall"].best, 0.3, "s")
+    b.target(
+        "t_sweep",
+        f"1000-sample sweep of a 20-s scenario on {nthread} cores",
+        r["sweep_1000"].best,
+        60.0,
+        "s",
+        note="EXTRAPOLATED from 200 samples" if quick else "",
+    )
+    b.target(
+        "t_pc",
+        f"faster than python-control per sweep (N = {nsim}, vs its faster loop)",
+        pc_sweep / r["c_wall"].best,
+        3.0,
+        "x",
+        at_least=True,
+        note="python-control side extrapolated",
+    )
+    b.extra["python_control_single_best_s"] = pc_single
+
+    prof = []
+    if args.profile:
+        prof.append(
+            profile(
+                f"simulate({SCENARIO}), {DURATION:g} s",
+                lambda: simulate(scenario=SCENARIO, travel="free", duration=DURATION),
+            )
+        )
+        prof.append(
+            profile(
+                f"simulate_batch({SCENARIO}), N = {nsim}, 2 s",
+                lambda: simulate_batch(
+                    scenario=SCENARIO, params=params, travel="free", duration=2.0
+                ),
+            )
+        )
+
+    info["load_average_end"] = _loadavg()
+    total = time.perf_counter() - start
+    notes = [
+        f"N = {nsim} plants in (c) and the python-control sweep; sweep target measured on "
+        f"{sweep_samples} samples" + (" and extrapolated" if sweep_samples != 1000 else "")
+    ]
+    print_table(b, info, mode, notes)
+    print(f"\ntotal wall time of this benchmark: {total:.0f} s ({mode})")
+    if args.json is not None:
+        out = {
+            "mode": mode,
+            "machine": info,
+            "n_samples": nsim,
+            "sweep_samples": sweep_samples,
+            "statistic": "best of repeats after warm-up (median also given)",
+            "rows": {k: v.as_dict() for k, v in r.items()},
+            "ratios": b.ratios,
+            "targets": b.targets,
+            "extra": b.extra,
+            "profile": prof,
+            "total_wall_s": total,
+        }
+        args.json.write_text(json.dumps(out, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
