@@ -52,7 +52,7 @@ def _distinct(ev: NDArray[np.complex128], tol: float = 1e-9) -> list[complex]:
     return out
 
 
-def analyze(model: LinearModel, *, name: str = "", rtol: float = 1e-9, stable_tol: float = 1e-9) -> Analysis:
+def analyze(*, model: LinearModel, name: str = "", rtol: float = 1e-9, stable_tol: float = 1e-9) -> Analysis:
     """Eigenvalues, stability, controllability, observability, stabilisability, detectability.
 
     Parameters
@@ -90,11 +90,11 @@ def analyze(model: LinearModel, *, name: str = "", rtol: float = 1e-9, stable_to
     )
 
 
-def analyze_all(model: LinearModel) -> dict[str, Analysis]:
+def analyze_all(*, model: LinearModel) -> dict[str, Analysis]:
     """:func:`analyze` for the full model and each of its subsystems (roll, pitch, travel if present)."""
-    out = {"full": analyze(model, name="full")}
+    out = {"full": analyze(model=model, name="full")}
     for sub in ("roll", "pitch", "travel"):
         if sub == "travel" and "psi" not in model.states:
             continue
-        out[sub] = analyze(model.subsystem(sub), name=sub)
+        out[sub] = analyze(model=model.subsystem(sub), name=sub)
     return out

@@ -92,7 +92,7 @@ def simulate_batch(
     prep = prepare_runs(opts=opts, params=plist, design_params=dp, seeds=seed_list, initial_offsets=offsets,
                         keep_qpos=keep_qpos)
     backend = BatchBackend(prep.models, prep.datas, nthread=nthread)
-    sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs, y0=prep.y0)
+    sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs)
     return [
         make_result(opts=opts, prep=prep, sim=i, sig=sig, qpos=qpos, kept=int(kept[i]), status=status[i],
                     params=plist[i], design_params=dp, seed=seed_list[i])

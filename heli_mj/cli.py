@@ -44,20 +44,22 @@ def _finite(text: str) -> float:
     return value
 
 
+def _out_folder(text: str) -> Any:
+    """``--out`` as a writable folder, created now (before any work) so a bad path fails first."""
+    from pathlib import Path
+
+    from heli_mj.files import ensure_folder
+
+    try:
+        return ensure_folder(Path(text))
+    except ValueError as exc:
+        raise CliError(f"--out: {exc}") from None
+
+
 def _print_json(obj: Any) -> None:
-    print(json.dumps(obj, indent=2, default=_json_default))
+    from heli_mj.runner import json_default
 
-
-def _json_default(obj: Any) -> Any:
-    import numpy as np
-
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.floating | np.integer):
-        return obj.item()
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+    print(json.dumps(obj, indent=2, default=json_default))
 
 
 # ----- info ------------------------------------------------------------------------------------
@@ -115,7 +117,7 @@ def cmd_trim(args: argparse.Namespace) -> int:
     t = hover_trim(pitch=math.radians(args.pitch_deg), roll=math.radians(args.roll_deg), params=p, travel=args.travel)
     out = {
         "V_cyc": t.V_cyc, "V_coll": t.V_coll, "V_front": t.V_front, "V_back": t.V_back,
-        "omega_coll0": t.omega_coll0, "pitch_deg": args.pitch_deg, "roll_deg": args.roll_deg,
+        "omega_coll0": t.omega_coll, "pitch_deg": args.pitch_deg, "roll_deg": args.roll_deg,
         "residual_qacc": t.residual_qacc, "travel_qacc": t.travel_qacc, "travel": args.travel,
     }
     if args.json:
@@ -124,7 +126,7 @@ def cmd_trim(args: argparse.Namespace) -> int:
     print(f"hover trim at pitch {args.pitch_deg:g} deg, roll {args.roll_deg:g} deg ({args.travel} travel)")
     for k in ("V_cyc", "V_coll", "V_front", "V_back"):
         print(f"  {k:<8} {out[k]: .6f} V")
-    print(f"  omega_coll {t.omega_coll0:.4f} rad/s   residual |qacc| {t.residual_qacc:.2e} rad/s^2"
+    print(f"  omega_coll {t.omega_coll:.4f} rad/s   residual |qacc| {t.residual_qacc:.2e} rad/s^2"
           f"   travel qacc {t.travel_qacc:.4g} rad/s^2")
     return 0
 
@@ -144,7 +146,7 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     an = analytic_model(params=p)
     keep = [an.state_index(s) for s in lin.model.states]
     A_an, B_an = an.A[np.ix_(keep, keep)], an.B[keep]
-    analysis = {k: v.as_dict() for k, v in analyze_all(lin.model).items()}
+    analysis = {k: v.as_dict() for k, v in analyze_all(model=lin.model).items()}
     if args.json:
         _print_json(
             {
@@ -224,16 +226,16 @@ def _sim_kwargs(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
     from heli_mj.runner import fly, write_outputs
     from heli_mj.tables import metrics_table
 
     _check_media_args(args)
+    out_dir = _out_folder(args.out) if args.out is not None else None
     case = fly(scenario=args.scenario, travel=args.travel, **_sim_kwargs(args))
     written = []
-    if args.out is not None:
-        written = write_outputs(case=case, out_dir=Path(args.out))
+    if out_dir is not None:
+        written = write_outputs(case=case, out_dir=out_dir)
     written += _write_media(args, case)
     if args.json:
         _print_json(case.metrics.as_dict())
@@ -340,15 +342,12 @@ def cmd_picture(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     import time
-    from pathlib import Path
 
     from heli_mj.runner import fly, write_json, write_outputs
     from heli_mj.scenario import table2_names
     from heli_mj.tables import metrics_table
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise CliError(f"--out {args.out!r} exists and is not a folder")
+    out = _out_folder(args.out)
     _check_media_args(args)
     cases = []
     names_ = table2_names()
@@ -418,23 +417,24 @@ def _render_videos(args: argparse.Namespace, cases: list[Any], out: Any) -> None
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     import sys as _sys
-    from pathlib import Path
 
     from heli_mj.runner import write_json
-    from heli_mj.sweep import parse_range, sweep
+    from heli_mj.sweep import MAX_SWEEP_POINTS, parse_range, sweep
 
     grid = args.lp is not None or args.mq is not None
     if grid and args.samples is not None:
         raise CliError("give either a grid (--lp/--mq) or --samples, not both")
     if not grid and args.samples is None:
         raise CliError("give a grid (--lp A:B:N and/or --mq A:B:N) or --samples N")
-    if args.samples is not None and args.samples < 1:
-        raise CliError(f"--samples {args.samples} must be at least 1")
+    if args.samples is not None and not 1 <= args.samples <= MAX_SWEEP_POINTS:
+        raise CliError(f"--samples {args.samples} must be between 1 and {MAX_SWEEP_POINTS}")
+    if args.seed < 0:
+        raise CliError(f"--seed {args.seed} must be a non-negative integer")
+    if args.chunk_size < 1:
+        raise CliError(f"--chunk-size {args.chunk_size} must be at least 1")
     lp = parse_range(text=args.lp, name="lp") if args.lp else None
     mq = parse_range(text=args.mq, name="mq") if args.mq else None
-    out = Path(args.out) if args.out else None
-    if out is not None and out.exists() and not out.is_dir():
-        raise CliError(f"--out {args.out!r} exists and is not a folder")
+    out = _out_folder(args.out) if args.out else None
 
     def progress(done: int, total: int) -> None:
         width = 30
@@ -492,13 +492,10 @@ def cmd_readme(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
     from heli_mj.report import build_report
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise CliError(f"--out {args.out!r} is a file, not a folder; give a folder (it is created if missing)")
+    out = _out_folder(args.out)
     print(f"heli-mj report{' --quick' if args.quick else ''} -> {out}/")
     report = build_report(out=out, quick=args.quick, progress=print)
     print("\nclaims of the course report, checked\n")
@@ -586,7 +583,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="sampling and noise seed (default 0)")
     p.add_argument("--duration", type=_finite, default=None)
     p.add_argument("--metric", default="settling_time_s", help="ranking metric of the commanded axis")
-    p.add_argument("--chunk-size", type=int, default=100, help="samples per batch (default 100)")
+    p.add_argument("--chunk-size", type=int, default=64, help="samples per batch (default 64)")
     p.add_argument("--out", default=None, help="write CSV (and Parquet), a summary JSON and a heat map here")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sweep)
@@ -659,11 +656,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``heli-mj`` console script."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     os.environ.setdefault("RERUN_ANALYTICS", "0")
+    # The matrices here are at most 8 x 8: a multi-threaded BLAS only adds overhead (and fights
+    # mujoco.batch's threads). Takes effect when numpy is first imported, i.e. below.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except (CliError, ValueError, KeyError, FileNotFoundError, ConnectionError) as exc:
+    except (CliError, ValueError, KeyError, OSError) as exc:  # OSError: missing, unwritable, refused
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"heli-mj {args.command}: error: {message}", file=sys.stderr)
         return 2

@@ -16,7 +16,7 @@ Per step ``k`` (time ``t_k = k h``):
 2. at control ticks (``k % every == 0``): read the jointpos sensors, quantise,
    add the pre-drawn noise, compute the controllers' outputs, mix, saturate each
    rotor at the amplifier limit, advance the controllers with the applied inputs
-   (integrators frozen while a rotor is clipped), hold the rotor voltages;
+   (an axis's integrator frozen where the amplifier changed its input), hold the rotor voltages;
 3. record sample ``k``; check for divergence (non-finite state or travel rate
    above the limit), which stops that simulation (its record ends there);
 4. advance the physics by one step.
@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heli_mj import names
+from heli_mj.mixer import mix_ratio, unmix_ratio
 from heli_mj.model import Indices
 
 __all__ = ["SIGNALS", "BatchBackend", "EngineInputs", "SingleBackend", "run_engine"]
@@ -96,13 +97,28 @@ class SingleBackend:
 
 
 class BatchBackend:
-    """``mujoco.batch.Batch`` (persistent) over caller models, on ``nthread`` threads (0: all)."""
+    """``mujoco.batch.Batch`` (persistent) on ``nthread`` threads (0: all), one model per simulation.
+
+    Models compiled from one spec with other parameters differ only in some fields; those
+    are given per-simulation values (``Batch.expand``) on one shared model, which steps
+    faster than a list of caller models (``set_models``, the fallback when a differing
+    field cannot be expanded). Either way each simulation runs on exactly its own model.
+    """
 
     def __init__(self, models: list[mujoco.MjModel], datas: list[mujoco.MjData], nthread: int = 0) -> None:
-        from mujoco.batch import Batch
+        from mujoco.batch import MODEL_FIELDS, Batch
 
         self.batch = Batch(models[0], nsim=len(models), nthread=nthread, persistent=True)
-        self.batch.set_models(models)
+        differing = sorted({name for m in models[1:] for name in _differing_fields(models[0], m)})
+        if all(name in MODEL_FIELDS for name in differing):
+            for name in differing:
+                values = self.batch.expand(name)
+                for i, m in enumerate(models):
+                    values[i] = _model_field(m, name)
+            self.expanded = tuple(differing)
+        else:
+            self.batch.set_models(models)
+            self.expanded = ()
         self.qpos = self.batch.bind("qpos")
         self.qvel = self.batch.bind("qvel")
         self.act = self.batch.bind("act")
@@ -127,6 +143,30 @@ class BatchBackend:
         self.batch.step(ids=ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
 
 
+def _model_field(model: mujoco.MjModel, name: str) -> Any:
+    if name.startswith("opt."):
+        return getattr(model.opt, name[4:])
+    return getattr(model, name)
+
+
+def _differing_fields(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
+    """Numeric MjModel array fields and MjOption fields whose values differ between ``a`` and ``b``."""
+    out = []
+    for name in dir(a):
+        if name.startswith("_"):
+            continue
+        va = getattr(a, name, None)
+        if isinstance(va, np.ndarray) and va.dtype.kind in "fiub" and not np.array_equal(va, getattr(b, name)):
+            out.append(name)
+    for name in dir(a.opt):
+        if name.startswith("_"):
+            continue
+        va = getattr(a.opt, name, None)
+        if isinstance(va, np.ndarray | float | int) and not np.array_equal(va, getattr(b.opt, name)):
+            out.append(f"opt.{name}")
+    return out
+
+
 @dataclass
 class EngineInputs:
     """Everything the loop needs, per simulation (leading axis ``nsim``) or shared.
@@ -135,7 +175,9 @@ class EngineInputs:
     pitch, travel); ``quant`` the quantisation step per joint (rad, 0 = none);
     ``u_design`` the design point's inputs (V); ``omega0`` the design point's rotor
     speed per axis (rad/s); ``rotor_gain``, ``loss_gain`` the thrust per volt of
-    activation and the K_v gain (per simulation); ``w`` the rotor speed per volt.
+    activation and the K_v gain (per simulation); ``w`` the rotor speed per volt;
+    ``r0`` and ``u0`` per axis the initial reference (rad) and the trim's deviation input
+    (V), at which the controllers start without a bump.
     """
 
     idx: Indices
@@ -153,6 +195,8 @@ class EngineInputs:
     cyc_mix: NDArray[np.float64]
     max_travel_rate: float
     is_dofb: bool
+    r0: dict[str, NDArray[np.float64]]
+    u0: dict[str, NDArray[np.float64]]
     keep_qpos: bool = True
 
 
@@ -171,8 +215,16 @@ def _read(backend: Backend, idx: Indices, inp: EngineInputs, tick: int) -> dict[
     return out
 
 
+def _axis_state(backend: Backend, inp: EngineInputs, axis: str) -> NDArray[np.float64]:
+    """True deviation state ``(angle, rate, omega - omega0)`` of ``axis``, ``(nsim, 3)`` (rad, rad/s, rad/s)."""
+    idx = inp.idx
+    af, ab = backend.act[:, idx.rotor_act[0]], backend.act[:, idx.rotor_act[1]]
+    omega = inp.w * (af - ab) if axis == "roll" else inp.w * (af + ab) - inp.omega0["pitch"]
+    return np.stack([backend.qpos[:, idx.qpos[axis]], backend.qvel[:, idx.dof[axis]], omega], axis=-1)
+
+
 def run_engine(
-    *, backend: Backend, controllers: dict[str, Any], inp: EngineInputs, y0: dict[str, NDArray[np.float64]]
+    *, backend: Backend, controllers: dict[str, Any], inp: EngineInputs
 ) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.float64] | None, NDArray[np.int64], list[str]]:
     """Run the loop.
 
@@ -183,7 +235,7 @@ def run_engine(
 
     Returns
     -------
-    signals : dict of ``(n+1, nsim)`` arrays
+    signals : dict of ``(nsim, n+1)`` arrays (row ``i``: simulation ``i``)
     qpos : ``(n+1, nsim, nq)`` array, or None unless ``inp.keep_qpos``
     kept : ``(nsim,)`` int array, the number of valid samples per simulation
     status : list of str, ``"ok"`` or why the simulation stopped early
@@ -201,13 +253,11 @@ def run_engine(
     tick_keys = ("phi_meas", "theta_meas", "psi_meas", "phi_ref", "theta_ref", "V_cyc", "V_coll", "V_front",
                  "V_back", *_EST["roll"], *_EST["pitch"])
     ticks = {k: np.full((n_ticks, nsim), np.nan) for k in tick_keys}
-    qa, da = idx.qpos, idx.dof
-    act_f, act_b = idx.rotor_act
     c_f, c_b = idx.rotor_ctrl
     free = idx.travel_free
-    t_dof = da.get(names.JOINT_TRAVEL)
+    t_dof = idx.dof.get(names.JOINT_TRAVEL)
     loss = idx.loss_ctrl
-    w, r_mix, vmax = inp.w, inp.cyc_mix, inp.vmax
+    r_mix, vmax = inp.cyc_mix, inp.vmax
     u_des, omega0 = inp.u_design, inp.omega0
     is_dofb = inp.is_dofb
     ctrl_roll, ctrl_pitch = controllers["roll"], controllers["pitch"]
@@ -215,6 +265,11 @@ def run_engine(
     kept = np.full(nsim, n + 1, dtype=np.int64)
     status = ["ok"] * nsim
     backend.prepare()
+    # Bumpless start at the trim: reference r0, the sensors as they read now, the trim's input.
+    y = _read(backend, idx, inp, 0)
+    for axis, ctrl in (("roll", ctrl_roll), ("pitch", ctrl_pitch)):
+        x0 = None if is_dofb else _axis_state(backend, inp, axis)
+        ctrl.initialize(r=inp.r0[axis], y=y[axis], x=x0, u=inp.u0[axis])
     last_checked = -1
     for k in range(n + 1):
         if loss is not None:
@@ -223,23 +278,18 @@ def run_engine(
             tick = k // every
             y = _read(backend, idx, inp, tick)
             r_roll, r_pitch = inp.refs["roll"][tick], inp.refs["pitch"][tick]
-            x_roll = x_pitch = None
-            if not is_dofb:
-                af, ab = backend.act[:, act_f], backend.act[:, act_b]
-                x_roll = np.stack([backend.qpos[:, qa["roll"]], backend.qvel[:, da["roll"]], w * (af - ab)], axis=-1)
-                x_pitch = np.stack(
-                    [backend.qpos[:, qa["pitch"]], backend.qvel[:, da["pitch"]], w * (af + ab) - omega0["pitch"]],
-                    axis=-1,
-                )
+            x_roll = None if is_dofb else _axis_state(backend, inp, "roll")
+            x_pitch = None if is_dofb else _axis_state(backend, inp, "pitch")
             v_cyc = u_des["roll"] + ctrl_roll.output(r=r_roll, y=y["roll"], x=x_roll)
             v_coll = u_des["pitch"] + ctrl_pitch.output(r=r_pitch, y=y["pitch"], x=x_pitch)
-            vf = 0.5 * (v_coll + r_mix * v_cyc)
-            vb = 0.5 * (v_coll - r_mix * v_cyc)
+            vf, vb = mix_ratio(V_cyc=v_cyc, V_coll=v_coll, ratio=r_mix)
             vf_a = np.minimum(np.maximum(vf, -vmax), vmax)
             vb_a = np.minimum(np.maximum(vb, -vmax), vmax)
-            clipped = (vf_a != vf) | (vb_a != vb)
-            v_cyc_a = (vf_a - vb_a) / r_mix
-            v_coll_a = vf_a + vb_a
+            v_cyc_a, v_coll_a = unmix_ratio(V_front=vf_a, V_back=vb_a, ratio=r_mix)
+            # Conditional integration per channel: freeze an axis's integrator only where the
+            # amplifier changed what that axis asked for.
+            sat_roll = np.abs(v_cyc_a - v_cyc) > _SAT_TOL
+            sat_pitch = np.abs(v_coll_a - v_coll) > _SAT_TOL
             if is_dofb:
                 for axis, ctrl in (("roll", ctrl_roll), ("pitch", ctrl_pitch)):
                     xh = ctrl.estimator.estimate
@@ -247,8 +297,8 @@ def run_engine(
                     ticks[e0][tick] = xh[:, 0]
                     ticks[e1][tick] = xh[:, 1]
                     ticks[e2][tick] = xh[:, 2] + omega0[axis]
-            ctrl_roll.update(r=r_roll, y=y["roll"], u_applied=v_cyc_a - u_des["roll"], saturated=clipped)
-            ctrl_pitch.update(r=r_pitch, y=y["pitch"], u_applied=v_coll_a - u_des["pitch"], saturated=clipped)
+            ctrl_roll.update(r=r_roll, y=y["roll"], u_applied=v_cyc_a - u_des["roll"], saturated=sat_roll)
+            ctrl_pitch.update(r=r_pitch, y=y["pitch"], u_applied=v_coll_a - u_des["pitch"], saturated=sat_pitch)
             backend.ctrl[:, c_f] = vf_a
             backend.ctrl[:, c_b] = vb_a
             bad_u = ~(np.isfinite(vf_a) & np.isfinite(vb_a)) & active
@@ -270,7 +320,7 @@ def run_engine(
         rec_q[k] = backend.qpos
         rec_v[k] = backend.qvel
         rec_a[k] = backend.act
-        rec_c[k] = backend.nefc > 0
+        rec_c[k] = backend.nefc > 0  # contacts are off in the model: a constraint is a joint stop
         rec_t[k] = backend.time
         if k % _CHECK_EVERY == 0 or k == n:
             lo = last_checked + 1
@@ -299,13 +349,15 @@ def run_engine(
 
 #: Divergence checks run every this many steps on the recorded block (the first bad sample ends the run).
 _CHECK_EVERY = 10
+#: A channel counts as saturated where the applied input differs from the command by more than this, V.
+_SAT_TOL = 1e-12
 
 
 def _derive(
     rec_q: NDArray[np.float64], rec_v: NDArray[np.float64], rec_a: NDArray[np.float64], rec_c: NDArray[np.bool_],
     rec_t: NDArray[np.float64], ticks: dict[str, NDArray[np.float64]], inp: EngineInputs,
 ) -> dict[str, NDArray[np.float64]]:
-    """Every signal of :data:`SIGNALS`, ``(n+1, nsim)``, from the raw record (tick values held between ticks)."""
+    """Every signal of :data:`SIGNALS`, ``(nsim, n+1)``, from the raw record (tick values held between ticks)."""
     idx = inp.idx
     n1 = rec_q.shape[0]
     hold = np.arange(n1) // inp.every
@@ -333,4 +385,4 @@ def _derive(
         out[key] = value[hold]
     if not free:
         out["psi_meas"] = np.zeros_like(af)
-    return {k: np.ascontiguousarray(out[k]) for k in SIGNALS}
+    return {k: np.ascontiguousarray(np.asarray(out[k]).T) for k in SIGNALS}

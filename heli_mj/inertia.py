@@ -25,7 +25,7 @@ values hold *exactly* in the compiled model at level hover:
 
 Because ``I_zz = I_yy`` in the report while the heli's pods add more to the
 travel inertia than to the pitch inertia, the boom's inertia about its vertical
-axis comes out ``BOOM_IYY - BOOM_IZZ ~ 0.024 kg m^2`` smaller than about its
+axis comes out ``BOOM_IYY - BOOM_IZZ = 0.025 kg m^2`` smaller than about its
 pitch axis: a counterweight stack taller than it is wide (rms height ~0.1 m),
 which also sets ``BOOM_IXX >= BOOM_IYY - BOOM_IZZ``. Everything above is
 checked by ``tests/test_model.py`` against the compiled model.
@@ -81,7 +81,7 @@ def _check_triangle(name: str, inertia: tuple[float, float, float]) -> None:
         )
 
 
-def mass_properties(params: Params) -> MassProperties:
+def mass_properties(*, params: Params) -> MassProperties:
     """Derive every body's mass, centre of mass and inertia from ``params``.
 
     The boom frame has x along the boom towards the heli, z up at level hover;

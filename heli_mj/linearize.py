@@ -170,7 +170,7 @@ def linearize(
     idx = indices(model)
     trim = hover_trim(pitch=pitch, roll=roll, params=p, model=model)
     data = mujoco.MjData(model)
-    apply_trim(model, data, trim)
+    apply_trim(model=model, data=data, trim=trim)
     nv, na, nu = model.nv, model.na, model.nu
     nx = 2 * nv + na
     A = np.zeros((nx, nx))

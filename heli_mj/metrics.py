@@ -1,12 +1,14 @@
 """Step-response metrics and pass/fail specs of a run.
 
-Definitions (all on the true angle, measured from the step time ``t_s``, step of
-size ``Delta = r - y0`` from the initial angle ``y0`` to the reference ``r``):
+Definitions (all on the true angle, measured from the time ``t_s`` of the axis's
+last step, of size ``Delta = r - y0`` from the reference ``y0`` before it to the
+final reference ``r``; a single step starts from the initial angle):
 
 - **final**: mean of the last second of the run; **steady-state error**: ``|final - r|``;
 - **rise time**: from 10 % to 90 % of ``Delta`` (python-control ``step_info``);
 - **settling time**: time after ``t_s`` from which ``|y - r| <= 2 % |Delta|`` until the end
-  (``None`` if it never settles);
+  (``None`` if it never settles); the spec "settled before the end" asks for it to be
+  settled for at least the last second (settling time <= duration - t_s - 1 s);
 - **overshoot**: largest excursion past ``r`` in the step's direction, % of ``|Delta|``;
 - **IAE**: integral of ``|r(t) - y(t)|`` over the run, deg s;
 - held axes: the largest ``|y - y0|``, deg; travel: final angle and largest ``|psi_dot|``.
@@ -130,8 +132,12 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float) -> Me
         iae = float(np.trapezoid(np.degrees(np.abs(ref - y)), t))
         commanded = axis in scenario.commanded_axes
         if commanded:
-            t_step = min(s.time for s in scenario.steps if s.axis == axis)
-            rise, settling, overshoot = step_metrics(t=t, y=y, y0=y0, r=r, t_step=t_step)
+            # The last step of the axis, from the reference just before it to the final one.
+            t_step = max(s.time for s in scenario.steps if s.axis == axis)
+            before = scenario.reference(axis, t_step) - sum(
+                s.size for s in scenario.steps if s.axis == axis and s.time == t_step
+            )
+            rise, settling, overshoot = step_metrics(t=t, y=y, y0=before, r=r, t_step=t_step)
             dev = None
         else:
             rise = settling = overshoot = None
@@ -144,8 +150,8 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float) -> Me
         if commanded:
             m = axes[axis]
             out_specs[f"{axis}_steady_state_error_deg"] = _spec(specs["max_steady_state_error_deg"], m.steady_state_error_deg)
-            remaining = duration - t_step
-            out_specs[f"{axis}_settled_before_end_s"] = _spec(remaining, settling)
+            # Settled for at least the last second (the window the final value is the mean of).
+            out_specs[f"{axis}_settled_before_end_s"] = _spec(duration - t_step - 1.0, settling)
             for key, value in (("max_settling_time_s", settling), ("max_rise_time_s", rise),
                                ("max_overshoot_pct", overshoot), ("max_iae_deg_s", m.iae_deg_s)):
                 if key in specs:

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from heli_mj.params import Params
 
-__all__ = ["mix", "mix_matrix", "unmix", "unmix_matrix"]
+__all__ = ["mix", "mix_matrix", "mix_ratio", "unmix", "unmix_matrix", "unmix_ratio"]
 
 
 def mix_matrix(*, params: Params) -> NDArray[np.float64]:
@@ -38,13 +38,26 @@ def unmix_matrix(*, params: Params) -> NDArray[np.float64]:
     return np.array([[1.0 / r, -1.0 / r], [1.0, 1.0]])
 
 
-def mix(*, V_cyc: float | NDArray, V_coll: float | NDArray, params: Params) -> tuple:
+Voltage = float | NDArray[np.float64]
+
+
+def mix_ratio(*, V_cyc: Voltage, V_coll: Voltage, ratio: float | NDArray[np.float64]) -> tuple[Voltage, Voltage]:
+    """:func:`mix` with the ratio ``r = k_cyc / k_coll`` given (scalar or one per simulation)."""
+    return 0.5 * (V_coll + ratio * V_cyc), 0.5 * (V_coll - ratio * V_cyc)
+
+
+def unmix_ratio(
+    *, V_front: Voltage, V_back: Voltage, ratio: float | NDArray[np.float64]
+) -> tuple[Voltage, Voltage]:
+    """:func:`unmix` with the ratio ``r = k_cyc / k_coll`` given."""
+    return (V_front - V_back) / ratio, V_front + V_back
+
+
+def mix(*, V_cyc: Voltage, V_coll: Voltage, params: Params) -> tuple[Voltage, Voltage]:
     """Rotor voltages ``(V_front, V_back)`` in V for the report's inputs (scalars or arrays)."""
-    r = params.cyc_mix
-    return 0.5 * (V_coll + r * V_cyc), 0.5 * (V_coll - r * V_cyc)
+    return mix_ratio(V_cyc=V_cyc, V_coll=V_coll, ratio=params.cyc_mix)
 
 
-def unmix(*, V_front: float | NDArray, V_back: float | NDArray, params: Params) -> tuple:
+def unmix(*, V_front: Voltage, V_back: Voltage, params: Params) -> tuple[Voltage, Voltage]:
     """The report's inputs ``(V_cyc, V_coll)`` in V for the rotor voltages."""
-    r = params.cyc_mix
-    return (V_front - V_back) / r, V_front + V_back
+    return unmix_ratio(V_front=V_front, V_back=V_back, ratio=params.cyc_mix)

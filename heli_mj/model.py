@@ -33,9 +33,13 @@ __all__ = [
     "Travel",
     "build_model",
     "build_spec",
+    "check_travel",
     "indices",
+    "mass_matrix",
     "model_dir",
     "model_path",
+    "set_travel_rate_loss",
+    "step",
 ]
 
 Travel = Literal["free", "locked"]
@@ -59,7 +63,8 @@ def model_path(*, scene: bool = True) -> Path:
     return model_dir() / ("scene.xml" if scene else f"{MODEL_NAME}.xml")
 
 
-def _check_travel(travel: str) -> None:
+def check_travel(travel: str) -> None:
+    """``ValueError`` naming ``travel`` unless it is one of :data:`TRAVEL_MODES`."""
     if travel not in TRAVEL_MODES:
         raise ValueError(f"travel={travel!r} is not a rig; valid: {', '.join(TRAVEL_MODES)}")
 
@@ -81,11 +86,11 @@ def build_spec(*, params: Params | None = None, travel: Travel = "free", scene: 
     mujoco.MjSpec
         The edited spec; compile it with ``spec.compile()`` or use :func:`build_model`.
     """
-    _check_travel(travel)
+    check_travel(travel)
     p = params if params is not None else Params()
     spec = mujoco.MjSpec.from_file(str(model_path(scene=scene)))
     spec.option.gravity = [0.0, 0.0, -p.g]
-    mp = mass_properties(p)
+    mp = mass_properties(params=p)
     for body_name, props in ((names.BODY_YOKE, mp.yoke), (names.BODY_BOOM, mp.boom), (names.BODY_HELI, mp.heli)):
         body = spec.body(body_name)
         body.mass = props.mass
@@ -195,20 +200,20 @@ def indices(model: mujoco.MjModel) -> Indices:
     )
 
 
-def set_travel_rate_loss(model: mujoco.MjModel, data: mujoco.MjData, idx: Indices) -> None:
+def set_travel_rate_loss(*, model: mujoco.MjModel, data: mujoco.MjData, idx: Indices) -> None:
     """Feed the travel rate into the K_v actuator's control (call before every ``mj_step``)."""
     if idx.loss_ctrl is not None:
         data.ctrl[idx.loss_ctrl] = data.qvel[idx.dof[names.JOINT_TRAVEL]]
 
 
-def step(model: mujoco.MjModel, data: mujoco.MjData, idx: Indices, nstep: int = 1) -> None:
+def step(*, model: mujoco.MjModel, data: mujoco.MjData, idx: Indices, nstep: int = 1) -> None:
     """Advance the plant ``nstep`` timesteps with the K_v thrust loss applied (see module doc)."""
     for _ in range(nstep):
-        set_travel_rate_loss(model, data, idx)
+        set_travel_rate_loss(model=model, data=data, idx=idx)
         mujoco.mj_step(model, data)
 
 
-def mass_matrix(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+def mass_matrix(*, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """Dense joint-space inertia matrix (nv x nv) at ``data``'s configuration (after ``mj_forward``)."""
     out = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, out)

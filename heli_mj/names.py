@@ -3,18 +3,18 @@
 The report's state vector (continuous time, the order of its Appendix 1 matrix)
 and input vector, with their units and where each comes from in the MuJoCo model:
 
-=====  ============  =======================================  ========
-index  name          MJCF source                              unit
-=====  ============  =======================================  ========
-0      ``phi``       joint ``roll`` position                  rad
-1      ``theta``     joint ``pitch`` position                 rad
-2      ``psi``       joint ``travel`` position                rad
-3      ``phi_dot``   joint ``roll`` velocity                  rad/s
-4      ``theta_dot`` joint ``pitch`` velocity                 rad/s
-5      ``psi_dot``   joint ``travel`` velocity                rad/s
-6      ``omega_cyc`` ``k/a (act[rotor_front] - act[rotor_back])``  rad/s
-7      ``omega_coll````k/a (act[rotor_front] + act[rotor_back])``  rad/s
-=====  ============  =======================================  ========
+=====  ==============  ============================================  =====
+index  name            MJCF source                                   unit
+=====  ==============  ============================================  =====
+0      ``phi``         joint ``roll`` position                       rad
+1      ``theta``       joint ``pitch`` position                      rad
+2      ``psi``         joint ``travel`` position                     rad
+3      ``phi_dot``     joint ``roll`` velocity                       rad/s
+4      ``theta_dot``   joint ``pitch`` velocity                      rad/s
+5      ``psi_dot``     joint ``travel`` velocity                     rad/s
+6      ``omega_cyc``   ``(k/a) (act[rotor_front] - act[rotor_back])``  rad/s
+7      ``omega_coll``  ``(k/a) (act[rotor_front] + act[rotor_back])``  rad/s
+=====  ==============  ============================================  =====
 
 =====  ==========  =====================================================  ====
 index  name        meaning                                                unit

@@ -23,7 +23,7 @@ from heli_mj.result import Result
 from heli_mj.scenario import Scenario, load_scenario
 from heli_mj.simulate import simulate
 
-__all__ = ["CSV_COLUMNS", "Case", "fly", "write_csv", "write_json", "write_outputs"]
+__all__ = ["CSV_COLUMNS", "Case", "fly", "json_default", "write_csv", "write_json", "write_outputs"]
 
 #: CSV columns: (header, signal, scale). Angles in degrees, voltages in V.
 CSV_COLUMNS: tuple[tuple[str, str, float], ...] = (
@@ -90,11 +90,12 @@ def write_csv(*, result: Result, path: Path) -> None:
 def write_json(*, obj: Any, path: Path) -> None:
     """Write ``obj`` as indented JSON, atomically."""
     with atomic_path(path) as tmp, open(tmp, "w") as fh:
-        json.dump(obj, fh, indent=2, default=_json_default)
+        json.dump(obj, fh, indent=2, default=json_default)
         fh.write("\n")
 
 
-def _json_default(obj: Any) -> Any:
+def json_default(obj: Any) -> Any:
+    """``json.dump``'s ``default``: numpy arrays, scalars and booleans as plain Python."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.floating | np.integer | np.bool_):

@@ -236,6 +236,8 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
         if axis not in names.AXES:
             raise ScenarioError(f"{_where(source, prefix + 'axis')}={axis!r} is not valid; valid: {', '.join(names.AXES)}")
         size = math.radians(_number(st, "size_deg", source, prefix=prefix))
+        if size == 0.0:
+            raise ScenarioError(f"{_where(source, prefix + 'size_deg')}=0 is not a step; give a non-zero size")
         time = _number(st, "time_s", source, nonnegative=True, prefix=prefix)
         if time >= duration:
             raise ScenarioError(f"{_where(source, prefix + 'time_s')}={time!r} is not before duration_s={duration!r}")

@@ -24,8 +24,11 @@ only the measured angle.
 
 Every run starts in steady trimmed hover at the scenario's initial angles
 (:func:`heli_mj.trim.hover_trim`) with the compensators initialised without a
-bump. A run whose state turns non-finite, whose travel rate passes
-``MAX_TRAVEL_RATE``, or on which MuJoCo raises a warning stops early; the
+bump (the LQ servo and the DOFB; LQR with N-bar has no state, so it starts
+bumplessly only where ``N r0 - K x0`` is the trim's input, as at level hover). A
+run whose state or controller output turns non-finite, or whose travel rate
+passes ``MAX_TRAVEL_RATE``, stops early (the model disables MuJoCo's automatic
+reset, so a diverging state shows as NaN); the
 :class:`~heli_mj.result.Result` then holds the samples before the stop and its
 ``status`` says why.
 """
@@ -49,13 +52,14 @@ from controllers.tuning import Tuning, load_tuning
 from heli_mj import names
 from heli_mj.engine import EngineInputs, SingleBackend, run_engine
 from heli_mj.linearize import Linearization, linearize
-from heli_mj.model import Indices, Travel, build_model, indices
+from heli_mj.model import Travel, build_model, check_travel, indices
 from heli_mj.params import Params
 from heli_mj.result import Result
 from heli_mj.scenario import Scenario, load_scenario
 from heli_mj.trim import TrimPoint, apply_trim, hover_trim
 
 __all__ = [
+    "MAX_DURATION",
     "MAX_TRAVEL_RATE",
     "Design",
     "Prepared",
@@ -69,6 +73,8 @@ __all__ = [
 
 #: A run stops early (status ``unstable``) if |psi_dot| exceeds this, rad/s.
 MAX_TRAVEL_RATE = 50.0
+#: The longest run accepted, s (a run records ~40 floats per step: one hour is ~1.2 GB).
+MAX_DURATION = 3600.0
 
 Design = LqrDesign | LqServoDesign | DofbDesign
 
@@ -118,6 +124,7 @@ def design_controllers(
     return out
 
 
+@functools.lru_cache(maxsize=1)
 def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for pkg in ("heli-mj", "mujoco", "numpy", "scipy", "control"):
@@ -159,26 +166,38 @@ def resolve_options(
     """Validate the caller's overrides against the scenario (``ValueError`` naming the bad value)."""
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     rig = travel if travel is not None else sc.travel
-    if rig not in ("free", "locked"):
-        raise ValueError(f"travel={rig!r} is not a rig; valid: free, locked")
+    check_travel(rig)
     tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning if tuning is not None else sc.tuning)
     if duration is not None:
         sc = sc.with_duration(float(duration))
     T_end = sc.duration
+    if T_end > MAX_DURATION:
+        raise ValueError(f"duration={T_end:g} s is longer than the {MAX_DURATION:g} s a run may last")
+    steps = T_end / timestep
+    if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+        raise ValueError(f"duration={T_end:g} s must be a whole number (>= 1) of timesteps of {timestep:g} s")
     period = control_period if control_period is not None else (sc.control_period or timestep)
     ratio = period / timestep
-    if not (math.isfinite(ratio) and ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6):
-        raise ValueError(f"control_period={period!r} s must be a positive multiple of the timestep {timestep:g} s")
+    if not (math.isfinite(ratio) and ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6 and period <= T_end):
+        raise ValueError(
+            f"control_period={period!r} s must be a positive multiple of the timestep {timestep:g} s, "
+            f"at most the duration {T_end:g} s"
+        )
     noise = sc.measurement.noise if noise_deg is None else math.radians(noise_deg)
     if not (math.isfinite(noise) and noise >= 0):
         raise ValueError(f"noise_deg={noise_deg!r} must be a non-negative number")
+    q_on = sc.measurement.quantize if quantize is None else bool(quantize)
+    if sc.controller != "dofb" and (noise > 0 or q_on):
+        raise ValueError(
+            f"quantize={q_on!r}, noise_deg={math.degrees(noise):g}: the sensor model applies to output feedback "
+            f"(controller dofb) only; {sc.controller!r} is a full-state design that reads the true state"
+        )
     rng_seed = sc.measurement.seed if seed is None else seed
     if isinstance(rng_seed, bool) or not isinstance(rng_seed, int) or rng_seed < 0:
         raise ValueError(f"seed={rng_seed!r} must be a non-negative integer")
     return RunOptions(
         scenario=sc, travel=rig, tuning=tun, duration=T_end, period=float(period), every=round(ratio),
-        n=round(T_end / timestep), quantize=sc.measurement.quantize if quantize is None else bool(quantize),
-        noise=noise, seed=rng_seed,
+        n=round(steps), quantize=q_on, noise=noise, seed=rng_seed,
     )
 
 
@@ -191,15 +210,7 @@ class Prepared:
     trims: list[TrimPoint]
     inputs: EngineInputs
     controllers: dict[str, Any]
-    y0: dict[str, np.ndarray]
     designs: dict[str, Design]
-
-
-def _axis_state(data: mujoco.MjData, idx: Indices, axis: str, w: float, omega0: float) -> np.ndarray:
-    """True deviation state ``(angle, rate, omega - omega0)`` of ``axis`` (rad, rad/s, rad/s)."""
-    af, ab = data.act[idx.rotor_act[0]], data.act[idx.rotor_act[1]]
-    omega = w * (af - ab) if axis == "roll" else w * (af + ab) - omega0
-    return np.array([data.qpos[idx.qpos[axis]], data.qvel[idx.dof[axis]], omega])
 
 
 def prepare_runs(
@@ -223,7 +234,7 @@ def prepare_runs(
         model = build_model(params=p, travel=opts.travel, scene=False)  # type: ignore[arg-type]
         data = mujoco.MjData(model)
         trim = hover_trim(pitch=sc.initial_pitch + d_pitch, roll=sc.initial_roll + d_roll, params=p, model=model)
-        apply_trim(model, data, trim)
+        apply_trim(model=model, data=data, trim=trim)
         models.append(model)
         datas.append(data)
         trims.append(trim)
@@ -259,28 +270,11 @@ def prepare_runs(
         vmax=float(models[0].actuator_ctrlrange[idx.rotor_ctrl[0], 1]),
         cyc_mix=np.array([p.cyc_mix for p in params]),
         max_travel_rate=MAX_TRAVEL_RATE, is_dofb=sc.controller == "dofb", keep_qpos=keep_qpos,
+        r0={"roll": np.array([t.roll for t in trims]), "pitch": np.array([t.pitch for t in trims])},
+        u0={"roll": np.array([t.V_cyc for t in trims]) - u_design["roll"],
+            "pitch": np.array([t.V_coll for t in trims]) - u_design["pitch"]},
     )
-    # Bumpless start: reference = the initial angle, measurement as the sensors see it,
-    # input = the trim's deviation from the design point.
-    y0 = {}
-    for j, joint in enumerate(("roll", "pitch", "travel")):
-        if joint not in idx.sensor:
-            continue
-        v = np.array([d.sensordata[idx.sensor[joint]] for d in datas])
-        if quant[joint] > 0:
-            v = np.round(v / quant[joint]) * quant[joint]
-        y0[joint] = v if noise is None else v + noise[0, :, j]
-    for axis in names.AXES:
-        u0 = np.array([t.V_cyc if axis == "roll" else t.V_coll for t in trims]) - u_design[axis]
-        r0 = np.array([t.roll if axis == "roll" else t.pitch for t in trims])
-        x0 = None
-        if sc.controller != "dofb":
-            x0 = np.array([
-                _axis_state(d, idx, axis, p.rotor_speed_per_volt, omega0[axis])
-                for d, p in zip(datas, params, strict=True)
-            ])
-        ctrls[axis].initialize(r=r0, y=y0[axis], x=x0, u=u0)
-    return Prepared(models=models, datas=datas, trims=trims, inputs=inp, controllers=ctrls, y0=y0, designs=designs)
+    return Prepared(models=models, datas=datas, trims=trims, inputs=inp, controllers=ctrls, designs=designs)
 
 
 def simulate(
@@ -331,7 +325,7 @@ def simulate(
     )
     prep = prepare_runs(opts=opts, params=[p], design_params=dp, seeds=[opts.seed])
     backend = SingleBackend(prep.models[0], prep.datas[0])
-    sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs, y0=prep.y0)
+    sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs)
     return make_result(opts=opts, prep=prep, sim=0, sig=sig, qpos=qpos, kept=int(kept[0]), status=status[0],
                        params=p, design_params=dp, seed=opts.seed)
 
@@ -354,8 +348,11 @@ def make_result(
     design_params: Params,
     seed: int,
 ) -> Result:
-    """Simulation ``sim``'s :class:`~heli_mj.result.Result` out of the engine's ``(n+1, nsim)`` record."""
-    signals = {key: np.ascontiguousarray(v[:kept, sim]) for key, v in sig.items()}
+    """Simulation ``sim``'s :class:`~heli_mj.result.Result` out of the engine's ``(nsim, n+1)`` record.
+
+    The signals are views of rows of the record (no copies).
+    """
+    signals = {key: v[sim, :kept] for key, v in sig.items()}
     q = np.ascontiguousarray(qpos[:kept, sim]) if qpos is not None else np.zeros((kept, 0))
     metadata: dict[str, Any] = {
         "scenario": opts.scenario.as_dict(),
@@ -372,7 +369,7 @@ def make_result(
         "V_coll0": design_params.V_coll0,
         "initial_trim": prep.trims[sim].as_dict(),
         "gains": {axis: _gains(prep.designs[axis]) for axis in names.AXES},
-        "versions": _versions(),
+        "versions": dict(_versions()),
     }
     return Result(signals=signals, qpos=q, metadata=metadata, status=status)
 

@@ -32,6 +32,7 @@ from heli_mj.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
 from heli_mj.scenario import Scenario, load_scenario
 
 __all__ = [
+    "MAX_SWEEP_POINTS",
     "METRICS",
     "ChunkTask",
     "SweepResult",
@@ -41,6 +42,9 @@ __all__ = [
     "run_chunk",
     "sweep",
 ]
+
+#: The most points one sweep accepts (a point is ~3 MB of signals while its chunk runs).
+MAX_SWEEP_POINTS = 100_000
 
 #: Per-axis metrics a sweep can rank by (the commanded axis's).
 METRICS = ("settling_time_s", "overshoot_pct", "iae_deg_s", "steady_state_error_deg", "rise_time_s")
@@ -64,6 +68,8 @@ def parse_range(*, text: str, name: str) -> tuple[float, float, int]:
         raise ValueError(f"{name}={text!r}: A={a:g} is greater than B={b:g}")
     if n < 1:
         raise ValueError(f"{name}={text!r}: N={n} must be at least 1")
+    if n > MAX_SWEEP_POINTS:
+        raise ValueError(f"{name}={text!r}: N={n} is more than the {MAX_SWEEP_POINTS} points a sweep accepts")
     if n > 1 and a == b:
         raise ValueError(f"{name}={text!r}: N={n} points need A < B")
     field_name = {"lp": "L_p", "mq": "M_q"}.get(name, name)
@@ -83,8 +89,10 @@ def grid_points(*, lp: tuple[float, float, int] | None, mq: tuple[float, float, 
 
 def random_points(*, n: int, seed: int) -> list[dict[str, float]]:
     """``n`` points drawn uniformly over both damping ranges (reproducible from ``seed``)."""
-    if n < 1:
-        raise ValueError(f"samples={n} must be at least 1")
+    if not 1 <= n <= MAX_SWEEP_POINTS:
+        raise ValueError(f"samples={n} must be between 1 and {MAX_SWEEP_POINTS}")
+    if seed < 0:
+        raise ValueError(f"seed={seed} must be a non-negative integer")
     rng = np.random.default_rng(seed)
     return [
         {"L_p": float(rng.uniform(*L_P_RANGE)), "M_q": float(rng.uniform(*M_Q_RANGE))} for _ in range(n)
@@ -254,7 +262,7 @@ def sweep(
     seed: int = 0,
     points: Sequence[dict[str, float]] | None = None,
     executor: concurrent.futures.Executor | None = None,
-    chunk_size: int = 100,
+    chunk_size: int = 64,
     duration: float | None = None,
     metric: str = "settling_time_s",
     nthread: int = 0,
@@ -301,6 +309,8 @@ def sweep(
         pts = random_points(n=samples, seed=seed)
     else:
         pts = grid_points(lp=lp, mq=mq)
+        if len(pts) > MAX_SWEEP_POINTS:
+            raise ValueError(f"the grid has {len(pts)} points, more than the {MAX_SWEEP_POINTS} a sweep accepts")
         grid = {"L_p": sorted({p["L_p"] for p in pts}), "M_q": sorted({p["M_q"] for p in pts})}
     for p in pts:
         try:

@@ -109,7 +109,12 @@ def design_table(*, designs: dict[str, dict[str, Any]], meta: dict[str, Any]) ->
             lines.append(f"  closed-loop poles  {_poles(d['closed_loop_poles'])}")
         if d["estimator_poles"]:
             lines.append(f"  estimator poles    {_poles(d['estimator_poles'])}")
-        lines.append(f"  gain margin {_fmt(d['gain_margin_db'], '.3g')} dB, phase margin {_fmt(d['phase_margin_deg'], '.3g')} deg")
+        if d.get("K") is None:
+            lines.append("  margins: none (an estimator alone closes no loop)")
+        else:  # null in the JSON means the margin is infinite
+            gm = "inf" if d["gain_margin_db"] is None else format(d["gain_margin_db"], ".3g")
+            pm = "inf" if d["phase_margin_deg"] is None else format(d["phase_margin_deg"], ".3g")
+            lines.append(f"  gain margin {gm} dB, phase margin {pm} deg")
         st = d["step"]
         lines.append(f"  step: rise {_fmt(st['rise_time_s'], '.3g')} s, settling {_fmt(st['settling_time_s'], '.3g')} s, "
                      f"overshoot {_fmt(st['overshoot_pct'], '.3g')} %, peak input {_fmt(st['peak_input_V'], '.3g')} V")

@@ -34,7 +34,8 @@ class TrimError(ValueError):
 class TrimPoint:
     """A trimmed operating point. Angles in rad, voltages in V, accelerations in rad/s^2.
 
-    ``omega_coll0`` is the collective rotor speed (rad/s) at the trim;
+    ``omega_coll`` is the collective rotor speed (rad/s) at the trim (at level hover
+    it is ``Params.omega_coll0``);
     ``residual_qacc`` the largest |qacc| of the balanced joints (pitch, roll)
     after applying the trim; ``travel_qacc`` the travel acceleration there.
     """
@@ -45,7 +46,7 @@ class TrimPoint:
     V_coll: float
     V_front: float
     V_back: float
-    omega_coll0: float
+    omega_coll: float
     residual_qacc: float
     travel_qacc: float
 
@@ -65,7 +66,7 @@ def _check_inside(value: float, lo: float, hi: float, name: str) -> None:
         )
 
 
-def apply_trim(model: mujoco.MjModel, data: mujoco.MjData, trim: TrimPoint) -> None:
+def apply_trim(*, model: mujoco.MjModel, data: mujoco.MjData, trim: TrimPoint) -> None:
     """Put ``data`` at rest at the trim: qpos, qvel = 0, rotor activations and controls."""
     idx = indices(model)
     mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
@@ -139,7 +140,7 @@ def hover_trim(
     if idx.travel_free:
         # Unknowns (V_front, V_back, qacc_travel): all joints' equations hold with
         # pitch and roll at rest and travel free to accelerate.
-        mass = mass_matrix(model, data)
+        mass = mass_matrix(model=model, data=data)
         system = np.column_stack([per_volt, -mass[:, idx.dof[names.JOINT_TRAVEL]]])
         volts = np.linalg.solve(system, needed)[:2]
     else:
@@ -165,7 +166,7 @@ def hover_trim(
         V_coll=float(v_coll),
         V_front=v_front,
         V_back=v_back,
-        omega_coll0=float(v_coll * p.rotor_speed_per_volt),
+        omega_coll=float(v_coll * p.rotor_speed_per_volt),
         residual_qacc=residual,
         travel_qacc=travel_qacc,
     )

@@ -53,7 +53,7 @@ def _cached(duration: float, dv: float, bias_s: float) -> Result:
     k_omega = params.rotor_speed_per_volt
     for i in range(n):
         if i > 0:
-            step(model, data, idx)
+            step(model=model, data=data, idx=idx)
         bias = dv if data.time < bias_s else 0.0
         v_front, v_back = v_hover + bias, v_hover - bias
         qpos[i] = data.qpos

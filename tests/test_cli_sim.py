@@ -158,7 +158,7 @@ def test_run_refuses_a_file_as_out(tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")
     assert main(["run", "--out", str(f)]) == 2
-    assert "is not a folder" in capsys.readouterr().err
+    assert "is a file, not a folder" in capsys.readouterr().err
 
 
 def test_design_json_default_poles_stable_and_gains_match_analytic(capsys):

@@ -154,7 +154,7 @@ def test_subsystems_by_name():
 
 def test_analysis_verdicts():
     for lm in (linearize().model, analytic_model()):
-        res = analyze_all(lm)
+        res = analyze_all(model=lm)
         # Travel adds an eigenvalue at 0 (and one near it): the full model is not asymptotically stable.
         assert not res["full"].stable
         assert not res["travel"].stable
@@ -181,7 +181,7 @@ def test_analysis_catches_a_missing_rotor():
         A=lin.A_native, B=lin.B_native[:, [0]], C=lin.T[:3], states=lin.native_states,
         inputs=("V_front",), outputs=("phi", "theta", "psi"), source="mujoco",
     )
-    a = analyze(one_rotor)
+    a = analyze(model=one_rotor)
     assert not a.controllable
     assert a.stabilizable
     assert a.uncontrollable == [[pytest.approx(-6.0, rel=1e-6), 0.0]]
@@ -189,7 +189,7 @@ def test_analysis_catches_a_missing_rotor():
         A=lin.model.A, B=lin.model.B, C=np.zeros((1, 8)), states=lin.model.states,
         inputs=lin.model.inputs, outputs=("none",), source="mujoco",
     )
-    b = analyze(no_angle)
+    b = analyze(model=no_angle)
     assert not b.observable
     assert not b.detectable
 

@@ -38,7 +38,7 @@ def test_scene_compiles_and_steps_under_random_voltages(scene):
     for k in range(2000):
         if k % 100 == 0:
             data.ctrl[list(idx.rotor_ctrl)] = rng.uniform(-24, 24, size=2)
-        step(model, data, idx)
+        step(model=model, data=data, idx=idx)
     assert np.all(np.isfinite(data.qpos))
     assert all(w.number == 0 for w in data.warning), [w.number for w in data.warning]
 
@@ -52,7 +52,7 @@ def test_built_rigs_step_without_warnings(travel):
     rng = np.random.default_rng(RNG_SEED)
     for _ in range(20):
         data.ctrl[list(idx.rotor_ctrl)] = rng.uniform(-24, 24, size=2)
-        step(model, data, idx, nstep=100)
+        step(model=model, data=data, idx=idx, nstep=100)
     assert all(w.number == 0 for w in data.warning)
     assert idx.travel_free == (travel == "free")
 
@@ -102,7 +102,7 @@ def test_mass_matrix_at_level_hover():
     p = Params()
     model = build_model(params=p, scene=False)
     data, idx = _at(model, travel=1.0)
-    M = mass_matrix(model, data)
+    M = mass_matrix(model=model, data=data)
     t, q, r = idx.dof["travel"], idx.dof["pitch"], idx.dof["roll"]
     assert M[t, t] == pytest.approx(p.I_zz, rel=1e-12)
     assert M[q, q] == pytest.approx(p.I_yy, rel=1e-12)
@@ -181,7 +181,7 @@ def test_travel_rate_loss_is_the_report_kv_term():
     model = build_model(params=p, scene=False)
     data, idx = _at(model)
     data.qvel[idx.dof["travel"]] = 0.7
-    set_travel_rate_loss(model, data, idx)
+    set_travel_rate_loss(model=model, data=data, idx=idx)
     mujoco.mj_forward(model, data)
     # tau_cyc and tau_coll each lose K_v psi_dot (eqs. 5-6): only the front rotor's thrust drops.
     assert data.qfrc_actuator[idx.dof["roll"]] == pytest.approx(-p.K_v * 0.7 * p.l_h, rel=1e-9)
@@ -210,7 +210,7 @@ def test_hover_keyframe_stays_still_open_loop():
     data = mujoco.MjData(model)
     idx = indices(model)
     mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
-    step(model, data, idx, nstep=10_000)
+    step(model=model, data=data, idx=idx, nstep=10_000)
     drift = np.degrees(np.abs(data.qpos))
     assert data.time == pytest.approx(10.0)
     assert drift.max() < 0.01, drift
@@ -229,7 +229,7 @@ def test_hardware_stops_are_joint_limits():
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
     data.ctrl[list(idx.rotor_ctrl)] = 24.0
-    step(model, data, idx, nstep=3000)
+    step(model=model, data=data, idx=idx, nstep=3000)
     assert data.qpos[idx.qpos["pitch"]] == pytest.approx(math.radians(36), abs=math.radians(1))
     assert abs(data.sensordata[idx.stop_sensor["pitch_stop"]]) > 0
 

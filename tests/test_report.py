@@ -123,7 +123,7 @@ def test_claims_numbers_come_from_the_shared_functions(quick):
     md = (quick.out / "report.md").read_text()
     assert f"settles in {settle:.3f} s" in md
     # The eigenvalue claim counts what analyze_all gives for the free rig's linearisation.
-    evs = analyze_all(linearize(params=Params(), travel="free").model)["full"].eigenvalues
+    evs = analyze_all(model=linearize(params=Params(), travel="free").model)["full"].eigenvalues
     not_negative_real = sum(not (re_ < 0 and abs(im) <= 1e-9) for re_, im in evs)
     assert claims["eigenvalues-negative-real"].value == not_negative_real
     assert not_negative_real >= 3  # the complex pitch pair and the travel eigenvalue at 0

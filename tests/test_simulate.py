@@ -123,11 +123,23 @@ def test_result_carries_named_signals_and_metadata():
     assert np.max(np.abs(r["theta"][:900] - r["theta"][0])) < 1e-6  # still until the step at 1 s
 
 
-def test_saturation_at_the_amplifier_with_anti_windup():
-    sc = replace(load_scenario("pitch+15"), steps=(replace(load_scenario("pitch+15").steps[0], size=math.radians(35)),))
-    r = simulate(scenario=sc, travel="locked", duration=6.0, tuning="report-dofb-first")
-    assert np.max(np.abs(r["V_front"])) <= 24.0
-    assert np.max(np.abs(r["V_back"])) <= 24.0
+def test_saturation_at_the_amplifier_with_anti_windup(monkeypatch):
+    """A 0.6 V amplifier clips the pitch step; the frozen integrator overshoots less than a windup one."""
+    from controllers import discrete
+
+    weak = Params(V_amplifier=0.6)
+    kw = {"scenario": "pitch+15", "travel": "locked", "duration": 12.0, "params": weak, "design_params": Params()}
+    r = simulate(**kw)
+    clipped = np.isclose(np.abs(r["V_front"]), 0.6) | np.isclose(np.abs(r["V_back"]), 0.6)
+    assert clipped.mean() > 0.01  # the amplifier really limits this run (2.8 % of the samples)
+    assert np.max(np.abs(r["V_front"])) <= 0.6
+    assert np.max(np.abs(r["V_back"])) <= 0.6
+    # The same run with the integrator never frozen (windup).
+    real = discrete._integrate
+    monkeypatch.setattr(discrete, "_integrate", lambda xi, *, T, r, y, saturated: real(
+        xi, T=T, r=r, y=y, saturated=np.zeros_like(saturated)))
+    wound = simulate(**kw)
+    assert np.max(wound["theta"]) > np.max(r["theta"]) + math.radians(0.5)
 
 
 def test_unstable_run_stops_early_with_a_reason(monkeypatch):
@@ -183,3 +195,29 @@ def test_step_metrics_known_answers():
     rise, settle, overshoot = step_metrics(t=t, y=0.85 * (1 - np.exp(-t)), y0=0.0, r=1.0, t_step=0.0)
     assert settle is None
     assert rise is None
+
+
+def test_metrics_follow_the_last_step_and_settling_means_the_last_second(tmp_path):
+    f = tmp_path / "back.toml"
+    f.write_text(
+        "duration_s = 12\ncontroller = 'dofb'\ntravel = 'locked'\n"
+        "[[steps]]\naxis = 'roll'\nsize_deg = 5\ntime_s = 1\n[[steps]]\naxis = 'roll'\nsize_deg = -5\ntime_s = 3\n"
+    )
+    case = fly(scenario=str(f))
+    roll = case.metrics.axes["roll"]
+    assert roll.reference_deg == pytest.approx(0.0)
+    assert roll.settling_time_s is not None  # of the last step (5 -> 0 deg), from t = 3 s
+    assert case.metrics.specs["roll_settled_before_end_s"].limit == pytest.approx(12 - 3 - 1)
+    assert case.metrics.specs["roll_settled_before_end_s"].passed
+    # A run too short to stay settled for its last second fails that spec.
+    short = fly(scenario="roll+15", travel="locked", duration=2.5)
+    assert short.metrics.specs["roll_settled_before_end_s"].passed is False
+
+
+def test_full_state_designs_refuse_a_sensor_model():
+    with pytest.raises(ValueError, match="sensor model applies to output feedback"):
+        simulate(scenario="lqr-roll20", noise_deg=1.0)
+    with pytest.raises(ValueError, match="whole number"):
+        simulate(scenario="roll+15", duration=1.0005)
+    with pytest.raises(ValueError, match="longer than the 3600 s"):
+        simulate(scenario="roll+15", duration=1e9)

@@ -15,7 +15,7 @@ def test_level_trim_matches_guide():
     assert t.V_coll == pytest.approx(Params().V_coll0, rel=1e-9)
     assert t.V_cyc == pytest.approx(0.0, abs=1e-12)
     assert t.V_front == pytest.approx(t.V_back, rel=1e-12)
-    assert t.omega_coll0 == pytest.approx(73.872, abs=1e-3)
+    assert t.omega_coll == pytest.approx(73.872, abs=1e-3)
     assert t.residual_qacc < 1e-9
 
 
@@ -26,9 +26,9 @@ def test_trim_holds_pitch_and_roll_still(travel, pitch_deg, roll_deg):
     assert t.residual_qacc < 1e-9
     model = build_model(travel=travel, scene=False)
     data = mujoco.MjData(model)
-    apply_trim(model, data, t)
+    apply_trim(model=model, data=data, trim=t)
     idx = indices(model)
-    step(model, data, idx, nstep=200)
+    step(model=model, data=data, idx=idx, nstep=200)
     # Pitch and roll stay put for 0.2 s (travel may spin up off level roll).
     assert abs(data.qpos[idx.qpos["pitch"]] - t.pitch) < math.radians(0.01)
     assert abs(data.qpos[idx.qpos["roll"]] - t.roll) < math.radians(0.01)
@@ -43,7 +43,7 @@ def test_trim_tracks_the_pitch_pendulum():
     for deg in (-20, 0, 20):
         t = hover_trim(pitch=math.radians(deg), travel="locked")
         expected = p.M * p.g * p.l_theta * math.sin(math.radians(deg) - p.theta_rest) / (p.K_tau * p.l_boom)
-        assert t.omega_coll0 == pytest.approx(expected, rel=1e-9)
+        assert t.omega_coll == pytest.approx(expected, rel=1e-9)
 
 
 def test_worst_preset_same_trim():
@@ -71,7 +71,7 @@ def test_trim_is_an_equilibrium_of_the_full_step():
     t = hover_trim(pitch=math.radians(10))
     model = build_model(scene=False)
     data = mujoco.MjData(model)
-    apply_trim(model, data, t)
+    apply_trim(model=model, data=data, trim=t)
     q0 = data.qpos.copy()
-    step(model, data, indices(model), nstep=1000)
+    step(model=model, data=data, idx=indices(model), nstep=1000)
     np.testing.assert_allclose(data.qpos, q0, atol=1e-6)

@@ -310,7 +310,7 @@ def _lqe_mujoco(
     idx = indices(model)
     data = mujoco.MjData(model)
     trim = hover_trim(params=params, model=model)
-    apply_trim(model, data, trim)
+    apply_trim(model=model, data=data, trim=trim)
     h = float(model.opt.timestep)
     if abs(h - DT) > 1e-12:
         raise ValueError(f"the rig's timestep {h!r} s differs from the report's dt={DT!r} s")
@@ -328,7 +328,7 @@ def _lqe_mujoco(
     contact = False
     for k in range(t.size):
         af, ab = data.act[act_f], data.act[act_b]
-        omega = w * (af - ab) if axis == "roll" else w * (af + ab) - trim.omega_coll0
+        omega = w * (af - ab) if axis == "roll" else w * (af + ab) - trim.omega_coll
         x[k] = (data.qpos[q], data.qvel[dof], omega)
         xhat[k] = est.estimate
         contact = contact or (data.nefc > 0 and bool(np.any(data.efc_type[: data.nefc] == limit)))
@@ -336,7 +336,7 @@ def _lqe_mujoco(
             break
         est.update(y=x[k, 0], u_applied=u)
         data.ctrl[idx.rotor_ctrl[0]], data.ctrl[idx.rotor_ctrl[1]] = v_front, v_back
-        set_travel_rate_loss(model, data, idx)
+        set_travel_rate_loss(model=model, data=data, idx=idx)
         mujoco.mj_step(model, data)
     return x, xhat, contact
 
@@ -492,6 +492,6 @@ def analysis_experiment() -> dict[str, dict[str, Analysis]]:
     """:func:`heli_mj.analysis.analyze_all` of the free rig's and the report's model, nominal."""
     p = Params()
     return {
-        "MuJoCo": analyze_all(linearize(params=p, travel="free").model),
-        "analytic": analyze_all(analytic_model(params=p)),
+        "MuJoCo": analyze_all(model=linearize(params=p, travel="free").model),
+        "analytic": analyze_all(model=analytic_model(params=p)),
     }

@@ -203,7 +203,7 @@ def measure(
         V_limit=p.V_design,
         sse_limit_deg=DEFAULT_SPECS["max_steady_state_error_deg"],
         omega_coll0_report=p.M * p.g * p.l_theta * math.sin(p.theta_rest) / (p.K_tau * p.l_boom),
-        omega_coll0_trim=hover_trim(params=p).omega_coll0,
+        omega_coll0_trim=hover_trim(params=p).omega_coll,
         eigenvalues={k: v["full"].eigenvalues for k, v in analysis.items()},
         analysis={k: {s: _analysis_flags(a) for s, a in v.items()} for k, v in analysis.items()},
         lqr_settling_s=roll.settling_time_s,

@@ -9,8 +9,12 @@
   <compiler angle="radian" autolimits="true"/>
 
   <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81">
-    <!-- A diverging run must show as NaN (and be stopped by heli-mj), never as a silent reset. -->
-    <flag autoreset="disable"/>
+    <!-- A diverging run must show as NaN (and be stopped by heli-mj), never as a silent reset.
+         Collision detection is off: the hardware stops (joint limits) keep the heli and the
+         counterweight more than 0.25 m above the floor, so no contact can occur, and the
+         broadphase alone would cost ~40 % of every step. The collision geoms (group 3) stay
+         for users who enable contacts. -->
+    <flag autoreset="disable" contact="disable"/>
   </option>
 
   <default>
@@ -79,7 +83,7 @@
     <general name="rotor_back" class="quanser_3dof" site="rotor_back"/>
     <!-- The report's K_v thrust loss (eqs. 5-6): F_front -= K_v psi_dot. MuJoCo has no element
          whose force depends on another joint's velocity, so its control is the travel rate,
-         set by heli_mj.plant before every step (and by the chain rule in heli_mj.linearize). -->
+         set by heli_mj.model.step (and heli_mj.engine) before every step (and by the chain rule in heli_mj.linearize). -->
     <general name="travel_rate_loss" site="rotor_front" dyntype="none" gaintype="fixed" gainprm="-0.002590141746"
       biastype="none" ctrllimited="false" gear="0 0 1 0 0 0"/>
   </actuator>
