@@ -109,7 +109,7 @@ class BatchBackend:
         from mujoco.batch import MODEL_FIELDS, Batch
 
         self.batch = Batch(models[0], nsim=len(models), nthread=nthread, persistent=True)
-        differing = sorted({name for m in models[1:] for name in _differing_fields(models[0], m)})
+        differing = sorted(_differing_fields(models)) if len(models) > 1 else []
         if all(name in MODEL_FIELDS for name in differing):
             for name in differing:
                 values = self.batch.expand(name)
@@ -149,20 +149,24 @@ def _model_field(model: mujoco.MjModel, name: str) -> Any:
     return getattr(model, name)
 
 
-def _differing_fields(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
-    """Numeric MjModel array fields and MjOption fields whose values differ between ``a`` and ``b``."""
+def _differing_fields(models: list[mujoco.MjModel]) -> list[str]:
+    """Numeric MjModel array fields and MjOption fields whose values are not the same in every model."""
+    first = models[0]
     out = []
-    for name in dir(a):
+    for name in dir(first):
         if name.startswith("_"):
             continue
-        va = getattr(a, name, None)
-        if isinstance(va, np.ndarray) and va.dtype.kind in "fiub" and not np.array_equal(va, getattr(b, name)):
+        v0 = getattr(first, name, None)
+        numeric = isinstance(v0, np.ndarray) and v0.dtype.kind in "fiub"
+        if numeric and any(not np.array_equal(v0, getattr(m, name)) for m in models[1:]):
             out.append(name)
-    for name in dir(a.opt):
+    for name in dir(first.opt):
         if name.startswith("_"):
             continue
-        va = getattr(a.opt, name, None)
-        if isinstance(va, np.ndarray | float | int) and not np.array_equal(va, getattr(b.opt, name)):
+        v0 = getattr(first.opt, name, None)
+        if isinstance(v0, np.ndarray | float | int) and any(
+            not np.array_equal(v0, getattr(m.opt, name)) for m in models[1:]
+        ):
             out.append(f"opt.{name}")
     return out
 
@@ -236,7 +240,7 @@ def run_engine(
     Returns
     -------
     signals : dict of ``(nsim, n+1)`` arrays (row ``i``: simulation ``i``)
-    qpos : ``(n+1, nsim, nq)`` array, or None unless ``inp.keep_qpos``
+    qpos : ``(nsim, n+1, nq)`` array, or None unless ``inp.keep_qpos``
     kept : ``(nsim,)`` int array, the number of valid samples per simulation
     status : list of str, ``"ok"`` or why the simulation stopped early
     """
@@ -245,14 +249,15 @@ def run_engine(
     n, every = inp.n, inp.every
     n_ticks = n // every + 1
     nq, nv, na = backend.qpos.shape[1], backend.qvel.shape[1], backend.act.shape[1]
-    rec_q = np.full((n + 1, nsim, nq), np.nan)
-    rec_v = np.full((n + 1, nsim, nv), np.nan)
-    rec_a = np.full((n + 1, nsim, na), np.nan)
-    rec_c = np.zeros((n + 1, nsim), dtype=bool)
-    rec_t = np.full((n + 1, nsim), np.nan)
+    # Simulation-major records (row i: simulation i), so each run's signals are contiguous rows.
+    rec_q = np.full((nsim, n + 1, nq), np.nan)
+    rec_v = np.full((nsim, n + 1, nv), np.nan)
+    rec_a = np.full((nsim, n + 1, na), np.nan)
+    rec_c = np.zeros((nsim, n + 1), dtype=bool)
+    rec_t = np.full((nsim, n + 1), np.nan)
     tick_keys = ("phi_meas", "theta_meas", "psi_meas", "phi_ref", "theta_ref", "V_cyc", "V_coll", "V_front",
                  "V_back", *_EST["roll"], *_EST["pitch"])
-    ticks = {k: np.full((n_ticks, nsim), np.nan) for k in tick_keys}
+    ticks = {k: np.full((nsim, n_ticks), np.nan) for k in tick_keys}
     c_f, c_b = idx.rotor_ctrl
     free = idx.travel_free
     t_dof = idx.dof.get(names.JOINT_TRAVEL)
@@ -294,9 +299,9 @@ def run_engine(
                 for axis, ctrl in (("roll", ctrl_roll), ("pitch", ctrl_pitch)):
                     xh = ctrl.estimator.estimate
                     e0, e1, e2 = _EST[axis]
-                    ticks[e0][tick] = xh[:, 0]
-                    ticks[e1][tick] = xh[:, 1]
-                    ticks[e2][tick] = xh[:, 2] + omega0[axis]
+                    ticks[e0][:, tick] = xh[:, 0]
+                    ticks[e1][:, tick] = xh[:, 1]
+                    ticks[e2][:, tick] = xh[:, 2] + omega0[axis]
             ctrl_roll.update(r=r_roll, y=y["roll"], u_applied=v_cyc_a - u_des["roll"], saturated=sat_roll)
             ctrl_pitch.update(r=r_pitch, y=y["pitch"], u_applied=v_coll_a - u_des["pitch"], saturated=sat_pitch)
             backend.ctrl[:, c_f] = vf_a
@@ -307,36 +312,36 @@ def run_engine(
                     kept[i] = k
                     status[i] = f"nan: the controller's output became non-finite at t={float(backend.time[i]):.4f} s"
                 active &= ~bad_u
-            ticks["phi_meas"][tick] = y["roll"]
-            ticks["theta_meas"][tick] = y["pitch"]
+            ticks["phi_meas"][:, tick] = y["roll"]
+            ticks["theta_meas"][:, tick] = y["pitch"]
             if free:
-                ticks["psi_meas"][tick] = y["travel"]
-            ticks["phi_ref"][tick] = r_roll
-            ticks["theta_ref"][tick] = r_pitch
-            ticks["V_cyc"][tick] = v_cyc_a
-            ticks["V_coll"][tick] = v_coll_a
-            ticks["V_front"][tick] = vf_a
-            ticks["V_back"][tick] = vb_a
-        rec_q[k] = backend.qpos
-        rec_v[k] = backend.qvel
-        rec_a[k] = backend.act
-        rec_c[k] = backend.nefc > 0  # contacts are off in the model: a constraint is a joint stop
-        rec_t[k] = backend.time
+                ticks["psi_meas"][:, tick] = y["travel"]
+            ticks["phi_ref"][:, tick] = r_roll
+            ticks["theta_ref"][:, tick] = r_pitch
+            ticks["V_cyc"][:, tick] = v_cyc_a
+            ticks["V_coll"][:, tick] = v_coll_a
+            ticks["V_front"][:, tick] = vf_a
+            ticks["V_back"][:, tick] = vb_a
+        rec_q[:, k] = backend.qpos
+        rec_v[:, k] = backend.qvel
+        rec_a[:, k] = backend.act
+        rec_c[:, k] = backend.nefc > 0  # contacts are off in the model: a constraint is a joint stop
+        rec_t[:, k] = backend.time
         if k % _CHECK_EVERY == 0 or k == n:
             lo = last_checked + 1
-            bad = ~np.isfinite(rec_v[lo : k + 1]).all(axis=2) | ~np.isfinite(rec_q[lo : k + 1]).all(axis=2)
-            bad |= ~np.isfinite(rec_a[lo : k + 1]).all(axis=2)
-            fast = np.abs(rec_v[lo : k + 1, :, t_dof]) > inp.max_travel_rate if free else np.zeros_like(bad)
-            stop = (bad | fast).any(axis=0) & active
+            bad = ~np.isfinite(rec_v[:, lo : k + 1]).all(axis=2) | ~np.isfinite(rec_q[:, lo : k + 1]).all(axis=2)
+            bad |= ~np.isfinite(rec_a[:, lo : k + 1]).all(axis=2)
+            fast = np.abs(rec_v[:, lo : k + 1, t_dof]) > inp.max_travel_rate if free else np.zeros_like(bad)
+            stop = (bad | fast).any(axis=1) & active
             for i in np.nonzero(stop)[0]:
-                first_bad = int(np.argmax(bad[:, i])) if bad[:, i].any() else None
-                first_fast = int(np.argmax(fast[:, i])) if fast[:, i].any() else None
+                first_bad = int(np.argmax(bad[i])) if bad[i].any() else None
+                first_fast = int(np.argmax(fast[i])) if fast[i].any() else None
                 if first_bad is not None and (first_fast is None or first_bad <= first_fast):
                     kept[i] = lo + first_bad
-                    status[i] = f"nan: the state became non-finite at t={rec_t[lo + first_bad, i]:.4f} s"
+                    status[i] = f"nan: the state became non-finite at t={rec_t[i, lo + first_bad]:.4f} s"
                 else:
                     kept[i] = lo + first_fast + 1
-                    t_stop = rec_t[lo + first_fast, i]
+                    t_stop = rec_t[i, lo + first_fast]
                     status[i] = f"unstable: |travel rate| exceeds {inp.max_travel_rate:g} rad/s at t={t_stop:.4f} s"
             active &= ~stop
             last_checked = k
@@ -359,10 +364,10 @@ def _derive(
 ) -> dict[str, NDArray[np.float64]]:
     """Every signal of :data:`SIGNALS`, ``(nsim, n+1)``, from the raw record (tick values held between ticks)."""
     idx = inp.idx
-    n1 = rec_q.shape[0]
+    n1 = rec_q.shape[1]
     hold = np.arange(n1) // inp.every
     af, ab = rec_a[:, :, idx.rotor_act[0]], rec_a[:, :, idx.rotor_act[1]]
-    w = inp.w[None, :]
+    w = inp.w[:, None]
     free = idx.travel_free
     psi_dot = rec_v[:, :, idx.dof[names.JOINT_TRAVEL]] if free else np.zeros_like(af)
     out = {
@@ -377,12 +382,12 @@ def _derive(
         "omega_back": w * ab,
         "omega_cyc": w * (af - ab),
         "omega_coll": w * (af + ab),
-        "thrust_front": inp.rotor_gain[None, :] * af + inp.loss_gain[None, :] * psi_dot,
-        "thrust_back": inp.rotor_gain[None, :] * ab,
+        "thrust_front": inp.rotor_gain[:, None] * af + inp.loss_gain[:, None] * psi_dot,
+        "thrust_back": inp.rotor_gain[:, None] * ab,
         "stop_contact": rec_c.astype(np.float64),
     }
     for key, value in ticks.items():
-        out[key] = value[hold]
+        out[key] = value[:, hold]
     if not free:
         out["psi_meas"] = np.zeros_like(af)
-    return {k: np.ascontiguousarray(np.asarray(out[k]).T) for k in SIGNALS}
+    return {k: np.ascontiguousarray(out[k]) for k in SIGNALS}

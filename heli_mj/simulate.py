@@ -353,7 +353,7 @@ def make_result(
     The signals are views of rows of the record (no copies).
     """
     signals = {key: v[sim, :kept] for key, v in sig.items()}
-    q = np.ascontiguousarray(qpos[:kept, sim]) if qpos is not None else np.zeros((kept, 0))
+    q = qpos[sim, :kept] if qpos is not None else np.zeros((kept, 0))
     metadata: dict[str, Any] = {
         "scenario": opts.scenario.as_dict(),
         "tuning": opts.tuning.as_dict(),
