@@ -31,7 +31,8 @@ from heli_mj.analysis import Analysis, analyze_all
 from heli_mj.analytic import analytic_model
 from heli_mj.linearize import linearize
 from heli_mj.mixer import mix
-from heli_mj.model import build_model, indices, set_travel_rate_loss
+from heli_mj.model import build_model, indices
+from heli_mj.model import step as step_plant
 from heli_mj.params import Params, preset
 from heli_mj.prediction import linear_prediction, rms_difference
 from heli_mj.runner import Case, fly
@@ -336,8 +337,7 @@ def _lqe_mujoco(
             break
         est.update(y=x[k, 0], u_applied=u)
         data.ctrl[idx.rotor_ctrl[0]], data.ctrl[idx.rotor_ctrl[1]] = v_front, v_back
-        set_travel_rate_loss(model=model, data=data, idx=idx)
-        mujoco.mj_step(model, data)
+        step_plant(model=model, data=data, idx=idx)
     return x, xhat, contact
 
 
