@@ -87,7 +87,12 @@ def lqe(*, plant: control.StateSpace, r_ww: float, r_vv: float) -> LqeDesign:
     r_vv = positive("r_vv", r_vv)
     A, B, C = p.A, p.B, p.C
     try:
-        L, P, poles = control.lqe(A, B, C, np.array([[r_ww]]), np.array([[r_vv]]))
+        # B R_ww B^T as an outer product, so it is symmetric to the last bit by construction
+        # (python-control forms G QN G^T with two matrix products, which may round the two
+        # triangles differently and then refuses the result as asymmetric). G = I keeps it exact.
+        b = B[:, 0]
+        qn = r_ww * np.outer(b, b)
+        L, P, poles = control.lqe(A, np.eye(p.n), C, qn, np.array([[r_vv]]))
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ValueError(
             f"lqe(r_ww={r_ww!r}, r_vv={r_vv!r}): the filter Riccati equation has no "
