@@ -44,13 +44,14 @@ from mujoco import rollout
 from mujoco.batch import Batch
 
 from controllers.tuning import load_tuning
-from heli_mj.batch import simulate_batch
-from heli_mj.linearize import linearize
-from heli_mj.model import build_model, indices
-from heli_mj.params import Params
-from heli_mj.result import Result
-from heli_mj.simulate import design_controllers, prepare_runs, resolve_options, simulate
-from heli_mj.sweep import random_points, sweep
+from heli_mj.linear.linearize import linearize
+from heli_mj.plant.model import build_model, indices
+from heli_mj.plant.params import Params
+from heli_mj.sim.batch import simulate_batch
+from heli_mj.sim.result import Result
+from heli_mj.sim.setup import design_controllers, prepare_runs, resolve_options
+from heli_mj.sim.simulate import simulate
+from heli_mj.sim.sweep import random_points, sweep
 
 DURATION = 20.0  # s, every scenario timed here unless stated
 SCENARIO = "roll+15"
@@ -201,8 +202,7 @@ def machine() -> dict[str, Any]:
         except Exception:  # noqa: BLE001 - a missing distribution is printed, not fatal
             info[pkg] = "unknown"
     info["blas_threads_env"] = {
-        k: os.environ.get(k, "unset")
-        for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+        k: os.environ.get(k, "unset") for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
     }
     info["load_average_start"] = _loadavg()
     return info
@@ -385,9 +385,7 @@ def batch_run(b: Bench, *, params: list[Params], repeats: int) -> list[Result]:
     b.add("c_run", "  per run", "ms/run", [t / nsim * 1e3 for t in times])
     opts = resolve_options(scenario=SCENARIO, travel="free", duration=DURATION)
     setup, _ = timed(
-        lambda: prepare_runs(
-            opts=opts, params=params, design_params=Params(), seeds=[0] * nsim, keep_qpos=False
-        ),
+        lambda: prepare_runs(opts=opts, params=params, design_params=Params(), seeds=[0] * nsim, keep_qpos=False),
         repeats=1,
         warmup=0,
     )
@@ -396,9 +394,7 @@ def batch_run(b: Bench, *, params: list[Params], repeats: int) -> list[Result]:
 
 
 def sixty_seconds(b: Bench, *, repeats: int) -> None:
-    times, res = timed(
-        lambda: simulate(scenario=SCENARIO, travel="free", duration=60.0), repeats=repeats, warmup=0
-    )
+    times, res = timed(lambda: simulate(scenario=SCENARIO, travel="free", duration=60.0), repeats=repeats, warmup=0)
     assert res.status == "ok", res.status
     b.add("t60_wall", f"simulate({SCENARIO}, free), 60 s", "s", times)
 
@@ -415,9 +411,7 @@ def sweep_1000(b: Bench, *, samples: int, chunk_size: int) -> None:
     )
     wall = time.perf_counter() - t0
     bad = sum(s["status"] != "ok" for s in res.samples)
-    note = f"chunk_size={chunk_size}; pass rate {res.pass_rate:.0%}" + (
-        f"; {bad} stopped early" if bad else ""
-    )
+    note = f"chunk_size={chunk_size}; pass rate {res.pass_rate:.0%}" + (f"; {bad} stopped early" if bad else "")
     b.add(
         "sweep_wall",
         f"sweep({SWEEP_SCENARIO}, samples={samples}), {DURATION:g} s each",
@@ -448,12 +442,8 @@ def python_control(
     repeats: dict[str, int],
     sweep_runs: dict[str, int],
 ) -> None:
-    designs = design_controllers(
-        controller="dofb", tuning=load_tuning("table3"), params=Params(), travel="free"
-    )
-    nlr.simulate_reference(
-        designs=designs, scenario=SCENARIO, duration=2.0, loop="combined"
-    )  # warm-up
+    designs = design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params(), travel="free")
+    nlr.simulate_reference(designs=designs, scenario=SCENARIO, duration=2.0, loop="combined")  # warm-up
     nsim = len(params)
     phi_ref = single["phi"]
     for loop, label in (
@@ -461,9 +451,7 @@ def python_control(
         ("interconnect", "control.interconnect"),
     ):
         times, resp = timed(
-            lambda loop=loop: nlr.simulate_reference(
-                designs=designs, scenario=SCENARIO, duration=DURATION, loop=loop
-            ),
+            lambda loop=loop: nlr.simulate_reference(designs=designs, scenario=SCENARIO, duration=DURATION, loop=loop),
             repeats=repeats[loop],
             warmup=0,
         )
@@ -489,9 +477,7 @@ def python_control(
         sw = []
         for p in params[:k]:
             t0 = time.perf_counter()
-            nlr.simulate_reference(
-                designs=designs, scenario=SCENARIO, params=p, duration=DURATION, loop=loop
-            )
+            nlr.simulate_reference(designs=designs, scenario=SCENARIO, params=p, duration=DURATION, loop=loop)
             sw.append(time.perf_counter() - t0)
         mean = sum(sw) / len(sw)
         b.add(
@@ -508,7 +494,7 @@ def python_control(
 
 
 def design_times(b: Bench, *, repeats: int) -> None:
-    import heli_mj.simulate as hs
+    import heli_mj.sim.simulate as hs
 
     times, _ = timed(lambda: linearize(), repeats=repeats, warmup=1)
     b.add("e_linearize", "linearize() (free rig, level hover)", "ms", [t * 1e3 for t in times])
@@ -552,8 +538,8 @@ def _head(res: Result, seconds: float) -> Result:
 
 
 def outputs_cost(b: Bench, *, res: Result, repeats: int, video_repeats: int) -> None:
-    from heli_mj.recording import record
-    from heli_mj.video import render_video
+    from heli_mj.media.recording import record
+    from heli_mj.media.video import render_video
 
     run_wall = b.rows["b_wall"].best
     with tempfile.TemporaryDirectory(prefix="heli-bench-") as tmp:
@@ -575,9 +561,7 @@ def outputs_cost(b: Bench, *, res: Result, repeats: int, video_repeats: int) -> 
         fps, seconds = 30, 3.0
         clip = _head(res, seconds)
         mp4 = Path(tmp) / "run.mp4"
-        render_video(
-            result=_head(res, 0.2), path=mp4, fps=fps, width=640, height=480
-        )  # warm-up: GL context
+        render_video(result=_head(res, 0.2), path=mp4, fps=fps, width=640, height=480)  # warm-up: GL context
         frames = math.floor(seconds * fps) + 1
         times, _ = timed(
             lambda: render_video(result=clip, path=mp4, fps=fps, width=640, height=480),
@@ -655,10 +639,7 @@ def print_table(b: Bench, info: dict[str, Any], mode: str, notes: list[str]) -> 
     )
     blas = ", ".join(f"{k}={v}" for k, v in info["blas_threads_env"].items())
     print(f"thread settings: {blas}")
-    print(
-        f"load average (1, 5, 15 min) at start {info['load_average_start']}, "
-        f"at end {info.get('load_average_end')}"
-    )
+    print(f"load average (1, 5, 15 min) at start {info['load_average_start']}, at end {info.get('load_average_end')}")
     print(
         "statistic: best of n repeats after a warm-up (median beside it); time.perf_counter; "
         "ratios and targets use the best"
@@ -667,9 +648,7 @@ def print_table(b: Bench, info: dict[str, Any], mode: str, notes: list[str]) -> 
         print(n)
     print()
     w = 76
-    print(
-        f"{'row':<7} {'measurement':<{w}} {'best':>10} {'median':>10}  {'unit':<12} {'n':>2}  note"
-    )
+    print(f"{'row':<7} {'measurement':<{w}} {'best':>10} {'median':>10}  {'unit':<12} {'n':>2}  note")
     groups = {
         "a": "(a)",
         "b": "(b)",
@@ -708,18 +687,14 @@ def print_table(b: Bench, info: dict[str, Any], mode: str, notes: list[str]) -> 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument(
-        "--quick", action="store_true", help="fewer repeats and a 200-sample sweep (extrapolated)"
-    )
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and a 200-sample sweep (extrapolated)")
     ap.add_argument(
         "--samples",
         type=int,
         default=None,
         help="N of the batched closed loop (c) and of the python-control sweep (default 256)",
     )
-    ap.add_argument(
-        "--json", type=Path, default=None, help="write every measured number to this file"
-    )
+    ap.add_argument("--json", type=Path, default=None, help="write every measured number to this file")
     ap.add_argument("--chunk-size", type=int, default=200, help="sweep chunk size (default 200)")
     ap.add_argument(
         "--profile",
@@ -820,9 +795,7 @@ def main(argv: list[str] | None = None) -> int:
             r[f"d_{loop}_sweep"].best / r["c_wall"].best,
         )
 
-    b.target(
-        "t_b_over_a", "(b)/(a) single closed loop vs physics floor", r["b_step"].best / a1, 2.0, "x"
-    )
+    b.target("t_b_over_a", "(b)/(a) single closed loop vs physics floor", r["b_step"].best / a1, 2.0, "x")
     b.target(
         "t_c",
         f"(c) per sim-step on {nthread} cores <= (a)/1.5",
@@ -861,9 +834,7 @@ def main(argv: list[str] | None = None) -> int:
         prof.append(
             profile(
                 f"simulate_batch({SCENARIO}), N = {nsim}, 2 s",
-                lambda: simulate_batch(
-                    scenario=SCENARIO, params=params, travel="free", duration=2.0
-                ),
+                lambda: simulate_batch(scenario=SCENARIO, params=params, travel="free", duration=2.0),
             )
         )
 

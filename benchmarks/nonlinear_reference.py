@@ -5,7 +5,7 @@ equations of motion (eqs. 1-8, in the form of its Appendix 1) as a
 :func:`control.nlsys`, the two continuous DOFB compensators
 (``DofbDesign.compensator`` of :mod:`controllers.output_feedback`, a
 ``control.StateSpace`` with inputs ``[r, y]`` and output ``u``), the mixer of
-:mod:`heli_mj.mixer` with the amplifier's saturation, and the ``V_coll0``
+:mod:`heli_mj.plant.mixer` with the amplifier's saturation, and the ``V_coll0``
 feed-forward, simulated with :func:`control.input_output_response` (its default
 solver, ``RK45``). The benchmark (``benchmarks/bench.py``) times it against heli-mj
 and checks that the two roll responses agree.
@@ -43,12 +43,12 @@ report's linear model; the gravity term written ``sin(theta - theta_rest)`` and
 ``omega_coll0 = -M g l_theta sin(theta_rest) / (K_tau l_boom)`` with the report's sign slip
 corrected (``shared/GUIDE.md``); the travel coupling with heli-mj's roll sign (positive
 roll tilts the thrust towards positive travel, ``+K_tau l_boom sin(phi) omega_coll / I_zz``).
-Every constant comes from :class:`heli_mj.params.Params`.
+Every constant comes from :class:`heli_mj.plant.params.Params`.
 
 Inputs ``V_cyc, V_coll`` (V) are the report's, *as applied*: the controller's
 command goes through the mixer (``V_front,back = (V_coll +- (780/540) V_cyc) / 2``),
 each rotor voltage is clipped at the amplifier's +-24 V, and the clipped pair is
-mapped back (:func:`heli_mj.mixer.unmix`); with two identical rotors of gain 540 this is
+mapped back (:func:`heli_mj.plant.mixer.unmix`); with two identical rotors of gain 540 this is
 eqs. (7)-(8) exactly. Outputs: ``phi, theta, psi``.
 
 Closed loop
@@ -76,9 +76,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.output_feedback import DofbDesign
-from heli_mj.mixer import mix, unmix
-from heli_mj.params import Params
-from heli_mj.scenario import Scenario, load_scenario
+from heli_mj.plant.mixer import mix, unmix
+from heli_mj.plant.params import Params
+from heli_mj.sim.scenario import Scenario, load_scenario
 
 __all__ = [
     "PLANT_STATES",
@@ -102,18 +102,13 @@ PLANT_STATES: tuple[str, ...] = (
 _OUTPUTS = ["phi", "theta", "psi", "V_cyc", "V_coll"]
 
 
-def _plant_rhs(
-    x: NDArray[np.float64], v_cyc: float, v_coll: float, p: Params
-) -> NDArray[np.float64]:
+def _plant_rhs(x: NDArray[np.float64], v_cyc: float, v_coll: float, p: Params) -> NDArray[np.float64]:
     """The report's nonlinear equations: ``dx/dt`` for applied ``V_cyc, V_coll`` (V)."""
     phi, theta, _psi, phi_dot, theta_dot, psi_dot, w_cyc, w_coll = x
     s_phi, c_phi = math.sin(phi), math.cos(phi)
     K_v = p.K_v
     phi_dd = (
-        p.K_tau * p.l_h * w_cyc
-        - K_v * p.l_h * psi_dot
-        - p.m * p.g * p.l_phi * math.sin(phi)
-        - p.L_p * phi_dot
+        p.K_tau * p.l_h * w_cyc - K_v * p.l_h * psi_dot - p.m * p.g * p.l_phi * math.sin(phi) - p.L_p * phi_dot
     ) / p.I_xx
     theta_dd = (
         p.K_tau * p.l_boom * c_phi * w_coll
@@ -122,9 +117,7 @@ def _plant_rhs(
         - p.M_q * theta_dot
     ) / p.I_yy
     psi_dd = (
-        p.K_tau * p.l_boom * s_phi * w_coll
-        - K_v * p.l_boom * s_phi * psi_dot
-        - p.K_D * p.l_boom * psi_dot
+        p.K_tau * p.l_boom * s_phi * w_coll - K_v * p.l_boom * s_phi * psi_dot - p.K_D * p.l_boom * psi_dot
     ) / p.I_zz
     a = p.motor_pole
     return np.array(
@@ -172,9 +165,7 @@ def reference_plant(*, params: Params | None = None) -> control.NonlinearIOSyste
     )
 
 
-def _compensator(
-    design: DofbDesign, *, ref: str, meas: str, out: str, name: str
-) -> control.StateSpace:
+def _compensator(design: DofbDesign, *, ref: str, meas: str, out: str, name: str) -> control.StateSpace:
     c = design.compensator
     return control.ss(
         c.A,
@@ -201,13 +192,9 @@ def interconnected_loop(
     def mixer_out(t: float, x: NDArray, u: NDArray, prm: Mapping[str, Any]) -> NDArray:
         return np.array(_applied(u[0], u[1], p))
 
-    mixer = control.nlsys(
-        None, mixer_out, inputs=["u_roll", "u_pitch"], outputs=["V_cyc", "V_coll"], name="mixer"
-    )
+    mixer = control.nlsys(None, mixer_out, inputs=["u_roll", "u_pitch"], outputs=["V_cyc", "V_coll"], name="mixer")
     roll = _compensator(designs["roll"], ref="phi_ref", meas="phi", out="u_roll", name="dofb_roll")
-    pitch = _compensator(
-        designs["pitch"], ref="theta_ref", meas="theta", out="u_pitch", name="dofb_pitch"
-    )
+    pitch = _compensator(designs["pitch"], ref="theta_ref", meas="theta", out="u_pitch", name="dofb_pitch")
     return control.interconnect(
         [reference_plant(params=p), mixer, roll, pitch],
         inputs=["phi_ref", "theta_ref"],
@@ -216,9 +203,7 @@ def interconnected_loop(
     )
 
 
-def combined_loop(
-    *, designs: Mapping[str, DofbDesign], params: Params | None = None
-) -> control.NonlinearIOSystem:
+def combined_loop(*, designs: Mapping[str, DofbDesign], params: Params | None = None) -> control.NonlinearIOSystem:
     """The same closed loop as one ``control.nlsys`` (same states, inputs and outputs)."""
     p = params if params is not None else Params()
     mats = {}
@@ -266,19 +251,11 @@ def _compensator_equilibrium(design: DofbDesign, *, y: float, u: float) -> NDArr
     return np.append(x_hat, xi)
 
 
-def _initial_state(
-    sc: Scenario, designs: Mapping[str, DofbDesign], p: Params
-) -> NDArray[np.float64]:
+def _initial_state(sc: Scenario, designs: Mapping[str, DofbDesign], p: Params) -> NDArray[np.float64]:
     """Trimmed at the scenario's initial angles in the report's model (rotor speeds at rest)."""
     phi0, theta0 = sc.initial_roll, sc.initial_pitch
     w_cyc = p.m * p.g * p.l_phi * math.sin(phi0) / (p.K_tau * p.l_h)
-    w_coll = (
-        p.M
-        * p.g
-        * p.l_theta
-        * math.sin(theta0 - p.theta_rest)
-        / (p.K_tau * p.l_boom * math.cos(phi0))
-    )
+    w_coll = p.M * p.g * p.l_theta * math.sin(theta0 - p.theta_rest) / (p.K_tau * p.l_boom * math.cos(phi0))
     v_cyc = p.motor_pole * w_cyc / p.k_cyc
     v_coll = p.motor_pole * w_coll / p.k_coll
     plant = np.array([phi0, theta0, 0.0, 0.0, 0.0, 0.0, w_cyc, w_coll])
@@ -303,7 +280,7 @@ def simulate_reference(
     ----------
     designs
         ``{"roll": DofbDesign, "pitch": DofbDesign}``, e.g. from
-        ``heli_mj.simulate.design_controllers(controller="dofb", ...)``.
+        ``heli_mj.sim.simulate.design_controllers(controller="dofb", ...)``.
     scenario
         A scenario or a shipped name; its initial angles and reference steps are used.
     params

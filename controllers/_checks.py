@@ -70,10 +70,7 @@ def siso_plant(plant: object) -> SisoPlant:
         non-zero ``D`` or non-finite entries.
     """
     if not isinstance(plant, control.StateSpace):
-        raise TypeError(
-            "plant must be a control.StateSpace (e.g. control.ss(A, B, C, 0)); "
-            f"got {type(plant).__name__}"
-        )
+        raise TypeError(f"plant must be a control.StateSpace (e.g. control.ss(A, B, C, 0)); got {type(plant).__name__}")
     if not control.isctime(plant, strict=True):
         raise ValueError(f"plant must be continuous-time (dt=0); got dt={plant.dt!r}")
     if (plant.ninputs, plant.noutputs) != (1, 1):

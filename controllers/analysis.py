@@ -187,12 +187,8 @@ class AxisDesign:
             "L": None if self.L is None else [float(v) for v in self.L],
             "closed_loop_poles": _pole_list(self.closed_loop_poles),
             "estimator_poles": _pole_list(self.estimator_poles),
-            "gain_margin_db": None
-            if self.margins is None
-            else _finite_or_none(self.margins.gain_margin_db),
-            "phase_margin_deg": None
-            if self.margins is None
-            else _finite_or_none(self.margins.phase_margin_deg),
+            "gain_margin_db": None if self.margins is None else _finite_or_none(self.margins.gain_margin_db),
+            "phase_margin_deg": None if self.margins is None else _finite_or_none(self.margins.phase_margin_deg),
             "step": step,
             "tuning": self.tuning.as_dict(),
         }
@@ -241,9 +237,7 @@ def step_metrics(
         )
     step_size = float(step_size)
     if not math.isfinite(step_size) or step_size == 0.0:
-        raise ValueError(
-            f"step_size={step_size!r} must be a finite non-zero number (plant output unit)"
-        )
+        raise ValueError(f"step_size={step_size!r} must be a finite non-zero number (plant output unit)")
     poles = np.linalg.eigvals(np.asarray(closed_loop.A))
     if np.any(np.real(poles) >= 0.0):
         raise ValueError(f"closed loop is not asymptotically stable: poles {poles.tolist()!r}")
@@ -293,17 +287,11 @@ def bode_data(*, system: control.StateSpace, omega: ArrayLike | None = None) -> 
     omega
         ``(nfreq,)`` frequencies in rad/s, > 0; default 500 points from 1e-2 to 1e3.
     """
-    w = (
-        np.logspace(-2.0, 3.0, 500)
-        if omega is None
-        else np.asarray(omega, dtype=np.float64).reshape(-1)
-    )
+    w = np.logspace(-2.0, 3.0, 500) if omega is None else np.asarray(omega, dtype=np.float64).reshape(-1)
     if w.size == 0 or not np.all(np.isfinite(w)) or np.any(w <= 0.0):
         raise ValueError(f"omega must be finite frequencies > 0 rad/s; got {w.tolist()!r}")
     if (system.ninputs, system.noutputs) != (1, 1):
-        raise ValueError(
-            f"system must be SISO; got {system.ninputs} inputs and {system.noutputs} outputs"
-        )
+        raise ValueError(f"system must be SISO; got {system.ninputs} inputs and {system.noutputs} outputs")
     h = np.asarray(control.frequency_response(system, w).complex).reshape(-1)
     with np.errstate(divide="ignore"):
         mag_db = 20.0 * np.log10(np.abs(h))

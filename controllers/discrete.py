@@ -75,9 +75,7 @@ __all__ = [
 ]
 
 
-def zoh(
-    *, a: ArrayLike, b: ArrayLike, period: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def zoh(*, a: ArrayLike, b: ArrayLike, period: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Exact zero-order-hold discretisation of ``z' = a z + b w`` over ``period``.
 
     .. math:: \\Phi = e^{a T}, \\qquad \\Gamma = \\int_0^T e^{a s} ds\\, b
@@ -106,9 +104,7 @@ def _batch_shape(batch_shape: tuple[int, ...]) -> tuple[int, ...]:
     try:
         shape = tuple(int(s) for s in batch_shape)
     except TypeError:
-        raise ValueError(
-            f"batch_shape={batch_shape!r} must be a tuple of non-negative ints, e.g. () or (8,)"
-        ) from None
+        raise ValueError(f"batch_shape={batch_shape!r} must be a tuple of non-negative ints, e.g. () or (8,)") from None
     if any(s < 0 for s in shape):
         raise ValueError(f"batch_shape={batch_shape!r} must be a tuple of non-negative ints")
     return shape
@@ -122,32 +118,24 @@ def _arg(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.floa
     try:
         return np.broadcast_to(arr, shape)
     except ValueError:
-        raise ValueError(
-            f"{name} has shape {arr.shape}, which does not broadcast to {shape}"
-        ) from None
+        raise ValueError(f"{name} has shape {arr.shape}, which does not broadcast to {shape}") from None
 
 
 def _flag(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.bool_]:
     arr = np.asarray(value)
     if arr.dtype != np.bool_:
-        raise ValueError(
-            f"{name} must be boolean (True where the actuator saturates); got dtype {arr.dtype}"
-        )
+        raise ValueError(f"{name} must be boolean (True where the actuator saturates); got dtype {arr.dtype}")
     if arr.shape == shape:
         return arr
     try:
         return np.broadcast_to(arr, shape)
     except ValueError:
-        raise ValueError(
-            f"{name} has shape {arr.shape}, which does not broadcast to {shape}"
-        ) from None
+        raise ValueError(f"{name} has shape {arr.shape}, which does not broadcast to {shape}") from None
 
 
 def _state(name: str, x: ArrayLike | None, shape: tuple[int, ...]) -> NDArray[np.float64]:
     if x is None:
-        raise ValueError(
-            f"{name} is required: a full-state controller needs the plant state x of shape {shape}"
-        )
+        raise ValueError(f"{name} is required: a full-state controller needs the plant state x of shape {shape}")
     return _arg(name, x, shape)
 
 
@@ -176,21 +164,15 @@ class DiscreteController(Protocol):
         """Zero the internal state."""
         ...
 
-    def initialize(
-        self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike
-    ) -> None:
+    def initialize(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike) -> None:
         """Set the internal state for a bumpless start at an operating point."""
         ...
 
-    def output(
-        self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None
-    ) -> NDArray[np.float64]:
+    def output(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None) -> NDArray[np.float64]:
         """The command ``u_k`` (shape ``batch_shape``) from the current internal state."""
         ...
 
-    def update(
-        self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike
-    ) -> None:
+    def update(self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike) -> None:
         """Advance one period with zero-order-held inputs."""
         ...
 
@@ -239,9 +221,7 @@ class DiscreteLqr(_Base):
         Leading shape of the batched inputs.
     """
 
-    def __init__(
-        self, *, design: LqrDesign, period: float, batch_shape: tuple[int, ...] = ()
-    ) -> None:
+    def __init__(self, *, design: LqrDesign, period: float, batch_shape: tuple[int, ...] = ()) -> None:
         if not isinstance(design, LqrDesign):
             raise TypeError(f"design must be an LqrDesign; got {type(design).__name__}")
         super().__init__(period=period, batch_shape=batch_shape, nstate=0)
@@ -249,30 +229,22 @@ class DiscreteLqr(_Base):
         self._Nbar = float(design.Nbar)
         self._xshape = (*self.batch_shape, self._K.size)
 
-    def initialize(
-        self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike
-    ) -> None:
+    def initialize(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike) -> None:
         """Nothing to store (see the class notes); checks the argument shapes."""
         _arg("r", r, self.batch_shape)
         _arg("y", y, self.batch_shape)
         _arg("u", u, self.batch_shape)
         _state("x", x, self._xshape)
 
-    def output(
-        self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None
-    ) -> NDArray[np.float64]:
+    def output(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None) -> NDArray[np.float64]:
         """:math:`u_k = \\bar N r_k - K x_k`, shape ``batch_shape`` (``y`` is unused)."""
         return self._Nbar * _arg("r", r, self.batch_shape) - _state("x", x, self._xshape) @ self._K
 
-    def update(
-        self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike
-    ) -> None:
+    def update(self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike) -> None:
         """Nothing to advance (static law)."""
 
 
-def _integrate(
-    xi: NDArray[np.float64], *, T: float, r: NDArray, y: NDArray, saturated: NDArray
-) -> NDArray[np.float64]:
+def _integrate(xi: NDArray[np.float64], *, T: float, r: NDArray, y: NDArray, saturated: NDArray) -> NDArray[np.float64]:
     """:math:`\\xi_{k+1} = \\xi_k + T (r_k - y_k)`, frozen where ``saturated``."""
     return np.where(saturated, xi, xi + T * (r - y))
 
@@ -298,9 +270,7 @@ class DiscreteLqServo(_Base):
         Leading shape of the batched inputs.
     """
 
-    def __init__(
-        self, *, design: LqServoDesign, period: float, batch_shape: tuple[int, ...] = ()
-    ) -> None:
+    def __init__(self, *, design: LqServoDesign, period: float, batch_shape: tuple[int, ...] = ()) -> None:
         if not isinstance(design, LqServoDesign):
             raise TypeError(f"design must be an LqServoDesign; got {type(design).__name__}")
         super().__init__(period=period, batch_shape=batch_shape, nstate=1)
@@ -308,9 +278,7 @@ class DiscreteLqServo(_Base):
         self._kI = design.k_I
         self._xshape = (*self.batch_shape, self._Kx.size)
 
-    def initialize(
-        self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike
-    ) -> None:
+    def initialize(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike) -> None:
         """Bumpless start: :math:`\\xi` solving :math:`-K_x x - k_I \\xi = u`.
 
         The next :meth:`output` with this ``x`` returns ``u``; with ``r == y``
@@ -322,15 +290,11 @@ class DiscreteLqServo(_Base):
         x = _state("x", x, self._xshape)
         self._z = (-(u + x @ self._Kx) / self._kI)[..., None].copy()
 
-    def output(
-        self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None
-    ) -> NDArray[np.float64]:
+    def output(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None) -> NDArray[np.float64]:
         """:math:`u_k = -K_x x_k - k_I \\xi_k`, shape ``batch_shape`` (``r``, ``y`` unused)."""
         return -(_state("x", x, self._xshape) @ self._Kx) - self._kI * self._z[..., 0]
 
-    def update(
-        self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike
-    ) -> None:
+    def update(self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike) -> None:
         """Integrate ``r - y`` over one period, except where ``saturated``."""
         shape = self.batch_shape
         xi = _integrate(
@@ -369,9 +333,7 @@ class DiscreteEstimator(_Base):
     Gamma_u, Gamma_y : (n,) arrays
     """
 
-    def __init__(
-        self, *, design: LqeDesign, period: float, batch_shape: tuple[int, ...] = ()
-    ) -> None:
+    def __init__(self, *, design: LqeDesign, period: float, batch_shape: tuple[int, ...] = ()) -> None:
         if not isinstance(design, LqeDesign):
             raise TypeError(f"design must be an LqeDesign; got {type(design).__name__}")
         p = design.plant
@@ -437,14 +399,10 @@ class DiscreteDofb(_Base):
         Leading shape of the batched inputs.
     """
 
-    def __init__(
-        self, *, design: DofbDesign, period: float, batch_shape: tuple[int, ...] = ()
-    ) -> None:
+    def __init__(self, *, design: DofbDesign, period: float, batch_shape: tuple[int, ...] = ()) -> None:
         if not isinstance(design, DofbDesign):
             raise TypeError(f"design must be a DofbDesign; got {type(design).__name__}")
-        self.estimator = DiscreteEstimator(
-            design=design.estimator, period=period, batch_shape=batch_shape
-        )
+        self.estimator = DiscreteEstimator(design=design.estimator, period=period, batch_shape=batch_shape)
         super().__init__(period=period, batch_shape=batch_shape, nstate=design.plant.n + 1)
         self._Kx = np.array(design.servo.K_x)
         self._kI = design.servo.k_I
@@ -466,9 +424,7 @@ class DiscreteDofb(_Base):
         self.estimator.reset()
         self._xi = np.zeros(self.batch_shape)
 
-    def initialize(
-        self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike
-    ) -> None:
+    def initialize(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike) -> None:
         """Bumpless start at a trimmed operating point (``x`` is ignored).
 
         .. math:: \\hat x = -(A - L C)^{-1} (B u + L y), \\qquad
@@ -482,9 +438,7 @@ class DiscreteDofb(_Base):
         self.estimator.initialize(y=y, u=u)
         self._xi = -(u + self.estimator._z @ self._Kx) / self._kI
 
-    def output(
-        self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None
-    ) -> NDArray[np.float64]:
+    def output(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None) -> NDArray[np.float64]:
         """:math:`u_k = -K_x \\hat x_k - k_I \\xi_k`, shape ``batch_shape``.
 
         ``r``, ``y`` and ``x`` are accepted so that every controller shares one
@@ -492,17 +446,13 @@ class DiscreteDofb(_Base):
         """
         return -(self.estimator._z @ self._Kx) - self._kI * self._xi
 
-    def update(
-        self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike
-    ) -> None:
+    def update(self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike) -> None:
         """Advance the estimator (with ``u_applied``) and the integrator (unless ``saturated``)."""
         shape = self.batch_shape
         r = _arg("r", r, shape)
         y = _arg("y", y, shape)
         self.estimator.update(y=y, u_applied=u_applied)
-        self._xi = _integrate(
-            self._xi, T=self.period, r=r, y=y, saturated=_flag("saturated", saturated, shape)
-        )
+        self._xi = _integrate(self._xi, T=self.period, r=r, y=y, saturated=_flag("saturated", saturated, shape))
 
 
 def discrete_controller(
@@ -518,6 +468,4 @@ def discrete_controller(
         return DiscreteLqServo(design=design, period=period, batch_shape=batch_shape)
     if isinstance(design, DofbDesign):
         return DiscreteDofb(design=design, period=period, batch_shape=batch_shape)
-    raise TypeError(
-        f"design must be an LqrDesign, LqServoDesign or DofbDesign; got {type(design).__name__}"
-    )
+    raise TypeError(f"design must be an LqrDesign, LqServoDesign or DofbDesign; got {type(design).__name__}")

@@ -95,8 +95,7 @@ def lqe(*, plant: control.StateSpace, r_ww: float, r_vv: float) -> LqeDesign:
         L, P, poles = control.lqe(A, np.eye(p.n), C, qn, np.array([[r_vv]]))
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ValueError(
-            f"lqe(r_ww={r_ww!r}, r_vv={r_vv!r}): the filter Riccati equation has no "
-            f"stabilising solution ({exc})"
+            f"lqe(r_ww={r_ww!r}, r_vv={r_vv!r}): the filter Riccati equation has no stabilising solution ({exc})"
         ) from exc
     L = np.asarray(L, dtype=np.float64).reshape(-1)
     error_dynamics = control.ss(

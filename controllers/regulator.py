@@ -35,9 +35,7 @@ def _solve_lqr(
     try:
         K, P, poles = control.lqr(A, B, Q, np.array([[R]]))
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ValueError(
-            f"{what}: the Riccati equation has no stabilising solution ({exc})"
-        ) from exc
+        raise ValueError(f"{what}: the Riccati equation has no stabilising solution ({exc})") from exc
     return (
         np.asarray(K, dtype=np.float64).reshape(-1),
         np.asarray(P, dtype=np.float64),
@@ -262,9 +260,7 @@ def lq_servo(*, plant: control.StateSpace, rho: float, int_penalty: float) -> Lq
     Q = np.zeros((n + 1, n + 1))
     Q[:n, :n] = p.C.T @ p.C
     Q[n, n] = int_penalty
-    K, P, poles = _solve_lqr(
-        A=A_aug, B=B_aug, Q=Q, R=rho, what=f"lq_servo(rho={rho!r}, int_penalty={int_penalty!r})"
-    )
+    K, P, poles = _solve_lqr(A=A_aug, B=B_aug, Q=Q, R=rho, what=f"lq_servo(rho={rho!r}, int_penalty={int_penalty!r})")
     states = [*p.states, "xi"]
     r_in = np.zeros((n + 1, 1))
     r_in[n, 0] = 1.0
@@ -277,9 +273,7 @@ def lq_servo(*, plant: control.StateSpace, rho: float, int_penalty: float) -> Lq
         inputs=["r"],
         outputs=[p.output, p.input],
     )
-    loop = control.ss(
-        A_aug, B_aug, K[None, :], np.zeros((1, 1)), states=states, inputs=[p.input], outputs=["Kz"]
-    )
+    loop = control.ss(A_aug, B_aug, K[None, :], np.zeros((1, 1)), states=states, inputs=[p.input], outputs=["Kz"])
     return LqServoDesign(
         K=frozen(K),
         P=frozen(P),

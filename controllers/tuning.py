@@ -122,9 +122,7 @@ class AxisTuning:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            object.__setattr__(
-                self, f.name, _check(f"AxisTuning.{f.name}", getattr(self, f.name), f.name)
-            )
+            object.__setattr__(self, f.name, _check(f"AxisTuning.{f.name}", getattr(self, f.name), f.name))
 
     def as_dict(self) -> dict[str, float]:
         """``{"rho": ..., "r_ww": ..., "r_vv": ..., "int_penalty": ...}``."""
@@ -185,9 +183,7 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
         ``"<source>: [section].key = value is not valid; valid: ..."``.
     """
     if not isinstance(data, Mapping):
-        raise TuningError(
-            f"{source}: a tuning must be a table (mapping); got {type(data).__name__}"
-        )
+        raise TuningError(f"{source}: a tuning must be a table (mapping); got {type(data).__name__}")
     unknown = [k for k in data if k not in _TOP_LEVEL]
     if unknown:
         raise TuningError(
@@ -200,26 +196,19 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
     axes: dict[str, AxisTuning] = {}
     for axis in AXES:
         if axis not in data:
-            raise TuningError(
-                f"{source}: missing section [{axis}]; a tuning needs [roll] and [pitch]"
-            )
+            raise TuningError(f"{source}: missing section [{axis}]; a tuning needs [roll] and [pitch]")
         section = data[axis]
         if not isinstance(section, Mapping):
-            raise TuningError(
-                f"{source}: {axis} = {section!r} is not valid; valid: a table [{axis}]"
-            )
+            raise TuningError(f"{source}: {axis} = {section!r} is not valid; valid: a table [{axis}]")
         extra = [k for k in section if k not in _RULES]
         if extra:
             raise TuningError(
-                f"{source}: unknown key(s) {', '.join(f'[{axis}].{k}' for k in extra)}; "
-                f"valid keys: {', '.join(_RULES)}"
+                f"{source}: unknown key(s) {', '.join(f'[{axis}].{k}' for k in extra)}; valid keys: {', '.join(_RULES)}"
             )
         values = {}
         for key in _RULES:
             if key not in section:
-                raise TuningError(
-                    f"{source}: missing key [{axis}].{key}; all of {', '.join(_RULES)} are required"
-                )
+                raise TuningError(f"{source}: missing key [{axis}].{key}; all of {', '.join(_RULES)} are required")
             values[key] = _check(f"{source}: [{axis}].{key}", section[key], key)
         axes[axis] = AxisTuning(**values)
     return Tuning(
@@ -236,13 +225,7 @@ def _tuning_dir() -> Traversable:
 
 def tuning_names() -> tuple[str, ...]:
     """The shipped tuning names, sorted (each is ``controllers/tunings/<name>.toml``)."""
-    return tuple(
-        sorted(
-            p.name.removesuffix(".toml")
-            for p in _tuning_dir().iterdir()
-            if p.name.endswith(".toml")
-        )
-    )
+    return tuple(sorted(p.name.removesuffix(".toml") for p in _tuning_dir().iterdir() if p.name.endswith(".toml")))
 
 
 def _is_path(name_or_path: str | os.PathLike[str]) -> bool:
@@ -280,9 +263,7 @@ def load_tuning(name_or_path: str | os.PathLike[str] | None = None) -> Tuning:
         try:
             raw = path.read_bytes()
         except OSError as exc:
-            raise TuningError(
-                f"{source}: cannot read the tuning file: {exc.strerror or exc}"
-            ) from exc
+            raise TuningError(f"{source}: cannot read the tuning file: {exc.strerror or exc}") from exc
     else:
         names = tuning_names()
         if name_or_path not in names:

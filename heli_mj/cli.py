@@ -24,7 +24,7 @@ class CliError(Exception):
 
 
 def _params(args: argparse.Namespace) -> Any:
-    from heli_mj.params import preset
+    from heli_mj.plant.params import preset
 
     overrides = {}
     for flag, field in (("lp", "L_p"), ("mq", "M_q")):
@@ -57,7 +57,7 @@ def _out_folder(text: str) -> Any:
 
 
 def _print_json(obj: Any) -> None:
-    from heli_mj.runner import json_default
+    from heli_mj.sim.cases import json_default
 
     print(json.dumps(obj, indent=2, default=json_default))
 
@@ -68,8 +68,8 @@ def _print_json(obj: Any) -> None:
 def cmd_info(args: argparse.Namespace) -> int:
     import mujoco
 
-    from heli_mj.model import build_model, model_path
-    from heli_mj.params import describe_fields
+    from heli_mj.plant.model import build_model, model_path
+    from heli_mj.plant.params import describe_fields
 
     p = _params(args)
     model = build_model(params=p)
@@ -80,7 +80,10 @@ def cmd_info(args: argparse.Namespace) -> int:
                 "derived": p.derived(),
                 "model": {
                     "path": str(model_path()),
-                    "nq": model.nq, "nv": model.nv, "na": model.na, "nu": model.nu,
+                    "nq": model.nq,
+                    "nv": model.nv,
+                    "na": model.na,
+                    "nu": model.nu,
                     "timestep": model.opt.timestep,
                     "joints": [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(model.njnt)],
                     "actuators": [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)],
@@ -97,13 +100,22 @@ def cmd_info(args: argparse.Namespace) -> int:
         shown = f"{math.degrees(v):.4g} deg" if row["unit"] == "rad" else f"{v:.6g} {row['unit']}"
         print(f"  {row['name']:<13} {shown:<22} {row['description']}  [{row['source']}]")
     print("derived")
-    units = {"omega_coll0": "rad/s", "V_coll0": "V", "K_v": "N s/rad", "rotor_speed_per_volt": "(rad/s)/V",
-             "cyc_mix": "", "pitch_natural_frequency": "rad/s", "travel_coupling": "1/s^2"}
+    units = {
+        "omega_coll0": "rad/s",
+        "V_coll0": "V",
+        "K_v": "N s/rad",
+        "rotor_speed_per_volt": "(rad/s)/V",
+        "cyc_mix": "",
+        "pitch_natural_frequency": "rad/s",
+        "travel_coupling": "1/s^2",
+    }
     for k, v in p.derived().items():
         print(f"  {k:<24} {v:.6g} {units[k]}")
     print(f"model {model_path()}")
-    print(f"  nq={model.nq} nv={model.nv} na={model.na} nu={model.nu} timestep={model.opt.timestep:g} s "
-          f"integrator={mujoco.mjtIntegrator(model.opt.integrator).name}")
+    print(
+        f"  nq={model.nq} nv={model.nv} na={model.na} nu={model.nu} timestep={model.opt.timestep:g} s "
+        f"integrator={mujoco.mjtIntegrator(model.opt.integrator).name}"
+    )
     return 0
 
 
@@ -111,14 +123,21 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_trim(args: argparse.Namespace) -> int:
-    from heli_mj.trim import hover_trim
+    from heli_mj.plant.trim import hover_trim
 
     p = _params(args)
     t = hover_trim(pitch=math.radians(args.pitch_deg), roll=math.radians(args.roll_deg), params=p, travel=args.travel)
     out = {
-        "V_cyc": t.V_cyc, "V_coll": t.V_coll, "V_front": t.V_front, "V_back": t.V_back,
-        "omega_coll0": t.omega_coll, "pitch_deg": args.pitch_deg, "roll_deg": args.roll_deg,
-        "residual_qacc": t.residual_qacc, "travel_qacc": t.travel_qacc, "travel": args.travel,
+        "V_cyc": t.V_cyc,
+        "V_coll": t.V_coll,
+        "V_front": t.V_front,
+        "V_back": t.V_back,
+        "omega_coll0": t.omega_coll,
+        "pitch_deg": args.pitch_deg,
+        "roll_deg": args.roll_deg,
+        "residual_qacc": t.residual_qacc,
+        "travel_qacc": t.travel_qacc,
+        "travel": args.travel,
     }
     if args.json:
         _print_json(out)
@@ -126,8 +145,10 @@ def cmd_trim(args: argparse.Namespace) -> int:
     print(f"hover trim at pitch {args.pitch_deg:g} deg, roll {args.roll_deg:g} deg ({args.travel} travel)")
     for k in ("V_cyc", "V_coll", "V_front", "V_back"):
         print(f"  {k:<8} {out[k]: .6f} V")
-    print(f"  omega_coll {t.omega_coll:.4f} rad/s   residual |qacc| {t.residual_qacc:.2e} rad/s^2"
-          f"   travel qacc {t.travel_qacc:.4g} rad/s^2")
+    print(
+        f"  omega_coll {t.omega_coll:.4f} rad/s   residual |qacc| {t.residual_qacc:.2e} rad/s^2"
+        f"   travel qacc {t.travel_qacc:.4g} rad/s^2"
+    )
     return 0
 
 
@@ -137,9 +158,9 @@ def cmd_trim(args: argparse.Namespace) -> int:
 def cmd_linearize(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from heli_mj.analysis import analyze_all
-    from heli_mj.analytic import analytic_model
-    from heli_mj.linearize import linearize
+    from heli_mj.linear.analysis import analyze_all
+    from heli_mj.linear.analytic import analytic_model
+    from heli_mj.linear.linearize import linearize
 
     p = _params(args)
     lin = linearize(params=p, travel=args.travel)
@@ -150,12 +171,21 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(
             {
-                "states": list(lin.model.states), "inputs": list(lin.model.inputs),
-                "A": lin.model.A, "B": lin.model.B, "A_analytic": A_an, "B_analytic": B_an,
-                "dt": lin.dt, "A_discrete": lin.A_discrete, "B_discrete": lin.B_discrete,
-                "native_states": list(lin.native_states), "native_inputs": list(lin.native_inputs),
+                "states": list(lin.model.states),
+                "inputs": list(lin.model.inputs),
+                "A": lin.model.A,
+                "B": lin.model.B,
+                "A_analytic": A_an,
+                "B_analytic": B_an,
+                "dt": lin.dt,
+                "A_discrete": lin.A_discrete,
+                "B_discrete": lin.B_discrete,
+                "native_states": list(lin.native_states),
+                "native_inputs": list(lin.native_inputs),
                 "eigenvalues": [[float(e.real), float(e.imag)] for e in lin.model.eigenvalues()],
-                "analysis": analysis, "travel": lin.travel, "params": {"L_p": p.L_p, "M_q": p.M_q},
+                "analysis": analysis,
+                "travel": lin.travel,
+                "params": {"L_p": p.L_p, "M_q": p.M_q},
             }
         )
         return 0
@@ -171,8 +201,8 @@ def cmd_linearize(args: argparse.Namespace) -> int:
 def cmd_design(args: argparse.Namespace) -> int:
     from controllers.analysis import design_axis
     from controllers.tuning import load_tuning
-    from heli_mj.analytic import analytic_model
-    from heli_mj.linearize import linearize
+    from heli_mj.linear.analytic import analytic_model
+    from heli_mj.linear.linearize import linearize
     from heli_mj.tables import design_table
 
     p = _params(args)
@@ -182,8 +212,13 @@ def cmd_design(args: argparse.Namespace) -> int:
     for axis in ("roll", "pitch"):
         d = design_axis(plant=lm.subsystem(axis).ss(), controller=args.controller, tuning=tuning.axis(axis))
         out[axis] = d.as_dict()
-    meta = {"controller": args.controller, "tuning": tuning.name, "preset": args.preset, "model": args.model,
-            "travel": args.travel}
+    meta = {
+        "controller": args.controller,
+        "tuning": tuning.name,
+        "preset": args.preset,
+        "model": args.model,
+        "travel": args.travel,
+    }
     if args.json:
         _print_json({**out, **meta})
         return 0
@@ -195,7 +230,7 @@ def cmd_design(args: argparse.Namespace) -> int:
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
-    from heli_mj.scenario import load_scenario, scenario_names
+    from heli_mj.sim.scenario import load_scenario, scenario_names
 
     rows = [load_scenario(n).as_dict() for n in scenario_names()]
     if args.json:
@@ -203,12 +238,24 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
         return 0
     from heli_mj.tables import format_table
 
-    print(format_table(
-        header=["name", "group", "controller", "tuning", "rig", "duration", "description"],
-        rows=[[r["name"], r["group"], r["controller"], r["tuning"], r["travel"], f"{r['duration_s']:g} s",
-               r["description"]] for r in rows],
-        align="lllllrl",
-    ))
+    print(
+        format_table(
+            header=["name", "group", "controller", "tuning", "rig", "duration", "description"],
+            rows=[
+                [
+                    r["name"],
+                    r["group"],
+                    r["controller"],
+                    r["tuning"],
+                    r["travel"],
+                    f"{r['duration_s']:g} s",
+                    r["description"],
+                ]
+                for r in rows
+            ],
+            align="lllllrl",
+        )
+    )
     return 0
 
 
@@ -227,7 +274,7 @@ def _sim_kwargs(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
 
-    from heli_mj.runner import fly, write_outputs
+    from heli_mj.sim.cases import fly, write_outputs
     from heli_mj.tables import metrics_table
 
     _check_media_args(args)
@@ -260,8 +307,8 @@ def _check_media_args(args: argparse.Namespace) -> None:
             raise CliError(f"--rrd {args.rrd!r} must end in .rrd")
         check_writable(path)
     if getattr(args, "video", None) or getattr(args, "videos", True):
-        from heli_mj.model import build_model
-        from heli_mj.video import VIDEO_SUFFIXES, check_camera, check_quality, check_size
+        from heli_mj.media.video import VIDEO_SUFFIXES, check_camera, check_quality, check_size
+        from heli_mj.plant.model import build_model
 
         if getattr(args, "video", None):
             path = Path(args.video)
@@ -280,7 +327,7 @@ def _write_media(args: argparse.Namespace, case: Any, out_dir: Any = None) -> li
     """Write the recording and the video asked for (``simulate``: --rrd/--video; ``run``: both per case)."""
     from pathlib import Path
 
-    from heli_mj.model import build_model
+    from heli_mj.plant.model import build_model
 
     written: list[Any] = []
     result = case.result
@@ -290,22 +337,31 @@ def _write_media(args: argparse.Namespace, case: Any, out_dir: Any = None) -> li
     spawn, connect = getattr(args, "spawn", False), getattr(args, "connect", None)
     scene = None
     if rrd or spawn or connect or video:
-        from heli_mj.params import Params
+        from heli_mj.plant.params import Params
 
         scene = build_model(params=Params(**result.metadata["params"]), travel=case.travel)
     if rrd or spawn or connect:
-        from heli_mj.recording import record
+        from heli_mj.media.recording import record
 
         out = record(result=result, path=rrd, model=scene, spawn=spawn, connect=connect)
         if out is not None:
             written.append(out)
     if video:
-        from heli_mj.video import render_video
+        from heli_mj.media.video import render_video
 
-        written.append(render_video(
-            result=result, path=video, model=scene, fps=args.fps, width=args.width, height=args.height,
-            camera=args.camera, overlay=not args.no_overlay, quality=args.quality,
-        ))
+        written.append(
+            render_video(
+                result=result,
+                path=video,
+                model=scene,
+                fps=args.fps,
+                width=args.width,
+                height=args.height,
+                camera=args.camera,
+                overlay=not args.no_overlay,
+                quality=args.quality,
+            )
+        )
     return written
 
 
@@ -321,8 +377,10 @@ def cmd_view(args: argparse.Namespace) -> int:
     has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     if viewer is None or not has_display or args.print_only:
         where = viewer or "the 'rerun' command (installed with rerun-sdk)"
-        print(f"no display here: to inspect {path}, run on a machine with a screen:\n  rerun {path}\n"
-              f"(the viewer is {where}; the web viewer: rerun --web-viewer {path})")
+        print(
+            f"no display here: to inspect {path}, run on a machine with a screen:\n  rerun {path}\n"
+            f"(the viewer is {where}; the web viewer: rerun --web-viewer {path})"
+        )
         return 0
     return subprocess.call([viewer, str(path)])
 
@@ -330,12 +388,18 @@ def cmd_view(args: argparse.Namespace) -> int:
 def cmd_picture(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from heli_mj.model import model_dir
-    from heli_mj.picture import render_picture
+    from heli_mj.media.picture import render_picture
+    from heli_mj.plant.model import model_dir
 
     target = Path(args.out) if args.out else model_dir() / "quanser_3dof.png"
-    render_picture(path=target, camera=args.camera, width=args.width, height=args.height,
-                   pitch_deg=args.pitch_deg, roll_deg=args.roll_deg)
+    render_picture(
+        path=target,
+        camera=args.camera,
+        width=args.width,
+        height=args.height,
+        pitch_deg=args.pitch_deg,
+        roll_deg=args.roll_deg,
+    )
     print(f"wrote {target}")
     return 0
 
@@ -343,8 +407,8 @@ def cmd_picture(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     import time
 
-    from heli_mj.runner import fly, write_json, write_outputs
-    from heli_mj.scenario import table2_names
+    from heli_mj.sim.cases import fly, write_json, write_outputs
+    from heli_mj.sim.scenario import table2_names
     from heli_mj.tables import metrics_table
 
     out = _out_folder(args.out)
@@ -378,16 +442,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     print()
     print(metrics_table(cases=cases))
     kinds = ["csv", "npz", "json"] + (["rrd"] if args.rrds else []) + (["mp4"] if args.videos else [])
-    print(f"\nwrote {out}/<scenario>-<travel>.{{{','.join(kinds)}}} and {out / 'summary.json'} "
-          f"in {time.perf_counter() - start:.0f} s")
+    print(
+        f"\nwrote {out}/<scenario>-<travel>.{{{','.join(kinds)}}} and {out / 'summary.json'} "
+        f"in {time.perf_counter() - start:.0f} s"
+    )
     return 1 if (args.strict and not all(c.metrics.passed for c in cases)) else 0
 
 
 def _render_one(job: dict[str, Any]) -> str:
     """Render one case's video in a worker process (module-level, so it pickles)."""
-    from heli_mj.model import build_model
-    from heli_mj.params import Params
-    from heli_mj.video import render_video
+    from heli_mj.media.video import render_video
+    from heli_mj.plant.model import build_model
+    from heli_mj.plant.params import Params
 
     result = job["result"]
     scene = build_model(params=Params(**result.metadata["params"]), travel=job["travel"])
@@ -400,10 +466,15 @@ def _render_videos(args: argparse.Namespace, cases: list[Any], out: Any) -> None
     import concurrent.futures
     import multiprocessing
 
-    options = {"fps": args.fps, "width": args.width, "height": args.height, "camera": args.camera,
-               "overlay": not args.no_overlay, "quality": args.quality}
-    jobs = [{"result": c.result, "travel": c.travel, "path": out / f"{c.stem}.mp4", "options": options}
-            for c in cases]
+    options = {
+        "fps": args.fps,
+        "width": args.width,
+        "height": args.height,
+        "camera": args.camera,
+        "overlay": not args.no_overlay,
+        "quality": args.quality,
+    }
+    jobs = [{"result": c.result, "travel": c.travel, "path": out / f"{c.stem}.mp4", "options": options} for c in cases]
     workers = max(1, min(len(jobs), os.cpu_count() or 1))
     print(f"rendering {len(jobs)} videos on {workers} processes ...", flush=True)
     ctx = multiprocessing.get_context("spawn")
@@ -418,8 +489,8 @@ def _render_videos(args: argparse.Namespace, cases: list[Any], out: Any) -> None
 def cmd_sweep(args: argparse.Namespace) -> int:
     import sys as _sys
 
-    from heli_mj.runner import write_json
-    from heli_mj.sweep import MAX_SWEEP_POINTS, parse_range, sweep
+    from heli_mj.sim.cases import write_json
+    from heli_mj.sim.sweep import MAX_SWEEP_POINTS, parse_range, sweep
 
     grid = args.lp is not None or args.mq is not None
     if grid and args.samples is not None:
@@ -443,9 +514,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if done == total:
             print(file=_sys.stderr)
 
-    res = sweep(scenario=args.scenario, travel=args.travel, tuning=args.tuning, lp=lp, mq=mq,
-                samples=args.samples, seed=args.seed, duration=args.duration, metric=args.metric,
-                chunk_size=args.chunk_size, progress=progress)
+    res = sweep(
+        scenario=args.scenario,
+        travel=args.travel,
+        tuning=args.tuning,
+        lp=lp,
+        mq=mq,
+        samples=args.samples,
+        seed=args.seed,
+        duration=args.duration,
+        metric=args.metric,
+        chunk_size=args.chunk_size,
+        progress=progress,
+    )
     written = []
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -464,27 +545,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return 0
     w = res.as_dict()["worst"]
     value = "never settled / stopped early" if w["value"] is None else f"{w['value']:.4g}"
-    print(f"{res.scenario} ({res.travel} travel): {res.n_samples} samples in {res.wall_time_s:.1f} s, "
-          f"pass rate {res.pass_rate:.1%}")
+    print(
+        f"{res.scenario} ({res.travel} travel): {res.n_samples} samples in {res.wall_time_s:.1f} s, "
+        f"pass rate {res.pass_rate:.1%}"
+    )
     print(f"worst {w['axis']} {w['metric']}: {value} at L_p={w['params']['L_p']:.4g}, M_q={w['params']['M_q']:.4g}")
     for path in written:
         print(f"wrote {path}")
-    return 0
-
-
-# ----- readme ------------------------------------------------------------------------------------
-
-
-def cmd_readme(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from heli_mj.readme import update_readme
-
-    path = Path(args.file)
-    if not path.is_file():
-        raise CliError(f"--file {args.file!r} does not exist; pass the project's README.md")
-    done = update_readme(path=path, names=args.block or None)
-    print(f"updated {', '.join(done)} in {path}")
     return 0
 
 
@@ -502,8 +569,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     print(report.claims_table())
     print("\nrobustness of the Table 3 design (designed at nominal damping)\n")
     print(report.robustness_table())
-    print(f"\nwrote {len(report.figures)} figures, {out / 'report.md'} and {out / 'report.json'} "
-          f"in {report.timings['total']:.1f} s")
+    print(
+        f"\nwrote {len(report.figures)} figures, {out / 'report.md'} and {out / 'report.json'} "
+        f"in {report.timings['total']:.1f} s"
+    )
     return 0
 
 
@@ -511,7 +580,9 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
-    p.add_argument("--preset", choices=("nominal", "worst"), default="nominal", help="parameter preset (default nominal)")
+    p.add_argument(
+        "--preset", choices=("nominal", "worst"), default="nominal", help="parameter preset (default nominal)"
+    )
     if damping:
         p.add_argument("--lp", type=_finite, default=None, help="roll damping L_p, N m s/rad (report range 0.02..0.2)")
         p.add_argument("--mq", type=_finite, default=None, help="pitch damping M_q, N m s/rad (report range 0.1..0.9)")
@@ -544,8 +615,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("design", help="design roll and pitch controllers on the linear model")
     p.add_argument("--controller", choices=("lqr", "lqservo", "lqe", "dofb"), default="dofb")
     p.add_argument("--tuning", default="table3", help="a shipped tuning name or a TOML file (default table3)")
-    p.add_argument("--model", choices=("mujoco", "analytic"), default="mujoco",
-                   help="design on the MuJoCo linearisation (default) or the report's analytic model")
+    p.add_argument(
+        "--model",
+        choices=("mujoco", "analytic"),
+        default="mujoco",
+        help="design on the MuJoCo linearisation (default) or the report's analytic model",
+    )
     p.add_argument("--travel", choices=("free", "locked"), default="free")
     _add_params(p)
     p.add_argument("--json", action="store_true")
@@ -602,15 +677,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--roll-deg", type=_finite, default=15.0)
     p.set_defaults(func=cmd_picture)
 
-    p = sub.add_parser("readme", help="regenerate the README's measured blocks from the code")
-    p.add_argument("--file", default="README.md")
-    p.add_argument("--block", action="append", default=None, help="only this block (repeatable)")
-    p.set_defaults(func=cmd_readme)
-
     p = sub.add_parser("report", help="the course report's figures, tables and claims, recomputed (PNG + report.md)")
     p.add_argument("--out", default="report", help="output folder (default ./report)")
-    p.add_argument("--quick", action="store_true",
-                   help="fewer MuJoCo runs and a 5-point robustness study on two cases (well under a minute)")
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="fewer MuJoCo runs and a 5-point robustness study on two cases (well under a minute)",
+    )
     p.set_defaults(func=cmd_report)
     return parser
 
@@ -630,8 +703,12 @@ def _add_video_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--width", type=int, default=640, help="video width, px (default 640)")
     p.add_argument("--height", type=int, default=480, help="video height, px (default 480)")
     p.add_argument("--camera", default="tracking", help="camera: tracking (default, follows travel) or overview")
-    p.add_argument("--quality", choices=("fast", "high"), default="fast",
-                   help="fast: no shadows or reflections (default); high: both, ~6x slower per frame")
+    p.add_argument(
+        "--quality",
+        choices=("fast", "high"),
+        default="fast",
+        help="fast: no shadows or reflections (default); high: both, ~6x slower per frame",
+    )
     p.add_argument("--no-overlay", action="store_true", help="no time and angle text on the video")
 
 

@@ -53,7 +53,8 @@ def atomic_path(path: Path, *, suffix: str | None = None) -> Iterator[Path]:
     check_writable(path)
     try:
         fd, tmp_name = tempfile.mkstemp(
-            prefix=f".{path.name}.", suffix=suffix if suffix is not None else path.suffix,
+            prefix=f".{path.name}.",
+            suffix=suffix if suffix is not None else path.suffix,
             dir=path.parent if str(path.parent) else ".",
         )
     except OSError as exc:

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from heli_mj.linearize import Linearization
+from heli_mj.linear.linearize import Linearization
 
 __all__ = ["format_table", "linearization_table"]
 
@@ -16,8 +16,10 @@ def format_table(*, header: list[str], rows: list[list[Any]], align: str | None 
     cells = [[str(c) for c in header]] + [[str(c) for c in r] for r in rows]
     widths = [max(len(r[i]) for r in cells) for i in range(len(header))]
     align = align or ("l" + "r" * (len(header) - 1))
+
     def fmt(r: list[str]) -> str:
         return "  ".join(c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(r, widths, align, strict=True))
+
     sep = "  ".join("-" * w for w in widths)
     return "\n".join([fmt(cells[0]), sep, *(fmt(r) for r in cells[1:])])
 
@@ -44,19 +46,22 @@ def linearization_table(
                     continue
                 rows.append([f"{mat_name}[{r}, {c}]", f"{a:.6g}", f"{b:.6g}", _rel(a, b)])
     out = [
-        (f"linearisation at level hover ({lin.travel} travel), mjd_transitionFD at dt={lin.dt:g} s, "
-        f"L_p={lin.params.L_p:g}, M_q={lin.params.M_q:g}"),
+        (
+            f"linearisation at level hover ({lin.travel} travel), mjd_transitionFD at dt={lin.dt:g} s, "
+            f"L_p={lin.params.L_p:g}, M_q={lin.params.M_q:g}"
+        ),
         "entries below 0.1% of their row's largest are omitted unless the report's model has them",
         format_table(header=["entry", "MuJoCo", "report", "rel. diff"], rows=rows),
         "",
-        "eigenvalues (MuJoCo): " + ", ".join(
-            f"{e.real:.5g}{e.imag:+.5g}j" if abs(e.imag) > 0 else f"{e.real:.5g}" for e in lm.eigenvalues()
-        ),
+        "eigenvalues (MuJoCo): "
+        + ", ".join(f"{e.real:.5g}{e.imag:+.5g}j" if abs(e.imag) > 0 else f"{e.real:.5g}" for e in lm.eigenvalues()),
         "",
         format_table(
             header=["system", "stable", "controllable", "observable", "stabilizable", "detectable"],
-            rows=[[k, v["stable"], v["controllable"], v["observable"], v["stabilizable"], v["detectable"]]
-                  for k, v in analysis.items()],
+            rows=[
+                [k, v["stable"], v["controllable"], v["observable"], v["stabilizable"], v["detectable"]]
+                for k, v in analysis.items()
+            ],
         ),
     ]
     return "\n".join(out)
@@ -79,24 +84,52 @@ def metrics_table(*, cases: list[Any]) -> str:
         held = "pitch" if cmd == "roll" else "roll"
         a, b = m.axes[cmd], m.axes[held]
         failed = [k for k, s in m.specs.items() if not s.passed]
-        rows.append([
-            c.scenario.name, c.travel, cmd,
-            _fmt(a.final_deg, ".3f"), _fmt(a.steady_state_error_deg, ".3f"), _fmt(a.rise_time_s, ".2f"),
-            _fmt(a.settling_time_s, ".2f"), _fmt(a.overshoot_pct, ".1f"), _fmt(b.max_deviation_deg, ".2f"),
-            _fmt(m.axes["travel"]["max_rate_deg_s"], ".1f"), _fmt(m.peak_V_cyc, ".2f"), _fmt(m.peak_dV_coll, ".2f"),
-            "pass" if m.passed else "FAIL: " + ", ".join(failed),
-        ])
+        rows.append(
+            [
+                c.scenario.name,
+                c.travel,
+                cmd,
+                _fmt(a.final_deg, ".3f"),
+                _fmt(a.steady_state_error_deg, ".3f"),
+                _fmt(a.rise_time_s, ".2f"),
+                _fmt(a.settling_time_s, ".2f"),
+                _fmt(a.overshoot_pct, ".1f"),
+                _fmt(b.max_deviation_deg, ".2f"),
+                _fmt(m.axes["travel"]["max_rate_deg_s"], ".1f"),
+                _fmt(m.peak_V_cyc, ".2f"),
+                _fmt(m.peak_dV_coll, ".2f"),
+                "pass" if m.passed else "FAIL: " + ", ".join(failed),
+            ]
+        )
     return format_table(
-        header=["scenario", "rig", "axis", "final deg", "sse deg", "rise s", "settle s", "OS %", "held dev deg",
-                "travel max deg/s", "|Vcyc| V", "|dVcoll| V", "verdict"],
-        rows=rows, align="lll" + "r" * 9 + "l",
+        header=[
+            "scenario",
+            "rig",
+            "axis",
+            "final deg",
+            "sse deg",
+            "rise s",
+            "settle s",
+            "OS %",
+            "held dev deg",
+            "travel max deg/s",
+            "|Vcyc| V",
+            "|dVcoll| V",
+            "verdict",
+        ],
+        rows=rows,
+        align="lll" + "r" * 9 + "l",
     )
 
 
 def design_table(*, designs: dict[str, dict[str, Any]], meta: dict[str, Any]) -> str:
     """The ``design`` command's per-axis summary."""
-    lines = [(f"{meta['controller']} design, tuning {meta['tuning']}, on the {meta['model']} linear model "
-             f"({meta['preset']} parameters)")]
+    lines = [
+        (
+            f"{meta['controller']} design, tuning {meta['tuning']}, on the {meta['model']} linear model "
+            f"({meta['preset']} parameters)"
+        )
+    ]
     for axis, d in designs.items():
         lines.append(f"\n{axis}")
         if d.get("K") is not None:
@@ -116,8 +149,10 @@ def design_table(*, designs: dict[str, dict[str, Any]], meta: dict[str, Any]) ->
             pm = "inf" if d["phase_margin_deg"] is None else format(d["phase_margin_deg"], ".3g")
             lines.append(f"  gain margin {gm} dB, phase margin {pm} deg")
         st = d["step"]
-        lines.append(f"  step: rise {_fmt(st['rise_time_s'], '.3g')} s, settling {_fmt(st['settling_time_s'], '.3g')} s, "
-                     f"overshoot {_fmt(st['overshoot_pct'], '.3g')} %, peak input {_fmt(st['peak_input_V'], '.3g')} V")
+        lines.append(
+            f"  step: rise {_fmt(st['rise_time_s'], '.3g')} s, settling {_fmt(st['settling_time_s'], '.3g')} s, "
+            f"overshoot {_fmt(st['overshoot_pct'], '.3g')} %, peak input {_fmt(st['peak_input_V'], '.3g')} V"
+        )
         lines.append(f"  tuning {d['tuning']}")
     return "\n".join(lines)
 

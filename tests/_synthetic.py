@@ -1,9 +1,9 @@
-"""A synthetic closed-loop-looking :class:`~heli_mj.result.Result` for the recording/video tests.
+"""A synthetic closed-loop-looking :class:`~heli_mj.sim.result.Result` for the recording/video tests.
 
 The free rig starts at the ``hover`` keyframe; a cyclic bias (``V_front = hover + dv``,
 ``V_back = hover - dv``) is held for ``bias_s`` seconds, then both rotors return to
-hover voltage. The plant is stepped with :func:`heli_mj.model.step` at its own
-timestep (1 ms). Every signal of :data:`heli_mj.result.UNITS` is filled: true
+hover voltage. The plant is stepped with :func:`heli_mj.plant.model.step` at its own
+timestep (1 ms). Every signal of :data:`heli_mj.sim.result.UNITS` is filled: true
 states from ``qpos``/``qvel``/``act``, measurements equal to the truth, constant
 references, estimates equal to the truth plus a small constant offset, rotor
 speeds ``act * rotor_speed_per_volt``, thrusts from ``data.actuator_force``.
@@ -17,11 +17,11 @@ import os
 import mujoco
 import numpy as np
 
-from heli_mj import names
-from heli_mj.mixer import unmix
-from heli_mj.model import build_model, indices, step
-from heli_mj.params import Params
-from heli_mj.result import UNITS, Result
+from heli_mj.plant import names
+from heli_mj.plant.mixer import unmix
+from heli_mj.plant.model import build_model, indices, step
+from heli_mj.plant.params import Params
+from heli_mj.sim.result import UNITS, Result
 
 #: Constant offsets added to the true state to make the "estimate" (unit of the state).
 EST_OFFSET = {

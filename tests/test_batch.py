@@ -6,11 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from heli_mj.batch import simulate_batch
 from heli_mj.cli import main
-from heli_mj.params import Params
-from heli_mj.simulate import simulate
-from heli_mj.sweep import grid_points, parse_range, random_points, sweep
+from heli_mj.plant.params import Params
+from heli_mj.sim.batch import simulate_batch
+from heli_mj.sim.simulate import simulate
+from heli_mj.sim.sweep import grid_points, parse_range, random_points, sweep
 
 PLANTS = [Params(L_p=0.05, M_q=0.3), Params(L_p=0.15, M_q=0.8), Params(), Params(m=1.2, M=3.6, L_p=0.02)]
 
@@ -34,8 +34,13 @@ def test_batch_equals_single_runs(travel):
 
 
 def test_batch_initial_offsets_start_away_and_return():
-    res = simulate_batch(scenario="roll+15", params=[Params(), Params()], travel="locked", duration=3.0,
-                         initial_offsets_deg=[(0.0, 0.0), (5.0, 0.0)])
+    res = simulate_batch(
+        scenario="roll+15",
+        params=[Params(), Params()],
+        travel="locked",
+        duration=3.0,
+        initial_offsets_deg=[(0.0, 0.0), (5.0, 0.0)],
+    )
     assert res[1]["phi"][0] == pytest.approx(np.radians(5.0))
     assert res[0]["phi"][0] == pytest.approx(0.0)
     assert res[1]["phi_ref"][0] == pytest.approx(0.0)  # the reference follows the scenario
@@ -60,13 +65,16 @@ def test_grid_and_sampling_are_reproducible():
         assert 0.1 <= p["M_q"] <= 0.9
 
 
-@pytest.mark.parametrize(("text", "needle"), [
-    ("0.3:0.2:5", "A=0.3 is greater than B=0.2"),
-    ("0.02:0.2:0", "N=0 must be at least 1"),
-    ("0.01:0.2:3", "leaves the report's range of L_p"),
-    ("0.02:0.2", "must be A:B:N"),
-    ("a:0.2:3", "must be A:B:N with numbers"),
-])
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("0.3:0.2:5", "A=0.3 is greater than B=0.2"),
+        ("0.02:0.2:0", "N=0 must be at least 1"),
+        ("0.01:0.2:3", "leaves the report's range of L_p"),
+        ("0.02:0.2", "must be A:B:N"),
+        ("a:0.2:3", "must be A:B:N with numbers"),
+    ],
+)
 def test_bad_ranges_fail_clearly(text, needle):
     with pytest.raises(ValueError, match=needle):
         parse_range(text=text, name="lp")
@@ -86,15 +94,31 @@ def test_executor_path_gives_the_same_samples():
     pts = [{"L_p": 0.05, "M_q": 0.2}, {"L_p": 0.15, "M_q": 0.6}, {"L_p": 0.11, "M_q": 0.5}]
     local = sweep(scenario="roll+15", travel="locked", points=pts, duration=2.0, chunk_size=2)
     with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
-        mapped = sweep(scenario="roll+15", travel="locked", points=pts, duration=2.0, chunk_size=2, executor=pool,
-                       nthread=1)
+        mapped = sweep(
+            scenario="roll+15", travel="locked", points=pts, duration=2.0, chunk_size=2, executor=pool, nthread=1
+        )
     assert [s["params"] for s in local.samples] == [s["params"] for s in mapped.samples]
     assert [s["metrics"] for s in local.samples] == [s["metrics"] for s in mapped.samples]
 
 
 def test_sweep_cli_json_and_files(tmp_path, capsys):
-    code = main(["sweep", "pitch+15", "--travel", "locked", "--lp", "0.02:0.2:2", "--mq", "0.1:0.9:2",
-                 "--duration", "3", "--out", str(tmp_path), "--json"])
+    code = main(
+        [
+            "sweep",
+            "pitch+15",
+            "--travel",
+            "locked",
+            "--lp",
+            "0.02:0.2:2",
+            "--mq",
+            "0.1:0.9:2",
+            "--duration",
+            "3",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ]
+    )
     assert code == 0
     d = json.loads(capsys.readouterr().out)
     assert d["n_samples"] == 4
@@ -106,13 +130,16 @@ def test_sweep_cli_json_and_files(tmp_path, capsys):
     assert {"sweep-pitch+15-locked.csv", "sweep-pitch+15-locked.json", "sweep-pitch+15-locked.png"} <= names
 
 
-@pytest.mark.parametrize(("argv", "needle"), [
-    (["sweep", "pitch+15", "--lp", "0.3:0.2:5"], "A=0.3 is greater than B=0.2"),
-    (["sweep", "pitch+15", "--mq", "0.1:0.9:0"], "N=0"),
-    (["sweep", "pitch+15", "--samples", "0"], "--samples 0"),
-    (["sweep", "pitch+15"], "give a grid"),
-    (["sweep", "nope", "--samples", "2"], "unknown scenario 'nope'"),
-])
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["sweep", "pitch+15", "--lp", "0.3:0.2:5"], "A=0.3 is greater than B=0.2"),
+        (["sweep", "pitch+15", "--mq", "0.1:0.9:0"], "N=0"),
+        (["sweep", "pitch+15", "--samples", "0"], "--samples 0"),
+        (["sweep", "pitch+15"], "give a grid"),
+        (["sweep", "nope", "--samples", "2"], "unknown scenario 'nope'"),
+    ],
+)
 def test_sweep_cli_bad_input_exit_2(capsys, argv, needle):
     assert main(argv) == 2
     assert needle in capsys.readouterr().err

@@ -37,15 +37,18 @@ def test_trim_text_and_attitude(capsys):
     assert "pitch 10 deg" in out
 
 
-@pytest.mark.parametrize(("argv", "needle"), [
-    (["trim", "--pitch-deg", "50"], "pitch_deg=50"),
-    (["trim", "--roll-deg", "abc"], "'abc' is not a number"),
-    (["trim", "--roll-deg", "nan"], "'nan' is not a finite number"),
-    (["trim", "--preset", "best"], "invalid choice: 'best'"),
-    (["linearize", "--lp", "0.5"], "L_p=0.5"),
-    (["linearize", "--mq", "-1"], "M_q=-1"),
-    (["info", "--lp", "0"], "L_p=0"),
-])
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["trim", "--pitch-deg", "50"], "pitch_deg=50"),
+        (["trim", "--roll-deg", "abc"], "'abc' is not a number"),
+        (["trim", "--roll-deg", "nan"], "'nan' is not a finite number"),
+        (["trim", "--preset", "best"], "invalid choice: 'best'"),
+        (["linearize", "--lp", "0.5"], "L_p=0.5"),
+        (["linearize", "--mq", "-1"], "M_q=-1"),
+        (["info", "--lp", "0"], "L_p=0"),
+    ],
+)
 def test_bad_input_exit_code_2(capsys, argv, needle):
     assert exit_code(argv) == 2
     err = capsys.readouterr().err
@@ -68,17 +71,34 @@ def test_linearize_json_keys_and_reference_values(capsys):
     code, out, _ = run(capsys, "linearize", "--json")
     assert code == 0
     d = json.loads(out)
-    for key in ("states", "inputs", "A", "B", "A_analytic", "B_analytic", "dt", "A_discrete", "B_discrete",
-                "eigenvalues", "analysis"):
+    for key in (
+        "states",
+        "inputs",
+        "A",
+        "B",
+        "A_analytic",
+        "B_analytic",
+        "dt",
+        "A_discrete",
+        "B_discrete",
+        "eigenvalues",
+        "analysis",
+    ):
         assert key in d
     assert d["states"] == ["phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot", "omega_cyc", "omega_coll"]
     assert d["inputs"] == ["V_cyc", "V_coll"]
     s = {n: i for i, n in enumerate(d["states"])}
     A = d["A"]
-    guide = {("phi_dot", "phi"): -1.2535, ("phi_dot", "phi_dot"): -3.0556, ("phi_dot", "psi_dot"): -0.012735,
-             ("phi_dot", "omega_cyc"): 0.020896, ("theta_dot", "theta"): -0.47781,
-             ("theta_dot", "theta_dot"): -0.53763, ("theta_dot", "psi_dot"): -0.0018382,
-             ("theta_dot", "omega_coll"): 0.0030161}
+    guide = {
+        ("phi_dot", "phi"): -1.2535,
+        ("phi_dot", "phi_dot"): -3.0556,
+        ("phi_dot", "psi_dot"): -0.012735,
+        ("phi_dot", "omega_cyc"): 0.020896,
+        ("theta_dot", "theta"): -0.47781,
+        ("theta_dot", "theta_dot"): -0.53763,
+        ("theta_dot", "psi_dot"): -0.0018382,
+        ("theta_dot", "omega_coll"): 0.0030161,
+    }
     for (r, c), v in guide.items():
         assert A[s[r]][s[c]] == pytest.approx(v, rel=0.03)
     assert len(d["A_discrete"]) == 8

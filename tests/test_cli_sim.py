@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from heli_mj.cli import main
-from heli_mj.result import Result
-from heli_mj.scenario import scenario_names
+from heli_mj.sim.result import Result
+from heli_mj.sim.scenario import scenario_names
 
 
 def code_of(argv):
@@ -22,20 +22,47 @@ def test_scenarios_lists_every_shipped_file(capsys):
     assert main(["scenarios", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert [r["name"] for r in rows] == list(scenario_names())
-    assert {"roll+15", "roll-15", "roll+15-pitch10", "roll-15-pitch10", "pitch+15", "pitch+15-roll20",
-            "lqr-roll20", "lqservo-pitch20"} == set(scenario_names())
+    assert {
+        "roll+15",
+        "roll-15",
+        "roll+15-pitch10",
+        "roll-15-pitch10",
+        "pitch+15",
+        "pitch+15-roll20",
+        "lqr-roll20",
+        "lqservo-pitch20",
+    } == set(scenario_names())
 
 
 def test_done_when_pitch15_roll20_locked_passes(capsys):
     assert main(["simulate", "pitch+15-roll20", "--travel", "locked", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["passed"] is True
-    assert set(d) >= {"scenario", "travel", "duration_s", "axes", "peak_V_cyc", "peak_dV_coll", "peak_V_front",
-                      "peak_V_back", "stop_contact", "specs", "passed"}
+    assert set(d) >= {
+        "scenario",
+        "travel",
+        "duration_s",
+        "axes",
+        "peak_V_cyc",
+        "peak_dV_coll",
+        "peak_V_front",
+        "peak_V_back",
+        "stop_contact",
+        "specs",
+        "passed",
+    }
     for axis in ("roll", "pitch"):
-        assert set(d["axes"][axis]) == {"initial_deg", "reference_deg", "final_deg", "steady_state_error_deg",
-                                        "rise_time_s", "settling_time_s", "overshoot_pct", "iae_deg_s",
-                                        "max_deviation_deg"}
+        assert set(d["axes"][axis]) == {
+            "initial_deg",
+            "reference_deg",
+            "final_deg",
+            "steady_state_error_deg",
+            "rise_time_s",
+            "settling_time_s",
+            "overshoot_pct",
+            "iae_deg_s",
+            "max_deviation_deg",
+        }
     assert set(d["axes"]["travel"]) == {"final_deg", "max_rate_deg_s"}
     for spec in d["specs"].values():
         assert set(spec) == {"limit", "value", "passed"}
@@ -47,8 +74,20 @@ def test_simulate_out_writes_csv_npz_json(tmp_path, capsys):
     with open(f"{stem}.csv") as fh:
         rows = list(csv.reader(fh))
     header = rows[0]
-    for col in ("time_s", "roll_deg", "pitch_deg", "travel_deg", "roll_ref_deg", "pitch_ref_deg", "roll_est_deg",
-                "pitch_est_deg", "V_cyc", "V_coll", "V_front", "V_back"):
+    for col in (
+        "time_s",
+        "roll_deg",
+        "pitch_deg",
+        "travel_deg",
+        "roll_ref_deg",
+        "pitch_ref_deg",
+        "roll_est_deg",
+        "pitch_est_deg",
+        "V_cyc",
+        "V_coll",
+        "V_front",
+        "V_back",
+    ):
         assert col in header
     assert len(rows) == 2002
     r = Result.load_npz(f"{stem}.npz")
@@ -64,33 +103,42 @@ def test_strict_exit_code_1_when_a_spec_fails(capsys):
     assert main(["simulate", "roll+15", "--travel", "locked", "--strict", "--duration", "6"]) == 0
 
 
-@pytest.mark.parametrize(("argv", "needle"), [
-    (["simulate", "roll+16"], "unknown scenario 'roll+16'; valid names: lqr-roll20"),
-    (["simulate", "roll+15", "--travel", "spin"], "invalid choice: 'spin'"),
-    (["simulate", "roll+15", "--duration", "-1"], "duration=-1.0 must be a positive"),
-    (["simulate", "roll+15", "--duration", "0.5"], "ends before the step at t=1 s"),
-    (["simulate", "roll+15", "--control-period", "0.0015"], "control_period=0.0015 s must be a positive multiple"),
-    (["simulate", "roll+15", "--tuning", "nope"], "nope"),
-    (["simulate", "roll+15", "--noise-deg", "-1"], "noise_deg=-1.0"),
-    (["simulate", "roll+15", "--seed", "-3"], "seed=-3"),
-    (["design", "--controller", "pid"], "invalid choice: 'pid'"),
-    (["design", "--tuning", "missing.toml"], "missing.toml"),
-])
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["simulate", "roll+16"], "unknown scenario 'roll+16'; valid names: lqr-roll20"),
+        (["simulate", "roll+15", "--travel", "spin"], "invalid choice: 'spin'"),
+        (["simulate", "roll+15", "--duration", "-1"], "duration=-1.0 must be a positive"),
+        (["simulate", "roll+15", "--duration", "0.5"], "ends before the step at t=1 s"),
+        (["simulate", "roll+15", "--control-period", "0.0015"], "control_period=0.0015 s must be a positive multiple"),
+        (["simulate", "roll+15", "--tuning", "nope"], "nope"),
+        (["simulate", "roll+15", "--noise-deg", "-1"], "noise_deg=-1.0"),
+        (["simulate", "roll+15", "--seed", "-3"], "seed=-3"),
+        (["design", "--controller", "pid"], "invalid choice: 'pid'"),
+        (["design", "--tuning", "missing.toml"], "missing.toml"),
+    ],
+)
 def test_bad_options_exit_2(capsys, argv, needle):
     assert code_of(argv) == 2
     assert needle in capsys.readouterr().err
 
 
-@pytest.mark.parametrize(("body", "needle"), [
-    ("duration_s = 5\ncontroller = 'dofb'\n[[steps]]\naxis = 'yaw'\nsize_deg = 1\ntime_s = 1\n", "steps[0].axis='yaw'"),
-    ("duration_s = 5\ncontroller = 'pid'\n", "controller='pid' is not valid; valid: lqr, lqservo, dofb"),
-    ("controller = 'dofb'\n", "duration_s is missing"),
-    ("duration_s = 5\ncontroller = 'dofb'\ncolour = 'red'\n", "colour is not a known key"),
-    ("duration_s = 5\ncontroller = 'dofb'\n[specs]\nmax_abs_V_cyc_V = 9.0\n", "loosens the default 5.0"),
-    ("duration_s = 'long'\ncontroller = 'dofb'\n", "duration_s='long' is not a finite number"),
-    ("duration_s = 5\ncontroller = 'dofb'\n[initial]\nroll_deg = 40\n", "roll_deg=40"),
-    ("this is not toml", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    ("body", "needle"),
+    [
+        (
+            "duration_s = 5\ncontroller = 'dofb'\n[[steps]]\naxis = 'yaw'\nsize_deg = 1\ntime_s = 1\n",
+            "steps[0].axis='yaw'",
+        ),
+        ("duration_s = 5\ncontroller = 'pid'\n", "controller='pid' is not valid; valid: lqr, lqservo, dofb"),
+        ("controller = 'dofb'\n", "duration_s is missing"),
+        ("duration_s = 5\ncontroller = 'dofb'\ncolour = 'red'\n", "colour is not a known key"),
+        ("duration_s = 5\ncontroller = 'dofb'\n[specs]\nmax_abs_V_cyc_V = 9.0\n", "loosens the default 5.0"),
+        ("duration_s = 'long'\ncontroller = 'dofb'\n", "duration_s='long' is not a finite number"),
+        ("duration_s = 5\ncontroller = 'dofb'\n[initial]\nroll_deg = 40\n", "roll_deg=40"),
+        ("this is not toml", "not valid TOML"),
+    ],
+)
 def test_bad_scenario_file_names_the_field(tmp_path, capsys, body, needle):
     f = tmp_path / "bad.toml"
     f.write_text(body)
@@ -115,20 +163,45 @@ def test_user_scenario_file_with_tightened_specs(tmp_path, capsys):
 
 def test_simulate_writes_recording_and_video(tmp_path, capsys):
     rrd, mp4 = tmp_path / "x.rrd", tmp_path / "x.mp4"
-    assert main(["simulate", "roll+15", "--duration", "1.5", "--rrd", str(rrd), "--video", str(mp4),
-                 "--fps", "10", "--width", "320", "--height", "240"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "roll+15",
+                "--duration",
+                "1.5",
+                "--rrd",
+                str(rrd),
+                "--video",
+                str(mp4),
+                "--fps",
+                "10",
+                "--width",
+                "320",
+                "--height",
+                "240",
+            ]
+        )
+        == 0
+    )
     assert rrd.stat().st_size > 10_000
     assert mp4.stat().st_size > 1_000
 
 
-@pytest.mark.parametrize(("extra", "needle"), [
-    (["--video", "VIDEO", "--camera", "nope"], "camera='nope' is not a camera of the model; valid: overview, tracking"),
-    (["--video", "VIDEO", "--width", "0"], "width"),
-    (["--video", "VIDEO", "--width", "5000"], "width"),
-    (["--video", "{tmp}/missing/x.mp4"], "does not exist"),
-    (["--video", "{tmp}/x.gif"], "must end in one of"),
-    (["--rrd", "{tmp}/x.txt"], "must end in .rrd"),
-])
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (
+            ["--video", "VIDEO", "--camera", "nope"],
+            "camera='nope' is not a camera of the model; valid: overview, tracking",
+        ),
+        (["--video", "VIDEO", "--width", "0"], "width"),
+        (["--video", "VIDEO", "--width", "5000"], "width"),
+        (["--video", "{tmp}/missing/x.mp4"], "does not exist"),
+        (["--video", "{tmp}/x.gif"], "must end in one of"),
+        (["--rrd", "{tmp}/x.txt"], "must end in .rrd"),
+    ],
+)
 def test_bad_media_options_fail_before_simulating_and_leave_nothing(tmp_path, capsys, extra, needle):
     argv = ["simulate", "roll+15", "--duration", "1.5"] + [
         a.replace("VIDEO", str(tmp_path / "v.mp4")).replace("{tmp}", str(tmp_path)) for a in extra
@@ -140,8 +213,26 @@ def test_bad_media_options_fail_before_simulating_and_leave_nothing(tmp_path, ca
 
 def test_run_writes_every_case(tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["run", "--out", str(out), "--duration", "1.5", "--fps", "4", "--width", "160", "--height",
-                 "120", "--travel", "locked"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--out",
+                str(out),
+                "--duration",
+                "1.5",
+                "--fps",
+                "4",
+                "--width",
+                "160",
+                "--height",
+                "120",
+                "--travel",
+                "locked",
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "roll+15" in text
     assert "verdict" in text
@@ -170,8 +261,17 @@ def test_design_json_default_poles_stable_and_gains_match_analytic(capsys):
         assert all(re < 0 for re, _ in d[axis]["closed_loop_poles"])
         np.testing.assert_allclose(d[axis]["K"], a[axis]["K"], rtol=0.05)
         np.testing.assert_allclose(d[axis]["L"], a[axis]["L"], rtol=0.05)
-        assert set(d[axis]) >= {"K", "Nbar", "L", "closed_loop_poles", "estimator_poles", "gain_margin_db",
-                                "phase_margin_deg", "step", "tuning"}
+        assert set(d[axis]) >= {
+            "K",
+            "Nbar",
+            "L",
+            "closed_loop_poles",
+            "estimator_poles",
+            "gain_margin_db",
+            "phase_margin_deg",
+            "step",
+            "tuning",
+        }
         assert set(d[axis]["step"]) == {"rise_time_s", "settling_time_s", "overshoot_pct", "peak_input_V"}
 
 

@@ -19,8 +19,8 @@ from controllers import (
     loop_margins,
     step_metrics,
 )
-from heli_mj.analytic import analytic_model
-from heli_mj.params import Params
+from heli_mj.linear.analytic import analytic_model
+from heli_mj.plant.params import Params
 
 KEYS = {
     "K",
@@ -90,9 +90,7 @@ def test_as_dict_has_exactly_the_keys_and_is_strict_json(
 
 
 @pytest.mark.parametrize("axis", ["roll", "pitch"])
-def test_lqr_loops_have_the_guaranteed_margins(
-    designs: dict[tuple[str, str], AxisDesign], axis: str
-) -> None:
+def test_lqr_loops_have_the_guaranteed_margins(designs: dict[tuple[str, str], AxisDesign], axis: str) -> None:
     """Full-state LQR at the plant input: PM >= 60 deg; the phase never reaches -180 deg here (GM inf -> null)."""
     for controller in ("lqr", "lqservo"):
         d = designs[axis, controller]
@@ -103,9 +101,7 @@ def test_lqr_loops_have_the_guaranteed_margins(
 
 
 @pytest.mark.parametrize("axis", ["roll", "pitch"])
-def test_dofb_margins_are_what_the_loop_gives(
-    designs: dict[tuple[str, str], AxisDesign], axis: str
-) -> None:
+def test_dofb_margins_are_what_the_loop_gives(designs: dict[tuple[str, str], AxisDesign], axis: str) -> None:
     d = designs[axis, "dofb"]
     m = d.margins
     assert m is not None
@@ -161,16 +157,12 @@ def test_bode_data() -> None:
     assert b.magnitude_db[1] == pytest.approx(0.0, abs=1e-3)
     assert b.magnitude_db[0] > 0 > b.magnitude_db[2]
     default = bode_data(system=d.loop)
-    assert (
-        default.omega_rad_s.shape == default.magnitude_db.shape == default.phase_deg.shape == (500,)
-    )
+    assert default.omega_rad_s.shape == default.magnitude_db.shape == default.phase_deg.shape == (500,)
     assert np.all(np.abs(np.diff(default.phase_deg)) < 90.0)  # unwrapped
     with pytest.raises(ValueError, match=r"omega must be finite frequencies > 0"):
         bode_data(system=d.loop, omega=[0.0, 1.0])
 
 
 def test_unknown_controller_lists_the_valid_names() -> None:
-    with pytest.raises(
-        ValueError, match=r"controller='lqg' is unknown; valid: lqr, lqservo, lqe, dofb"
-    ):
+    with pytest.raises(ValueError, match=r"controller='lqg' is unknown; valid: lqr, lqservo, lqe, dofb"):
         design_axis(plant=axis_plant("roll"), controller="lqg", tuning=load_tuning().roll)

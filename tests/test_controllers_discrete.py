@@ -23,8 +23,8 @@ from controllers import (
     lqr,
     zoh,
 )
-from heli_mj.analytic import analytic_model
-from heli_mj.params import Params
+from heli_mj.linear.analytic import analytic_model
+from heli_mj.plant.params import Params
 
 R_STEP = math.radians(10.0)
 
@@ -40,9 +40,7 @@ def plant_zoh(plant: control.StateSpace, T: float) -> tuple[np.ndarray, np.ndarr
     return M[:n, :n], M[:n, n]
 
 
-def simulate(
-    ctrl: DiscreteController, plant: control.StateSpace, *, T: float, t_end: float, r: float
-) -> np.ndarray:
+def simulate(ctrl: DiscreteController, plant: control.StateSpace, *, T: float, t_end: float, r: float) -> np.ndarray:
     """Sampled closed loop from rest: y_k at t = kT (plant discretised exactly)."""
     Phi, Gam = plant_zoh(plant, T)
     C = np.asarray(plant.C)[0]
@@ -178,9 +176,7 @@ def test_reset_zeroes_the_state() -> None:
 def test_saturated_freezes_the_integrator_but_not_the_estimator() -> None:
     d = dofb(plant=axis_plant("roll"), tuning=load_tuning().roll)
     c = DiscreteDofb(design=d, period=0.01, batch_shape=(3,))
-    c.set_state(
-        state=np.array([[0.1, 0.2, 5.0, 0.3], [0.0, 0.0, 0.0, -0.2], [0.1, 0.0, 1.0, 0.05]])
-    )
+    c.set_state(state=np.array([[0.1, 0.2, 5.0, 0.3], [0.0, 0.0, 0.0, -0.2], [0.1, 0.0, 1.0, 0.05]]))
     before = c.state
     sat = np.array([True, False, True])
     r, y, u_applied = (
@@ -192,9 +188,7 @@ def test_saturated_freezes_the_integrator_but_not_the_estimator() -> None:
         c.update(r=r, y=y, u_applied=u_applied, saturated=sat)
     after = c.state
     np.testing.assert_array_equal(after[sat, 3], before[sat, 3])
-    np.testing.assert_allclose(
-        after[~sat, 3], before[~sat, 3] + 50 * 0.01 * (r - y)[~sat], atol=1e-12
-    )
+    np.testing.assert_allclose(after[~sat, 3], before[~sat, 3] + 50 * 0.01 * (r - y)[~sat], atol=1e-12)
     # The estimator ran on the applied input, exactly as a stand-alone estimator would.
     est = DiscreteEstimator(design=d.estimator, period=0.01, batch_shape=(3,))
     est.set_state(state=before[:, :3])
@@ -242,9 +236,7 @@ def test_batch_of_three_equals_three_controllers(kind: str) -> None:
             assert np.shape(u_i) == ()
             assert float(u_i) == pytest.approx(float(u_b[i]), rel=1e-12, abs=1e-12)
             s.update(r=r[i], y=y[i], u_applied=np.clip(u_i, -1, 1), saturated=bool(sat[i]))
-    np.testing.assert_allclose(
-        batch.state, np.stack([s.state for s in singles]), rtol=1e-12, atol=1e-12
-    )
+    np.testing.assert_allclose(batch.state, np.stack([s.state for s in singles]), rtol=1e-12, atol=1e-12)
 
 
 def test_scalar_inputs_broadcast_over_the_batch() -> None:

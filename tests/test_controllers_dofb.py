@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from controllers import AxisTuning, DofbDesign, dofb, load_tuning, tuning_names
-from heli_mj.analytic import analytic_model
-from heli_mj.params import Params, preset
+from heli_mj.linear.analytic import analytic_model
+from heli_mj.plant.params import Params, preset
 
 AXES = ("roll", "pitch")
 

@@ -10,8 +10,8 @@ import pytest
 import scipy.linalg
 
 from controllers import DiscreteEstimator, load_tuning, lqe
-from heli_mj.analytic import analytic_model
-from heli_mj.params import Params, preset
+from heli_mj.linear.analytic import analytic_model
+from heli_mj.plant.params import Params, preset
 
 AXES = ("roll", "pitch")
 
@@ -63,9 +63,7 @@ def test_estimation_error_decays_from_random_initial_errors(axis: str, params: P
     d = lqe(plant=plant, r_ww=t.r_ww, r_vv=t.r_vv)
     L = d.L[:, None]
     # [x, x_hat]' = [[A, 0], [L C, A - L C]] [x, x_hat] + [B; B] u
-    big = control.ss(
-        np.block([[A, np.zeros((3, 3))], [L @ C, A - L @ C]]), np.vstack([B, B]), np.eye(6), 0.0
-    )
+    big = control.ss(np.block([[A, np.zeros((3, 3))], [L @ C, A - L @ C]]), np.vstack([B, B]), np.eye(6), 0.0)
     slowest = float(np.min(np.abs(d.poles.real)))
     tt = np.linspace(0.0, 25.0 / slowest, 5001)
     u = np.full_like(tt, math.radians(10.0) / float(np.real(plant.dcgain())))  # steps y by ~10 deg

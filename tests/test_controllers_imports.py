@@ -29,9 +29,9 @@ def test_sources_import_only_numpy_scipy_control_and_the_stdlib() -> None:
     for path in files:
         for name in _imports(ast.parse(path.read_text(encoding="utf-8"))):
             assert name not in {"mujoco", "heli_mj"}, f"{path.name} imports {name}"
-            assert (
-                name in ALLOWED_TOP_LEVEL or name in sys.stdlib_module_names or name == "__future__"
-            ), f"{path.name} imports {name}"
+            assert name in ALLOWED_TOP_LEVEL or name in sys.stdlib_module_names or name == "__future__", (
+                f"{path.name} imports {name}"
+            )
 
 
 def test_importing_controllers_loads_neither_mujoco_nor_heli_mj() -> None:

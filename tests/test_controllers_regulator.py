@@ -11,8 +11,8 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from controllers import load_tuning, lq_servo, lqr, step_metrics
-from heli_mj.analytic import analytic_model
-from heli_mj.params import Params, preset
+from heli_mj.linear.analytic import analytic_model
+from heli_mj.plant.params import Params, preset
 
 AXES = ("roll", "pitch")
 
@@ -136,9 +136,7 @@ def test_lq_servo_zero_steady_state_error(axis: str, params: Params) -> None:
 # ----- optimality: the simulated cost is x0' P x0 --------------------------------------------
 
 
-def _cost(
-    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: float, K: np.ndarray, x0: np.ndarray
-) -> float:
+def _cost(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: float, K: np.ndarray, x0: np.ndarray) -> float:
     """J = int_0^inf x'Qx + u'Ru dt with u = -K x, integrated numerically alongside the state."""
     n = len(x0)
     Acl = A - B @ K[None, :]
@@ -150,9 +148,7 @@ def _cost(
 
     slowest = float(np.min(np.abs(np.linalg.eigvals(Acl).real)))
     t_end = 40.0 / slowest  # exp(-80): the tail is far below the tolerance
-    sol = solve_ivp(
-        rhs, (0.0, t_end), np.concatenate([x0, [0.0]]), method="DOP853", rtol=1e-11, atol=1e-14
-    )
+    sol = solve_ivp(rhs, (0.0, t_end), np.concatenate([x0, [0.0]]), method="DOP853", rtol=1e-11, atol=1e-14)
     assert sol.success
     return float(sol.y[n, -1])
 
@@ -220,7 +216,5 @@ def test_plant_must_be_continuous_siso_strictly_proper() -> None:
 
 def test_unstabilisable_plant_is_a_clear_value_error() -> None:
     plant = control.ss([[1.0, 0.0], [0.0, -1.0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
-    with pytest.raises(
-        ValueError, match=r"lqr\(rho=1.0\): the Riccati equation has no stabilising solution"
-    ):
+    with pytest.raises(ValueError, match=r"lqr\(rho=1.0\): the Riccati equation has no stabilising solution"):
         lqr(plant=plant, rho=1.0)

@@ -90,9 +90,7 @@ def test_load_from_path(tmp_path: Path) -> None:
         t = load_tuning(arg)
         assert t.name == "mine"
         assert t.description == "test"
-        assert t == Tuning(
-            name="mine", description="test", roll=load_tuning().roll, pitch=load_tuning().pitch
-        )
+        assert t == Tuning(name="mine", description="test", roll=load_tuning().roll, pitch=load_tuning().pitch)
 
 
 def test_description_is_optional() -> None:
@@ -161,9 +159,7 @@ def test_section_must_be_a_table() -> None:
 
 
 def test_unknown_name_lists_valid_names() -> None:
-    with pytest.raises(
-        TuningError, match=r"unknown tuning 'tabel3'; valid names: .*table3"
-    ) as info:
+    with pytest.raises(TuningError, match=r"unknown tuning 'tabel3'; valid names: .*table3") as info:
         load_tuning("tabel3")
     for name in SHIPPED:
         assert name in str(info.value)
@@ -189,9 +185,7 @@ def test_toml_syntax_error(tmp_path: Path) -> None:
         load_tuning(path)
 
 
-@pytest.mark.parametrize(
-    ("field", "value"), [("rho", 0.0), ("r_ww", -1.0), ("r_vv", math.nan), ("int_penalty", "1")]
-)
+@pytest.mark.parametrize(("field", "value"), [("rho", 0.0), ("r_ww", -1.0), ("r_vv", math.nan), ("int_penalty", "1")])
 def test_axis_tuning_validates(field: str, value: object) -> None:
     kwargs: dict[str, object] = {
         "rho": 0.1,

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from heli_mj.analysis import analyze, analyze_all
-from heli_mj.analytic import analytic_model, coupled_model
-from heli_mj.linear import LinearModel
-from heli_mj.linearize import continuous_from_discrete, discrete_from_continuous, linearize
-from heli_mj.model import build_spec
-from heli_mj.params import L_P_RANGE, M_Q_RANGE, Params, preset
+from heli_mj.linear.analysis import analyze, analyze_all
+from heli_mj.linear.analytic import analytic_model, coupled_model
+from heli_mj.linear.linearize import continuous_from_discrete, discrete_from_continuous, linearize
+from heli_mj.linear.statespace import LinearModel
+from heli_mj.plant.model import build_spec
+from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, Params, preset
 
 #: Entries the report's planar model lacks but the 3-D rig has, with the reason
 #: (README, "Linearisation"): the travel-roll product of inertia -m l_boom l_phi makes
@@ -21,9 +21,7 @@ def _draws():
     rng = np.random.default_rng(7)
     draws = [("nominal", preset("nominal")), ("worst", preset("worst"))]
     for k in range(20):
-        draws.append(
-            (f"random{k}", Params(L_p=float(rng.uniform(*L_P_RANGE)), M_q=float(rng.uniform(*M_Q_RANGE))))
-        )
+        draws.append((f"random{k}", Params(L_p=float(rng.uniform(*L_P_RANGE)), M_q=float(rng.uniform(*M_Q_RANGE)))))
     return draws
 
 
@@ -107,9 +105,13 @@ def test_remaining_differences_are_order_h():
 def test_reference_values_from_guide():
     fd = linearize().model
     for (row, col), ref in {
-        ("phi_dot", "phi"): -1.2535, ("phi_dot", "phi_dot"): -3.0556, ("phi_dot", "psi_dot"): -0.012735,
-        ("phi_dot", "omega_cyc"): 0.020896, ("theta_dot", "theta"): -0.47781,
-        ("theta_dot", "theta_dot"): -0.53763, ("theta_dot", "psi_dot"): -0.0018382,
+        ("phi_dot", "phi"): -1.2535,
+        ("phi_dot", "phi_dot"): -3.0556,
+        ("phi_dot", "psi_dot"): -0.012735,
+        ("phi_dot", "omega_cyc"): 0.020896,
+        ("theta_dot", "theta"): -0.47781,
+        ("theta_dot", "theta_dot"): -0.53763,
+        ("theta_dot", "psi_dot"): -0.0018382,
         ("theta_dot", "omega_coll"): 0.0030161,
     }.items():
         assert fd.entry(row, col) == pytest.approx(ref, rel=0.03), (row, col)
@@ -178,16 +180,26 @@ def test_analysis_catches_a_missing_rotor():
     """With only the front rotor driven, the back rotor's lag mode is uncontrollable (still stable)."""
     lin = linearize()
     one_rotor = LinearModel(
-        A=lin.A_native, B=lin.B_native[:, [0]], C=lin.T[:3], states=lin.native_states,
-        inputs=("V_front",), outputs=("phi", "theta", "psi"), source="mujoco",
+        A=lin.A_native,
+        B=lin.B_native[:, [0]],
+        C=lin.T[:3],
+        states=lin.native_states,
+        inputs=("V_front",),
+        outputs=("phi", "theta", "psi"),
+        source="mujoco",
     )
     a = analyze(model=one_rotor)
     assert not a.controllable
     assert a.stabilizable
     assert a.uncontrollable == [[pytest.approx(-6.0, rel=1e-6), 0.0]]
     no_angle = LinearModel(
-        A=lin.model.A, B=lin.model.B, C=np.zeros((1, 8)), states=lin.model.states,
-        inputs=lin.model.inputs, outputs=("none",), source="mujoco",
+        A=lin.model.A,
+        B=lin.model.B,
+        C=np.zeros((1, 8)),
+        states=lin.model.states,
+        inputs=lin.model.inputs,
+        outputs=("none",),
+        source="mujoco",
     )
     b = analyze(model=no_angle)
     assert not b.observable

@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from heli_mj import names
-from heli_mj.analytic import travel_roll_inertia
-from heli_mj.model import (
+from heli_mj.linear.analytic import travel_roll_inertia
+from heli_mj.plant import names
+from heli_mj.plant.model import (
     build_model,
     build_spec,
     indices,
@@ -17,7 +17,7 @@ from heli_mj.model import (
     set_travel_rate_loss,
     step,
 )
-from heli_mj.params import Params, preset
+from heli_mj.plant.params import Params, preset
 
 RNG_SEED = 20261212
 

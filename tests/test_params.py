@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from heli_mj.params import PRESETS, ParameterError, Params, describe_fields, preset
+from heli_mj.plant.params import PRESETS, ParameterError, Params, describe_fields, preset
 
 
 def test_derived_values_match_guide():

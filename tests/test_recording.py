@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from _synthetic import synthetic_result
 
-from heli_mj.model import build_model
-from heli_mj.recording import THRUST_SCALE, Recording, read_recording, record
-from heli_mj.result import Result
+from heli_mj.media.recording import THRUST_SCALE, Recording, read_recording, record
+from heli_mj.plant.model import build_model
+from heli_mj.sim.result import Result
 
 DEG = 180.0 / math.pi
 
@@ -108,23 +108,16 @@ def test_angles_are_degrees(rec: Recording, result: Result) -> None:
 def test_estimator_error_is_true_minus_estimate(rec: Recording, result: Result, state: str) -> None:
     t, v = rec.scalars(f"estimator/error/{state}")
     assert t.shape == (result.n,)
-    np.testing.assert_allclose(
-        v, (result[state] - result[f"est_{state}"]) * ERROR_STATES[state], atol=1e-9
-    )
+    np.testing.assert_allclose(v, (result[state] - result[f"est_{state}"]) * ERROR_STATES[state], atol=1e-9)
 
 
 def test_visual_geoms_are_static_shapes(rec: Recording) -> None:
     model = build_model()
-    n_visual = sum(
-        1 for g in range(model.ngeom) if model.geom_group[g] == 2 and model.geom_type[g] != 0
-    )
+    n_visual = sum(1 for g in range(model.ngeom) if model.geom_group[g] == 2 and model.geom_type[g] != 0)
     shapes = [
         e
         for e, comps in rec.static.items()
-        if any(
-            c.split(":")[0] in {"Boxes3D", "Capsules3D", "Cylinders3D", "Ellipsoids3D"}
-            for c in comps
-        )
+        if any(c.split(":")[0] in {"Boxes3D", "Capsules3D", "Cylinders3D", "Ellipsoids3D"} for c in comps)
     ]
     assert len(shapes) == n_visual
     assert all(e.startswith("rig/") for e in shapes)
@@ -148,9 +141,7 @@ def test_thrust_arrows_scale_with_thrust(rec: Recording, result: Result) -> None
     for rotor in ("front", "back"):
         t, vectors = rec.column(f"{HELI}/thrust_rotor_{rotor}", "Arrows3D:vectors")
         k = np.searchsorted(result.time, t - 1e-7)
-        np.testing.assert_allclose(
-            vectors[:, 2], result[f"thrust_{rotor}"][k] * THRUST_SCALE, rtol=1e-6
-        )
+        np.testing.assert_allclose(vectors[:, 2], result[f"thrust_{rotor}"][k] * THRUST_SCALE, rtol=1e-6)
         np.testing.assert_allclose(vectors[:, :2], 0.0, atol=1e-9)
 
 
@@ -176,15 +167,11 @@ def test_blueprint_is_stored(rrd: Path, rec: Recording) -> None:
         "rotors",
     ):
         assert by_origin[origin] == "TimeSeries", origin
-    assert {"info/scenario", "info/tuning", "info/specs"} <= {
-        v.origin for v in rec.views if v.kind == "TextDocument"
-    }
+    assert {"info/scenario", "info/tuning", "info/specs"} <= {v.origin for v in rec.views if v.kind == "TextDocument"}
 
 
 def test_missing_metadata_and_nan_estimates(result: Result, tmp_path: Path) -> None:
-    bare = Result(
-        signals={k: v.copy() for k, v in result.signals.items()}, qpos=result.qpos, metadata={}
-    )
+    bare = Result(signals={k: v.copy() for k, v in result.signals.items()}, qpos=result.qpos, metadata={})
     for k in list(bare.signals):
         if k.startswith("est_"):
             bare.signals[k][:] = np.nan

@@ -14,12 +14,12 @@ from matplotlib import image
 
 import heli_mj.report as report_pkg
 from heli_mj import cli
-from heli_mj.analysis import analyze_all
-from heli_mj.linearize import linearize
-from heli_mj.params import L_P_RANGE, M_Q_RANGE, Params
+from heli_mj.linear.analysis import analyze_all
+from heli_mj.linear.linearize import linearize
+from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, Params
 from heli_mj.report import DOES_NOT_HOLD, HOLDS, check_claims, gallery_block
 from heli_mj.report.robustness import _robustness_runs
-from heli_mj.runner import fly
+from heli_mj.sim.cases import fly
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 LINK = re.compile(r"!\[[^\]]*\]\(([^)\s]+)\)")
@@ -89,9 +89,7 @@ def test_quick_report_writes_and_links_every_figure(quick):
         assert pixels.shape[1] >= 600, (name, pixels.shape)
         rgb = pixels[..., :3]
         assert float(np.std(rgb)) > 0.05, name  # not blank
-        assert float(np.mean(np.any(rgb < 0.9, axis=-1))) > 0.01, (
-            name
-        )  # something drawn on the white
+        assert float(np.mean(np.any(rgb < 0.9, axis=-1))) > 0.01, name  # something drawn on the white
     for title in (
         "Figures 1-2",
         "Figures 3-4",
@@ -146,29 +144,20 @@ def test_verdicts_follow_the_measurements(quick):
     m = quick.report.measurements
 
     def verdicts(**changes):
-        return {
-            c.key: c.verdict for c in check_claims(measurements=dataclasses.replace(m, **changes))
-        }
+        return {c.key: c.verdict for c in check_claims(measurements=dataclasses.replace(m, **changes))}
 
     assert verdicts(lqr_settling_s=2.5)["lqr-settling"] == DOES_NOT_HOLD
     assert verdicts(lqr_settling_s=None)["lqr-settling"] == DOES_NOT_HOLD
     assert verdicts(lqr_settling_s=1.4)["lqr-settling"] == HOLDS
     assert verdicts(lqr_peak_V_cyc=5.2)["lqr-vcyc"] == DOES_NOT_HOLD
-    assert (
-        verdicts(eigenvalues={k: [[-1.0, 0.0]] for k in m.eigenvalues})["eigenvalues-negative-real"]
-        == HOLDS
-    )
+    assert verdicts(eigenvalues={k: [[-1.0, 0.0]] for k in m.eigenvalues})["eigenvalues-negative-real"] == HOLDS
     all_pass = [{**r, "passed": True, "failed": []} for r in m.table2]
     assert verdicts(table2=all_pass)["table3-free"] == HOLDS
     robust = [{**r, "passed": r["points"], "failures": []} for r in m.robustness]
     assert verdicts(robustness=robust)["robust"] == HOLDS
     # And the verdict agrees with the measured value against the claimed bound.
     claim = next(c for c in quick.report.claims if c.key == "lqr-settling")
-    within = (
-        claim.value is not None
-        and abs(claim.value - 1.5) <= 0.3
-        and m.lqr_sse_deg <= m.sse_limit_deg
-    )
+    within = claim.value is not None and abs(claim.value - 1.5) <= 0.3 and m.lqr_sse_deg <= m.sse_limit_deg
     assert claim.verdict == (HOLDS if within else DOES_NOT_HOLD)
 
 
@@ -179,17 +168,13 @@ def test_table3_verdicts_per_rig_match_the_table2_runs(quick):
         rows = [r for r in m.table2 if r["rig"] == rig]
         assert len(rows) == 6
         assert claims[f"table3-{rig}"].value == sum(r["passed"] for r in rows)
-        assert claims[f"table3-{rig}"].verdict == (
-            HOLDS if all(r["passed"] for r in rows) else DOES_NOT_HOLD
-        )
+        assert claims[f"table3-{rig}"].verdict == (HOLDS if all(r["passed"] for r in rows) else DOES_NOT_HOLD)
 
 
 def test_quick_robustness_is_the_corners_and_centre_and_shows_the_unstable_roll(quick):
     rob = quick.report.robustness
     assert rob.quick
-    corners = {(lp, mq) for lp in L_P_RANGE for mq in M_Q_RANGE} | {
-        (sum(L_P_RANGE) / 2, sum(M_Q_RANGE) / 2)
-    }
+    corners = {(lp, mq) for lp in L_P_RANGE for mq in M_Q_RANGE} | {(sum(L_P_RANGE) / 2, sum(M_Q_RANGE) / 2)}
     for row in rob.rows:
         assert row.rig == "locked"
         got = {(round(s["params"]["L_p"], 9), round(s["params"]["M_q"], 9)) for s in row.samples}
@@ -206,16 +191,12 @@ def test_quick_robustness_is_the_corners_and_centre_and_shows_the_unstable_roll(
 def test_robustness_paths_return_the_same_structure():
     loop = _robustness_runs("roll+15", "locked", [0.2], [0.9], 2.0, use_sweep=False)
     other = _robustness_runs("roll+15", "locked", [0.2], [0.9], 2.0)
-    assert (
-        [sorted(s) for s in loop] == [sorted(s) for s in other] == [["metrics", "params", "passed"]]
-    )
+    assert [sorted(s) for s in loop] == [sorted(s) for s in other] == [["metrics", "params", "passed"]]
     assert [s["params"] for s in loop] == [s["params"] for s in other] == [{"L_p": 0.2, "M_q": 0.9}]
     assert loop[0]["passed"] == other[0]["passed"]
     assert sorted(loop[0]["metrics"]) == sorted(other[0]["metrics"])
     for key in ("peak_V_cyc", "peak_dV_coll"):
-        assert loop[0]["metrics"][key] == pytest.approx(
-            other[0]["metrics"][key], rel=1e-9, abs=1e-12
-        )
+        assert loop[0]["metrics"][key] == pytest.approx(other[0]["metrics"][key], rel=1e-9, abs=1e-12)
 
 
 def test_gallery_block_links_existing_figures_and_has_the_claims(quick):
@@ -230,9 +211,14 @@ def test_gallery_block_links_existing_figures_and_has_the_claims(quick):
         assert claim.verdict in block
     # The same block from the report.json the run wrote, without flying anything again.
     assert gallery_block(out_dir=quick.out, rebuild=False, readme_dir=readme_dir) == block
-    from heli_mj.readme import BLOCKS
+    import importlib.util
 
-    assert "gallery" in BLOCKS
+    spec = importlib.util.spec_from_file_location("readme_tool", Path(__file__).parents[1] / "tools" / "readme.py")
+    assert spec is not None
+    assert spec.loader is not None
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    assert "gallery" in tool.BLOCKS
 
 
 def test_out_pointing_at_a_file_is_refused(tmp_path, capsys):

@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 
 from controllers.tuning import load_tuning
-from heli_mj import simulate as sim_module
-from heli_mj.metrics import step_metrics
-from heli_mj.params import Params
-from heli_mj.prediction import linear_prediction, rms_difference
-from heli_mj.runner import fly
-from heli_mj.scenario import load_scenario, table2_names
-from heli_mj.simulate import design_controllers, simulate
+from heli_mj.plant.params import Params
+from heli_mj.sim import setup as sim_module
+from heli_mj.sim.cases import fly
+from heli_mj.sim.metrics import step_metrics
+from heli_mj.sim.prediction import linear_prediction, rms_difference
+from heli_mj.sim.scenario import load_scenario, table2_names
+from heli_mj.sim.setup import design_controllers
+from heli_mj.sim.simulate import simulate
 from heli_mj.tables import metrics_table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -109,8 +110,20 @@ def test_quantisation_and_noise_change_the_measurement_not_the_plant():
 def test_result_carries_named_signals_and_metadata():
     r = simulate(scenario="pitch+15", travel="free", duration=1.5)
     assert r.n == 1501
-    for key in ("phi", "theta", "psi", "est_phi", "est_theta", "phi_ref", "V_cyc", "V_coll", "V_front", "V_back",
-                "thrust_front", "thrust_back"):
+    for key in (
+        "phi",
+        "theta",
+        "psi",
+        "est_phi",
+        "est_theta",
+        "phi_ref",
+        "V_cyc",
+        "V_coll",
+        "V_front",
+        "V_back",
+        "thrust_front",
+        "thrust_back",
+    ):
         assert r[key].shape == (1501,)
     assert r.units["V_front"] == "V"
     assert r.units["theta"] == "rad"
@@ -135,8 +148,11 @@ def test_saturation_at_the_amplifier_with_anti_windup(monkeypatch):
     assert np.max(np.abs(r["V_back"])) <= 0.6
     # The same run with the integrator never frozen (windup).
     real = discrete._integrate
-    monkeypatch.setattr(discrete, "_integrate", lambda xi, *, T, r, y, saturated: real(
-        xi, T=T, r=r, y=y, saturated=np.zeros_like(saturated)))
+    monkeypatch.setattr(
+        discrete,
+        "_integrate",
+        lambda xi, *, T, r, y, saturated: real(xi, T=T, r=r, y=y, saturated=np.zeros_like(saturated)),
+    )
     wound = simulate(**kw)
     assert np.max(wound["theta"]) > np.max(r["theta"]) + math.radians(0.5)
 
@@ -156,7 +172,7 @@ def test_unstable_run_stops_early_with_a_reason(monkeypatch):
 
 def test_nan_run_stops_early_and_keeps_only_finite_samples(monkeypatch):
     """A sensor that starts reading NaN at t = 0.5 s makes the controller output NaN: the run stops there."""
-    from heli_mj import engine
+    from heli_mj.sim import engine
 
     real_read = engine._read
 

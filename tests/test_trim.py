@@ -4,9 +4,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from heli_mj.model import build_model, indices, step
-from heli_mj.params import Params, preset
-from heli_mj.trim import TrimError, apply_trim, hover_trim
+from heli_mj.plant.model import build_model, indices, step
+from heli_mj.plant.params import Params, preset
+from heli_mj.plant.trim import TrimError, apply_trim, hover_trim
 
 
 def test_level_trim_matches_guide():
@@ -50,12 +50,15 @@ def test_worst_preset_same_trim():
     assert hover_trim(params=preset("worst")).V_coll == pytest.approx(hover_trim().V_coll, rel=1e-12)
 
 
-@pytest.mark.parametrize(("kw", "pattern"), [
-    ({"pitch": math.radians(40)}, r"pitch_deg=40 is outside the hardware stops.*-27.5 and 36"),
-    ({"pitch": math.radians(-30)}, r"pitch_deg=-30"),
-    ({"roll": math.radians(32)}, r"roll_deg=32 .*-32 and 32"),
-    ({"roll": float("nan")}, r"roll_deg=nan"),
-])
+@pytest.mark.parametrize(
+    ("kw", "pattern"),
+    [
+        ({"pitch": math.radians(40)}, r"pitch_deg=40 is outside the hardware stops.*-27.5 and 36"),
+        ({"pitch": math.radians(-30)}, r"pitch_deg=-30"),
+        ({"roll": math.radians(32)}, r"roll_deg=32 .*-32 and 32"),
+        ({"roll": float("nan")}, r"roll_deg=nan"),
+    ],
+)
 def test_trim_outside_stops_fails_clearly(kw, pattern):
     with pytest.raises(TrimError, match=pattern):
         hover_trim(**kw)

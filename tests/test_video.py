@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 from _synthetic import read_video, synthetic_result
 
-from heli_mj import video
-from heli_mj.model import build_model
-from heli_mj.picture import render_picture
-from heli_mj.result import Result
-from heli_mj.video import frame_times, render_video
+from heli_mj.media import video
+from heli_mj.media.picture import render_picture
+from heli_mj.media.video import frame_times, render_video
+from heli_mj.plant.model import build_model
+from heli_mj.sim.result import Result
 
 DURATION = 2.0
 FPS = 15
@@ -78,9 +78,7 @@ def test_frames_change_as_the_rig_rolls(frames: np.ndarray, result: Result) -> N
 
 def test_overlay_draws_text(frames: np.ndarray, result: Result, tmp_path: Path) -> None:
     short = Result(signals={k: v[:201] for k, v in result.signals.items()}, qpos=result.qpos[:201])
-    path = render_video(
-        result=short, path=tmp_path / "overlay.mp4", fps=FPS, width=W, height=H, overlay=True
-    )
+    path = render_video(result=short, path=tmp_path / "overlay.mp4", fps=FPS, width=W, height=H, overlay=True)
     with_text = np.asarray(read_video(path, folder=tmp_path)).astype(np.float64)
     assert with_text.shape[0] == math.floor(0.2 * FPS) + 1
     corner = np.s_[: H // 8, : W // 3]
@@ -121,9 +119,7 @@ def _must_not_render(*_: object, **__: object) -> None:
     raise AssertionError("rendering started before validation finished")
 
 
-def test_failure_mid_render_leaves_no_file(
-    result: Result, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_failure_mid_render_leaves_no_file(result: Result, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     calls = []
 
     def broken_overlay(frame: np.ndarray, lines: list[str]) -> np.ndarray:
@@ -138,9 +134,7 @@ def test_failure_mid_render_leaves_no_file(
     assert list(tmp_path.iterdir()) == []
 
 
-def test_no_backend_names_mujoco_gl(
-    result: Result, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_no_backend_names_mujoco_gl(result: Result, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     def no_gl(*_: object, **__: object) -> None:
         raise RuntimeError("no display")
 
@@ -180,9 +174,7 @@ def test_picture(tmp_path: Path) -> None:
         ({"path": "rig.jpg"}, r"\.png"),
     ],
 )
-def test_picture_bad_arguments(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kwargs: dict, match: str
-) -> None:
+def test_picture_bad_arguments(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kwargs: dict, match: str) -> None:
     monkeypatch.chdir(tmp_path)
     with pytest.raises(ValueError, match=match):
         render_picture(**{"path": "rig.png", **kwargs})

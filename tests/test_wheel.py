@@ -34,11 +34,13 @@ def test_installed_wheel_loads_its_own_model(wheel, tmp_path):
     target = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(target)
     code = (
-        "import heli_mj.model as m; from heli_mj.trim import hover_trim; "
+        "import heli_mj.plant.model as m; from heli_mj.plant.trim import hover_trim; "
         "print(m.model_dir()); print(hover_trim().V_coll)"
     )
     env = {**os.environ, "PYTHONPATH": str(target)}
-    res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, check=True)
+    res = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, check=True
+    )
     folder, v_coll = res.stdout.split()
     assert Path(folder).is_relative_to(target)
     assert float(v_coll) == pytest.approx(0.8208, rel=1e-3)

@@ -94,9 +94,7 @@ def _s(v: float | None, unit: str = "s", spec: str = ".3f") -> str:
 
 
 def _ev(evs: list[list[float]]) -> str:
-    return ", ".join(
-        f"{re + 0.0:.4g}{im:+.4g}j" if abs(im) > 1e-12 else f"{re + 0.0:.4g}" for re, im in evs
-    )
+    return ", ".join(f"{re + 0.0:.4g}{im:+.4g}j" if abs(im) > 1e-12 else f"{re + 0.0:.4g}" for re, im in evs)
 
 
 def _fastest(rows: list[dict[str, Any]], settle: str, peak: str, limit: float) -> int | None:
@@ -113,8 +111,7 @@ def _structure_claims(m: Measurements) -> list[Claim]:
             key="eq11-omega-coll0",
             where="Problem Definition, eq. 11",
             quote="omega_coll0 = M g l_theta sin(theta_rest) / (K_tau l_boom)",
-            criterion="eq. 11 evaluated with Table 1 equals the rotor speed MuJoCo's hover trim "
-            "needs (within 1 %)",
+            criterion="eq. 11 evaluated with Table 1 equals the rotor speed MuJoCo's hover trim needs (within 1 %)",
             measured=f"eq. 11: {report_w:.3f} rad/s; trim: {trim_w:.3f} rad/s",
             verdict=verdict(abs(report_w - trim_w) <= 0.01 * abs(trim_w)),
             value=report_w,
@@ -135,16 +132,13 @@ def _structure_claims(m: Measurements) -> list[Claim]:
     )
     flags = m.analysis
     systems = [(model, sys_) for model in flags for sys_ in flags[model]]
-    n_bad = sum(
-        not flags[mo][sy]["controllable"] or not flags[mo][sy]["observable"] for mo, sy in systems
-    )
+    n_bad = sum(not flags[mo][sy]["controllable"] or not flags[mo][sy]["observable"] for mo, sy in systems)
     out.append(
         Claim(
             key="zero-uncontrollable-unobservable",
             where="Results (Appendix 2)",
             quote="zero uncontrollable and unobservable system states",
-            criterion="PBH: no uncontrollable or unobservable mode in the full model or a "
-            "subsystem (MuJoCo, analytic)",
+            criterion="PBH: no uncontrollable or unobservable mode in the full model or a subsystem (MuJoCo, analytic)",
             measured=f"{n_bad} of {len(systems)} systems have such a mode",
             verdict=verdict(n_bad == 0),
             value=float(n_bad),
@@ -157,9 +151,7 @@ def _structure_claims(m: Measurements) -> list[Claim]:
             where="Results (Appendix 2)",
             quote="the total defined system is stable",
             criterion="the full 8-state model is asymptotically stable (every Re < 0)",
-            measured=", ".join(
-                f"{mo}: {'stable' if v else 'not stable'}" for mo, v in full_stable.items()
-            )
+            measured=", ".join(f"{mo}: {'stable' if v else 'not stable'}" for mo, v in full_stable.items())
             + f"; max Re = {max(e[0] for e in evs):.3g} 1/s (MuJoCo)",
             verdict=verdict(all(full_stable.values())),
             value=max(e[0] for e in evs),
@@ -170,12 +162,10 @@ def _structure_claims(m: Measurements) -> list[Claim]:
         Claim(
             key="stable-subsystems",
             where="Results (Appendix 2; q4.m computes eig(Aroll))",
-            quote="the total defined system is stable (as the scripts test it: the roll and pitch "
-            "subsystems)",
+            quote="the total defined system is stable (as the scripts test it: the roll and pitch subsystems)",
             criterion="the roll and pitch subsystems are asymptotically stable",
             measured=", ".join(
-                f"{mo} {sy}: {'stable' if flags[mo][sy]['stable'] else 'not stable'}"
-                for mo, sy in subs
+                f"{mo} {sy}: {'stable' if flags[mo][sy]['stable'] else 'not stable'}" for mo, sy in subs
             ),
             verdict=verdict(all(flags[mo][sy]["stable"] for mo, sy in subs)),
         )
@@ -212,8 +202,7 @@ def _lqr_claims(m: Measurements) -> list[Claim]:
         Claim(
             key="lqr-settling",
             where="Results, Fig. 1 (q4.m, rho = 0.02)",
-            quote="The system stabilizes at the steady-state roll angle of 20 deg at approximately "
-            "1.5 seconds",
+            quote="The system stabilizes at the steady-state roll angle of 20 deg at approximately 1.5 seconds",
             criterion=f"MuJoCo lqr-roll20 (locked): 2 % settling time in [{lo:g}, {hi:g}] s and "
             "steady-state error "
             f"<= {m.sse_limit_deg:g} deg",
@@ -229,8 +218,7 @@ def _lqr_claims(m: Measurements) -> list[Claim]:
             where="Results, Fig. 2",
             quote="the V_cyc does not exit the +-5V range",
             criterion=f"max |V_cyc| <= {m.V_limit:g} V (MuJoCo run and linear model)",
-            measured=f"max |V_cyc| = {m.lqr_peak_V_cyc:.3f} V (linear "
-            f"{m.lqr_peak_V_cyc_linear:.3f} V)",
+            measured=f"max |V_cyc| = {m.lqr_peak_V_cyc:.3f} V (linear {m.lqr_peak_V_cyc_linear:.3f} V)",
             verdict=verdict(max(m.lqr_peak_V_cyc, m.lqr_peak_V_cyc_linear) <= m.V_limit),
             value=m.lqr_peak_V_cyc,
         )
@@ -240,8 +228,7 @@ def _lqr_claims(m: Measurements) -> list[Claim]:
             key="nbar-zero-sse",
             where="Theory",
             quote="scaling factor N-bar to facilitate a zero error at steady-state",
-            criterion=f"MuJoCo lqr-roll20 steady-state error <= {m.sse_limit_deg:g} deg (nominal "
-            "plant)",
+            criterion=f"MuJoCo lqr-roll20 steady-state error <= {m.sse_limit_deg:g} deg (nominal plant)",
             measured=f"{m.lqr_sse_deg:.4f} deg",
             verdict=verdict(m.lqr_sse_deg <= m.sse_limit_deg),
             value=m.lqr_sse_deg,
@@ -272,16 +259,13 @@ def _servo_claims(m: Measurements) -> list[Claim]:
     chosen = next(i for i, r in enumerate(rows) if (r["rho"], r["int_penalty"]) == LQSERVO_CHOSEN)
     best = _fastest(rows, "settling_s", "peak_dV_coll", m.V_limit)
     best_lin = _fastest(rows, "settling_linear_s", "peak_dV_coll_linear", m.V_limit)
-    listing = "; ".join(
-        f"({r['rho']:g}, {r['int_penalty']:g}): {_s(r['settling_s'], 's', '.2f')}" for r in rows
-    )
+    listing = "; ".join(f"({r['rho']:g}, {r['int_penalty']:g}): {_s(r['settling_s'], 's', '.2f')}" for r in rows)
     sse = max(r["sse_deg"] for r in rows)
     return [
         Claim(
             key="lqservo-chosen",
             where="Results, Fig. 3 (q5.m)",
-            quote="the optimal values for the controlled parameters are rho = 0.05 and an "
-            "integration penalty of 300",
+            quote="the optimal values for the controlled parameters are rho = 0.05 and an integration penalty of 300",
             criterion=f"of q5.m's {len(LQSERVO_PAIRS)} pairs, (0.05, 300) settles fastest (2 %) "
             "within "
             f"|dV_coll| <= {m.V_limit:g} V, on MuJoCo and on the linear model",
@@ -296,8 +280,7 @@ def _servo_claims(m: Measurements) -> list[Claim]:
             criterion=f"steady-state error <= {m.sse_limit_deg:g} deg: every q5.m pair at nominal "
             "damping, and "
             "(0.05, 300) designed at nominal on the worst-case plant",
-            measured=f"largest {sse:.4f} deg at nominal; {m.lqservo_worst_sse_deg:.4f} deg worst "
-            "case",
+            measured=f"largest {sse:.4f} deg at nominal; {m.lqservo_worst_sse_deg:.4f} deg worst case",
             verdict=verdict(max(sse, m.lqservo_worst_sse_deg) <= m.sse_limit_deg),
             value=sse,
         ),
@@ -337,8 +320,7 @@ def _lqe_claims(m: Measurements) -> list[Claim]:
             "subsystems have a pole "
             "with Re >= 0 (no steady state to reach)",
             measured="; ".join(
-                f"{a}: max Re = {v['plant_max_real']:.3f} 1/s (asymptotically stable, slow: light "
-                "worst-case damping)"
+                f"{a}: max Re = {v['plant_max_real']:.3f} 1/s (asymptotically stable, slow: light worst-case damping)"
                 if v["plant_max_real"] < 0
                 else f"{a}: max Re = {v['plant_max_real']:.3f} 1/s"
                 for a, v in q.items()
@@ -382,13 +364,8 @@ def _lqe_claims(m: Measurements) -> list[Claim]:
             "stable and the linear "
             "error converges within the window",
             measured=f"max Re eig(A - L C) = {worst:.3f} 1/s; "
-            + ", ".join(
-                f"{a} within 2 % from {_s(v['error_settling_linear_s'], 's', '.2f')}"
-                for a, v in q.items()
-            ),
-            verdict=verdict(
-                worst < 0 and all(v["error_settling_linear_s"] is not None for v in q.values())
-            ),
+            + ", ".join(f"{a} within 2 % from {_s(v['error_settling_linear_s'], 's', '.2f')}" for a, v in q.items()),
+            verdict=verdict(worst < 0 and all(v["error_settling_linear_s"] is not None for v in q.values())),
             value=worst,
         )
     )
@@ -407,9 +384,7 @@ def _dofb_claims(m: Measurements) -> list[Claim]:
             rows[best[axis]]["weights"][3],
         ) == (chosen["weights"][0], chosen["weights"][3])
         listing = "; ".join(
-            f"[{', '.join(f'{w:g}' for w in r['weights'])}]: "
-            f"{_s(r['settling_linear_s'], 's', '.2f')}"
-            for r in rows
+            f"[{', '.join(f'{w:g}' for w in r['weights'])}]: {_s(r['settling_linear_s'], 's', '.2f')}" for r in rows
         )
         out.append(
             Claim(
@@ -449,9 +424,7 @@ def _dofb_claims(m: Measurements) -> list[Claim]:
             quote="The results from the DOFB controllers can be simplified to have the same values "
             "for tuning parameters",
             criterion="the fastest set within the voltage limit is the same on roll and pitch",
-            measured=", ".join(
-                f"{a}: set {b + 1 if b is not None else '-'}" for a, b in best.items()
-            ),
+            measured=", ".join(f"{a}: set {b + 1 if b is not None else '-'}" for a, b in best.items()),
             verdict=verdict(len(set(best.values())) == 1 and None not in best.values()),
         )
     )
@@ -468,9 +441,7 @@ def _rvv_helps(m: Measurements) -> bool:
                 c["weights"][0],
                 c["weights"][3],
             ):
-                out = out and (c["settling_linear_s"] or math.inf) <= (
-                    r["settling_linear_s"] or math.inf
-                )
+                out = out and (c["settling_linear_s"] or math.inf) <= (r["settling_linear_s"] or math.inf)
     return out
 
 
@@ -501,9 +472,7 @@ def _table2_claims(m: Measurements) -> list[Claim]:
     peaks = [("lqr-roll20", m.lqr_peak_V_cyc)]
     chosen = next(r for r in m.lqservo if (r["rho"], r["int_penalty"]) == LQSERVO_CHOSEN)
     peaks.append(("lqservo-pitch20", chosen["peak_dV_coll"]))
-    peaks += [
-        (f"{r['scenario']} {r['rig']}", max(r["peak_V_cyc"], r["peak_dV_coll"])) for r in m.table2
-    ]
+    peaks += [(f"{r['scenario']} {r['rig']}", max(r["peak_V_cyc"], r["peak_dV_coll"])) for r in m.table2]
     worst = max(peaks, key=lambda p: p[1])
     out.append(
         Claim(
@@ -538,9 +507,7 @@ def _robustness_claims(m: Measurements) -> list[Claim]:
     rows = m.robustness
     n = sum(r["points"] for r in rows)
     ok = sum(r["passed"] for r in rows)
-    unstable = sorted(
-        {(f["L_p"], f["M_q"]) for r in rows for f in r["failures"] if "unstable" in f["reason"]}
-    )
+    unstable = sorted({(f["L_p"], f["M_q"]) for r in rows for f in r["failures"] if "unstable" in f["reason"]})
     scope = (
         "quick study: 2 cases, corners and centre, locked rig"
         if m.quick
@@ -591,7 +558,4 @@ def check_claims(*, measurements: Measurements) -> list[Claim]:
 
 def claims_rows(*, claims: list[Claim]) -> list[list[str]]:
     """Rows ``[#, where, claim, criterion, measured, verdict]`` for a table."""
-    return [
-        [str(i + 1), c.where, c.quote, c.criterion, c.measured, c.verdict]
-        for i, c in enumerate(claims)
-    ]
+    return [[str(i + 1), c.where, c.quote, c.criterion, c.measured, c.verdict] for i, c in enumerate(claims)]

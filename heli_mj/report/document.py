@@ -35,7 +35,7 @@ from heli_mj.report import sections as md
 from heli_mj.report.claims import Claim, Measurements, check_claims, claims_rows, measure
 from heli_mj.report.robustness import Robustness, robustness_study
 from heli_mj.report.sections import FigureRef, md_table
-from heli_mj.scenario import table2_names
+from heli_mj.sim.scenario import table2_names
 from heli_mj.tables import format_table
 
 __all__ = ["FigureRef", "Report", "ReportError", "build_report", "gallery_block", "md_table"]
@@ -89,9 +89,7 @@ class Report:
 
 def _check_out(out: Path) -> None:
     if out.exists() and not out.is_dir():
-        raise ReportError(
-            f"--out {str(out)!r} is a file, not a folder; give a folder (created if missing)"
-        )
+        raise ReportError(f"--out {str(out)!r} is a file, not a folder; give a folder (created if missing)")
 
 
 def build_report(
@@ -137,9 +135,7 @@ def build_report(
     dofb = stage("Fig. 9-10 DOFB", lambda: ex.dofb_experiment(fly_sets=fly_sets))
     t2 = stage("Table 2 cases", ex.table2_experiment)
     analysis = stage("Appendix 2 analysis", ex.analysis_experiment)
-    rob = stage(
-        "robustness", lambda: robustness_study(quick=quick, executor=executor, progress=say)
-    )
+    rob = stage("robustness", lambda: robustness_study(quick=quick, executor=executor, progress=say))
     meas = measure(
         lqr=lqr,
         nbar_worst_sse_deg=nbar.metrics.axes["roll"].steady_state_error_deg,
@@ -153,9 +149,7 @@ def build_report(
         quick=quick,
     )
     claims = check_claims(measurements=meas)
-    figs: dict[str, list[FigureRef]] = stage(
-        "figures", lambda: _draw(out, lqr, servo, lqe, dofb, t2, rob)
-    )
+    figs: dict[str, list[FigureRef]] = stage("figures", lambda: _draw(out, lqr, servo, lqe, dofb, t2, rob))
     sections = [
         md.header_section(quick=quick),
         md.lqr_section(exp=lqr, m=meas, figs=figs["lqr"]),
@@ -169,10 +163,7 @@ def build_report(
     ]
     timings["total"] = time.perf_counter() - start
     sections.append(
-        "## Timings\n\n"
-        + md_table(
-            header=["stage", "wall time s"], rows=[[k, f"{v:.1f}"] for k, v in timings.items()]
-        )
+        "## Timings\n\n" + md_table(header=["stage", "wall time s"], rows=[[k, f"{v:.1f}"] for k, v in timings.items()])
     )
     with atomic_path(out / "report.md") as tmp:
         tmp.write_text("\n\n".join(sections) + "\n")
@@ -259,18 +250,14 @@ def _draw(
         )
         figs["lqe"].append(
             ref(
-                fg.fig_lqe_errors(
-                    run=lqe[axis], number=n_err, path=out / f"fig{n_err:02d}-lqe-{axis}-errors.png"
-                ),
+                fg.fig_lqe_errors(run=lqe[axis], number=n_err, path=out / f"fig{n_err:02d}-lqe-{axis}-errors.png"),
                 f"Fig. {n_err}: LQE {axis} state-estimation errors",
             )
         )
     for axis, number in (("roll", 9), ("pitch", 10)):
         figs["dofb"].append(
             ref(
-                fg.fig_dofb(
-                    runs=dofb[axis], number=number, path=out / f"fig{number:02d}-dofb-{axis}.png"
-                ),
+                fg.fig_dofb(runs=dofb[axis], number=number, path=out / f"fig{number:02d}-dofb-{axis}.png"),
                 f"Fig. {number}: DOFB {axis} response",
             )
         )
@@ -285,9 +272,8 @@ def _draw(
     for rig in ("locked", "free"):
         rows = [r for r in rob.rows if r.rig == rig]
         if rows:
-            title = (
-                f"Robustness, {rig} rig: Table 3 DOFB designed at nominal damping, flown at "
-                "($L_p$, $M_q$)" + (" (quick)" if rob.quick else "")
+            title = f"Robustness, {rig} rig: Table 3 DOFB designed at nominal damping, flown at ($L_p$, $M_q$)" + (
+                " (quick)" if rob.quick else ""
             )
             figs["rob"].append(
                 ref(
@@ -346,9 +332,7 @@ def gallery_block(
     cells = [f"![{titles[n]}]({link(n)})" for n in GALLERY if n in titles]
     grid = [cells[i : i + 2] + [""] * (2 - len(cells[i : i + 2])) for i in range(0, len(cells), 2)]
     table = ["| | |", "|---|---|", *("| " + " | ".join(r) + " |" for r in grid)]
-    claims = md_table(
-        header=["where", "claim", "checked as", "measured", "verdict"], rows=[r[1:] for r in rows]
-    )
+    claims = md_table(header=["where", "claim", "checked as", "measured", "verdict"], rows=[r[1:] for r in rows])
     return "\n\n".join(
         [
             f"Figures and claims recomputed by `heli-mj report --out {link('.')}`"

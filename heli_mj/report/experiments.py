@@ -2,12 +2,12 @@
 
 Every figure of the course report (its scripts q4.m-q9.m and the Table 2 cases) is
 recomputed here twice where both apply: on the linear model the design was made on
-(the rig's own ``mjd_transitionFD`` linearisation, :func:`heli_mj.linearize.linearize`)
-and on the MuJoCo rig (:func:`heli_mj.runner.fly`). Nothing here plots or formats:
+(the rig's own ``mjd_transitionFD`` linearisation, :func:`heli_mj.linear.linearize.linearize`)
+and on the MuJoCo rig (:func:`heli_mj.sim.cases.fly`). Nothing here plots or formats:
 :mod:`heli_mj.report.figures` draws these objects and :mod:`heli_mj.report.claims`
 checks the report's statements against them.
 
-Arrays follow :mod:`heli_mj.result`: SI units, angles in rad, voltages in V, and one
+Arrays follow :mod:`heli_mj.sim.result`: SI units, angles in rad, voltages in V, and one
 sample per entry of the matching time vector ``t`` (shape ``(n,)``; state arrays
 ``(n, 3)`` in the axis's state order ``[angle (rad), rate (rad/s), omega (rad/s)]``).
 """
@@ -27,18 +27,18 @@ from controllers.estimator import LqeDesign, lqe
 from controllers.output_feedback import DofbDesign
 from controllers.regulator import LqrDesign
 from controllers.tuning import AxisTuning, Tuning, load_tuning
-from heli_mj.analysis import Analysis, analyze_all
-from heli_mj.analytic import analytic_model
-from heli_mj.linearize import linearize
-from heli_mj.mixer import mix
-from heli_mj.model import build_model, indices
-from heli_mj.model import step as step_plant
-from heli_mj.params import Params, preset
-from heli_mj.prediction import linear_prediction, rms_difference
-from heli_mj.runner import Case, fly
-from heli_mj.scenario import Scenario, Step, load_scenario, table2_names
-from heli_mj.simulate import design_controllers
-from heli_mj.trim import apply_trim, hover_trim
+from heli_mj.linear.analysis import Analysis, analyze_all
+from heli_mj.linear.analytic import analytic_model
+from heli_mj.linear.linearize import linearize
+from heli_mj.plant.mixer import mix
+from heli_mj.plant.model import build_model, indices
+from heli_mj.plant.model import step as step_plant
+from heli_mj.plant.params import Params, preset
+from heli_mj.plant.trim import apply_trim, hover_trim
+from heli_mj.sim.cases import Case, fly
+from heli_mj.sim.prediction import linear_prediction, rms_difference
+from heli_mj.sim.scenario import Scenario, Step, load_scenario, table2_names
+from heli_mj.sim.setup import design_controllers
 
 __all__ = [
     "DOFB_SETS",
@@ -181,9 +181,7 @@ def nbar_worst_case(*, duration: float = 15.0) -> Case:
     The run is longer than the scenario's 5 s so that the lightly damped worst-case loop has
     settled before the steady-state error is read (the mean of the last second).
     """
-    return fly(
-        scenario=LQR_SCENARIO, params=preset("worst"), design_params=Params(), duration=duration
-    )
+    return fly(scenario=LQR_SCENARIO, params=preset("worst"), design_params=Params(), duration=duration)
 
 
 # ----- Fig. 3-4: LQ servo (q5.m) ----------------------------------------------------------------
@@ -227,15 +225,9 @@ def lqservo_experiment(*, pairs: tuple[tuple[float, float], ...] = LQSERVO_PAIRS
             description=f"{base.name} with rho = {rho:g}, integration penalty {pen:g} (q5.m)",
         )
         case = fly(scenario=sc, tuning=tun)
-        designs = design_controllers(
-            controller="lqservo", tuning=tun, params=Params(), travel=case.travel
-        )  # type: ignore[arg-type]
+        designs = design_controllers(controller="lqservo", tuning=tun, params=Params(), travel=case.travel)  # type: ignore[arg-type]
         pred = linear_prediction(scenario=sc, designs=designs, t=case.result.time)
-        out.append(
-            ServoRun(
-                rho=rho, int_penalty=pen, case=case, y=pred["pitch"]["y"], u=pred["pitch"]["u"]
-            )
-        )
+        out.append(ServoRun(rho=rho, int_penalty=pen, case=case, y=pred["pitch"]["y"], u=pred["pitch"]["u"]))
     return out
 
 
@@ -403,9 +395,7 @@ def _dofb_scenario(axis: str) -> Scenario:
     )
 
 
-def dofb_experiment(
-    *, fly_sets: tuple[int, ...] = (5,), params: Params | None = None
-) -> dict[str, list[DofbRun]]:
+def dofb_experiment(*, fly_sets: tuple[int, ...] = (5,), params: Params | None = None) -> dict[str, list[DofbRun]]:
     """q7.m's six sets on roll and pitch, linear; those in ``fly_sets`` also on MuJoCo."""
     p = params if params is not None else preset("worst")
     t = _grid(WINDOW_S)
@@ -461,9 +451,7 @@ class Table2Run:
     rms: float
 
 
-def table2_experiment(
-    *, rigs: tuple[str, ...] = ("locked", "free")
-) -> dict[tuple[str, str], Table2Run]:
+def table2_experiment(*, rigs: tuple[str, ...] = ("locked", "free")) -> dict[tuple[str, str], Table2Run]:
     """Every Table 2 case on each rig (Table 3 tuning), keyed ``(name, rig)``."""
     out = {}
     for rig in rigs:
@@ -475,9 +463,7 @@ def table2_experiment(
                 params=Params(),
                 travel=rig,  # type: ignore[arg-type]
             )
-            pred = linear_prediction(
-                scenario=case.scenario, designs=designs, t=case.result.time, u0=_trim_u0(case)
-            )
+            pred = linear_prediction(scenario=case.scenario, designs=designs, t=case.result.time, u0=_trim_u0(case))
             axis = case.scenario.commanded_axes[0]
             step = case.scenario.final_reference(axis) - case.scenario.initial(axis)
             rms = rms_difference(a=case.result[_SIG[axis]], b=pred[axis]["y"], scale=step)
@@ -489,7 +475,7 @@ def table2_experiment(
 
 
 def analysis_experiment() -> dict[str, dict[str, Analysis]]:
-    """:func:`heli_mj.analysis.analyze_all` of the free rig's and the report's model, nominal."""
+    """:func:`heli_mj.linear.analysis.analyze_all` of the free rig's and the report's model, nominal."""
     p = Params()
     return {
         "MuJoCo": analyze_all(model=linearize(params=p, travel="free").model),

@@ -23,7 +23,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from heli_mj.files import atomic_path
-from heli_mj.params import Params
+from heli_mj.plant.params import Params
 from heli_mj.report.experiments import (
     DOFB_STEP,
     DofbRun,
@@ -119,9 +119,7 @@ def fig_lqr_response(*, exp: LqrExperiment, path: Path) -> Path:
     t, res = exp.t, exp.case.result
     _line(a, t, exp.y_open * _DEG, ":", color="grey", lw=1.8, label="open loop, u = r (linear)")
     _line(a, t, exp.y_lqr * _DEG, ":", color=COLORS[1], lw=1.8, label=r"LQR, u = r $-$ Kx (linear)")
-    _line(
-        a, t, exp.y_nbar * _DEG, ":", color=COLORS[0], lw=2.2, label=r"LQR with $\bar{N}$ (linear)"
-    )
+    _line(a, t, exp.y_nbar * _DEG, ":", color=COLORS[0], lw=2.2, label=r"LQR with $\bar{N}$ (linear)")
     _line(
         a,
         res.time,
@@ -132,9 +130,7 @@ def fig_lqr_response(*, exp: LqrExperiment, path: Path) -> Path:
         label=r"LQR with $\bar{N}$ (MuJoCo, locked rig)",
     )
     _line(a, res.time, res["phi_ref"] * _DEG, "--", color="black", lw=0.8, label="reference")
-    a.axhline(
-        math.degrees(Params().roll_max), color="grey", lw=0.8, ls="-.", label="roll stop of the rig"
-    )
+    a.axhline(math.degrees(Params().roll_max), color="grey", lw=0.8, ls="-.", label="roll stop of the rig")
     ts = exp.case.metrics.axes["roll"].settling_time_s
     if ts is not None:
         a.axvline(ts, color=COLORS[0], lw=0.8, alpha=0.6, label=f"2 % settling (MuJoCo) {ts:.2f} s")
@@ -320,9 +316,7 @@ def fig_dofb(*, runs: Sequence[DofbRun], path: Path, number: int) -> Path:
         _line(b, r.t, r.u, ":", color=c, lw=2.0, label=f"{label} (linear)")
         if r.case is not None:
             res = r.case.result
-            _line(
-                a, res.time, res[_SIG[axis]] * _DEG, "-", color=c, lw=1.1, label=f"{label} (MuJoCo)"
-            )
+            _line(a, res.time, res[_SIG[axis]] * _DEG, "-", color=c, lw=1.1, label=f"{label} (MuJoCo)")
             u = res["V_cyc"] if axis == "roll" else res["V_coll"] - float(res.metadata["V_coll0"])
             _line(b, res.time, u, "-", color=c, lw=1.1, label=f"{label} (MuJoCo)")
     _line(
@@ -336,8 +330,7 @@ def fig_dofb(*, runs: Sequence[DofbRun], path: Path, number: int) -> Path:
     )
     _title(
         a,
-        f"Report Fig. {number}: DOFB {axis} response, sets ["
-        + r"$\rho$, $R_{ww}$, $R_{vv}$, penalty] "
+        f"Report Fig. {number}: DOFB {axis} response, sets [" + r"$\rho$, $R_{ww}$, $R_{vv}$, penalty] "
         "(q7.m), worst-case damping, locked rig",
     )
     _finish(a, ylabel=f"{axis} angle {_GREEK[axis]} [deg]", xlabel=None)
@@ -411,8 +404,7 @@ def fig_table2(*, runs: dict[str, Table2Run], appendix: int, path: Path) -> Path
             ":",
             color=c,
             lw=2.2,
-            label=f"{'$V_{cyc}$' if cmd == 'roll' else '$V_{coll} - V_{coll,0}$'}, linear ({rig} "
-            "design)",
+            label=f"{'$V_{cyc}$' if cmd == 'roll' else '$V_{coll} - V_{coll,0}$'}, linear ({rig} design)",
         )
         _line(
             ax[1, 1],
@@ -447,9 +439,7 @@ def fig_table2(*, runs: dict[str, Table2Run], appendix: int, path: Path) -> Path
     _limits(ax[1, 0], Params().V_design)
     _finish(ax[1, 0], ylabel="input [V]")
     _finish(ax[1, 1], ylabel=r"travel rate $\dot\psi$ [deg/s]")
-    verdicts = ", ".join(
-        f"{rig}: {'pass' if r.case.metrics.passed else 'FAIL'}" for rig, r in runs.items()
-    )
+    verdicts = ", ".join(f"{rig}: {'pass' if r.case.metrics.passed else 'FAIL'}" for rig, r in runs.items())
     fig.suptitle(f"Report Appendix {appendix}: {sc.name} with the Table 3 DOFB ({verdicts})")
     return _save(fig, path)
 
@@ -465,11 +455,7 @@ def fig_robustness(*, rows: Sequence[RobustnessRow], path: Path, title: str) -> 
     fig, ax = _figure(width=4.6 * cols, height=3.9 * nrows, rows=nrows, cols=cols, sharex=False)
     settle_max = (
         max(
-            (
-                s["metrics"]["axes"][r.axis]["settling_time_s"] or 0.0
-                for r in rows
-                for s in r.samples
-            ),
+            (s["metrics"]["axes"][r.axis]["settling_time_s"] or 0.0 for r in rows for s in r.samples),
             default=1.0,
         )
         or 1.0
@@ -505,9 +491,7 @@ def fig_robustness(*, rows: Sequence[RobustnessRow], path: Path, title: str) -> 
         )
         for x, y, t, ok in zip(lp, mq, ts, passed, strict=True):
             text = ("never" if t is None else f"{t:.1f} s") + ("" if ok else "\nFAIL")
-            dark = not ok or (
-                t is not None and t < 0.6 * settle_max
-            )  # viridis is dark at its low end
+            dark = not ok or (t is not None and t < 0.6 * settle_max)  # viridis is dark at its low end
             a.annotate(
                 text,
                 (x, y),
@@ -524,8 +508,6 @@ def fig_robustness(*, rows: Sequence[RobustnessRow], path: Path, title: str) -> 
     for k in range(n, nrows * cols):
         ax[k // cols, k % cols].set_visible(False)
     if mappable is not None:
-        fig.colorbar(
-            mappable, ax=ax.ravel().tolist(), label="2 % settling time of the commanded axis [s]"
-        )
+        fig.colorbar(mappable, ax=ax.ravel().tolist(), label="2 % settling time of the commanded axis [s]")
     fig.suptitle(title)
     return _save(fig, path)

@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from heli_mj.analysis import Analysis
-from heli_mj.metrics import SETTLING_BAND, step_metrics
-from heli_mj.params import Params
+from heli_mj.linear.analysis import Analysis
+from heli_mj.plant.params import Params
+from heli_mj.plant.trim import hover_trim
 from heli_mj.report.experiments import (
     DOFB_STEP,
     LQE_INITIAL_ERROR,
@@ -29,8 +29,8 @@ from heli_mj.report.experiments import (
     Table2Run,
 )
 from heli_mj.report.robustness import Robustness
-from heli_mj.scenario import DEFAULT_SPECS
-from heli_mj.trim import hover_trim
+from heli_mj.sim.metrics import SETTLING_BAND, step_metrics
+from heli_mj.sim.scenario import DEFAULT_SPECS
 
 __all__ = ["Measurements", "measure"]
 
@@ -70,9 +70,7 @@ class Measurements:
         return asdict(self)
 
 
-def _settling(
-    t: np.ndarray, y: np.ndarray, y0: float, r: float, t_step: float = 0.0
-) -> float | None:
+def _settling(t: np.ndarray, y: np.ndarray, y0: float, r: float, t_step: float = 0.0) -> float | None:
     return step_metrics(t=t, y=y, y0=y0, r=r, t_step=t_step)[1]
 
 
@@ -85,10 +83,7 @@ def _error_settling(t: np.ndarray, e: np.ndarray, e0: float) -> float | None:
 
 
 def _analysis_flags(a: Analysis) -> dict[str, bool]:
-    return {
-        k: bool(getattr(a, k))
-        for k in ("stable", "controllable", "observable", "stabilizable", "detectable")
-    }
+    return {k: bool(getattr(a, k)) for k in ("stable", "controllable", "observable", "stabilizable", "detectable")}
 
 
 def _lqe_numbers(run: LqeRun) -> dict[str, Any]:
@@ -172,8 +167,7 @@ def measure(
             (i, j)
             for i in range(len(runs))
             for j in range(i + 1, len(runs))
-            if runs[i].weights[:2] == runs[j].weights[:2]
-            and runs[i].weights[3] == runs[j].weights[3]
+            if runs[i].weights[:2] == runs[j].weights[:2] and runs[i].weights[3] == runs[j].weights[3]
         ]
         rvv[axis] = max(
             (float(np.degrees(np.max(np.abs(runs[i].y - runs[j].y)))) for i, j in same),

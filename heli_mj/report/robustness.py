@@ -3,14 +3,14 @@
 The controllers are designed once at nominal damping (L_p = 0.11, M_q = 0.5 N m s/rad)
 and flown on plants whose damping varies over Table 1's ranges, L_p in [0.02, 0.2] and
 M_q in [0.1, 0.9]. Each run is judged by the scenario's specs
-(:func:`heli_mj.metrics.compute_metrics`); a run that stops early (status
+(:func:`heli_mj.sim.metrics.compute_metrics`); a run that stops early (status
 ``"unstable: ..."``) or oscillates into the stops fails, and the reason is kept.
 Besides the MuJoCo run, the nominal design's linear closed loop with the perturbed
 plant's linearisation says whether the loop is linearly unstable there (its largest
 pole real part), which explains a failure rather than only recording it.
 
-Runs go through :func:`heli_mj.sweep.sweep` when that module is importable, otherwise
-through :func:`heli_mj.runner.fly` one point at a time; both paths return the same
+Runs go through :func:`heli_mj.sim.sweep.sweep` when that module is importable, otherwise
+through :func:`heli_mj.sim.cases.fly` one point at a time; both paths return the same
 samples (see :func:`_robustness_runs`).
 """
 
@@ -28,11 +28,11 @@ import numpy as np
 
 from controllers.output_feedback import DofbDesign
 from controllers.tuning import load_tuning
-from heli_mj.linearize import linearize
-from heli_mj.params import L_P_RANGE, M_Q_RANGE, Params
-from heli_mj.runner import fly
-from heli_mj.scenario import load_scenario, table2_names
-from heli_mj.simulate import design_controllers
+from heli_mj.linear.linearize import linearize
+from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, Params
+from heli_mj.sim.cases import fly
+from heli_mj.sim.scenario import load_scenario, table2_names
+from heli_mj.sim.setup import design_controllers
 
 __all__ = [
     "QUICK_CASES",
@@ -117,7 +117,7 @@ def _robustness_runs(
     executor
         Optional executor for the runs (passed to the sweep engine, or used by the loop).
     use_sweep
-        Use :func:`heli_mj.sweep.sweep` if it is importable (default); ``False`` forces the loop.
+        Use :func:`heli_mj.sim.sweep.sweep` if it is importable (default); ``False`` forces the loop.
 
     Returns
     -------
@@ -127,9 +127,7 @@ def _robustness_runs(
         The sweep engine's samples are reduced to exactly these keys; if it returned other
         points than the grid asked for, the loop flies the grid instead.
     """
-    return _runs(
-        scenario, travel, lp_values, mq_values, duration, executor=executor, use_sweep=use_sweep
-    )[0]
+    return _runs(scenario, travel, lp_values, mq_values, duration, executor=executor, use_sweep=use_sweep)[0]
 
 
 def _runs(
@@ -146,7 +144,7 @@ def _runs(
     wanted = sorted(_key(float(lp), float(mq)) for lp in lp_values for mq in mq_values)
     if use_sweep:
         try:
-            from heli_mj.sweep import sweep  # written concurrently; optional
+            from heli_mj.sim.sweep import sweep  # written concurrently; optional
         except ImportError:
             sweep = None  # type: ignore[assignment]
         if sweep is not None:
@@ -167,25 +165,19 @@ def _runs(
                 for s in res.samples
             ]
             if sorted(_key(g["params"]["L_p"], g["params"]["M_q"]) for g in got) == wanted:
-                return _sorted(got), "heli_mj.sweep.sweep"
-    args = [
-        (scenario, travel, float(lp), float(mq), duration) for lp in lp_values for mq in mq_values
-    ]
+                return _sorted(got), "heli_mj.sim.sweep.sweep"
+    args = [(scenario, travel, float(lp), float(mq), duration) for lp in lp_values for mq in mq_values]
     if executor is None:
         samples = [_fly_point(*a) for a in args]
     else:
         samples = list(executor.map(_fly_point, *zip(*args, strict=True)))
-    return _sorted(samples), "heli_mj.runner.fly"
+    return _sorted(samples), "heli_mj.sim.cases.fly"
 
 
-def _grid_kwargs(
-    sweep: Callable[..., Any], lp_values: Sequence[float], mq_values: Sequence[float]
-) -> dict[str, Any]:
+def _grid_kwargs(sweep: Callable[..., Any], lp_values: Sequence[float], mq_values: Sequence[float]) -> dict[str, Any]:
     """The grid in the sweep engine's terms: ``points`` if taken, else ``(start, stop, n)``."""
     if "points" in inspect.signature(sweep).parameters:
-        return {
-            "points": [{"L_p": float(lp), "M_q": float(mq)} for lp in lp_values for mq in mq_values]
-        }
+        return {"points": [{"L_p": float(lp), "M_q": float(mq)} for lp in lp_values for mq in mq_values]}
     lps, mqs = sorted(set(lp_values)), sorted(set(mq_values))
     return {"lp": (lps[0], lps[-1], len(lps)), "mq": (mqs[0], mqs[-1], len(mqs))}
 
@@ -202,9 +194,7 @@ def linear_max_real(*, lp: float, mq: float, travel: str, axis: str) -> float:
     around the perturbed plant ``(A', B', C')``: state ``[x, z]`` with
     ``x' = A' x + B' C_c z``, ``z' = A_c z + B_{c,y} C' x`` (reference zero).
     """
-    design = design_controllers(
-        controller="dofb", tuning=load_tuning("table3"), params=Params(), travel=travel
-    )[axis]  # type: ignore[arg-type]
+    design = design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params(), travel=travel)[axis]  # type: ignore[arg-type]
     assert isinstance(design, DofbDesign)
     plant = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model.subsystem(axis)  # type: ignore[arg-type]
     comp = design.compensator
@@ -264,11 +254,7 @@ class RobustnessRow:
     @property
     def worst_overshoot_pct(self) -> float | None:
         """Largest overshoot, %."""
-        vals = [
-            self._axis(s)["overshoot_pct"]
-            for s in self.samples
-            if self._axis(s)["overshoot_pct"] is not None
-        ]
+        vals = [self._axis(s)["overshoot_pct"] for s in self.samples if self._axis(s)["overshoot_pct"] is not None]
         return max(vals) if vals else None
 
     @property
@@ -299,11 +285,7 @@ class RobustnessRow:
 
     def failures(self) -> list[tuple[float, float, str]]:
         """``(L_p, M_q, reason)`` of every failed point."""
-        return [
-            (s["params"]["L_p"], s["params"]["M_q"], self.reason(s))
-            for s in self.samples
-            if not self.ok(s)
-        ]
+        return [(s["params"]["L_p"], s["params"]["M_q"], self.reason(s)) for s in self.samples if not self.ok(s)]
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (without the per-point metrics)."""
@@ -319,8 +301,7 @@ class RobustnessRow:
             "peak_dV_coll": self.peak_dV_coll,
             "failures": [{"L_p": lp, "M_q": mq, "reason": r} for lp, mq, r in self.failures()],
             "linear_max_real": [
-                {"L_p": k[0], "M_q": k[1], "max_real": v[0], "axis": v[1]}
-                for k, v in sorted(self.linear.items())
+                {"L_p": k[0], "M_q": k[1], "max_real": v[0], "axis": v[1]} for k, v in sorted(self.linear.items())
             ],
         }
 
@@ -380,9 +361,7 @@ def robustness_study(
         durations[name] = duration
         samples: list[Sample] = []
         for lp_values, mq_values in grids:
-            got, engine = _runs(
-                name, rig, lp_values, mq_values, duration, executor=executor, use_sweep=True
-            )
+            got, engine = _runs(name, rig, lp_values, mq_values, duration, executor=executor, use_sweep=True)
             samples += got
             engines.add(engine)
         axis = load_scenario(name).commanded_axes[0]
@@ -392,12 +371,8 @@ def robustness_study(
             linear[_key(lp, mq)] = max(
                 (linear_max_real(lp=lp, mq=mq, travel=rig, axis=a), a) for a in ("roll", "pitch")
             )
-        row = RobustnessRow(
-            scenario=name, rig=rig, axis=axis, samples=_sorted(samples), linear=linear
-        )
+        row = RobustnessRow(scenario=name, rig=rig, axis=axis, samples=_sorted(samples), linear=linear)
         rows.append(row)
         if progress is not None:
             progress(f"  robustness {name} ({rig}): {row.n_passed}/{row.n} pass")
-    return Robustness(
-        rows=rows, quick=quick, durations=durations, engine=" and ".join(sorted(engines))
-    )
+    return Robustness(rows=rows, quick=quick, durations=durations, engine=" and ".join(sorted(engines)))

@@ -9,12 +9,12 @@ from dataclasses import dataclass
 from typing import Any
 
 from heli_mj import __version__
-from heli_mj.metrics import step_metrics
 from heli_mj.report import experiments as ex
 from heli_mj.report.claims import Claim, claims_rows
 from heli_mj.report.measurements import Measurements
 from heli_mj.report.robustness import Robustness
-from heli_mj.scenario import table2_names
+from heli_mj.sim.metrics import step_metrics
+from heli_mj.sim.scenario import table2_names
 from heli_mj.tables import metrics_table
 
 __all__ = [
@@ -60,9 +60,7 @@ def _f(v: float | None, spec: str = ".3f", none: str = "never") -> str:
 
 
 def _poles(p: Any) -> str:
-    return ", ".join(
-        f"{z.real:.3g}{z.imag:+.3g}j" if abs(z.imag) > 1e-9 else f"{z.real:.3g}" for z in p
-    )
+    return ", ".join(f"{z.real:.3g}{z.imag:+.3g}j" if abs(z.imag) > 1e-9 else f"{z.real:.3g}" for z in p)
 
 
 ROB_HEADER = [
@@ -243,9 +241,7 @@ def lqe_section(*, runs: dict[str, ex.LqeRun], m: Measurements, figs: list[Figur
     )
 
 
-def dofb_section(
-    *, runs: dict[str, list[ex.DofbRun]], m: Measurements, figs: list[FigureRef]
-) -> str:
+def dofb_section(*, runs: dict[str, list[ex.DofbRun]], m: Measurements, figs: list[FigureRef]) -> str:
     """Figures 9-10 with one row per q7.m weight set and axis."""
     rows = []
     for axis, rs in m.dofb.items():
@@ -297,8 +293,7 @@ def analysis_section(*, analysis: dict[str, Any]) -> str:
     for model, systems in analysis.items():
         for name, a in systems.items():
             ev = ", ".join(
-                f"{re + 0.0:.4g}{im:+.4g}j" if abs(im) > 1e-9 else f"{re + 0.0:.4g}"
-                for re, im in a.eigenvalues
+                f"{re + 0.0:.4g}{im:+.4g}j" if abs(im) > 1e-9 else f"{re + 0.0:.4g}" for re, im in a.eigenvalues
             )
             rows.append(
                 [
@@ -321,7 +316,7 @@ def analysis_section(*, analysis: dict[str, Any]) -> str:
         [
             "## Appendix 2: system analysis",
             (
-                "Eigenvalues and PBH rank tests (`heli_mj.analysis.analyze_all`) of the free rig's "
+                "Eigenvalues and PBH rank tests (`heli_mj.linear.analysis.analyze_all`) of the free rig's "
                 "MuJoCo linearisation and of the report's Appendix 1 model, nominal damping. "
                 "Outputs are the three angles."
             ),
@@ -344,14 +339,9 @@ def analysis_section(*, analysis: dict[str, Any]) -> str:
 
 def table2_section(*, runs: dict[tuple[str, str], ex.Table2Run], figs: list[FigureRef]) -> str:
     """The Table 2 metrics, the RMS difference from the linear prediction, the case figures."""
-    cases = [
-        runs[(n, r)].case for r in ("locked", "free") for n in table2_names() if (n, r) in runs
-    ]
+    cases = [runs[(n, r)].case for r in ("locked", "free") for n in table2_names() if (n, r) in runs]
     rms = [
-        [n, r, f"{100 * runs[(n, r)].rms:.2f}"]
-        for r in ("locked", "free")
-        for n in table2_names()
-        if (n, r) in runs
+        [n, r, f"{100 * runs[(n, r)].rms:.2f}"] for r in ("locked", "free") for n in table2_names() if (n, r) in runs
     ]
     return "\n\n".join(
         [
@@ -359,7 +349,7 @@ def table2_section(*, runs: dict[tuple[str, str], ex.Table2Run], figs: list[Figu
             (
                 "The Table 3 DOFB on both rigs (locked: the report's assumption; free: the real "
                 "rig), each beside the linear closed-loop prediction of the same design "
-                "(`heli_mj.prediction.linear_prediction`)."
+                "(`heli_mj.sim.prediction.linear_prediction`)."
             ),
             "```\n" + metrics_table(cases=cases) + "\n```",
             md_table(
@@ -435,10 +425,6 @@ def header_section(*, quick: bool) -> str:
             "is a solid line, the linear-model prediction of the same design a dotted line of the "
             "same colour, the reference a black dashed line and the +-5 V design limit red dashed "
             "lines."
-            + (
-                " This is a `--quick` run: fewer MuJoCo DOFB runs and a reduced robustness study."
-                if quick
-                else ""
-            ),
+            + (" This is a `--quick` run: fewer MuJoCo DOFB runs and a reduced robustness study." if quick else ""),
         ]
     )

@@ -1,7 +1,7 @@
 <mujoco model="quanser_3dof">
   <!-- Quanser 3-DOF helicopter (travel, pitch, roll). Every number that comes from the course
        report's Table 1 / eqs. 9-12 is written here as heli-mj's nominal build computes it from
-       heli_mj/params.py; tests/test_model.py checks that this file equals that build.
+       heli_mj/plant/params.py; tests/test_model.py checks that this file equals that build.
        Frames: z up; the boom points along +x to the heli. Travel is positive counter-clockwise
        seen from above; pitch positive heli end up (axis -y); roll positive counter-clockwise as
        seen from the pedestal looking out along the boom (axis -x), which raises rotor_front (-y)
@@ -83,7 +83,7 @@
     <general name="rotor_back" class="quanser_3dof" site="rotor_back"/>
     <!-- The report's K_v thrust loss (eqs. 5-6): F_front -= K_v psi_dot. MuJoCo has no element
          whose force depends on another joint's velocity, so its control is the travel rate,
-         set by heli_mj.model.step (and heli_mj.engine) before every step (and by the chain rule in heli_mj.linearize). -->
+         set by heli_mj.plant.model.step (and heli_mj.sim.engine) before every step (and by the chain rule in heli_mj.linear.linearize). -->
     <general name="travel_rate_loss" site="rotor_front" dyntype="none" gaintype="fixed" gainprm="-0.002590141746"
       biastype="none" ctrllimited="false" gear="0 0 1 0 0 0"/>
   </actuator>

@@ -43,15 +43,33 @@ __all__ = ["UNITS", "Result"]
 
 UNITS: dict[str, str] = {
     "time": "s",
-    "phi": "rad", "theta": "rad", "psi": "rad",
-    "phi_dot": "rad/s", "theta_dot": "rad/s", "psi_dot": "rad/s",
-    "omega_cyc": "rad/s", "omega_coll": "rad/s", "omega_front": "rad/s", "omega_back": "rad/s",
-    "phi_meas": "rad", "theta_meas": "rad", "psi_meas": "rad",
-    "phi_ref": "rad", "theta_ref": "rad",
-    "est_phi": "rad", "est_phi_dot": "rad/s", "est_omega_cyc": "rad/s",
-    "est_theta": "rad", "est_theta_dot": "rad/s", "est_omega_coll": "rad/s",
-    "V_cyc": "V", "V_coll": "V", "V_front": "V", "V_back": "V",
-    "thrust_front": "N", "thrust_back": "N",
+    "phi": "rad",
+    "theta": "rad",
+    "psi": "rad",
+    "phi_dot": "rad/s",
+    "theta_dot": "rad/s",
+    "psi_dot": "rad/s",
+    "omega_cyc": "rad/s",
+    "omega_coll": "rad/s",
+    "omega_front": "rad/s",
+    "omega_back": "rad/s",
+    "phi_meas": "rad",
+    "theta_meas": "rad",
+    "psi_meas": "rad",
+    "phi_ref": "rad",
+    "theta_ref": "rad",
+    "est_phi": "rad",
+    "est_phi_dot": "rad/s",
+    "est_omega_cyc": "rad/s",
+    "est_theta": "rad",
+    "est_theta_dot": "rad/s",
+    "est_omega_coll": "rad/s",
+    "V_cyc": "V",
+    "V_coll": "V",
+    "V_front": "V",
+    "V_back": "V",
+    "thrust_front": "N",
+    "thrust_back": "N",
     "stop_contact": "1",
 }
 
@@ -97,13 +115,18 @@ class Result:
         arrays = {f"signal_{k}": v for k, v in self.signals.items()}
         with atomic_path(Path(path)) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(
-                fh, qpos=self.qpos, metadata=np.array(json.dumps(self.metadata, default=str)),
-                status=np.array(self.status), **arrays,
+                fh,
+                qpos=self.qpos,
+                metadata=np.array(json.dumps(self.metadata, default=str)),
+                status=np.array(self.status),
+                **arrays,
             )
 
     @classmethod
     def load_npz(cls, path: str | Path) -> Result:
         """Read a file written by :meth:`save_npz`."""
         with np.load(Path(path), allow_pickle=False) as z:
-            signals = {k[len("signal_"):]: z[k] for k in z.files if k.startswith("signal_")}
-            return cls(signals=signals, qpos=z["qpos"], metadata=json.loads(str(z["metadata"])), status=str(z["status"]))
+            signals = {k[len("signal_") :]: z[k] for k in z.files if k.startswith("signal_")}
+            return cls(
+                signals=signals, qpos=z["qpos"], metadata=json.loads(str(z["metadata"])), status=str(z["status"])
+            )

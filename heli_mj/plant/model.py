@@ -3,7 +3,7 @@
 The shipped files live in ``models/quanser_3dof/`` (in a wheel: ``heli_mj/models/``):
 ``quanser_3dof.xml`` is the rig alone, ``scene.xml`` includes it and adds the floor,
 lights and the overview camera. :func:`build_spec` loads the shipped XML and writes
-every value that derives from :class:`~heli_mj.params.Params` into it (masses,
+every value that derives from :class:`~heli_mj.plant.params.Params` into it (masses,
 centres of mass, inertias, damping, stops, motor lag, thrust gain, K_v, gravity
 and the hover keyframe), so a parameter variant is an edited spec, not a string
 template. The shipped XML is exactly the nominal build (``tests/test_model.py``).
@@ -23,9 +23,9 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from heli_mj import names
-from heli_mj.inertia import mass_properties
-from heli_mj.params import Params
+from heli_mj.plant import names
+from heli_mj.plant.inertia import mass_properties
+from heli_mj.plant.params import Params
 
 __all__ = [
     "TRAVEL_MODES",
@@ -52,7 +52,7 @@ def model_dir() -> Path:
     packaged = importlib.resources.files("heli_mj") / "models" / MODEL_NAME
     if packaged.is_dir():
         return Path(str(packaged))
-    source = Path(__file__).resolve().parent.parent / "models" / MODEL_NAME
+    source = Path(__file__).resolve().parents[2] / "models" / MODEL_NAME
     if source.is_dir():
         return source
     raise FileNotFoundError(f"MJCF folder not found at {packaged} nor at {source}; reinstall heli-mj")

@@ -5,7 +5,7 @@ compiled model (its own physical parameters), with its own noise seed and
 initial-condition offset, all stepped together: the physics by
 ``mujoco.batch.Batch`` on a thread pool (all cores by default), the discrete
 controllers as one set of ``(N, ...)`` arrays. It is the same engine
-(:mod:`heli_mj.engine`) as :func:`heli_mj.simulate.simulate`, so each of its
+(:mod:`heli_mj.sim.engine`) as :func:`heli_mj.sim.simulate.simulate`, so each of its
 results equals the single run with the same inputs (tested to 1e-12).
 
 The controllers are designed once, for ``design_params`` (default: the nominal
@@ -19,11 +19,12 @@ import math
 from collections.abc import Sequence
 
 from controllers.tuning import Tuning
-from heli_mj.engine import BatchBackend, run_engine
-from heli_mj.params import Params
-from heli_mj.result import Result
-from heli_mj.scenario import Scenario
-from heli_mj.simulate import _timestep, make_result, prepare_runs, resolve_options
+from heli_mj.plant.params import Params
+from heli_mj.sim.engine import BatchBackend, run_engine
+from heli_mj.sim.result import Result
+from heli_mj.sim.scenario import Scenario
+from heli_mj.sim.setup import prepare_runs, resolve_options, timestep_of
+from heli_mj.sim.simulate import make_result
 
 __all__ = ["simulate_batch"]
 
@@ -51,9 +52,9 @@ def simulate_batch(
     scenario
         A scenario, a shipped name or a TOML path.
     params
-        One :class:`~heli_mj.params.Params` per simulation (``N`` of them, N >= 1).
+        One :class:`~heli_mj.plant.params.Params` per simulation (``N`` of them, N >= 1).
     travel, tuning, duration, control_period, quantize, noise_deg
-        As :func:`heli_mj.simulate.simulate`, shared by every simulation.
+        As :func:`heli_mj.sim.simulate.simulate`, shared by every simulation.
     design_params
         Parameters the controllers are designed for; default the nominal preset.
     seeds
@@ -76,8 +77,15 @@ def simulate_batch(
         raise ValueError("params is empty; give at least one Params")
     dp = design_params if design_params is not None else Params()
     opts = resolve_options(
-        scenario=scenario, travel=travel, tuning=tuning, duration=duration, control_period=control_period,
-        quantize=quantize, noise_deg=noise_deg, seed=None, timestep=_timestep(plist[0]),
+        scenario=scenario,
+        travel=travel,
+        tuning=tuning,
+        duration=duration,
+        control_period=control_period,
+        quantize=quantize,
+        noise_deg=noise_deg,
+        seed=None,
+        timestep=timestep_of(plist[0]),
     )
     seed_list = list(seeds) if seeds is not None else [opts.seed] * len(plist)
     if len(seed_list) != len(plist):
@@ -85,16 +93,25 @@ def simulate_batch(
     offsets = None
     if initial_offsets_deg is not None:
         if len(initial_offsets_deg) != len(plist):
-            raise ValueError(
-                f"initial_offsets_deg has {len(initial_offsets_deg)} entries; expected {len(plist)}"
-            )
+            raise ValueError(f"initial_offsets_deg has {len(initial_offsets_deg)} entries; expected {len(plist)}")
         offsets = [(math.radians(r), math.radians(p)) for r, p in initial_offsets_deg]
-    prep = prepare_runs(opts=opts, params=plist, design_params=dp, seeds=seed_list, initial_offsets=offsets,
-                        keep_qpos=keep_qpos)
+    prep = prepare_runs(
+        opts=opts, params=plist, design_params=dp, seeds=seed_list, initial_offsets=offsets, keep_qpos=keep_qpos
+    )
     backend = BatchBackend(prep.models, prep.datas, nthread=nthread)
     sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs)
     return [
-        make_result(opts=opts, prep=prep, sim=i, sig=sig, qpos=qpos, kept=int(kept[i]), status=status[i],
-                    params=plist[i], design_params=dp, seed=seed_list[i])
+        make_result(
+            opts=opts,
+            prep=prep,
+            sim=i,
+            sig=sig,
+            qpos=qpos,
+            kept=int(kept[i]),
+            status=status[i],
+            params=plist[i],
+            design_params=dp,
+            seed=seed_list[i],
+        )
         for i in range(len(plist))
     ]

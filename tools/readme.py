@@ -1,7 +1,9 @@
 """Regenerating the README's measured blocks from the code (never pasted by hand).
 
 A block is the text between ``<!-- NAME:start -->`` and ``<!-- NAME:end -->``.
-``heli-mj readme`` recomputes each block and rewrites the file atomically.
+``python tools/readme.py [--block NAME ...]`` (from the repository's root) recomputes each
+block and rewrites ``README.md`` atomically. A tool of the repository, not of the installed
+package.
 """
 
 from __future__ import annotations
@@ -25,8 +27,8 @@ def replace_block(*, text: str, name: str, body: str) -> str:
 
 def run_table_block() -> str:
     """The ``heli-mj run`` metrics table of every Table 2 case on both rigs, as a code block."""
-    from heli_mj.runner import fly
-    from heli_mj.scenario import table2_names
+    from heli_mj.sim.cases import fly
+    from heli_mj.sim.scenario import table2_names
     from heli_mj.tables import metrics_table
 
     cases = [fly(scenario=n, travel=rig) for rig in ("locked", "free") for n in table2_names()]
@@ -45,10 +47,10 @@ STILL = Path("docs/gallery/still-pitch+15-roll20-free.png")
 
 def still_block() -> str:
     """A still from the video of ``pitch+15-roll20`` on the free rig (t = 12 s), rendered by the video code."""
-    from heli_mj.model import build_model
-    from heli_mj.params import Params
-    from heli_mj.runner import fly
-    from heli_mj.video import render_still
+    from heli_mj.media.video import render_still
+    from heli_mj.plant.model import build_model
+    from heli_mj.plant.params import Params
+    from heli_mj.sim.cases import fly
 
     case = fly(scenario="pitch+15-roll20", travel="free")
     scene = build_model(params=Params(**case.result.metadata["params"]), travel="free")
@@ -81,3 +83,25 @@ def update_readme(*, path: Path, names: list[str] | None = None) -> list[str]:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
     return chosen
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python tools/readme.py [--file README.md] [--block NAME ...]``."""
+    import argparse
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    parser = argparse.ArgumentParser(description="regenerate the README's measured blocks from the code")
+    parser.add_argument("--file", default="README.md")
+    parser.add_argument("--block", action="append", default=None, choices=list(BLOCKS), help="only this block")
+    args = parser.parse_args(argv)
+    path = Path(args.file)
+    if not path.is_file():
+        parser.error(f"--file {args.file!r} does not exist; pass the project's README.md")
+    done = update_readme(path=path, names=args.block or None)
+    print(f"updated {', '.join(done)} in {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -2,19 +2,19 @@
 
 Steps, as in MuJoCo's LQR tutorial:
 
-1. trim (:func:`heli_mj.trim.hover_trim`; default level hover);
+1. trim (:func:`heli_mj.plant.trim.hover_trim`; default level hover);
 2. ``mjd_transitionFD(model, data, eps, centred, A, B, None, None)`` gives the
    discrete transition at the model timestep ``h`` in MuJoCo's state
    ``[dq (nv), qvel (nv), act (na)]`` with the actuator controls as inputs;
 3. the K_v thrust-loss actuator's control is the travel rate (set from the state
-   before every step, :func:`heli_mj.model.step`), so by the chain rule its
+   before every step, :func:`heli_mj.plant.model.step`), so by the chain rule its
    ``B`` column folds into ``A``: ``A += B[:, loss] e_{qvel,travel}^T``; the
    remaining inputs are the rotor voltages ``(V_front, V_back)``;
 4. continuous time from the exact inverse of zero-order-hold discretisation:
    ``logm([[A_d, B_d], [0, I]]) / h = [[A_c, B_c], [0, 0]]``;
 5. the report's coordinates: ``x_r = T x`` (joint angles and rates by name;
    ``omega_cyc, omega_coll = (k/a) (act_f -+ act_b)``), ``u = Mix u_r`` with the
-   mixer of :mod:`heli_mj.mixer`, so ``A_r = T A_c T^-1``, ``B_r = T B_c Mix``.
+   mixer of :mod:`heli_mj.plant.mixer`, so ``A_r = T A_c T^-1``, ``B_r = T B_c Mix``.
 
 MuJoCo-native state vector (free rig; the locked rig drops travel's rows):
 
@@ -37,13 +37,13 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from heli_mj import names
-from heli_mj.analytic import output_matrix
-from heli_mj.linear import LinearModel
-from heli_mj.mixer import mix_matrix
-from heli_mj.model import Travel, build_model, indices
-from heli_mj.params import Params
-from heli_mj.trim import TrimPoint, apply_trim, hover_trim
+from heli_mj.linear.analytic import output_matrix
+from heli_mj.linear.statespace import LinearModel
+from heli_mj.plant import names
+from heli_mj.plant.mixer import mix_matrix
+from heli_mj.plant.model import Travel, build_model, indices
+from heli_mj.plant.params import Params
+from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
 
 __all__ = ["Linearization", "continuous_from_discrete", "discrete_from_continuous", "linearize"]
 
@@ -91,8 +91,13 @@ class Linearization:
     def ss_discrete(self) -> control.StateSpace:
         """MuJoCo-native discrete ``StateSpace`` (timebase ``dt``)."""
         return control.ss(
-            self.A_discrete, self.B_discrete, np.eye(len(self.native_states)), 0.0, self.dt,
-            states=list(self.native_states), inputs=list(self.native_inputs),
+            self.A_discrete,
+            self.B_discrete,
+            np.eye(len(self.native_states)),
+            0.0,
+            self.dt,
+            states=list(self.native_states),
+            inputs=list(self.native_inputs),
         )
 
 
@@ -206,7 +211,16 @@ def linearize(
     C = output_matrix(report_states)
     lm = LinearModel(A=A_r, B=B_r, C=C, states=report_states, inputs=names.INPUTS, outputs=outputs, source="mujoco")
     return Linearization(
-        model=lm, A_discrete=A_d, B_discrete=B_d, A_native=A_c, B_native=B_c, T=T,
-        native_states=native_states, native_inputs=tuple(f"V_{r.split('_')[1]}" for r in names.ROTORS),
-        dt=dt, trim=trim, travel="free" if idx.travel_free else "locked", params=p,
+        model=lm,
+        A_discrete=A_d,
+        B_discrete=B_d,
+        A_native=A_c,
+        B_native=B_c,
+        T=T,
+        native_states=native_states,
+        native_inputs=tuple(f"V_{r.split('_')[1]}" for r in names.ROTORS),
+        dt=dt,
+        trim=trim,
+        travel="free" if idx.travel_free else "locked",
+        params=p,
     )

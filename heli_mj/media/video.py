@@ -40,8 +40,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heli_mj.files import atomic_path, check_writable
-from heli_mj.recording import model_for, nearest_samples
-from heli_mj.result import Result
+from heli_mj.media.recording import model_for, nearest_samples
+from heli_mj.sim.result import Result
 
 __all__ = [
     "BACKENDS",
@@ -80,9 +80,7 @@ def check_camera(model: mujoco.MjModel, camera: str) -> None:
     """Raise ``ValueError`` unless ``camera`` names one of the model's cameras."""
     valid = camera_names(model)
     if not isinstance(camera, str) or camera not in valid:
-        raise ValueError(
-            f"camera={camera!r} is not a camera of the model; valid: {', '.join(valid) or '(none)'}"
-        )
+        raise ValueError(f"camera={camera!r} is not a camera of the model; valid: {', '.join(valid) or '(none)'}")
 
 
 def check_size(model: mujoco.MjModel, *, width: int, height: int, even: bool = False) -> None:
@@ -94,9 +92,7 @@ def check_size(model: mujoco.MjModel, *, width: int, height: int, even: bool = F
     limits = {"width": int(model.vis.global_.offwidth), "height": int(model.vis.global_.offheight)}
     for name, value in (("width", width), ("height", height)):
         if not _positive_int(value):
-            raise ValueError(
-                f"{name}={value!r} must be a positive int number of pixels (at most {limits[name]})"
-            )
+            raise ValueError(f"{name}={value!r} must be a positive int number of pixels (at most {limits[name]})")
         if value > limits[name]:
             raise ValueError(
                 f"{name}={value!r} exceeds the model's offscreen buffer {name} {limits[name]} "
@@ -253,16 +249,11 @@ def draw_overlay(frame: NDArray[np.uint8], lines: list[str]) -> NDArray[np.uint8
 def _overlay_lines(result: Result, k: int, t: float) -> list[str]:
     lines = [f"t = {t:.2f} s"]
     angles = [
-        (name, key)
-        for name, key in (("roll", "phi"), ("pitch", "theta"), ("travel", "psi"))
-        if key in result.signals
+        (name, key) for name, key in (("roll", "phi"), ("pitch", "theta"), ("travel", "psi")) if key in result.signals
     ]
     if angles:
         lines.append(
-            "  ".join(
-                f"{name} {math.degrees(float(result.signals[key][k])):+.1f} deg"
-                for name, key in angles
-            )
+            "  ".join(f"{name} {math.degrees(float(result.signals[key][k])):+.1f} deg" for name, key in angles)
         )
     return lines
 
@@ -292,7 +283,7 @@ def render_video(
         Output video (``.mp4``, ``.mkv`` or ``.mov``), written atomically.
     model
         The compiled rig (with scene) the run came from. Default: the nominal
-        :func:`heli_mj.model.build_model` (scene included), free or locked by ``qpos``'s width.
+        :func:`heli_mj.plant.model.build_model` (scene included), free or locked by ``qpos``'s width.
     fps
         Frames per second of the video (and of the sampling of the run).
         The video has ``floor(duration * fps) + 1`` frames.
@@ -327,11 +318,7 @@ def render_video(
     if target.suffix.lower() not in VIDEO_SUFFIXES:
         raise ValueError(f"path={str(target)!r} must end in one of {', '.join(VIDEO_SUFFIXES)}")
     check_writable(target)
-    if (
-        isinstance(fps, bool)
-        or not isinstance(fps, int | float)
-        or not (math.isfinite(fps) and fps > 0)
-    ):
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not (math.isfinite(fps) and fps > 0):
         raise ValueError(f"fps={fps!r} must be a positive number of frames per second")
     check_quality(quality)
     model = model_for(result=result, model=model)
@@ -347,19 +334,35 @@ def render_video(
 
     _use_bundled_ffmpeg(mediapy)
     times = frame_times(time=time, fps=float(fps))
-    with atomic_path(target, suffix=target.suffix) as tmp, mediapy.VideoWriter(
-        tmp, shape=(height, width), fps=float(fps)
-    ) as writer:
-        for frame in _frames(result=result, model=model, times=times, camera=camera, width=width,
-                             height=height, overlay=overlay, quality=quality):
+    with (
+        atomic_path(target, suffix=target.suffix) as tmp,
+        mediapy.VideoWriter(tmp, shape=(height, width), fps=float(fps)) as writer,
+    ):
+        for frame in _frames(
+            result=result,
+            model=model,
+            times=times,
+            camera=camera,
+            width=width,
+            height=height,
+            overlay=overlay,
+            quality=quality,
+        ):
             writer.add_image(frame)
         writer.close()
     return target
 
 
 def _frames(
-    *, result: Result, model: mujoco.MjModel, times: NDArray[np.float64], camera: str, width: int, height: int,
-    overlay: bool, quality: str,
+    *,
+    result: Result,
+    model: mujoco.MjModel,
+    times: NDArray[np.float64],
+    camera: str,
+    width: int,
+    height: int,
+    overlay: bool,
+    quality: str,
 ) -> Iterator[NDArray[np.uint8]]:
     """The rendered frames of ``result`` at ``times`` (qpos interpolated, ``mj_forward``, render)."""
     time = np.asarray(result.time, dtype=np.float64)
@@ -408,8 +411,16 @@ def render_still(
     t0, t1 = float(result.time[0]), float(result.time[-1])
     if not (t0 <= time_s <= t1):
         raise ValueError(f"time_s={time_s!r} is outside the run, [{t0:g}, {t1:g}] s")
-    (frame,) = _frames(result=result, model=model, times=np.array([float(time_s)]), camera=camera, width=width,
-                       height=height, overlay=overlay, quality=quality)
+    (frame,) = _frames(
+        result=result,
+        model=model,
+        times=np.array([float(time_s)]),
+        camera=camera,
+        width=width,
+        height=height,
+        overlay=overlay,
+        quality=quality,
+    )
     import mediapy
 
     with atomic_path(target, suffix=".png") as tmp:

@@ -85,34 +85,104 @@ class Params:
         (negative, NaN) are refused regardless.
     """
 
-    m: float = field(default=1.15, metadata=_p("kg", "Table 1", "mass of the rotor assembly (the rolling body)", **_POS))
-    M: float = field(default=3.57, metadata=_p("kg", "Table 1", "mass of the whole pitching setup (boom, counterweight, rotor assembly)", **_POS))
-    l_boom: float = field(default=0.66, metadata=_p("m", "Table 1", "pitch axis to the roll axis (heli body) along the boom", **_POS))
-    l_phi: float = field(default=0.004, metadata=_p("m", "Table 1", "roll pendulum length: roll axis to the rotor assembly's centre of mass", lo=0.0))
-    l_theta: float = field(default=0.014, metadata=_p("m", "Table 1", "pitch pendulum length: pitch axis to the pitching assembly's centre of mass", lo=0.0))
+    m: float = field(
+        default=1.15, metadata=_p("kg", "Table 1", "mass of the rotor assembly (the rolling body)", **_POS)
+    )
+    M: float = field(
+        default=3.57,
+        metadata=_p("kg", "Table 1", "mass of the whole pitching setup (boom, counterweight, rotor assembly)", **_POS),
+    )
+    l_boom: float = field(
+        default=0.66, metadata=_p("m", "Table 1", "pitch axis to the roll axis (heli body) along the boom", **_POS)
+    )
+    l_phi: float = field(
+        default=0.004,
+        metadata=_p("m", "Table 1", "roll pendulum length: roll axis to the rotor assembly's centre of mass", lo=0.0),
+    )
+    l_theta: float = field(
+        default=0.014,
+        metadata=_p(
+            "m", "Table 1", "pitch pendulum length: pitch axis to the pitching assembly's centre of mass", lo=0.0
+        ),
+    )
     l_h: float = field(default=0.177, metadata=_p("m", "Table 1", "roll axis to each rotor", **_POS))
     I_xx: float = field(default=0.036, metadata=_p("kg m^2", "Table 1", "inertia about the roll axis", **_POS))
-    I_yy: float = field(default=0.93, metadata=_p("kg m^2", "Table 1", "inertia about the pitch axis at level hover", **_POS))
-    I_zz: float = field(default=0.93, metadata=_p("kg m^2", "eq. 9", "inertia about the travel axis at level hover", **_POS))
-    K_tau: float = field(default=4.25e-3, metadata=_p("N s/rad", "Table 1 (K_t)", "thrust per unit rotor speed, per rotor", **_POS))
-    theta_rest: float = field(default=math.radians(-25.0), metadata=_p("rad", "Table 1", "pitch at rest with no thrust (heli end down)", lo=-math.pi / 2, hi=0.0))
+    I_yy: float = field(
+        default=0.93, metadata=_p("kg m^2", "Table 1", "inertia about the pitch axis at level hover", **_POS)
+    )
+    I_zz: float = field(
+        default=0.93, metadata=_p("kg m^2", "eq. 9", "inertia about the travel axis at level hover", **_POS)
+    )
+    K_tau: float = field(
+        default=4.25e-3, metadata=_p("N s/rad", "Table 1 (K_t)", "thrust per unit rotor speed, per rotor", **_POS)
+    )
+    theta_rest: float = field(
+        default=math.radians(-25.0),
+        metadata=_p("rad", "Table 1", "pitch at rest with no thrust (heli end down)", lo=-math.pi / 2, hi=0.0),
+    )
     g: float = field(default=9.81, metadata=_p("m/s^2", "Table 1", "gravitational acceleration", **_POS))
-    L_p: float = field(default=sum(L_P_RANGE) / 2, metadata=_p("N m s/rad", "Table 1 (middle of its range)", "roll damping", lo=L_P_RANGE[0], hi=L_P_RANGE[1], hard=False))
-    M_q: float = field(default=sum(M_Q_RANGE) / 2, metadata=_p("N m s/rad", "Table 1 (middle of its range)", "pitch damping", lo=M_Q_RANGE[0], hi=M_Q_RANGE[1], hard=False))
-    K_D: float = field(default=0.0, metadata=_p("N s/rad", "eq. 10", "travel drag coefficient (D = K_D psi_dot at l_boom)", lo=0.0))
-    motor_pole: float = field(default=6.0, metadata=_p("1/s", "eqs. 7-8", "rotor speed lag pole: omega_dot = -a omega + k V", **_POS))
-    k_cyc: float = field(default=780.0, metadata=_p("rad/s^2/V", "eq. 7", "cyclic input gain of the report's model", **_POS))
-    k_coll: float = field(default=540.0, metadata=_p("rad/s^2/V", "eq. 8", "collective input gain of the report's model; also each rotor's gain", **_POS))
-    K_v_factor: float = field(default=0.0125, metadata=_p("1", "eq. 12", "K_v = factor * omega_coll0 * K_tau * l_boom", lo=0.0))
+    L_p: float = field(
+        default=sum(L_P_RANGE) / 2,
+        metadata=_p(
+            "N m s/rad", "Table 1 (middle of its range)", "roll damping", lo=L_P_RANGE[0], hi=L_P_RANGE[1], hard=False
+        ),
+    )
+    M_q: float = field(
+        default=sum(M_Q_RANGE) / 2,
+        metadata=_p(
+            "N m s/rad", "Table 1 (middle of its range)", "pitch damping", lo=M_Q_RANGE[0], hi=M_Q_RANGE[1], hard=False
+        ),
+    )
+    K_D: float = field(
+        default=0.0, metadata=_p("N s/rad", "eq. 10", "travel drag coefficient (D = K_D psi_dot at l_boom)", lo=0.0)
+    )
+    motor_pole: float = field(
+        default=6.0, metadata=_p("1/s", "eqs. 7-8", "rotor speed lag pole: omega_dot = -a omega + k V", **_POS)
+    )
+    k_cyc: float = field(
+        default=780.0, metadata=_p("rad/s^2/V", "eq. 7", "cyclic input gain of the report's model", **_POS)
+    )
+    k_coll: float = field(
+        default=540.0,
+        metadata=_p(
+            "rad/s^2/V", "eq. 8", "collective input gain of the report's model; also each rotor's gain", **_POS
+        ),
+    )
+    K_v_factor: float = field(
+        default=0.0125, metadata=_p("1", "eq. 12", "K_v = factor * omega_coll0 * K_tau * l_boom", lo=0.0)
+    )
     V_amplifier: float = field(default=24.0, metadata=_p("V", "GUIDE (hardware)", "amplifier limit per motor", **_POS))
-    V_design: float = field(default=5.0, metadata=_p("V", "report, Problem Definition", "design limit on |V_cyc| and |V_coll - V_coll0|", **_POS))
-    pitch_min: float = field(default=math.radians(-27.5), metadata=_p("rad", "GUIDE (hardware stop)", "lower pitch (elevation) stop", lo=-math.pi / 2, hi=0.0))
-    pitch_max: float = field(default=math.radians(36.0), metadata=_p("rad", "GUIDE (hardware stop)", "upper pitch (elevation) stop", lo=0.0, hi=math.pi / 2))
-    roll_max: float = field(default=math.radians(32.0), metadata=_p("rad", "GUIDE (hardware stop)", "roll stop, symmetric (+-)", lo=0.0, lo_open=True, hi=math.pi / 2))
-    counts_pitch: int = field(default=4096, metadata=_p("counts/rev", "GUIDE (encoder)", "pitch encoder resolution", lo=1.0))
-    counts_roll: int = field(default=4096, metadata=_p("counts/rev", "GUIDE (encoder)", "roll encoder resolution", lo=1.0))
-    counts_travel: int = field(default=8192, metadata=_p("counts/rev", "GUIDE (encoder)", "travel encoder resolution", lo=1.0))
-    allow_out_of_range: bool = field(default=False, compare=False, repr=False, metadata={"unit": "", "source": "", "description": "accept damping outside the report's ranges"})
+    V_design: float = field(
+        default=5.0,
+        metadata=_p("V", "report, Problem Definition", "design limit on |V_cyc| and |V_coll - V_coll0|", **_POS),
+    )
+    pitch_min: float = field(
+        default=math.radians(-27.5),
+        metadata=_p("rad", "GUIDE (hardware stop)", "lower pitch (elevation) stop", lo=-math.pi / 2, hi=0.0),
+    )
+    pitch_max: float = field(
+        default=math.radians(36.0),
+        metadata=_p("rad", "GUIDE (hardware stop)", "upper pitch (elevation) stop", lo=0.0, hi=math.pi / 2),
+    )
+    roll_max: float = field(
+        default=math.radians(32.0),
+        metadata=_p("rad", "GUIDE (hardware stop)", "roll stop, symmetric (+-)", lo=0.0, lo_open=True, hi=math.pi / 2),
+    )
+    counts_pitch: int = field(
+        default=4096, metadata=_p("counts/rev", "GUIDE (encoder)", "pitch encoder resolution", lo=1.0)
+    )
+    counts_roll: int = field(
+        default=4096, metadata=_p("counts/rev", "GUIDE (encoder)", "roll encoder resolution", lo=1.0)
+    )
+    counts_travel: int = field(
+        default=8192, metadata=_p("counts/rev", "GUIDE (encoder)", "travel encoder resolution", lo=1.0)
+    )
+    allow_out_of_range: bool = field(
+        default=False,
+        compare=False,
+        repr=False,
+        metadata={"unit": "", "source": "", "description": "accept damping outside the report's ranges"},
+    )
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -121,7 +191,9 @@ class Params:
             value = getattr(self, f.name)
             md = f.metadata
             if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ParameterError(f"{f.name}={value!r} is not a number; expected a real in {_range_text(md)} {md['unit']}")
+                raise ParameterError(
+                    f"{f.name}={value!r} is not a number; expected a real in {_range_text(md)} {md['unit']}"
+                )
             if not math.isfinite(value):
                 raise ParameterError(f"{f.name}={value!r} is not finite; valid range is {_range_text(md)} {md['unit']}")
             lo, hi = md["lo"], md["hi"]
@@ -138,7 +210,9 @@ class Params:
             raise ParameterError(f"m={self.m!r} kg must be less than M={self.M!r} kg (M is the whole pitching setup)")
         inertia_floor = self.m * self.l_phi**2
         if self.I_xx <= inertia_floor:
-            raise ParameterError(f"I_xx={self.I_xx!r} kg m^2 must exceed m*l_phi^2={inertia_floor:.3g} (parallel-axis part)")
+            raise ParameterError(
+                f"I_xx={self.I_xx!r} kg m^2 must exceed m*l_phi^2={inertia_floor:.3g} (parallel-axis part)"
+            )
 
     # ----- derived quantities (computed, never typed in) -------------------------
 

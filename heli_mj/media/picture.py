@@ -2,7 +2,7 @@
 
 :func:`render_picture` builds the rig (with the scene), sets the joints to the given
 travel, pitch and roll (no dynamics: ``mj_forward`` only), renders one frame offscreen
-with shadows and reflections (``quality="high"`` of :mod:`heli_mj.video`) and writes a
+with shadows and reflections (``quality="high"`` of :mod:`heli_mj.media.video`) and writes a
 PNG atomically. The model README's ``models/quanser_3dof/quanser_3dof.png`` is::
 
     render_picture(path="models/quanser_3dof/quanser_3dof.png")
@@ -16,11 +16,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from heli_mj import names
 from heli_mj.files import atomic_path, check_writable
-from heli_mj.model import Travel, build_model, indices
-from heli_mj.params import Params
-from heli_mj.video import (
+from heli_mj.media.video import (
     Quality,
     check_camera,
     check_quality,
@@ -28,6 +25,9 @@ from heli_mj.video import (
     open_renderer,
     set_quality,
 )
+from heli_mj.plant import names
+from heli_mj.plant.model import Travel, build_model, indices
+from heli_mj.plant.params import Params
 
 __all__ = ["render_picture"]
 
@@ -103,9 +103,7 @@ def render_picture(
         if model.jnt_limited[jid]:
             lo, hi = np.rad2deg(model.jnt_range[jid])
             if not lo <= deg <= hi:
-                raise ValueError(
-                    f"{joint}_deg={deg!r} is outside the {joint} stops [{lo:.1f}, {hi:.1f}] deg"
-                )
+                raise ValueError(f"{joint}_deg={deg!r} is outside the {joint} stops [{lo:.1f}, {hi:.1f}] deg")
         data.qpos[idx.qpos[joint]] = math.radians(deg)
     mujoco.mj_forward(model, data)
 

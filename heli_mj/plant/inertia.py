@@ -1,4 +1,4 @@
-"""Mass properties of the three moving bodies, derived from :class:`~heli_mj.params.Params`.
+"""Mass properties of the three moving bodies, derived from :class:`~heli_mj.plant.params.Params`.
 
 The report gives only the masses ``m`` (rotor assembly) and ``M`` (the whole
 pitching setup), the pendulum lengths ``l_phi`` and ``l_theta``, and the three
@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from heli_mj.params import ParameterError, Params
+from heli_mj.plant.params import ParameterError, Params
 
 __all__ = ["BodyInertia", "MassProperties", "mass_properties"]
 

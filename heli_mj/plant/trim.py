@@ -18,10 +18,10 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
-from heli_mj import names
-from heli_mj.mixer import unmix
-from heli_mj.model import Travel, build_model, indices, mass_matrix
-from heli_mj.params import Params
+from heli_mj.plant import names
+from heli_mj.plant.mixer import unmix
+from heli_mj.plant.model import Travel, build_model, indices, mass_matrix
+from heli_mj.plant.params import Params
 
 __all__ = ["TrimError", "TrimPoint", "apply_trim", "hover_trim"]
 

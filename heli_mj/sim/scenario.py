@@ -40,7 +40,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from heli_mj import names
+from heli_mj.plant import names
 
 __all__ = [
     "DEFAULT_SPECS",
@@ -140,7 +140,9 @@ class Scenario:
             raise ScenarioError(f"duration={duration!r} must be a positive number of seconds")
         late = [s for s in self.steps if s.time >= duration]
         if late:
-            raise ScenarioError(f"duration={duration:g} s ends before the step at t={late[0].time:g} s of {self.name!r}")
+            raise ScenarioError(
+                f"duration={duration:g} s ends before the step at t={late[0].time:g} s of {self.name!r}"
+            )
         return replace(self, duration=float(duration))
 
     def all_specs(self) -> dict[str, float]:
@@ -169,8 +171,16 @@ def _where(source: str, key: str) -> str:
     return f"{source}: {key}" if source else key
 
 
-def _number(data: dict[str, Any], key: str, source: str, *, default: float | None = None, positive: bool = False,
-            nonnegative: bool = False, prefix: str = "") -> float:
+def _number(
+    data: dict[str, Any],
+    key: str,
+    source: str,
+    *,
+    default: float | None = None,
+    positive: bool = False,
+    nonnegative: bool = False,
+    prefix: str = "",
+) -> float:
     full = f"{prefix}{key}"
     if key not in data:
         if default is None:
@@ -196,15 +206,26 @@ def _choice(data: dict[str, Any], key: str, valid: tuple[str, ...], source: str,
 def _no_unknown(data: dict[str, Any], allowed: tuple[str, ...], source: str, prefix: str = "") -> None:
     unknown = sorted(set(data) - set(allowed))
     if unknown:
-        raise ScenarioError(
-            f"{_where(source, prefix + unknown[0])} is not a known key; valid: {', '.join(allowed)}"
-        )
+        raise ScenarioError(f"{_where(source, prefix + unknown[0])} is not a known key; valid: {', '.join(allowed)}")
 
 
 def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_dir: Path | None = None) -> Scenario:
     """Validate a scenario mapping (as read from TOML) and build a :class:`Scenario`."""
-    top = ("name", "description", "group", "order", "duration_s", "controller", "tuning", "travel", "control_period_s",
-           "initial", "steps", "measurement", "specs")
+    top = (
+        "name",
+        "description",
+        "group",
+        "order",
+        "duration_s",
+        "controller",
+        "tuning",
+        "travel",
+        "control_period_s",
+        "initial",
+        "steps",
+        "measurement",
+        "specs",
+    )
     _no_unknown(data, top, source)
     duration = _number(data, "duration_s", source, positive=True)
     controller = _choice(data, "controller", CONTROLLERS, source)
@@ -234,7 +255,9 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
         _no_unknown(st, ("axis", "size_deg", "time_s"), source, prefix)
         axis = st.get("axis")
         if axis not in names.AXES:
-            raise ScenarioError(f"{_where(source, prefix + 'axis')}={axis!r} is not valid; valid: {', '.join(names.AXES)}")
+            raise ScenarioError(
+                f"{_where(source, prefix + 'axis')}={axis!r} is not valid; valid: {', '.join(names.AXES)}"
+            )
         size = math.radians(_number(st, "size_deg", source, prefix=prefix))
         if size == 0.0:
             raise ScenarioError(f"{_where(source, prefix + 'size_deg')}=0 is not a step; give a non-zero size")
@@ -275,15 +298,26 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
     if isinstance(order, bool) or not isinstance(order, int):
         raise ScenarioError(f"{_where(source, 'order')}={order!r} must be an integer")
     return Scenario(
-        name=str(data.get("name", name)), description=description, duration=duration, controller=controller,
-        tuning=tuning, travel=travel, initial_roll=roll0, initial_pitch=pitch0, steps=tuple(steps),
-        measurement=Measurement(quantize=quantize, noise=noise, seed=seed), specs=specs, control_period=period,
-        source=source, group=group, order=order,
+        name=str(data.get("name", name)),
+        description=description,
+        duration=duration,
+        controller=controller,
+        tuning=tuning,
+        travel=travel,
+        initial_roll=roll0,
+        initial_pitch=pitch0,
+        steps=tuple(steps),
+        measurement=Measurement(quantize=quantize, noise=noise, seed=seed),
+        specs=specs,
+        control_period=period,
+        source=source,
+        group=group,
+        order=order,
     )
 
 
 def _scenario_dir() -> Any:
-    return importlib.resources.files("heli_mj") / "scenarios"
+    return importlib.resources.files("heli_mj.sim") / "scenarios"
 
 
 def scenario_names(*, group: str | None = None) -> tuple[str, ...]:
@@ -314,7 +348,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         return parse_scenario(tomllib.loads(resource.read_text()), name=text_path, source=f"{text_path}.toml")
     path = Path(name_or_path)
     if path.suffix != ".toml" and not path.exists():
-        raise ScenarioError(f"unknown scenario {text_path!r}; valid names: {', '.join(scenario_names())} (or a .toml file)")
+        raise ScenarioError(
+            f"unknown scenario {text_path!r}; valid names: {', '.join(scenario_names())} (or a .toml file)"
+        )
     try:
         text = path.read_text()
     except OSError as exc:

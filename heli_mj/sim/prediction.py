@@ -18,9 +18,9 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_mj import names
-from heli_mj.scenario import Scenario
-from heli_mj.simulate import Design
+from heli_mj.plant import names
+from heli_mj.sim.scenario import Scenario
+from heli_mj.sim.setup import Design
 
 __all__ = ["linear_prediction", "rms_difference"]
 
@@ -35,7 +35,7 @@ def linear_prediction(
     scenario
         Initial angles and steps.
     designs
-        Per-axis designs (:func:`heli_mj.simulate.design_controllers`).
+        Per-axis designs (:func:`heli_mj.sim.simulate.design_controllers`).
     t
         Sample times, s (increasing, from 0).
     u0

@@ -1,6 +1,6 @@
 """A rerun recording (``.rrd``) of one run: the 3-D rig, the signals, the run's text, a layout.
 
-:func:`record` turns a :class:`~heli_mj.result.Result` into a rerun recording on the
+:func:`record` turns a :class:`~heli_mj.sim.result.Result` into a rerun recording on the
 ``sim_time`` timeline (a duration timeline, seconds of simulation time). Every time
 series is sent in bulk with ``rr.send_columns`` (one call per entity), never sample
 by sample. :func:`read_recording` reads an ``.rrd`` back (tests, notebooks).
@@ -75,9 +75,9 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_mj import names
 from heli_mj.files import atomic_path, check_writable
-from heli_mj.result import Result
+from heli_mj.plant import names
+from heli_mj.sim.result import Result
 
 __all__ = [
     "APPLICATION_ID",
@@ -162,13 +162,13 @@ def record(
     ----------
     result
         The run. ``result.qpos`` must be ``(n x model.nq)``; the signals are those of
-        :data:`heli_mj.result.UNITS` (missing or all-NaN signals are skipped).
+        :data:`heli_mj.sim.result.UNITS` (missing or all-NaN signals are skipped).
     path
         Write an ``.rrd`` file here (atomically: a temporary file beside it, renamed
         when complete). ``None``: no file (then ``spawn`` or ``connect`` is required).
     model
         The compiled rig the run came from (geometry, kinematics). Default: the nominal
-        :func:`heli_mj.model.build_model`, free or locked by ``qpos``'s width.
+        :func:`heli_mj.plant.model.build_model`, free or locked by ``qpos``'s width.
     spawn
         Start a rerun viewer process (port 9876) and stream the recording to it.
     connect
@@ -199,22 +199,14 @@ def record(
         rerun logging is disabled (``RERUN=off``).
     """
     if path is None and not spawn and connect is None:
-        raise ValueError(
-            "record() has nowhere to send the recording: give path=, spawn=True or connect=URL"
-        )
+        raise ValueError("record() has nowhere to send the recording: give path=, spawn=True or connect=URL")
     if not (isinstance(rate_3d_hz, int | float) and np.isfinite(rate_3d_hz) and rate_3d_hz > 0):
         raise ValueError(f"rate_3d_hz={rate_3d_hz!r} must be a positive number of Hz")
-    if not (
-        isinstance(thrust_scale, int | float) and np.isfinite(thrust_scale) and thrust_scale > 0
-    ):
-        raise ValueError(
-            f"thrust_scale={thrust_scale!r} must be a positive length per newton (m/N)"
-        )
+    if not (isinstance(thrust_scale, int | float) and np.isfinite(thrust_scale) and thrust_scale > 0):
+        raise ValueError(f"thrust_scale={thrust_scale!r} must be a positive length per newton (m/N)")
     if not (isinstance(timeout_s, int | float) and timeout_s > 0):
         raise ValueError(f"timeout_s={timeout_s!r} must be a positive number of seconds")
-    if connect is not None and not connect.startswith(
-        ("rerun://", "rerun+http://", "rerun+https://")
-    ):
+    if connect is not None and not connect.startswith(("rerun://", "rerun+http://", "rerun+https://")):
         raise ValueError(
             f"connect={connect!r} is not a rerun gRPC URL; valid schemes: rerun://, rerun+http://, "
             "rerun+https:// (e.g. 'rerun+http://127.0.0.1:9876/proxy')"
@@ -237,9 +229,7 @@ def record(
     def send(sinks: list[Any], *, live: bool) -> None:
         rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
         if not rr.is_enabled(rec):
-            raise RuntimeError(
-                "rerun logging is disabled (environment variable RERUN=off); unset it to record"
-            )
+            raise RuntimeError("rerun logging is disabled (environment variable RERUN=off); unset it to record")
         try:
             if live and spawn:
                 rec.spawn(port=SPAWN_PORT, connect=False)
@@ -270,9 +260,7 @@ def record(
         try:
             send([rr.GrpcSink(url) for url in urls], live=True)
         except RuntimeError as err:
-            raise ConnectionError(
-                f"could not stream the recording to {', '.join(urls)}: {err}"
-            ) from err
+            raise ConnectionError(f"could not stream the recording to {', '.join(urls)}: {err}") from err
     return target
 
 
@@ -281,12 +269,12 @@ def model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel
 
     Without ``model``: the rig of ``result.metadata["travel"]`` (else by ``qpos``'s width:
     3 free, 2 locked) built with ``result.metadata["params"]`` (as
-    :meth:`~heli_mj.params.Params.as_dict` writes it; nominal when absent), so the
+    :meth:`~heli_mj.plant.params.Params.as_dict` writes it; nominal when absent), so the
     geometry (boom length, rotor spacing) is the run's.
     """
     qpos = np.asarray(result.qpos)
     if model is None:
-        from heli_mj.model import build_model
+        from heli_mj.plant.model import build_model
 
         md = result.metadata or {}
         widths = {3: "free", 2: "locked"}
@@ -299,15 +287,13 @@ def model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel
             )
         model = build_model(params=_params_of(md), travel=rig)
     if qpos.shape != (result.n, model.nq):
-        raise ValueError(
-            f"result.qpos has shape {qpos.shape}; the model needs ({result.n}, {model.nq})"
-        )
+        raise ValueError(f"result.qpos has shape {qpos.shape}; the model needs ({result.n}, {model.nq})")
     return model
 
 
 def _params_of(metadata: Mapping[str, Any]) -> Any:
-    """The run's :class:`~heli_mj.params.Params` from its metadata, or ``None`` (nominal)."""
-    from heli_mj.params import ParameterError, Params
+    """The run's :class:`~heli_mj.plant.params.Params` from its metadata, or ``None`` (nominal)."""
+    from heli_mj.plant.params import ParameterError, Params
 
     fields = metadata.get("params")
     if not isinstance(fields, Mapping):
@@ -320,9 +306,7 @@ def _params_of(metadata: Mapping[str, Any]) -> Any:
     return None
 
 
-def _log_all(
-    rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float, thrust_scale: float
-) -> None:
+def _log_all(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float, thrust_scale: float) -> None:
     _log_rig(rec, result=result, model=model, rate_3d_hz=rate_3d_hz, thrust_scale=thrust_scale)
     _log_signals(rec, result=result)
     _log_info(rec, result=result)
@@ -426,9 +410,7 @@ def _frame_indices(time: NDArray, rate_hz: float) -> NDArray[np.intp]:
     return np.unique(nearest_samples(time, grid))
 
 
-def _log_rig(
-    rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float, thrust_scale: float
-) -> None:
+def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float, thrust_scale: float) -> None:
     import rerun as rr
 
     paths = body_paths(model)
@@ -503,9 +485,7 @@ def _rotate(q: NDArray, v: NDArray) -> NDArray:
     return _quat_mul(_quat_mul(q, qv), conj)[..., 1:]
 
 
-def _relative_pose(
-    p_pos: NDArray, p_quat: NDArray, c_pos: NDArray, c_quat: NDArray
-) -> tuple[NDArray, NDArray]:
+def _relative_pose(p_pos: NDArray, p_quat: NDArray, c_pos: NDArray, c_quat: NDArray) -> tuple[NDArray, NDArray]:
     """Pose of the child in the parent's frame (translations (n x 3), quaternions (n x 4) wxyz)."""
     inv = p_quat * np.array([1.0, -1.0, -1.0, -1.0])
     return _rotate(inv, c_pos - p_pos), _quat_mul(inv, c_quat)
@@ -587,9 +567,7 @@ def to_markdown(value: Any, *, title: str, level: int = 2) -> str:
         lines = ["| | " + " | ".join(_cell(c) for c in cols) + " |", "|---" * (len(cols) + 1) + "|"]
         for k, v in value.items():
             flat = {str(c): x for c, x in v.items()}
-            lines.append(
-                f"| {_cell(k)} | " + " | ".join(_cell(flat.get(c, "")) for c in cols) + " |"
-            )
+            lines.append(f"| {_cell(k)} | " + " | ".join(_cell(flat.get(c, "")) for c in cols) + " |")
         return head + "\n".join(lines) + "\n"
     parts = [head.rstrip("\n") + "\n"]
     flat = {k: v for k, v in value.items() if _scalar(v)}
@@ -621,9 +599,7 @@ def _blueprint(model: mujoco.MjModel) -> Any:
     eye = None
     cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, names.CAMERA_OVERVIEW)
     if cam >= 0 and int(model.cam_bodyid[cam]) == 0:
-        eye = rrb.EyeControls3D(
-            position=model.cam_pos[cam], look_target=model.stat.center, eye_up=[0.0, 0.0, 1.0]
-        )
+        eye = rrb.EyeControls3D(position=model.cam_pos[cam], look_target=model.stat.center, eye_up=[0.0, 0.0, 1.0])
     rig = rrb.Spatial3DView(origin="rig", name="rig", eye_controls=eye, line_grid=True)
     text = rrb.Tabs(*(rrb.TextDocumentView(origin=f"info/{k}", name=k) for k in _INFO_KEYS))
     series = rrb.Vertical(
@@ -664,9 +640,7 @@ class Recording:
     """
 
     application_id: str
-    temporal: dict[str, dict[str, tuple[NDArray[np.float64], list[Any]]]] = field(
-        default_factory=dict
-    )
+    temporal: dict[str, dict[str, tuple[NDArray[np.float64], list[Any]]]] = field(default_factory=dict)
     static: dict[str, dict[str, Any]] = field(default_factory=dict)
     views: list[View] = field(default_factory=list)
     blueprint_entities: list[str] = field(default_factory=list)
@@ -682,21 +656,15 @@ class Recording:
         try:
             t, rows = self.temporal[entity]["Scalars:scalars"]
         except KeyError:
-            raise KeyError(
-                f"no scalar series at {entity!r}; entities: {', '.join(self.entities)}"
-            ) from None
+            raise KeyError(f"no scalar series at {entity!r}; entities: {', '.join(self.entities)}") from None
         return t, np.array([r[0] if r else np.nan for r in rows], dtype=np.float64)
 
-    def column(
-        self, entity: str, component: str
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def column(self, entity: str, component: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(times, values)`` of a one-instance-per-row component, values ``(n x ...)``."""
         try:
             t, rows = self.temporal[entity][component]
         except KeyError:
-            raise KeyError(
-                f"no {component!r} at {entity!r}; entities: {', '.join(self.entities)}"
-            ) from None
+            raise KeyError(f"no {component!r} at {entity!r}; entities: {', '.join(self.entities)}") from None
         return t, np.array([r[0] for r in rows], dtype=np.float64)
 
     def text(self, entity: str) -> str:
@@ -704,9 +672,7 @@ class Recording:
         try:
             return str(self.static[entity]["TextDocument:text"][0])
         except KeyError:
-            raise KeyError(
-                f"no text document at {entity!r}; entities: {', '.join(self.entities)}"
-            ) from None
+            raise KeyError(f"no text document at {entity!r}; entities: {', '.join(self.entities)}") from None
 
 
 def _data_columns(batch: Any) -> dict[str, list[Any]]:

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_mj.linear import LinearModel
+from heli_mj.linear.statespace import LinearModel
 
 __all__ = ["Analysis", "analyze", "analyze_all"]
 

@@ -4,11 +4,11 @@ A sweep flies one scenario on many plants (the controllers designed once at
 nominal). Its unit of work, :func:`run_chunk`, is a pure function of a
 :class:`ChunkTask` (picklable inputs in, plain dicts out), mapped through any
 ``concurrent.futures.Executor``: by default chunks run one after the other in
-this process, each a :func:`heli_mj.batch.simulate_batch` on all cores. On a
+this process, each a :func:`heli_mj.sim.batch.simulate_batch` on all cores. On a
 cluster pass e.g. Dask distributed's ``Client(...).get_executor()`` (or a Ray
 executor) and the chunks spread over its workers unchanged.
 
-Per-sample metrics are those of :func:`heli_mj.metrics.compute_metrics`. The
+Per-sample metrics are those of :func:`heli_mj.sim.metrics.compute_metrics`. The
 *worst* sample is the one with the largest ``metric`` on the commanded axis
 (default ``settling_time_s``; a run that never settles or stopped early counts as
 infinitely bad).
@@ -28,8 +28,8 @@ import numpy as np
 
 from controllers.tuning import Tuning, load_tuning
 from heli_mj.files import atomic_path
-from heli_mj.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
-from heli_mj.scenario import Scenario, load_scenario
+from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
+from heli_mj.sim.scenario import Scenario, load_scenario
 
 __all__ = [
     "MAX_SWEEP_POINTS",
@@ -94,9 +94,7 @@ def random_points(*, n: int, seed: int) -> list[dict[str, float]]:
     if seed < 0:
         raise ValueError(f"seed={seed} must be a non-negative integer")
     rng = np.random.default_rng(seed)
-    return [
-        {"L_p": float(rng.uniform(*L_P_RANGE)), "M_q": float(rng.uniform(*M_Q_RANGE))} for _ in range(n)
-    ]
+    return [{"L_p": float(rng.uniform(*L_P_RANGE)), "M_q": float(rng.uniform(*M_Q_RANGE))} for _ in range(n)]
 
 
 @dataclass(frozen=True)
@@ -114,19 +112,24 @@ class ChunkTask:
 
 def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     """Fly one chunk (a pure function of ``task``): one dict per sample with its parameters, metrics, verdict."""
-    from heli_mj.batch import simulate_batch
-    from heli_mj.metrics import compute_metrics
+    from heli_mj.sim.batch import simulate_batch
+    from heli_mj.sim.metrics import compute_metrics
 
     params = [Params(**pt) for pt in task.points]
     results = simulate_batch(
-        scenario=task.scenario, params=params, travel=task.travel, tuning=task.tuning, design_params=Params(),
-        seeds=list(task.seeds), duration=task.duration, nthread=task.nthread,
+        scenario=task.scenario,
+        params=params,
+        travel=task.travel,
+        tuning=task.tuning,
+        design_params=Params(),
+        seeds=list(task.seeds),
+        duration=task.duration,
+        nthread=task.nthread,
     )
     out = []
     for pt, seed, res in zip(task.points, task.seeds, results, strict=True):
         m = compute_metrics(result=res, scenario=task.scenario, V_coll0=float(res.metadata["V_coll0"]))
-        out.append({"params": dict(pt), "seed": seed, "metrics": m.as_dict(), "passed": m.passed,
-                    "status": res.status})
+        out.append({"params": dict(pt), "seed": seed, "metrics": m.as_dict(), "passed": m.passed, "status": res.status})
     return out
 
 
@@ -168,8 +171,14 @@ class SweepResult:
     def worst(self) -> dict[str, Any]:
         """The worst sample: its parameters, the metric, its value (``inf``: never settled / unstable)."""
         worst = max(self.samples, key=self.badness)
-        return {"params": worst["params"], "metric": self.metric, "axis": self.axis(), "value": self.badness(worst),
-                "passed": worst["passed"], "status": worst["status"]}
+        return {
+            "params": worst["params"],
+            "metric": self.metric,
+            "axis": self.axis(),
+            "value": self.badness(worst),
+            "passed": worst["passed"],
+            "status": worst["status"],
+        }
 
     def as_dict(self) -> dict[str, Any]:
         """The CLI's JSON: ``n_samples``, ``pass_rate``, ``worst``, ``samples``, and the grid."""
@@ -177,17 +186,29 @@ class SweepResult:
         if math.isinf(worst["value"]):
             worst["value"] = None
             worst["note"] = "never settled or stopped early"
-        return {"scenario": self.scenario, "travel": self.travel, "n_samples": self.n_samples,
-                "pass_rate": self.pass_rate, "worst": worst, "grid": self.grid, "wall_time_s": self.wall_time_s,
-                "samples": self.samples}
+        return {
+            "scenario": self.scenario,
+            "travel": self.travel,
+            "n_samples": self.n_samples,
+            "pass_rate": self.pass_rate,
+            "worst": worst,
+            "grid": self.grid,
+            "wall_time_s": self.wall_time_s,
+            "samples": self.samples,
+        }
 
     def rows(self) -> list[dict[str, Any]]:
         """Flat per-sample rows (for CSV / Parquet)."""
         out = []
         for s in self.samples:
             m = s["metrics"]
-            row: dict[str, Any] = {"L_p": s["params"]["L_p"], "M_q": s["params"]["M_q"], "seed": s["seed"],
-                                   "passed": s["passed"], "status": s["status"]}
+            row: dict[str, Any] = {
+                "L_p": s["params"]["L_p"],
+                "M_q": s["params"]["M_q"],
+                "seed": s["seed"],
+                "passed": s["passed"],
+                "status": s["status"],
+            }
             for axis in ("roll", "pitch"):
                 for k, v in m["axes"][axis].items():
                     row[f"{axis}_{k}"] = v
@@ -244,7 +265,9 @@ class SweepResult:
                     ax.text(lp, mq, "not settled", ha="center", va="bottom", color="red", fontsize=7)
         ax.set_xlabel("roll damping L_p [N m s/rad]")
         ax.set_ylabel("pitch damping M_q [N m s/rad]")
-        ax.set_title(f"{self.scenario} ({self.travel}): {self.metric}; x: spec failed, blank: never settled", fontsize=9)
+        ax.set_title(
+            f"{self.scenario} ({self.travel}): {self.metric}; x: spec failed, blank: never settled", fontsize=9
+        )
         with atomic_path(path, suffix=".png") as tmp:
             fig.savefig(tmp, dpi=100, format="png")
         plt.close(fig)
@@ -273,7 +296,7 @@ def sweep(
     Parameters
     ----------
     scenario, travel, tuning, duration
-        As :func:`heli_mj.simulate.simulate`.
+        As :func:`heli_mj.sim.simulate.simulate`.
     lp, mq
         Grid axes ``(start, stop, n)``; an axis not given stays nominal.
     samples, seed
@@ -319,8 +342,15 @@ def sweep(
             raise ValueError(f"sweep point {p}: {exc}") from None
     seeds = [seed + i for i in range(len(pts))]
     tasks = [
-        ChunkTask(scenario=sc, travel=travel, tuning=tun, points=tuple(pts[i : i + chunk_size]),
-                  seeds=tuple(seeds[i : i + chunk_size]), duration=duration, nthread=nthread)
+        ChunkTask(
+            scenario=sc,
+            travel=travel,
+            tuning=tun,
+            points=tuple(pts[i : i + chunk_size]),
+            seeds=tuple(seeds[i : i + chunk_size]),
+            duration=duration,
+            nthread=nthread,
+        )
         for i in range(0, len(pts), chunk_size)
     ]
     start = time.perf_counter()
@@ -333,5 +363,11 @@ def sweep(
         if progress is not None:
             progress(len(outcomes), len(pts))
     rig = travel if travel is not None else sc.travel
-    return SweepResult(scenario=sc.name, travel=rig, samples=outcomes, metric=metric, grid=grid,
-                       wall_time_s=time.perf_counter() - start)
+    return SweepResult(
+        scenario=sc.name,
+        travel=rig,
+        samples=outcomes,
+        metric=metric,
+        grid=grid,
+        wall_time_s=time.perf_counter() - start,
+    )

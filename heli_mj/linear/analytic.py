@@ -4,7 +4,7 @@ Linearised about level hover, rotor gyroscopic terms neglected, with the sign
 fix of ``shared/GUIDE.md`` (``omega_coll0 > 0``) and heli-mj's roll convention
 (a positive roll tilts the thrust towards positive travel, so the travel
 coupling is positive). State order and units:
-:mod:`heli_mj.names`.
+:mod:`heli_mj.plant.names`.
 
 .. math::
 
@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 
-from heli_mj import names
-from heli_mj.linear import LinearModel
-from heli_mj.params import Params
+from heli_mj.linear.statespace import LinearModel
+from heli_mj.plant import names
+from heli_mj.plant.params import Params
 
 __all__ = ["analytic_model", "coupled_model", "output_matrix", "travel_roll_inertia"]
 
@@ -53,7 +53,7 @@ def analytic_model(*, params: Params | None = None) -> LinearModel:
     Returns
     -------
     LinearModel
-        8 states (:data:`heli_mj.names.STATES`), inputs ``V_cyc, V_coll``,
+        8 states (:data:`heli_mj.plant.names.STATES`), inputs ``V_cyc, V_coll``,
         outputs ``phi, theta, psi``.
     """
     p = params if params is not None else Params()
@@ -80,8 +80,13 @@ def analytic_model(*, params: Params | None = None) -> LinearModel:
     B[s["omega_cyc"], 0] = p.k_cyc
     B[s["omega_coll"], 1] = p.k_coll
     return LinearModel(
-        A=A, B=B, C=output_matrix(names.STATES), states=names.STATES, inputs=names.INPUTS,
-        outputs=("phi", "theta", "psi"), source="analytic",
+        A=A,
+        B=B,
+        C=output_matrix(names.STATES),
+        states=names.STATES,
+        inputs=names.INPUTS,
+        outputs=("phi", "theta", "psi"),
+        source="analytic",
     )
 
 
@@ -120,5 +125,6 @@ def coupled_model(*, params: Params | None = None) -> LinearModel:
     B = planar.B.copy()
     A[rates] = np.linalg.solve(mass, forces)
     B[rates] = np.linalg.solve(mass, force_inputs)
-    return LinearModel(A=A, B=B, C=planar.C, states=planar.states, inputs=planar.inputs,
-                       outputs=planar.outputs, source="coupled")
+    return LinearModel(
+        A=A, B=B, C=planar.C, states=planar.states, inputs=planar.inputs, outputs=planar.outputs, source="coupled"
+    )

@@ -7,8 +7,8 @@ A run of ``nsim`` simulations of one scenario is a loop over physics steps on
 ``step(stage=mjSTAGE_VEL)``). Both leave the position and velocity stages, and so
 the jointpos sensors, current at the state the controller sees, and MuJoCo's
 batch is bit-identical to a loop over single ``MjData``; the controllers are
-the same NumPy code on the same arrays. So :func:`heli_mj.simulate.simulate` (one
-run) and :func:`heli_mj.batch.simulate_batch` (many) give the same numbers.
+the same NumPy code on the same arrays. So :func:`heli_mj.sim.simulate.simulate` (one
+run) and :func:`heli_mj.sim.batch.simulate_batch` (many) give the same numbers.
 
 Per step ``k`` (time ``t_k = k h``):
 
@@ -31,18 +31,43 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_mj import names
-from heli_mj.mixer import mix_ratio, unmix_ratio
-from heli_mj.model import Indices
+from heli_mj.plant import names
+from heli_mj.plant.mixer import mix_ratio, unmix_ratio
+from heli_mj.plant.model import Indices
 
 __all__ = ["SIGNALS", "BatchBackend", "EngineInputs", "SingleBackend", "run_engine"]
 
-#: Signals recorded every step, in :mod:`heli_mj.result`'s names.
+#: Signals recorded every step, in :mod:`heli_mj.sim.result`'s names.
 SIGNALS: tuple[str, ...] = (
-    "time", "phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot", "omega_cyc", "omega_coll",
-    "omega_front", "omega_back", "phi_meas", "theta_meas", "psi_meas", "phi_ref", "theta_ref",
-    "est_phi", "est_phi_dot", "est_omega_cyc", "est_theta", "est_theta_dot", "est_omega_coll",
-    "V_cyc", "V_coll", "V_front", "V_back", "thrust_front", "thrust_back", "stop_contact",
+    "time",
+    "phi",
+    "theta",
+    "psi",
+    "phi_dot",
+    "theta_dot",
+    "psi_dot",
+    "omega_cyc",
+    "omega_coll",
+    "omega_front",
+    "omega_back",
+    "phi_meas",
+    "theta_meas",
+    "psi_meas",
+    "phi_ref",
+    "theta_ref",
+    "est_phi",
+    "est_phi_dot",
+    "est_omega_cyc",
+    "est_theta",
+    "est_theta_dot",
+    "est_omega_coll",
+    "V_cyc",
+    "V_coll",
+    "V_front",
+    "V_back",
+    "thrust_front",
+    "thrust_back",
+    "stop_contact",
 )
 
 _EST = {
@@ -255,8 +280,19 @@ def run_engine(
     rec_a = np.full((nsim, n + 1, na), np.nan)
     rec_c = np.zeros((nsim, n + 1), dtype=bool)
     rec_t = np.full((nsim, n + 1), np.nan)
-    tick_keys = ("phi_meas", "theta_meas", "psi_meas", "phi_ref", "theta_ref", "V_cyc", "V_coll", "V_front",
-                 "V_back", *_EST["roll"], *_EST["pitch"])
+    tick_keys = (
+        "phi_meas",
+        "theta_meas",
+        "psi_meas",
+        "phi_ref",
+        "theta_ref",
+        "V_cyc",
+        "V_coll",
+        "V_front",
+        "V_back",
+        *_EST["roll"],
+        *_EST["pitch"],
+    )
     ticks = {k: np.full((nsim, n_ticks), np.nan) for k in tick_keys}
     c_f, c_b = idx.rotor_ctrl
     free = idx.travel_free
@@ -359,8 +395,13 @@ _SAT_TOL = 1e-12
 
 
 def _derive(
-    rec_q: NDArray[np.float64], rec_v: NDArray[np.float64], rec_a: NDArray[np.float64], rec_c: NDArray[np.bool_],
-    rec_t: NDArray[np.float64], ticks: dict[str, NDArray[np.float64]], inp: EngineInputs,
+    rec_q: NDArray[np.float64],
+    rec_v: NDArray[np.float64],
+    rec_a: NDArray[np.float64],
+    rec_c: NDArray[np.bool_],
+    rec_t: NDArray[np.float64],
+    ticks: dict[str, NDArray[np.float64]],
+    inp: EngineInputs,
 ) -> dict[str, NDArray[np.float64]]:
     """Every signal of :data:`SIGNALS`, ``(nsim, n+1)``, from the raw record (tick values held between ticks)."""
     idx = inp.idx

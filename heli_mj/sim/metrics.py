@@ -24,8 +24,8 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_mj.result import Result
-from heli_mj.scenario import Scenario
+from heli_mj.sim.result import Result
+from heli_mj.sim.scenario import Scenario
 
 __all__ = ["AxisMetrics", "Metrics", "SpecResult", "compute_metrics", "step_metrics"]
 
@@ -143,21 +143,35 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float) -> Me
             rise = settling = overshoot = None
             dev = float(np.degrees(np.max(np.abs(y - y0))))
         axes[axis] = AxisMetrics(
-            initial_deg=math.degrees(y0), reference_deg=math.degrees(r), final_deg=math.degrees(final),
-            steady_state_error_deg=abs(math.degrees(final - r)), rise_time_s=rise, settling_time_s=settling,
-            overshoot_pct=overshoot, iae_deg_s=iae, max_deviation_deg=dev,
+            initial_deg=math.degrees(y0),
+            reference_deg=math.degrees(r),
+            final_deg=math.degrees(final),
+            steady_state_error_deg=abs(math.degrees(final - r)),
+            rise_time_s=rise,
+            settling_time_s=settling,
+            overshoot_pct=overshoot,
+            iae_deg_s=iae,
+            max_deviation_deg=dev,
         )
         if commanded:
             m = axes[axis]
-            out_specs[f"{axis}_steady_state_error_deg"] = _spec(specs["max_steady_state_error_deg"], m.steady_state_error_deg)
+            out_specs[f"{axis}_steady_state_error_deg"] = _spec(
+                specs["max_steady_state_error_deg"], m.steady_state_error_deg
+            )
             # Settled for at least the last second (the window the final value is the mean of).
             out_specs[f"{axis}_settled_before_end_s"] = _spec(duration - t_step - 1.0, settling)
-            for key, value in (("max_settling_time_s", settling), ("max_rise_time_s", rise),
-                               ("max_overshoot_pct", overshoot), ("max_iae_deg_s", m.iae_deg_s)):
+            for key, value in (
+                ("max_settling_time_s", settling),
+                ("max_rise_time_s", rise),
+                ("max_overshoot_pct", overshoot),
+                ("max_iae_deg_s", m.iae_deg_s),
+            ):
                 if key in specs:
                     out_specs[f"{axis}_{key.removeprefix('max_')}"] = _spec(specs[key], value)
         elif "max_held_deviation_deg" in specs:
-            out_specs[f"{axis}_held_deviation_deg"] = _spec(specs["max_held_deviation_deg"], axes[axis].max_deviation_deg)
+            out_specs[f"{axis}_held_deviation_deg"] = _spec(
+                specs["max_held_deviation_deg"], axes[axis].max_deviation_deg
+            )
     psi = result["psi"]
     axes["travel"] = {
         "final_deg": float(math.degrees(np.mean(psi[last]))),
@@ -174,8 +188,16 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float) -> Me
     if result.status != "ok":
         out_specs["ran_to_end"] = SpecResult(limit=True, value=False, passed=False)
     return Metrics(
-        scenario=scenario.name, travel=str(result.metadata.get("travel", "")), duration_s=duration, axes=axes,
-        peak_V_cyc=peak_cyc, peak_dV_coll=peak_dcoll,
-        peak_V_front=float(np.max(np.abs(result["V_front"]))), peak_V_back=float(np.max(np.abs(result["V_back"]))),
-        stop_contact=contact, specs=out_specs, passed=all(s.passed for s in out_specs.values()), status=result.status,
+        scenario=scenario.name,
+        travel=str(result.metadata.get("travel", "")),
+        duration_s=duration,
+        axes=axes,
+        peak_V_cyc=peak_cyc,
+        peak_dV_coll=peak_dcoll,
+        peak_V_front=float(np.max(np.abs(result["V_front"]))),
+        peak_V_back=float(np.max(np.abs(result["V_back"]))),
+        stop_contact=contact,
+        specs=out_specs,
+        passed=all(s.passed for s in out_specs.values()),
+        status=result.status,
     )

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_mj.params import Params
+from heli_mj.plant.params import Params
 
 __all__ = ["mix", "mix_matrix", "mix_ratio", "unmix", "unmix_matrix", "unmix_ratio"]
 
@@ -46,9 +46,7 @@ def mix_ratio(*, V_cyc: Voltage, V_coll: Voltage, ratio: float | NDArray[np.floa
     return 0.5 * (V_coll + ratio * V_cyc), 0.5 * (V_coll - ratio * V_cyc)
 
 
-def unmix_ratio(
-    *, V_front: Voltage, V_back: Voltage, ratio: float | NDArray[np.float64]
-) -> tuple[Voltage, Voltage]:
+def unmix_ratio(*, V_front: Voltage, V_back: Voltage, ratio: float | NDArray[np.float64]) -> tuple[Voltage, Voltage]:
     """:func:`unmix` with the ratio ``r = k_cyc / k_coll`` given."""
     return (V_front - V_back) / ratio, V_front + V_back
 

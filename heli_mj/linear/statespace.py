@@ -1,7 +1,7 @@
 """Continuous-time linear models in the report's coordinates, with names on every row and column.
 
 A :class:`LinearModel` is ``x_dot = A x + B u``, ``y = C x``, whose state, input
-and output vectors are named (see :mod:`heli_mj.names` for the full model's
+and output vectors are named (see :mod:`heli_mj.plant.names` for the full model's
 tables). Subsystems (roll, pitch, travel, as the report's scripts use them) are
 extracted by name, never by index.
 """
@@ -14,7 +14,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_mj import names
+from heli_mj.plant import names
 
 __all__ = ["LinearModel"]
 
@@ -105,13 +105,20 @@ class LinearModel:
         out = sub["output"]
         C = np.zeros((1, len(idx)))
         C[0, sub["states"].index(out)] = 1.0
-        return LinearModel(A=A, B=B, C=C, states=tuple(sub["states"]), inputs=inputs, outputs=(out,), source=self.source)
+        return LinearModel(
+            A=A, B=B, C=C, states=tuple(sub["states"]), inputs=inputs, outputs=(out,), source=self.source
+        )
 
     def ss(self) -> control.StateSpace:
         """python-control ``StateSpace`` with the state, input and output names."""
         return control.ss(
-            self.A, self.B, self.C, np.zeros((self.C.shape[0], self.B.shape[1])),
-            states=list(self.states), inputs=list(self.inputs), outputs=list(self.outputs),
+            self.A,
+            self.B,
+            self.C,
+            np.zeros((self.C.shape[0], self.B.shape[1])),
+            states=list(self.states),
+            inputs=list(self.inputs),
+            outputs=list(self.outputs),
         )
 
     def as_dict(self) -> dict[str, object]:

@@ -18,10 +18,10 @@ from typing import Any
 import numpy as np
 
 from heli_mj.files import atomic_path
-from heli_mj.metrics import Metrics, compute_metrics
-from heli_mj.result import Result
-from heli_mj.scenario import Scenario, load_scenario
-from heli_mj.simulate import simulate
+from heli_mj.sim.metrics import Metrics, compute_metrics
+from heli_mj.sim.result import Result
+from heli_mj.sim.scenario import Scenario, load_scenario
+from heli_mj.sim.simulate import simulate
 
 __all__ = ["CSV_COLUMNS", "Case", "fly", "json_default", "write_csv", "write_json", "write_outputs"]
 
@@ -64,9 +64,9 @@ class Case:
 
 
 def fly(*, scenario: Scenario | str, travel: str | None = None, **kwargs: Any) -> Case:
-    """:func:`~heli_mj.simulate.simulate` and :func:`~heli_mj.metrics.compute_metrics` in one call.
+    """:func:`~heli_mj.sim.simulate.simulate` and :func:`~heli_mj.sim.metrics.compute_metrics` in one call.
 
-    ``kwargs`` are :func:`~heli_mj.simulate.simulate`'s (``duration``, ``tuning``, ``params``, ...).
+    ``kwargs`` are :func:`~heli_mj.sim.simulate.simulate`'s (``duration``, ``tuning``, ``params``, ...).
     """
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     duration = kwargs.pop("duration", None)

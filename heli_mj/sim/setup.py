@@ -1,36 +1,10 @@
-"""The closed loop in MuJoCo: a scenario flown by the report's controllers.
+"""Setting up closed-loop runs: the run's options, the controllers' designs, built and trimmed plants.
 
-Per physics step ``h`` (the model timestep, 1 ms):
-
-1. the K_v actuator's control is set to the travel rate (:func:`heli_mj.model.set_travel_rate_loss`);
-2. ``mj_step1`` computes the position and velocity stages, including the
-   jointpos sensors at the current state;
-3. every control period ``T`` (a multiple of ``h``; default ``h``) the
-   controllers sample the sensors (optionally quantised to the encoders' counts
-   and with seeded Gaussian noise), compute the deviation inputs
-   ``u_roll = V_cyc`` and ``u_pitch = V_coll - V_coll0`` (the level-hover trim is
-   the design point, added as feed-forward), the mixer maps them to the rotors,
-   each rotor is saturated at the amplifier's +-24 V, and the controllers advance
-   with the *applied* inputs (integrators frozen while saturated); the rotor
-   voltages are then held for ``T`` (zero-order hold);
-4. ``mj_step2`` integrates.
-
-Roll and pitch each have their own SISO design, as in the report, on the
-roll and pitch subsystems of the rig's own linearisation
-(:func:`heli_mj.linearize.linearize`, the rig being flown: free or locked).
-Full-state designs (``lqr``, ``lqservo``) read the true axis state
-``(angle, rate, omega)`` as a deviation from the design point; ``dofb`` reads
-only the measured angle.
-
-Every run starts in steady trimmed hover at the scenario's initial angles
-(:func:`heli_mj.trim.hover_trim`) with the compensators initialised without a
-bump (the LQ servo and the DOFB; LQR with N-bar has no state, so it starts
-bumplessly only where ``N r0 - K x0`` is the trim's input, as at level hover). A
-run whose state or controller output turns non-finite, or whose travel rate
-passes ``MAX_TRAVEL_RATE``, stops early (the model disables MuJoCo's automatic
-reset, so a diverging state shows as NaN); the
-:class:`~heli_mj.result.Result` then holds the samples before the stop and its
-``status`` says why.
+:func:`resolve_options` checks a scenario and the caller's overrides;
+:func:`design_controllers` designs roll and pitch on the rig's linearisation;
+:func:`prepare_runs` builds, trims and initialises one or many runs for the
+stepping engine (:mod:`heli_mj.sim.engine`). :mod:`heli_mj.sim.simulate` (one
+run) and :mod:`heli_mj.sim.batch` (many) both start here.
 """
 
 from __future__ import annotations
@@ -49,14 +23,13 @@ from controllers.discrete import discrete_controller
 from controllers.output_feedback import DofbDesign, dofb
 from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
 from controllers.tuning import Tuning, load_tuning
-from heli_mj import names
-from heli_mj.engine import EngineInputs, SingleBackend, run_engine
-from heli_mj.linearize import Linearization, linearize
-from heli_mj.model import Travel, build_model, check_travel, indices
-from heli_mj.params import Params
-from heli_mj.result import Result
-from heli_mj.scenario import Scenario, load_scenario
-from heli_mj.trim import TrimPoint, apply_trim, hover_trim
+from heli_mj.linear.linearize import Linearization, linearize
+from heli_mj.plant import names
+from heli_mj.plant.model import Travel, build_model, check_travel, indices
+from heli_mj.plant.params import Params
+from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
+from heli_mj.sim.engine import EngineInputs
+from heli_mj.sim.scenario import Scenario, load_scenario
 
 __all__ = [
     "MAX_DURATION",
@@ -65,11 +38,12 @@ __all__ = [
     "Prepared",
     "RunOptions",
     "design_controllers",
-    "make_result",
     "prepare_runs",
     "resolve_options",
-    "simulate",
+    "timestep_of",
+    "versions",
 ]
+
 
 #: A run stops early (status ``unstable``) if |psi_dot| exceeds this, rad/s.
 MAX_TRAVEL_RATE = 50.0
@@ -77,6 +51,7 @@ MAX_TRAVEL_RATE = 50.0
 MAX_DURATION = 3600.0
 
 Design = LqrDesign | LqServoDesign | DofbDesign
+
 
 @functools.lru_cache(maxsize=64)
 def _linearization(params: Params, travel: str) -> Linearization:
@@ -104,7 +79,7 @@ def design_controllers(
     if model == "mujoco":
         lm = _linearization(params, travel).model
     elif model == "analytic":
-        from heli_mj.analytic import analytic_model
+        from heli_mj.linear.analytic import analytic_model
 
         lm = analytic_model(params=params)
     else:
@@ -125,7 +100,7 @@ def design_controllers(
 
 
 @functools.lru_cache(maxsize=1)
-def _versions() -> dict[str, str]:
+def versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for pkg in ("heli-mj", "mujoco", "numpy", "scipy", "control"):
         try:
@@ -196,14 +171,22 @@ def resolve_options(
     if isinstance(rng_seed, bool) or not isinstance(rng_seed, int) or rng_seed < 0:
         raise ValueError(f"seed={rng_seed!r} must be a non-negative integer")
     return RunOptions(
-        scenario=sc, travel=rig, tuning=tun, duration=T_end, period=float(period), every=round(ratio),
-        n=round(steps), quantize=q_on, noise=noise, seed=rng_seed,
+        scenario=sc,
+        travel=rig,
+        tuning=tun,
+        duration=T_end,
+        period=float(period),
+        every=round(ratio),
+        n=round(steps),
+        quantize=q_on,
+        noise=noise,
+        seed=rng_seed,
     )
 
 
 @dataclass
 class Prepared:
-    """Runs built, trimmed and initialised, ready for :func:`heli_mj.engine.run_engine`."""
+    """Runs built, trimmed and initialised, ready for :func:`heli_mj.sim.engine.run_engine`."""
 
     models: list[mujoco.MjModel]
     datas: list[mujoco.MjData]
@@ -240,7 +223,10 @@ def prepare_runs(
         trims.append(trim)
     idx = indices(models[0])
     designs = design_controllers(
-        controller=sc.controller, tuning=opts.tuning, params=design_params, travel=opts.travel  # type: ignore[arg-type]
+        controller=sc.controller,
+        tuning=opts.tuning,
+        params=design_params,
+        travel=opts.travel,  # type: ignore[arg-type]
     )
     ctrls = {
         axis: discrete_controller(design=designs[axis], period=opts.period, batch_shape=(nsim,)) for axis in names.AXES
@@ -263,120 +249,31 @@ def prepare_runs(
     omega0 = {"roll": 0.0, "pitch": design_params.omega_coll0}
     loss = idx.loss_ctrl
     inp = EngineInputs(
-        idx=idx, n=opts.n, every=opts.every, refs=refs, noise=noise, quant=quant, u_design=u_design, omega0=omega0,
+        idx=idx,
+        n=opts.n,
+        every=opts.every,
+        refs=refs,
+        noise=noise,
+        quant=quant,
+        u_design=u_design,
+        omega0=omega0,
         w=np.array([p.rotor_speed_per_volt for p in params]),
         rotor_gain=np.array([float(m.actuator_gainprm[idx.rotor_ctrl[0], 0]) for m in models]),
         loss_gain=np.array([float(m.actuator_gainprm[loss, 0]) if loss is not None else 0.0 for m in models]),
         vmax=float(models[0].actuator_ctrlrange[idx.rotor_ctrl[0], 1]),
         cyc_mix=np.array([p.cyc_mix for p in params]),
-        max_travel_rate=MAX_TRAVEL_RATE, is_dofb=sc.controller == "dofb", keep_qpos=keep_qpos,
+        max_travel_rate=MAX_TRAVEL_RATE,
+        is_dofb=sc.controller == "dofb",
+        keep_qpos=keep_qpos,
         r0={"roll": np.array([t.roll for t in trims]), "pitch": np.array([t.pitch for t in trims])},
-        u0={"roll": np.array([t.V_cyc for t in trims]) - u_design["roll"],
-            "pitch": np.array([t.V_coll for t in trims]) - u_design["pitch"]},
+        u0={
+            "roll": np.array([t.V_cyc for t in trims]) - u_design["roll"],
+            "pitch": np.array([t.V_coll for t in trims]) - u_design["pitch"],
+        },
     )
     return Prepared(models=models, datas=datas, trims=trims, inputs=inp, controllers=ctrls, designs=designs)
 
 
-def simulate(
-    *,
-    scenario: Scenario | str,
-    travel: Travel | None = None,
-    tuning: Tuning | str | None = None,
-    params: Params | None = None,
-    duration: float | None = None,
-    control_period: float | None = None,
-    quantize: bool | None = None,
-    noise_deg: float | None = None,
-    seed: int | None = None,
-    design_params: Params | None = None,
-) -> Result:
-    """Fly ``scenario`` on the MuJoCo rig in closed loop.
-
-    Parameters
-    ----------
-    scenario
-        A :class:`~heli_mj.scenario.Scenario`, a shipped name or a TOML path.
-    travel
-        ``"free"`` or ``"locked"``; default the scenario's.
-    tuning
-        A :class:`~controllers.tuning.Tuning`, a shipped name or a path; default the scenario's.
-    params
-        The plant's physical parameters (default nominal).
-    duration
-        Seconds; default the scenario's.
-    control_period
-        Controller period, s, a multiple of the model timestep; default the scenario's or the timestep.
-    quantize, noise_deg, seed
-        Override the scenario's measurement settings.
-    design_params
-        Parameters the controllers are designed for (default ``params``); differ
-        from ``params`` to test robustness to model error.
-
-    Returns
-    -------
-    Result
-        See :mod:`heli_mj.result` for the signals.
-    """
-    p = params if params is not None else Params()
-    dp = design_params if design_params is not None else p
-    opts = resolve_options(
-        scenario=scenario, travel=travel, tuning=tuning, duration=duration, control_period=control_period,
-        quantize=quantize, noise_deg=noise_deg, seed=seed, timestep=_timestep(p),
-    )
-    prep = prepare_runs(opts=opts, params=[p], design_params=dp, seeds=[opts.seed])
-    backend = SingleBackend(prep.models[0], prep.datas[0])
-    sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs)
-    return make_result(opts=opts, prep=prep, sim=0, sig=sig, qpos=qpos, kept=int(kept[0]), status=status[0],
-                       params=p, design_params=dp, seed=opts.seed)
-
-
 @functools.lru_cache(maxsize=8)
-def _timestep(params: Params) -> float:
+def timestep_of(params: Params) -> float:
     return float(build_model(params=params, scene=False).opt.timestep)
-
-
-def make_result(
-    *,
-    opts: RunOptions,
-    prep: Prepared,
-    sim: int,
-    sig: dict[str, np.ndarray],
-    qpos: np.ndarray | None,
-    kept: int,
-    status: str,
-    params: Params,
-    design_params: Params,
-    seed: int,
-) -> Result:
-    """Simulation ``sim``'s :class:`~heli_mj.result.Result` out of the engine's ``(nsim, n+1)`` record.
-
-    The signals are views of rows of the record (no copies).
-    """
-    signals = {key: v[sim, :kept] for key, v in sig.items()}
-    q = qpos[sim, :kept] if qpos is not None else np.zeros((kept, 0))
-    metadata: dict[str, Any] = {
-        "scenario": opts.scenario.as_dict(),
-        "tuning": opts.tuning.as_dict(),
-        "controller": opts.scenario.controller,
-        "travel": opts.travel,
-        "params": params.as_dict(),
-        "design_params": design_params.as_dict(),
-        "control_period_s": opts.period,
-        "timestep_s": float(prep.models[sim].opt.timestep),
-        "quantize": opts.quantize,
-        "noise_deg": math.degrees(opts.noise),
-        "seed": seed,
-        "V_coll0": design_params.V_coll0,
-        "initial_trim": prep.trims[sim].as_dict(),
-        "gains": {axis: _gains(prep.designs[axis]) for axis in names.AXES},
-        "versions": dict(_versions()),
-    }
-    return Result(signals=signals, qpos=q, metadata=metadata, status=status)
-
-
-def _gains(design: Design) -> dict[str, Any]:
-    if isinstance(design, LqrDesign):
-        return {"K": np.asarray(design.K).tolist(), "Nbar": float(design.Nbar)}
-    if isinstance(design, LqServoDesign):
-        return {"K": np.asarray(design.K).tolist()}
-    return {"K": np.asarray(design.K).tolist(), "L": np.asarray(design.L).ravel().tolist()}

@@ -1,0 +1,10 @@
+"""What a person looks at: rerun recordings, offscreen videos, the model's picture.
+
+==============  ==============================================================
+module          what it holds
+==============  ==============================================================
+``recording``   ``record``: a run as a rerun ``.rrd`` (``send_columns``, blueprint)
+``video``       ``render_video``: a run rendered offscreen to ``.mp4``
+``picture``     the model README's picture
+==============  ==============================================================
+"""

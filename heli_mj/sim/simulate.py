@@ -1,0 +1,178 @@
+"""The closed loop in MuJoCo: a scenario flown by the report's controllers.
+
+Per physics step ``h`` (the model timestep, 1 ms):
+
+1. the K_v actuator's control is set to the travel rate (:func:`heli_mj.plant.model.set_travel_rate_loss`);
+2. ``mj_step1`` computes the position and velocity stages, including the
+   jointpos sensors at the current state;
+3. every control period ``T`` (a multiple of ``h``; default ``h``) the
+   controllers sample the sensors (optionally quantised to the encoders' counts
+   and with seeded Gaussian noise), compute the deviation inputs
+   ``u_roll = V_cyc`` and ``u_pitch = V_coll - V_coll0`` (the level-hover trim is
+   the design point, added as feed-forward), the mixer maps them to the rotors,
+   each rotor is saturated at the amplifier's +-24 V, and the controllers advance
+   with the *applied* inputs (integrators frozen while saturated); the rotor
+   voltages are then held for ``T`` (zero-order hold);
+4. ``mj_step2`` integrates.
+
+Roll and pitch each have their own SISO design, as in the report, on the
+roll and pitch subsystems of the rig's own linearisation
+(:func:`heli_mj.linear.linearize.linearize`, the rig being flown: free or locked).
+Full-state designs (``lqr``, ``lqservo``) read the true axis state
+``(angle, rate, omega)`` as a deviation from the design point; ``dofb`` reads
+only the measured angle.
+
+Every run starts in steady trimmed hover at the scenario's initial angles
+(:func:`heli_mj.plant.trim.hover_trim`) with the compensators initialised without a
+bump (the LQ servo and the DOFB; LQR with N-bar has no state, so it starts
+bumplessly only where ``N r0 - K x0`` is the trim's input, as at level hover). A
+run whose state or controller output turns non-finite, or whose travel rate
+passes ``MAX_TRAVEL_RATE``, stops early (the model disables MuJoCo's automatic
+reset, so a diverging state shows as NaN); the
+:class:`~heli_mj.sim.result.Result` then holds the samples before the stop and its
+``status`` says why.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from controllers.regulator import LqrDesign, LqServoDesign
+from controllers.tuning import Tuning
+from heli_mj.plant import names
+from heli_mj.plant.model import Travel
+from heli_mj.plant.params import Params
+from heli_mj.sim.engine import SingleBackend, run_engine
+from heli_mj.sim.result import Result
+from heli_mj.sim.scenario import Scenario
+from heli_mj.sim.setup import (
+    Design,
+    Prepared,
+    RunOptions,
+    prepare_runs,
+    resolve_options,
+    timestep_of,
+    versions,
+)
+
+__all__ = ["make_result", "simulate"]
+
+
+def simulate(
+    *,
+    scenario: Scenario | str,
+    travel: Travel | None = None,
+    tuning: Tuning | str | None = None,
+    params: Params | None = None,
+    duration: float | None = None,
+    control_period: float | None = None,
+    quantize: bool | None = None,
+    noise_deg: float | None = None,
+    seed: int | None = None,
+    design_params: Params | None = None,
+) -> Result:
+    """Fly ``scenario`` on the MuJoCo rig in closed loop.
+
+    Parameters
+    ----------
+    scenario
+        A :class:`~heli_mj.sim.scenario.Scenario`, a shipped name or a TOML path.
+    travel
+        ``"free"`` or ``"locked"``; default the scenario's.
+    tuning
+        A :class:`~controllers.tuning.Tuning`, a shipped name or a path; default the scenario's.
+    params
+        The plant's physical parameters (default nominal).
+    duration
+        Seconds; default the scenario's.
+    control_period
+        Controller period, s, a multiple of the model timestep; default the scenario's or the timestep.
+    quantize, noise_deg, seed
+        Override the scenario's measurement settings.
+    design_params
+        Parameters the controllers are designed for (default ``params``); differ
+        from ``params`` to test robustness to model error.
+
+    Returns
+    -------
+    Result
+        See :mod:`heli_mj.sim.result` for the signals.
+    """
+    p = params if params is not None else Params()
+    dp = design_params if design_params is not None else p
+    opts = resolve_options(
+        scenario=scenario,
+        travel=travel,
+        tuning=tuning,
+        duration=duration,
+        control_period=control_period,
+        quantize=quantize,
+        noise_deg=noise_deg,
+        seed=seed,
+        timestep=timestep_of(p),
+    )
+    prep = prepare_runs(opts=opts, params=[p], design_params=dp, seeds=[opts.seed])
+    backend = SingleBackend(prep.models[0], prep.datas[0])
+    sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs)
+    return make_result(
+        opts=opts,
+        prep=prep,
+        sim=0,
+        sig=sig,
+        qpos=qpos,
+        kept=int(kept[0]),
+        status=status[0],
+        params=p,
+        design_params=dp,
+        seed=opts.seed,
+    )
+
+
+def make_result(
+    *,
+    opts: RunOptions,
+    prep: Prepared,
+    sim: int,
+    sig: dict[str, np.ndarray],
+    qpos: np.ndarray | None,
+    kept: int,
+    status: str,
+    params: Params,
+    design_params: Params,
+    seed: int,
+) -> Result:
+    """Simulation ``sim``'s :class:`~heli_mj.sim.result.Result` out of the engine's ``(nsim, n+1)`` record.
+
+    The signals are views of rows of the record (no copies).
+    """
+    signals = {key: v[sim, :kept] for key, v in sig.items()}
+    q = qpos[sim, :kept] if qpos is not None else np.zeros((kept, 0))
+    metadata: dict[str, Any] = {
+        "scenario": opts.scenario.as_dict(),
+        "tuning": opts.tuning.as_dict(),
+        "controller": opts.scenario.controller,
+        "travel": opts.travel,
+        "params": params.as_dict(),
+        "design_params": design_params.as_dict(),
+        "control_period_s": opts.period,
+        "timestep_s": float(prep.models[sim].opt.timestep),
+        "quantize": opts.quantize,
+        "noise_deg": math.degrees(opts.noise),
+        "seed": seed,
+        "V_coll0": design_params.V_coll0,
+        "initial_trim": prep.trims[sim].as_dict(),
+        "gains": {axis: _gains(prep.designs[axis]) for axis in names.AXES},
+        "versions": dict(versions()),
+    }
+    return Result(signals=signals, qpos=q, metadata=metadata, status=status)
+
+
+def _gains(design: Design) -> dict[str, Any]:
+    if isinstance(design, LqrDesign):
+        return {"K": np.asarray(design.K).tolist(), "Nbar": float(design.Nbar)}
+    if isinstance(design, LqServoDesign):
+        return {"K": np.asarray(design.K).tolist()}
+    return {"K": np.asarray(design.K).tolist(), "L": np.asarray(design.L).ravel().tolist()}
