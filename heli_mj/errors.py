@@ -1,0 +1,23 @@
+"""heli-mj's own input errors: what the CLI turns into exit code 2.
+
+Every check of a user's value (a parameter, a scenario key, a flag, a path) raises
+:class:`InputError` (or, inside the MuJoCo-free :mod:`controllers` package,
+:class:`~controllers.errors.DesignInputError`), with a message that quotes the bad value and
+says what would be valid. Both are ``ValueError`` subclasses, so callers that catch
+``ValueError`` keep working; the CLI catches only :data:`INPUT_ERRORS`, so a bug (any other
+exception) surfaces as a traceback instead of posing as bad input.
+"""
+
+from __future__ import annotations
+
+from controllers.errors import DesignInputError
+
+__all__ = ["INPUT_ERRORS", "InputError"]
+
+
+class InputError(ValueError):
+    """A value given to heli-mj is not valid: the message names it and what is valid."""
+
+
+#: The exception types that mean "bad input" (exit code 2 on the command line).
+INPUT_ERRORS: tuple[type[ValueError], ...] = (InputError, DesignInputError)
