@@ -28,7 +28,10 @@ import json
 import math
 import platform
 import pstats
+import shutil
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -41,12 +44,12 @@ import mujoco
 import nonlinear_reference as nlr
 import numpy as np
 from mujoco import rollout
-from mujoco.batch import Batch
 
 from controllers.tuning import load_tuning
 from heli_mj.linear.linearize import linearize
 from heli_mj.plant.model import build_model, indices
 from heli_mj.plant.params import Params
+from heli_mj.sim import engine, kernel
 from heli_mj.sim.batch import simulate_batch
 from heli_mj.sim.result import Result
 from heli_mj.sim.setup import design_controllers, prepare_runs, resolve_options
@@ -146,12 +149,18 @@ class Bench:
 
 
 def timed(fn: Callable[[], Any], *, repeats: int, warmup: int = 1) -> tuple[list[float], Any]:
-    """Times (s) of ``repeats`` calls of ``fn`` after ``warmup`` untimed ones; the last value."""
+    """Times (s) of ``repeats`` calls of ``fn`` after ``warmup`` untimed ones; the last value.
+
+    The previous call's value is dropped before the next call, so a call never runs with
+    the last one's output (for a batch, a gigabyte of signals) still held.
+    """
     value = None
     for _ in range(warmup):
+        value = None
         value = fn()
     times = []
     for _ in range(repeats):
+        value = None
         t0 = time.perf_counter()
         value = fn()
         times.append(time.perf_counter() - t0)
@@ -235,8 +244,10 @@ def physics_floor(
     nthread: int,
     repeats: int,
     batch_repeats: int,
-    models_c: list[mujoco.MjModel],
+    again: bool = False,
 ) -> None:
+    """Row (a); ``again``: the same measurement later in the run (rows ``a_single2``, ``a_batch2``)."""
+    tag, when = ("2", " (again, after the sweep)") if again else ("", "")
     model = build_model(travel="free", scene=False)
     nstep = round(DURATION / model.opt.timestep)
     s0, ctrl = _hover_state(model)
@@ -253,8 +264,8 @@ def physics_floor(
 
         times, _ = timed(single, repeats=repeats, warmup=1)
     b.add(
-        "a_single",
-        f"mujoco.rollout, 1 model, 1 thread, {DURATION:g} s ({nstep} steps)",
+        f"a_single{tag}",
+        f"mujoco.rollout, 1 model, 1 thread, {DURATION:g} s ({nstep} steps){when}",
         "µs/step",
         [t / nstep * 1e6 for t in times],
         note="free rig, nominal, hover keyframe, constant hover controls",
@@ -285,57 +296,32 @@ def physics_floor(
         batch(1)  # warm-up: one segment
         times, _ = timed(batch, repeats=batch_repeats, warmup=0)
     b.add(
-        "a_batch",
-        f"mujoco.rollout, {nbatch} initial states, {nthread} threads, {DURATION:g} s",
+        f"a_batch{tag}",
+        f"mujoco.rollout, {nbatch} initial states, {nthread} threads, {DURATION:g} s{when}",
         "µs/sim-step",
         [t / (nstep * nbatch) * 1e6 for t in times],
         note=f"roll, pitch offsets +-2 deg; {nseg} segments of {seg} steps",
     )
 
-    # Diagnostics: the same physics as the closed loops step it.
-    data = mujoco.MjData(model)
-
-    def py_loop() -> None:
-        mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
-        mujoco.mj_step1(model, data)
-        for _ in range(nstep):
-            mujoco.mj_step2(model, data)
-            mujoco.mj_step1(model, data)
-
-    times, _ = timed(py_loop, repeats=repeats, warmup=1)
-    b.add(
-        "a_pyloop",
-        "diag: mj_step2 + mj_step1 from a Python loop, no controller",
-        "µs/step",
-        [t / nstep * 1e6 for t in times],
-        note="the single run's physics calls, as (b) makes them",
-    )
-
-    nb = len(models_c)
-    bsteps = 2000
-    batch_obj = Batch(models_c[0], nsim=nb, nthread=nthread, persistent=True)
-    batch_obj.set_models(models_c)
-    act, ctl = batch_obj.bind("act"), batch_obj.bind("ctrl")
-    for i in range(nb):
-        act[i, :2] = s0[1 + model.nq + model.nv : 1 + model.nq + model.nv + 2]
-        ctl[i] = ctrl
-
-    def batch_step() -> None:
-        batch_obj.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
-        for _ in range(bsteps):
-            batch_obj.step(stage=mujoco.mjtStage.mjSTAGE_VEL)
-
-    times, _ = timed(batch_step, repeats=batch_repeats, warmup=1)
-    b.add(
-        "a_batchstep",
-        f"diag: mujoco.batch.Batch.step, (c)'s {nb} per-sim models, {nthread} threads",
-        "µs/sim-step",
-        [t / (bsteps * nb) * 1e6 for t in times],
-        note=f"{bsteps} steps, no controller: the physics inside (c)",
-    )
-
 
 # ----- (b), (c): heli-mj's closed loop ------------------------------------------------------
+
+
+def _kernel_only(*, duration: float, repeats: int) -> tuple[list[float], list[float]]:
+    """``prepare_runs`` and ``kernel.run`` of one run timed apart: (setup times, loop times), s."""
+    opts = resolve_options(scenario=SCENARIO, travel="free", duration=duration)
+    p = Params()
+    setups, loops = [], []
+    for _ in range(repeats + 1):  # the first is a warm-up
+        t0 = time.perf_counter()
+        prep = prepare_runs(opts=opts, params=[p], design_params=p, seeds=[opts.seed])
+        t1 = time.perf_counter()
+        status = kernel.run(prep=prep, nthread=1)[3]
+        t2 = time.perf_counter()
+        assert status == ["ok"], status
+        setups.append(t1 - t0)
+        loops.append(t2 - t1)
+    return setups[1:], loops[1:]
 
 
 def single_run(b: Bench, *, repeats: int) -> Result:
@@ -346,20 +332,33 @@ def single_run(b: Bench, *, repeats: int) -> Result:
         warmup=1,
     )
     assert res.status == "ok", res.status
-    b.add("b_wall", f"simulate({SCENARIO}, free), {DURATION:g} s, DOFB", "s", times)
+    b.add("b_wall", f"simulate({SCENARIO}, free), {DURATION:g} s, DOFB, warm", "s", times)
     b.add("b_step", "  per step", "µs/step", [t / n * 1e6 for t in times])
+    setup, loops = _kernel_only(duration=DURATION, repeats=repeats)
+    b.add("b_setup", "  of which setup (prepare_runs: build, trim, design, discretise)", "ms", [t * 1e3 for t in setup])
+    b.add(
+        "b_kernel",
+        "  the compiled loop alone (kernel.run), per step",
+        "µs/step",
+        [t / (n + 1) * 1e6 for t in loops],
+        note="setup excluded",
+    )
+    # The NumPy engine the kernel replaced (the tests' oracle), on the same prepared run.
     opts = resolve_options(scenario=SCENARIO, travel="free", duration=DURATION)
     p = Params()
-    setup, _ = timed(
-        lambda: prepare_runs(opts=opts, params=[p], design_params=p, seeds=[opts.seed]),
-        repeats=repeats,
-        warmup=1,
-    )
+
+    def oracle() -> None:
+        prep = prepare_runs(opts=opts, params=[p], design_params=p, seeds=[opts.seed])
+        backend = engine.SingleBackend(prep.models[0], prep.datas[0])
+        engine.run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs)
+
+    times_o, _ = timed(oracle, repeats=1, warmup=0)
     b.add(
-        "b_setup",
-        "  of which setup (build, trim, design, discretise)",
-        "ms",
-        [t * 1e3 for t in setup],
+        "b_engine",
+        "  diag: the same run on the NumPy engine (the tests' oracle), per step",
+        "µs/step",
+        [t / (n + 1) * 1e6 for t in times_o],
+        note="what simulate() cost before the kernel",
     )
     return res
 
@@ -394,9 +393,59 @@ def batch_run(b: Bench, *, params: list[Params], repeats: int) -> list[Result]:
 
 
 def sixty_seconds(b: Bench, *, repeats: int) -> None:
-    times, res = timed(lambda: simulate(scenario=SCENARIO, travel="free", duration=60.0), repeats=repeats, warmup=0)
+    times, res = timed(lambda: simulate(scenario=SCENARIO, travel="free", duration=60.0), repeats=repeats, warmup=1)
     assert res.status == "ok", res.status
-    b.add("t60_wall", f"simulate({SCENARIO}, free), 60 s", "s", times)
+    b.add("t60_wall", f"simulate({SCENARIO}, free), 60 s (build, trim, design, run; warm)", "s", times)
+    _, loops = _kernel_only(duration=60.0, repeats=repeats)
+    b.add(
+        "t60_kernel",
+        "  the compiled loop alone, per step",
+        "µs/step",
+        [t / 60001 * 1e6 for t in loops],
+        note="setup excluded",
+    )
+
+
+def compile_cost(b: Bench, *, repeats: int) -> None:
+    """Cold compile (empty numba cache) and the warm start of ``heli-mj simulate``, each a fresh process."""
+    exe = shutil.which("heli-mj")
+    cli = [exe] if exe else [sys.executable, "-c", "import sys; from heli_mj.cli import main; sys.exit(main())"]
+    cmd = [*cli, "simulate", SCENARIO, "--travel", "free", "--json"]
+    probe = (
+        "import time; t0 = time.perf_counter()\n"
+        "from heli_mj.sim.simulate import simulate\n"
+        "t1 = time.perf_counter(); simulate(scenario='roll+15', travel='free', duration=1.5)\n"
+        "t2 = time.perf_counter(); simulate(scenario='roll+15', travel='free', duration=1.5)\n"
+        "t3 = time.perf_counter(); print((t2 - t1) - (t3 - t2))\n"
+    )
+
+    def proc(args: list[str], env: dict[str, str]) -> tuple[float, str]:
+        t0 = time.perf_counter()
+        out = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
+        return time.perf_counter() - t0, out.stdout
+
+    with tempfile.TemporaryDirectory(prefix="heli-numba-") as tmp:
+        cold_env = {**os.environ, "NUMBA_CACHE_DIR": tmp}
+        wall, out = proc([sys.executable, "-c", probe], cold_env)
+        b.add(
+            "g_compile",
+            "compile the kernel, empty cache (fresh process; first run minus second)",
+            "s",
+            [float(out.split()[-1])],
+            note=f"process {wall:.1f} s",
+        )
+        with tempfile.TemporaryDirectory(prefix="heli-numba-") as tmp2:
+            wall_cold, _ = proc(cmd, {**os.environ, "NUMBA_CACHE_DIR": tmp2})
+        b.add(
+            "g_cli_cold",
+            f"heli-mj simulate {SCENARIO} --travel free (20 s), fresh process, empty cache",
+            "s",
+            [wall_cold],
+        )
+    warm_env = dict(os.environ)
+    proc(cmd, warm_env)  # fills the cache where the package keeps it, if it was empty
+    walls = [proc(cmd, warm_env)[0] for _ in range(repeats)]
+    b.add("g_cli_warm", f"heli-mj simulate {SCENARIO} --travel free (20 s), fresh process, warm cache", "s", walls)
 
 
 def sweep_1000(b: Bench, *, samples: int, chunk_size: int) -> None:
@@ -494,7 +543,7 @@ def python_control(
 
 
 def design_times(b: Bench, *, repeats: int) -> None:
-    import heli_mj.sim.simulate as hs
+    import heli_mj.sim.setup as hs
 
     times, _ = timed(lambda: linearize(), repeats=repeats, warmup=1)
     b.add("e_linearize", "linearize() (free rig, level hover)", "ms", [t * 1e3 for t in times])
@@ -532,7 +581,7 @@ def _head(res: Result, seconds: float) -> Result:
     return Result(
         signals={k: v[:n] for k, v in res.signals.items()},
         qpos=res.qpos[:n],
-        metadata=res.metadata,
+        info=res.info,
         status=res.status,
     )
 
@@ -596,7 +645,8 @@ def outputs_cost(b: Bench, *, res: Result, repeats: int, video_repeats: int) -> 
 
 # ----- the profile ----------------------------------------------------------------------------
 
-_PHYSICS = ("mj_step1", "mj_step2", "mj_step", "mujoco._batch.step", "batch.step")
+#: The compiled loop (physics and controllers together) and MuJoCo's step functions, by cProfile name.
+_PHYSICS = ("_closed_loop", "mj_step1", "mj_step2", "mj_step")
 
 
 def profile(label: str, fn: Callable[[], Any]) -> dict[str, Any]:
@@ -614,7 +664,7 @@ def profile(label: str, fn: Callable[[], Any]) -> dict[str, Any]:
     lines = [ln for ln in buf.getvalue().splitlines() if ln.strip()]
     start = next((i for i, ln in enumerate(lines) if ln.lstrip().startswith("ncalls")), 0)
     print(
-        f"\nprofile: {label}: {total:.2f} s under cProfile, MuJoCo step functions {physics:.2f} s "
+        f"\nprofile: {label}: {total:.2f} s under cProfile, the compiled loop {physics:.2f} s "
         f"({100 * physics / total:.0f}%), the rest Python {100 * (1 - physics / total):.0f}%"
     )
     print("\n".join(lines[start : start + 13]))
@@ -658,6 +708,7 @@ def print_table(b: Bench, info: dict[str, Any], mode: str, notes: list[str]) -> 
         "d": "(d)",
         "e": "(e)",
         "f": "(f)",
+        "g": "(g)",
     }
     for key, row in b.rows.items():
         if key == "sweep_1000" and row is b.rows.get("sweep_wall"):
@@ -718,6 +769,7 @@ def main(argv: list[str] | None = None) -> int:
         "e": 3 if quick else 7,
         "f": 2 if quick else 3,
         "video": 1 if quick else 2,
+        "g": 2 if quick else 3,
     }
     sweep_samples = 200 if quick else 1000
     info = machine()
@@ -725,20 +777,12 @@ def main(argv: list[str] | None = None) -> int:
     b = Bench()
     params = [Params(**pt) for pt in random_points(n=nsim, seed=0)]
 
-    models_c = [build_model(params=p, travel="free", scene=False) for p in params]  # (c)'s plants
-    physics_floor(
-        b,
-        nbatch=nsim,
-        nthread=nthread,
-        repeats=rep["a"],
-        batch_repeats=rep["a_batch"],
-        models_c=models_c,
-    )
-    del models_c
+    physics_floor(b, nbatch=nsim, nthread=nthread, repeats=rep["a"], batch_repeats=rep["a_batch"])
     res = single_run(b, repeats=rep["b"])
     batch_run(b, params=params, repeats=rep["c"])
     sixty_seconds(b, repeats=rep["t60"])
     sweep_1000(b, samples=sweep_samples, chunk_size=args.chunk_size)
+    physics_floor(b, nbatch=nsim, nthread=nthread, repeats=rep["a"], batch_repeats=rep["a_batch"], again=True)
     python_control(
         b,
         single=res,
@@ -748,38 +792,40 @@ def main(argv: list[str] | None = None) -> int:
     )
     design_times(b, repeats=rep["e"])
     outputs_cost(b, res=res, repeats=rep["f"], video_repeats=rep["video"])
+    compile_cost(b, repeats=rep["g"])
 
     r = b.rows
-    a1, ab = r["a_single"].best, r["a_batch"].best
+    # The floor: the least disturbed of its measurements at the start and after the sweep.
+    a1 = min(r["a_single"].best, r["a_single2"].best)
+    ab = min(r["a_batch"].best, r["a_batch2"].best)
+    steps60, steps20 = 60000, round(DURATION / 0.001)
+    b.ratio("b_over_a", "(b) whole 20-s simulate() per step / floor per step (1 thread)", r["b_step"].best / a1)
+    b.ratio("b_kernel_over_a", "(b) compiled loop alone per step / floor per step", r["b_kernel"].best / a1)
     b.ratio(
-        "b_over_a",
-        "(b)/(a): single closed loop per step / physics floor per step (1 thread)",
-        r["b_step"].best / a1,
+        "b_engine_over_kernel", "(b) NumPy engine / compiled loop, per step", r["b_engine"].best / r["b_kernel"].best
     )
     b.ratio(
-        "b_over_pyloop",
-        "(b)/(a2): single closed loop / the same mj_step1+mj_step2 calls alone",
-        r["b_step"].best / r["a_pyloop"].best,
+        "t60_over_floor",
+        "(60 s) whole simulate() / (60000 x floor per step)",
+        r["t60_wall"].best / (steps60 * a1 * 1e-6),
     )
-    b.ratio(
-        "c_over_a",
-        "(c)/(a): batched closed loop per sim-step (all cores) / floor per step (1 thread)",
-        r["c_step"].best / a1,
-    )
+    b.ratio("t60_kernel_over_a", "(60 s) compiled loop alone per step / floor per step", r["t60_kernel"].best / a1)
     b.ratio(
         "c_over_abatch",
-        "(c)/(a, batch): batched closed loop / rollout batch, both per sim-step on all cores",
+        f"(c) batch per sim-step / rollout batch per sim-step ({nthread} threads)",
         r["c_step"].best / ab,
     )
+    b.ratio("a_speedup", f"(a) rollout speed-up on {nthread} threads (1-thread / batch per sim-step)", a1 / ab)
     b.ratio(
-        "a_speedup",
-        f"(a) rollout speed-up on {nthread} threads (1-thread / batch per sim-step)",
-        a1 / ab,
-    )
-    b.ratio(
-        "b_speedup_c",
-        "(c) vs (b): batch speed-up per run over the single run",
+        "c_speedup",
+        "(c) vs (b): a run inside a batch / a run alone, wall per run",
         r["b_wall"].best / (r["c_wall"].best / nsim),
+    )
+    sweep_floor = sweep_samples * steps20 * ab * 1e-6
+    b.ratio(
+        "sweep_over_floor",
+        f"(sweep) sweep of {sweep_samples} / {nthread}-thread rollout of the same steps ({sweep_floor:.1f} s)",
+        r["sweep_wall"].best / sweep_floor,
     )
     pc_single = min(r["d_combined_single"].best, r["d_interconnect_single"].best)
     pc_sweep = min(r["d_combined_sweep"].best, r["d_interconnect_sweep"].best)
@@ -794,33 +840,54 @@ def main(argv: list[str] | None = None) -> int:
             f"python-control sweep of {nsim} ({loop}, extrapolated) / heli-mj batch (c)",
             r[f"d_{loop}_sweep"].best / r["c_wall"].best,
         )
-
-    b.target("t_b_over_a", "(b)/(a) single closed loop vs physics floor", r["b_step"].best / a1, 2.0, "x")
-    b.target(
-        "t_c",
-        f"(c) per sim-step on {nthread} cores <= (a)/1.5",
-        r["c_step"].best,
-        a1 / 1.5,
-        "µs/sim-step",
+    b.ratio(
+        "d_sweep_over_floor",
+        f"python-control sweep of {nsim} (faster loop) / {nthread}-thread rollout of its steps (the best possible)",
+        pc_sweep / (nsim * steps20 * ab * 1e-6),
     )
-    b.target("t_60s", "60-s scenario, single run", r["t60_wall"].best, 0.3, "s")
+    recorded = (r["b_wall"].best + r["f_record"].best) / r["b_wall"].best
+    b.ratio("f_recorded", "(f) recorded run (simulate + record) / unrecorded run", recorded)
+
+    b.target(
+        "t_60s",
+        "whole 60-s simulate() (warm) <= 1.5 x (60000 x floor)",
+        r["t60_wall"].best / (steps60 * a1 * 1e-6),
+        1.5,
+        "x floor",
+    )
+    b.target(
+        "t_step",
+        "per step, setup excluded (60-s run) <= 1.15 x floor",
+        r["t60_kernel"].best / a1,
+        1.15,
+        "x floor",
+    )
     b.target(
         "t_sweep",
-        f"1000-sample sweep of a 20-s scenario on {nthread} cores",
-        r["sweep_1000"].best,
-        60.0,
-        "s",
+        f"1000 x 20-s sweep on {nthread} cores <= 1.3 x {nthread}-thread rollout",
+        r["sweep_1000"].best / (1000 * steps20 * ab * 1e-6),
+        1.3,
+        "x rollout",
         note="EXTRAPOLATED from 200 samples" if quick else "",
     )
     b.target(
-        "t_pc",
-        f"faster than python-control per sweep (N = {nsim}, vs its faster loop)",
-        pc_sweep / r["c_wall"].best,
+        "t_pc_single",
+        "faster than python-control for one run (its faster loop)",
+        pc_single / r["b_wall"].best,
         3.0,
+        "x",
+        at_least=True,
+    )
+    b.target(
+        "t_pc_sweep",
+        f"faster than python-control per sweep (N = {nsim}, its faster loop)",
+        pc_sweep / r["c_wall"].best,
+        15.0,
         "x",
         at_least=True,
         note="python-control side extrapolated",
     )
+    b.target("t_record", "recorded run (rerun) / unrecorded run", recorded, 3.0, "x")
     b.extra["python_control_single_best_s"] = pc_single
 
     prof = []
@@ -842,7 +909,11 @@ def main(argv: list[str] | None = None) -> int:
     total = time.perf_counter() - start
     notes = [
         f"N = {nsim} plants in (c) and the python-control sweep; sweep target measured on "
-        f"{sweep_samples} samples" + (" and extrapolated" if sweep_samples != 1000 else "")
+        f"{sweep_samples} samples" + (" and extrapolated" if sweep_samples != 1000 else ""),
+        (
+            f"floor for the ratios: the best of row (a) at the start and after the sweep, {_fmt(a1)} µs/step on "
+            f"1 thread, {_fmt(ab)} µs/sim-step on {nthread}"
+        ),
     ]
     print_table(b, info, mode, notes)
     print(f"\ntotal wall time of this benchmark: {total:.0f} s ({mode})")

@@ -41,7 +41,7 @@ index  name            unit    equation
 with the rotor gyroscopic terms (``I_r omega_rotor``) neglected and ``K_D = 0``, as in the
 report's linear model; the gravity term written ``sin(theta - theta_rest)`` and
 ``omega_coll0 = -M g l_theta sin(theta_rest) / (K_tau l_boom)`` with the report's sign slip
-corrected (``shared/GUIDE.md``); the travel coupling with heli-mj's roll sign (positive
+corrected (``docs/model.md``); the travel coupling with heli-mj's roll sign (positive
 roll tilts the thrust towards positive travel, ``+K_tau l_boom sin(phi) omega_coll / I_zz``).
 Every constant comes from :class:`heli_mj.plant.params.Params`.
 

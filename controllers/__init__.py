@@ -16,6 +16,9 @@ Modules
     :class:`DiscreteDofb`, :class:`DiscreteEstimator`), batched.
 :mod:`controllers.tuning`
     Tunings as TOML data (:func:`load_tuning`).
+:mod:`controllers.coupled`
+    The free rig's coupled MIMO design on the 8-state model (:func:`coupled_dofb`: LQ servo
+    on pitch and travel plus Kalman filter), tuned by a tuning's ``[travel]`` table.
 :mod:`controllers.analysis`
     :func:`design_axis`: poles, step information, margins, Bode data.
 
@@ -52,6 +55,20 @@ from controllers.analysis import (
     loop_margins,
     step_metrics,
 )
+from controllers.coupled import (
+    CoupledAnalysis,
+    CoupledDofbDesign,
+    CoupledLqeDesign,
+    CoupledServoDesign,
+    TravelStepMetrics,
+    analyse_coupled,
+    bryson_weights,
+    coupled_closed_loop,
+    coupled_dofb,
+    coupled_lq_servo,
+    coupled_lqe,
+    encoder_noise_intensity,
+)
 from controllers.discrete import (
     DiscreteController,
     DiscreteDofb,
@@ -67,6 +84,7 @@ from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
 from controllers.tuning import (
     DEFAULT_TUNING,
     AxisTuning,
+    TravelTuning,
     Tuning,
     TuningError,
     load_tuning,
@@ -81,6 +99,10 @@ __all__ = [
     "AxisDesign",
     "AxisTuning",
     "BodeData",
+    "CoupledAnalysis",
+    "CoupledDofbDesign",
+    "CoupledLqeDesign",
+    "CoupledServoDesign",
     "DiscreteController",
     "DiscreteDofb",
     "DiscreteEstimator",
@@ -93,12 +115,21 @@ __all__ = [
     "Margins",
     "SisoPlant",
     "StepMetrics",
+    "TravelStepMetrics",
+    "TravelTuning",
     "Tuning",
     "TuningError",
+    "analyse_coupled",
     "bode_data",
+    "bryson_weights",
+    "coupled_closed_loop",
+    "coupled_dofb",
+    "coupled_lq_servo",
+    "coupled_lqe",
     "design_axis",
     "discrete_controller",
     "dofb",
+    "encoder_noise_intensity",
     "load_tuning",
     "loop_margins",
     "lq_servo",

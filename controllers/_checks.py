@@ -1,7 +1,7 @@
 """Argument checks shared by the design modules (private).
 
-Every check raises a ``ValueError`` (``TypeError`` for a wrong kind of object)
-whose message quotes the bad value and says what would be valid.
+Every check raises a :class:`~controllers.errors.DesignInputError` (a ``ValueError``; ``TypeError``
+for a wrong kind of object) whose message quotes the bad value and says what would be valid.
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from numbers import Real
 import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from controllers.errors import DesignInputError
 
 __all__ = ["SisoPlant", "frozen", "nonnegative", "positive", "siso_plant", "sorted_poles"]
 
@@ -72,20 +74,20 @@ def siso_plant(plant: object) -> SisoPlant:
     if not isinstance(plant, control.StateSpace):
         raise TypeError(f"plant must be a control.StateSpace (e.g. control.ss(A, B, C, 0)); got {type(plant).__name__}")
     if not control.isctime(plant, strict=True):
-        raise ValueError(f"plant must be continuous-time (dt=0); got dt={plant.dt!r}")
+        raise DesignInputError(f"plant must be continuous-time (dt=0); got dt={plant.dt!r}")
     if (plant.ninputs, plant.noutputs) != (1, 1):
-        raise ValueError(
+        raise DesignInputError(
             f"plant must be SISO (1 input, 1 output); got {plant.ninputs} inputs and "
             f"{plant.noutputs} outputs: take one axis, e.g. model.subsystem('roll').ss()"
         )
     if plant.nstates < 1:
-        raise ValueError(f"plant must have at least one state; got nstates={plant.nstates}")
+        raise DesignInputError(f"plant must have at least one state; got nstates={plant.nstates}")
     A, B, C, D = (np.array(m, dtype=np.float64) for m in (plant.A, plant.B, plant.C, plant.D))
     if np.any(D != 0.0):
-        raise ValueError(f"plant must be strictly proper (D = 0); got D={D.tolist()!r}")
+        raise DesignInputError(f"plant must be strictly proper (D = 0); got D={D.tolist()!r}")
     for label, mat in (("A", A), ("B", B), ("C", C)):
         if not np.all(np.isfinite(mat)):
-            raise ValueError(f"plant.{label} has non-finite entries: {mat.tolist()!r}")
+            raise DesignInputError(f"plant.{label} has non-finite entries: {mat.tolist()!r}")
     return SisoPlant(
         A=frozen(A),
         B=frozen(B),
@@ -101,7 +103,7 @@ def _real(name: str, value: object, valid: str) -> float:
         raise TypeError(f"{name}={value!r} is not a real number; valid: {valid}")
     out = float(value)
     if not math.isfinite(out):
-        raise ValueError(f"{name}={value!r} is not finite; valid: {valid}")
+        raise DesignInputError(f"{name}={value!r} is not finite; valid: {valid}")
     return out
 
 
@@ -112,7 +114,7 @@ def positive(name: str, value: object) -> float:
     """
     out = _real(name, value, "a finite number > 0")
     if out <= 0.0:
-        raise ValueError(f"{name}={value!r} must be > 0 (a finite positive number)")
+        raise DesignInputError(f"{name}={value!r} must be > 0 (a finite positive number)")
     return out
 
 
@@ -123,5 +125,5 @@ def nonnegative(name: str, value: object) -> float:
     """
     out = _real(name, value, "a finite number >= 0")
     if out < 0.0:
-        raise ValueError(f"{name}={value!r} must be >= 0 (a finite non-negative number)")
+        raise DesignInputError(f"{name}={value!r} must be >= 0 (a finite non-negative number)")
     return out

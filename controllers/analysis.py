@@ -5,8 +5,9 @@ analyses it on the linear model:
 
 * poles: regulator ``eig(A - B K)`` (or ``eig(A_aug - B_aug K)``), estimator
   ``eig(A - L C)``, and the closed loop's;
-* the step response from ``r`` to ``y`` (:func:`control.step_info` with a 2 %
-  settling band and 10-90 % rise time) and the peak ``|u|`` it needs;
+* the step response from ``r`` to ``y`` (10-90 % rise time and overshoot from
+  :func:`control.step_info`, 2 % settling time from :func:`settling_time`, the one
+  definition the MuJoCo runs' metrics use too) and the peak ``|u|`` it needs;
 * gain and phase margins with the loop broken at the plant input
   (:func:`control.stability_margins` on :math:`L(s)`, negative-feedback
   convention). LQR loops have guaranteed margins (phase >= 60 deg, gain
@@ -26,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from controllers._checks import frozen, siso_plant
+from controllers.errors import DesignInputError
 from controllers.estimator import LqeDesign, lqe
 from controllers.output_feedback import DofbDesign, dofb
 from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
@@ -34,23 +36,31 @@ from controllers.tuning import AxisTuning
 __all__ = [
     "CONTROLLERS",
     "DEFAULT_STEP_SIZE",
+    "LOOP_CONTROLLERS",
+    "SETTLING_THRESHOLD",
     "AxisDesign",
     "BodeData",
     "Margins",
     "StepMetrics",
     "bode_data",
     "design_axis",
+    "design_loop",
     "loop_margins",
+    "settling_time",
     "step_metrics",
 ]
 
 #: Controller names accepted by :func:`design_axis`.
 CONTROLLERS: Final = ("lqr", "lqservo", "lqe", "dofb")
+#: The controllers that close a loop (:func:`design_loop`): every one of :data:`CONTROLLERS` but ``lqe``.
+LOOP_CONTROLLERS: Final = ("lqr", "lqservo", "dofb")
+
+LoopDesign = LqrDesign | LqServoDesign | DofbDesign
 
 #: The reference step of :func:`design_axis`: 20 degrees in rad (the report's q4.m/q5.m step).
 DEFAULT_STEP_SIZE: Final = math.radians(20.0)
 
-#: Settling band and rise-time limits of the step information.
+#: Settling band (a fraction of the step) and rise-time limits of the step information.
 SETTLING_THRESHOLD: Final = 0.02
 RISE_TIME_LIMITS: Final = (0.1, 0.9)
 
@@ -64,7 +74,8 @@ class StepMetrics:
     rise_time_s : float
         10 % to 90 % of the final value, s.
     settling_time_s : float
-        Last entry into the 2 % band around the final value, s.
+        Last entry into the 2 % band around the final value (:func:`settling_time`), s;
+        ``nan`` if the response is outside the band at the end of the grid.
     overshoot_pct : float
         Peak above the final value, % of the final value.
     peak_input_V : float
@@ -210,6 +221,51 @@ def _step_time(poles: NDArray[np.complex128], n_points: int) -> NDArray[np.float
     return np.linspace(0.0, t_final, n_points)
 
 
+def settling_time(
+    *, t: ArrayLike, y: ArrayLike, target: float, step: float, band: float = SETTLING_THRESHOLD
+) -> float | None:
+    """Settling time: the time from which ``|y - target| <= band * |step|`` holds until the end.
+
+    The one definition of the project: the design-time step information
+    (:func:`step_metrics`, band around the linear response's final value) and the MuJoCo
+    runs' metrics (``heli_mj.sim.metrics``, band around the reference) both call it; only
+    the band's centre ``target`` differs.
+
+    Parameters
+    ----------
+    t
+        ``(n,)`` sample times, s, increasing, measured from the step (the result is a time of ``t``).
+    y
+        ``(n,)`` response, measured from its value before the step (any unit, the unit of ``target``).
+    target
+        The band's centre: the response's final value or the reference.
+    step
+        The step size the band is a fraction of (same unit as ``y``), non-zero.
+    band
+        Half-width of the band as a fraction of ``|step|`` (default 0.02: the 2 % band).
+
+    Returns
+    -------
+    float or None
+        ``t`` of the first sample after the last one outside the band (``t[0]`` if none is
+        outside), or ``None`` if the last sample is outside (not settled).
+    """
+    tt = np.asarray(t, dtype=np.float64).reshape(-1)
+    yy = np.asarray(y, dtype=np.float64).reshape(-1)
+    if tt.shape != yy.shape or tt.size == 0:
+        raise DesignInputError(
+            f"t and y must be two non-empty (n,) arrays of one length; got {tt.shape} and {yy.shape}"
+        )
+    if not (math.isfinite(step) and step != 0.0):
+        raise DesignInputError(f"step={step!r} must be a finite non-zero number (the unit of y)")
+    outside = np.abs(yy - target) > band * abs(step)
+    if outside[-1]:
+        return None
+    if not outside.any():
+        return float(tt[0])
+    return float(tt[np.nonzero(outside)[0][-1] + 1])
+
+
 def step_metrics(
     *, closed_loop: control.StateSpace, step_size: float = DEFAULT_STEP_SIZE, n_points: int = 20001
 ) -> StepMetrics:
@@ -231,16 +287,16 @@ def step_metrics(
         Samples of the time grid (its length adapts to the slowest pole).
     """
     if (closed_loop.ninputs, closed_loop.noutputs) != (1, 2):
-        raise ValueError(
+        raise DesignInputError(
             f"closed_loop must have 1 input (r) and 2 outputs (y, u); got "
             f"{closed_loop.ninputs} inputs and {closed_loop.noutputs} outputs"
         )
     step_size = float(step_size)
     if not math.isfinite(step_size) or step_size == 0.0:
-        raise ValueError(f"step_size={step_size!r} must be a finite non-zero number (plant output unit)")
+        raise DesignInputError(f"step_size={step_size!r} must be a finite non-zero number (plant output unit)")
     poles = np.linalg.eigvals(np.asarray(closed_loop.A))
     if np.any(np.real(poles) >= 0.0):
-        raise ValueError(f"closed loop is not asymptotically stable: poles {poles.tolist()!r}")
+        raise DesignInputError(f"closed loop is not asymptotically stable: poles {poles.tolist()!r}")
     t = _step_time(poles, n_points)
     info = control.step_info(
         closed_loop[0, 0],
@@ -249,10 +305,12 @@ def step_metrics(
         RiseTimeLimits=RISE_TIME_LIMITS,
     )
     response = control.step_response(closed_loop, T=t, squeeze=False)
-    u = np.asarray(response.outputs)[1, 0, :]
+    y, u = np.asarray(response.outputs)[0, 0, :], np.asarray(response.outputs)[1, 0, :]
+    final = float(np.real(control.dcgain(closed_loop[0, 0])))  # step_info's final value
+    settling = settling_time(t=t, y=y, target=final, step=final)
     return StepMetrics(
         rise_time_s=float(info["RiseTime"]),
-        settling_time_s=float(info["SettlingTime"]),
+        settling_time_s=math.nan if settling is None else settling,
         overshoot_pct=float(info["Overshoot"]),
         peak_input_V=float(abs(step_size) * np.max(np.abs(u))),
         step_size=step_size,
@@ -289,9 +347,9 @@ def bode_data(*, system: control.StateSpace, omega: ArrayLike | None = None) -> 
     """
     w = np.logspace(-2.0, 3.0, 500) if omega is None else np.asarray(omega, dtype=np.float64).reshape(-1)
     if w.size == 0 or not np.all(np.isfinite(w)) or np.any(w <= 0.0):
-        raise ValueError(f"omega must be finite frequencies > 0 rad/s; got {w.tolist()!r}")
+        raise DesignInputError(f"omega must be finite frequencies > 0 rad/s; got {w.tolist()!r}")
     if (system.ninputs, system.noutputs) != (1, 1):
-        raise ValueError(f"system must be SISO; got {system.ninputs} inputs and {system.noutputs} outputs")
+        raise DesignInputError(f"system must be SISO; got {system.ninputs} inputs and {system.noutputs} outputs")
     h = np.asarray(control.frequency_response(system, w).complex).reshape(-1)
     with np.errstate(divide="ignore"):
         mag_db = 20.0 * np.log10(np.abs(h))
@@ -300,6 +358,26 @@ def bode_data(*, system: control.StateSpace, omega: ArrayLike | None = None) -> 
         magnitude_db=frozen(mag_db),
         phase_deg=frozen(np.degrees(np.unwrap(np.angle(h)))),
     )
+
+
+def design_loop(*, controller: str, plant: control.StateSpace, tuning: AxisTuning) -> LoopDesign:
+    """The one controller dispatch: design ``controller`` (one of :data:`LOOP_CONTROLLERS`) on a SISO plant.
+
+    ``lqr`` uses ``tuning.rho``; ``lqservo`` ``rho`` and ``int_penalty``; ``dofb`` all four weights.
+    Used by :func:`design_axis` and by the MuJoCo runs' set-up (``heli_mj.sim.setup``).
+
+    Raises
+    ------
+    DesignInputError
+        ``controller`` is not one of :data:`LOOP_CONTROLLERS` (the message lists them).
+    """
+    if controller == "lqr":
+        return lqr(plant=plant, rho=tuning.rho)
+    if controller == "lqservo":
+        return lq_servo(plant=plant, rho=tuning.rho, int_penalty=tuning.int_penalty)
+    if controller == "dofb":
+        return dofb(plant=plant, tuning=tuning)
+    raise DesignInputError(f"controller={controller!r} does not close a loop; valid: {', '.join(LOOP_CONTROLLERS)}")
 
 
 def design_axis(
@@ -329,12 +407,12 @@ def design_axis(
 
     Raises
     ------
-    ValueError
+    DesignInputError
         Unknown controller (the message lists :data:`CONTROLLERS`), bad plant or
         no stabilising design.
     """
     if controller not in CONTROLLERS:
-        raise ValueError(f"controller={controller!r} is unknown; valid: {', '.join(CONTROLLERS)}")
+        raise DesignInputError(f"controller={controller!r} is unknown; valid: {', '.join(CONTROLLERS)}")
     if not isinstance(tuning, AxisTuning):
         raise TypeError(f"tuning must be an AxisTuning; got {type(tuning).__name__}")
     siso_plant(plant)
@@ -355,22 +433,12 @@ def design_axis(
             step=None,
             bode=None,
         )
-    design: LqrDesign | LqServoDesign | DofbDesign
-    if controller == "lqr":
-        design = lqr(plant=plant, rho=tuning.rho)
-        K, Nbar, L, reg, est_poles, cl = (
-            design.K,
-            design.Nbar,
-            None,
-            design.poles,
-            empty,
-            design.poles,
-        )
-    elif controller == "lqservo":
-        design = lq_servo(plant=plant, rho=tuning.rho, int_penalty=tuning.int_penalty)
+    design = design_loop(controller=controller, plant=plant, tuning=tuning)
+    if isinstance(design, LqrDesign):
+        K, Nbar, L, reg, est_poles, cl = design.K, design.Nbar, None, design.poles, empty, design.poles
+    elif isinstance(design, LqServoDesign):
         K, Nbar, L, reg, est_poles, cl = design.K, None, None, design.poles, empty, design.poles
     else:
-        design = dofb(plant=plant, tuning=tuning)
         K, Nbar, L = design.K, None, design.L
         reg, est_poles, cl = design.regulator_poles, design.estimator_poles, design.poles
     return AxisDesign(

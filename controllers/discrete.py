@@ -60,6 +60,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from controllers._checks import positive
+from controllers.compensator import Compensator
+from controllers.errors import DesignInputError
 from controllers.estimator import LqeDesign
 from controllers.output_feedback import DofbDesign
 from controllers.regulator import LqrDesign, LqServoDesign
@@ -70,6 +72,7 @@ __all__ = [
     "DiscreteEstimator",
     "DiscreteLqServo",
     "DiscreteLqr",
+    "compensator",
     "discrete_controller",
     "zoh",
 ]
@@ -104,9 +107,11 @@ def _batch_shape(batch_shape: tuple[int, ...]) -> tuple[int, ...]:
     try:
         shape = tuple(int(s) for s in batch_shape)
     except TypeError:
-        raise ValueError(f"batch_shape={batch_shape!r} must be a tuple of non-negative ints, e.g. () or (8,)") from None
+        raise DesignInputError(
+            f"batch_shape={batch_shape!r} must be a tuple of non-negative ints, e.g. () or (8,)"
+        ) from None
     if any(s < 0 for s in shape):
-        raise ValueError(f"batch_shape={batch_shape!r} must be a tuple of non-negative ints")
+        raise DesignInputError(f"batch_shape={batch_shape!r} must be a tuple of non-negative ints")
     return shape
 
 
@@ -118,24 +123,24 @@ def _arg(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.floa
     try:
         return np.broadcast_to(arr, shape)
     except ValueError:
-        raise ValueError(f"{name} has shape {arr.shape}, which does not broadcast to {shape}") from None
+        raise DesignInputError(f"{name} has shape {arr.shape}, which does not broadcast to {shape}") from None
 
 
 def _flag(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.bool_]:
     arr = np.asarray(value)
     if arr.dtype != np.bool_:
-        raise ValueError(f"{name} must be boolean (True where the actuator saturates); got dtype {arr.dtype}")
+        raise DesignInputError(f"{name} must be boolean (True where the actuator saturates); got dtype {arr.dtype}")
     if arr.shape == shape:
         return arr
     try:
         return np.broadcast_to(arr, shape)
     except ValueError:
-        raise ValueError(f"{name} has shape {arr.shape}, which does not broadcast to {shape}") from None
+        raise DesignInputError(f"{name} has shape {arr.shape}, which does not broadcast to {shape}") from None
 
 
 def _state(name: str, x: ArrayLike | None, shape: tuple[int, ...]) -> NDArray[np.float64]:
     if x is None:
-        raise ValueError(f"{name} is required: a full-state controller needs the plant state x of shape {shape}")
+        raise DesignInputError(f"{name} is required: a full-state controller needs the plant state x of shape {shape}")
     return _arg(name, x, shape)
 
 
@@ -469,3 +474,98 @@ def discrete_controller(
     if isinstance(design, DofbDesign):
         return DiscreteDofb(design=design, period=period, batch_shape=batch_shape)
     raise TypeError(f"design must be an LqrDesign, LqServoDesign or DofbDesign; got {type(design).__name__}")
+
+
+def compensator(*, design: LqrDesign | LqServoDesign | DofbDesign, period: float) -> Compensator:
+    """The design at period ``T`` as a generic :class:`~controllers.compensator.Compensator` record.
+
+    The same discretisation as :func:`discrete_controller` (the record's output and update
+    equal the class's, to rounding), laid out as ``u = H z + D [r; y]``,
+    ``z+ = Phi z + G [r; y; u_applied]`` with the states in ``freeze`` held while saturated.
+    With ``n`` the plant's order (3 on the report's axes) and ``T`` the period:
+
+    ==========  ======================  ===============================  ===============================
+    design      measures ``y``          state ``z`` (unit)               freeze
+    ==========  ======================  ===============================  ===============================
+    LQR, N-bar  ``x0 .. x{n-1}``        none                             none
+    LQ servo    ``y, x0 .. x{n-1}``     ``xi`` (output unit x s)         ``xi``
+    DOFB        ``y``                   ``x_hat[0..n-1]`` (state units), ``xi``
+                                        ``xi`` (output unit x s)
+    ==========  ======================  ===============================  ===============================
+
+    * LQR: :math:`u = \\bar N r - K x`, so ``D = [N-bar, -K]``; it has no bumpless start
+      (see :class:`DiscreteLqr`).
+    * LQ servo: :math:`u = -K_x x - k_I \\xi`, :math:`\\xi^+ = \\xi + T (r - y)`;
+      :math:`\\xi_0 = -(u_0 + K_x x_0) / k_I`.
+    * DOFB: :math:`u = -K_x \\hat x - k_I \\xi`,
+      :math:`\\hat x^+ = \\Phi_e \\hat x + \\Gamma_y y + \\Gamma_u u^{applied}`,
+      :math:`\\xi^+ = \\xi + T (r - y)`; :math:`\\hat x_0 = -(A - LC)^{-1}(B u_0 + L y_0)`,
+      :math:`\\xi_0 = -(u_0 + K_x \\hat x_0) / k_I` (:meth:`DiscreteDofb.initialize`).
+
+    Parameters
+    ----------
+    design
+        From :func:`controllers.regulator.lqr`, :func:`~controllers.regulator.lq_servo` or
+        :func:`controllers.output_feedback.dofb`.
+    period
+        ``T`` in seconds, > 0.
+    """
+    ctrl = discrete_controller(design=design, period=period)
+    T = ctrl.period
+    if isinstance(ctrl, DiscreteLqr):
+        n = ctrl._K.size
+        return Compensator(
+            period=T,
+            measures=tuple(f"x{i}" for i in range(n)),
+            Phi=np.zeros((0, 0)),
+            G=np.zeros((0, n + 2)),
+            H=np.zeros(0),
+            D=np.concatenate([[ctrl._Nbar], -ctrl._K]),
+            freeze=np.zeros(0, dtype=bool),
+            Z0=np.zeros((0, n + 2)),
+            states=(),
+        )
+    if isinstance(ctrl, DiscreteLqServo):
+        Kx, kI = ctrl._Kx, float(ctrl._kI)
+        n = Kx.size
+        # [r, y, x0 .. x{n-1}, u_applied]
+        G = np.zeros((1, n + 3))
+        G[0, 0], G[0, 1] = T, -T
+        Z0 = np.concatenate([[0.0, 0.0], -Kx / kI, [-1.0 / kI]])[None, :]
+        return Compensator(
+            period=T,
+            measures=("y", *(f"x{i}" for i in range(n))),
+            Phi=np.ones((1, 1)),
+            G=G,
+            H=np.array([-kI]),
+            D=np.concatenate([[0.0, 0.0], -Kx]),
+            freeze=np.array([True]),
+            Z0=Z0,
+            states=("xi",),
+        )
+    est = ctrl.estimator
+    Kx, kI = ctrl._Kx, float(ctrl._kI)
+    n = Kx.size
+    Phi = np.zeros((n + 1, n + 1))
+    Phi[:n, :n] = est.Phi
+    Phi[n, n] = 1.0
+    # [r, y, u_applied]
+    G = np.zeros((n + 1, 3))
+    G[:n, 1], G[:n, 2] = est.Gamma_y, est.Gamma_u
+    G[n, 0], G[n, 1] = T, -T
+    Z0 = np.zeros((n + 1, 3))
+    Z0[:n, 1], Z0[:n, 2] = est._eq_y, est._eq_u
+    Z0[n, 1] = -(Kx @ est._eq_y) / kI
+    Z0[n, 2] = -(1.0 + Kx @ est._eq_u) / kI
+    return Compensator(
+        period=T,
+        measures=("y",),
+        Phi=Phi,
+        G=G,
+        H=np.concatenate([-Kx, [-kI]]),
+        D=np.zeros(2),
+        freeze=np.array([False] * n + [True]),
+        Z0=Z0,
+        states=(*(f"x_hat[{i}]" for i in range(n)), "xi"),
+        estimate=tuple(range(n)),
+    )

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers._checks import SisoPlant, frozen, nonnegative, positive, siso_plant, sorted_poles
+from controllers.errors import DesignInputError
 
 __all__ = ["LqeDesign", "lqe"]
 
@@ -94,7 +95,7 @@ def lqe(*, plant: control.StateSpace, r_ww: float, r_vv: float) -> LqeDesign:
         qn = r_ww * np.outer(b, b)
         L, P, poles = control.lqe(A, np.eye(p.n), C, qn, np.array([[r_vv]]))
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ValueError(
+        raise DesignInputError(
             f"lqe(r_ww={r_ww!r}, r_vv={r_vv!r}): the filter Riccati equation has no stabilising solution ({exc})"
         ) from exc
     L = np.asarray(L, dtype=np.float64).reshape(-1)

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers._checks import SisoPlant, frozen, positive, siso_plant, sorted_poles
+from controllers.errors import DesignInputError
 
 __all__ = ["LqServoDesign", "LqrDesign", "lq_servo", "lqr"]
 
@@ -35,7 +36,7 @@ def _solve_lqr(
     try:
         K, P, poles = control.lqr(A, B, Q, np.array([[R]]))
     except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ValueError(f"{what}: the Riccati equation has no stabilising solution ({exc})") from exc
+        raise DesignInputError(f"{what}: the Riccati equation has no stabilising solution ({exc})") from exc
     return (
         np.asarray(K, dtype=np.float64).reshape(-1),
         np.asarray(P, dtype=np.float64),
@@ -125,9 +126,11 @@ def lqr(*, plant: control.StateSpace, rho: float) -> LqrDesign:
     Q = C.T @ C
     K, P, poles = _solve_lqr(A=A, B=B, Q=Q, R=rho, what=f"lqr(rho={rho!r})")
     Acl = A - B @ K[None, :]
+    # Hand-written on purpose, for teaching (the report's q4.m): N-bar scales the reference so the
+    # closed loop's DC gain r -> y is one, Nbar = -1 / (C (A - B K)^-1 B); python-control has no N-bar.
     dc = float((C @ np.linalg.solve(Acl, B))[0, 0])
     if dc == 0.0 or not np.isfinite(dc):
-        raise ValueError(f"lqr(rho={rho!r}): C (A - B K)^-1 B = {dc!r}, so Nbar is undefined")
+        raise DesignInputError(f"lqr(rho={rho!r}): C (A - B K)^-1 B = {dc!r}, so Nbar is undefined")
     Nbar = -1.0 / dc
     closed_loop = control.ss(
         Acl,
@@ -154,6 +157,9 @@ def lqr(*, plant: control.StateSpace, rho: float) -> LqrDesign:
 
 def _augment(p: SisoPlant) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The LQ-servo augmented plant: ``A_aug = [[A, 0], [-C, 0]]``, ``B_aug = [B; 0]``."""
+    # Hand-written on purpose, for teaching (the report's q5.m): the integrator state xi' = r - y
+    # appended to the plant is the LQ servo's idea; control.lqr then solves the augmented problem
+    # (python-control's create_statefbk_iosystem(integral_action=...) would hide the augmentation).
     n = p.n
     A_aug = np.block([[p.A, np.zeros((n, 1))], [-p.C, np.zeros((1, 1))]])
     B_aug = np.vstack([p.B, np.zeros((1, 1))])

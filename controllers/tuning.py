@@ -28,6 +28,14 @@ key              valid        why
                               stabilising solution
 ===============  ===========  =========================================================
 
+An optional ``[travel]`` table holds the weights of the coupled free-rig design
+(:mod:`controllers.coupled`: the LQ servo on pitch and travel and its estimator, on the
+8-state model). Its keys are Bryson scales, the largest acceptable value of each
+quantity (weight ``1 / scale^2``), and the estimator's noise intensities; all of
+:data:`TRAVEL_KEYS` are required and each must be a finite number ``> 0``
+(:class:`TravelTuning` lists them with their units). A tuning without the table has
+``travel = None``. ``table3`` carries the default, chosen by the rule its comments state.
+
 Shipped tunings (see each file's ``description``): ``table3`` (the default, the
 report's Table 3), ``report-lqr``, ``report-lqservo``, ``report-lqe``,
 ``report-dofb-first``. Files are read through :mod:`importlib.resources`, so a
@@ -47,10 +55,14 @@ from numbers import Real
 from pathlib import Path
 from typing import Final
 
+from controllers.errors import DesignInputError
+
 __all__ = [
     "AXES",
     "DEFAULT_TUNING",
+    "TRAVEL_KEYS",
     "AxisTuning",
+    "TravelTuning",
     "Tuning",
     "TuningError",
     "load_tuning",
@@ -64,7 +76,10 @@ DEFAULT_TUNING: Final = "table3"
 #: The sections of a tuning file, one per controlled axis.
 AXES: Final = ("roll", "pitch")
 
-_TOP_LEVEL: Final = ("description", *AXES)
+#: The optional table of the coupled free-rig design (:class:`TravelTuning`).
+TRAVEL_SECTION: Final = "travel"
+
+_TOP_LEVEL: Final = ("description", *AXES, TRAVEL_SECTION)
 
 #: key -> (lowest valid value, whether the bound itself is valid, text for messages).
 _RULES: Final[dict[str, tuple[float, bool, str]]] = {
@@ -79,7 +94,7 @@ _RULES: Final[dict[str, tuple[float, bool, str]]] = {
 }
 
 
-class TuningError(ValueError):
+class TuningError(DesignInputError):
     """A tuning is invalid or unreadable (names the key, the value and what is valid)."""
 
 
@@ -130,6 +145,99 @@ class AxisTuning:
 
 
 @dataclass(frozen=True, kw_only=True)
+class TravelTuning:
+    """The weights of the coupled free-rig design (the ``[travel]`` table), as typed.
+
+    The servo's weights follow Bryson's rule, :math:`Q_{ii} = 1 / s_i^2`,
+    :math:`R_{jj} = 1 / s_{u_j}^2`, on the Bryson scales ``s`` (the largest acceptable
+    value of each quantity); :func:`controllers.coupled.bryson_weights` forms them in SI
+    units. Every value is a finite number ``> 0``.
+
+    Attributes
+    ----------
+    phi_max_deg, theta_max_deg, psi_max_deg : float
+        Scales of roll, pitch error and travel error, deg.
+    phi_dot_max_deg_per_s, theta_dot_max_deg_per_s, psi_dot_max_deg_per_s : float
+        Scales of the three rates, deg/s.
+    omega_cyc_max_rad_s, omega_coll_max_rad_s : float
+        Scales of the cyclic and collective rotor-speed deviations, rad/s.
+    xi_theta_max_deg_s, xi_psi_max_deg_s : float
+        Scales of the integrated pitch and travel errors, deg s (the integral penalties).
+    V_cyc_max, V_coll_max : float
+        Scales of the cyclic voltage and the collective voltage's deviation from trim, V.
+    r_ww_cyc, r_ww_coll : float
+        Process noise intensities on ``V_cyc`` and ``V_coll``, V^2 s.
+    r_vv_phi, r_vv_theta, r_vv_psi : float
+        Measurement noise intensities of the roll, pitch and travel encoders, rad^2 s.
+
+    Raises
+    ------
+    TuningError
+        A value that is not a finite number ``> 0``.
+    """
+
+    phi_max_deg: float
+    theta_max_deg: float
+    psi_max_deg: float
+    phi_dot_max_deg_per_s: float
+    theta_dot_max_deg_per_s: float
+    psi_dot_max_deg_per_s: float
+    omega_cyc_max_rad_s: float
+    omega_coll_max_rad_s: float
+    xi_theta_max_deg_s: float
+    xi_psi_max_deg_s: float
+    V_cyc_max: float
+    V_coll_max: float
+    r_ww_cyc: float
+    r_ww_coll: float
+    r_vv_phi: float
+    r_vv_theta: float
+    r_vv_psi: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _check_travel(f"TravelTuning.{f.name}", getattr(self, f.name)))
+
+    def as_dict(self) -> dict[str, float]:
+        """Every key of :data:`TRAVEL_KEYS` with its value, as typed (the ``[travel]`` table)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+#: The keys of a ``[travel]`` table, in :class:`TravelTuning`'s order (all required).
+TRAVEL_KEYS: Final = tuple(f.name for f in fields(TravelTuning))
+
+_TRAVEL_VALID: Final = "a finite number > 0 (a Bryson scale or a noise intensity)"
+
+
+def _check_travel(where: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise TuningError(f"{where} = {value!r} is not a number; valid: {_TRAVEL_VALID}")
+    out = float(value)
+    if not math.isfinite(out) or out <= 0.0:
+        raise TuningError(f"{where} = {value!r} is not valid; valid: {_TRAVEL_VALID}")
+    return out
+
+
+def _parse_travel(section: object, source: str) -> TravelTuning:
+    if not isinstance(section, Mapping):
+        raise TuningError(f"{source}: {TRAVEL_SECTION} = {section!r} is not valid; valid: a table [{TRAVEL_SECTION}]")
+    extra = [k for k in section if k not in TRAVEL_KEYS]
+    if extra:
+        raise TuningError(
+            f"{source}: unknown key(s) {', '.join(f'[{TRAVEL_SECTION}].{k}' for k in extra)}; "
+            f"valid keys: {', '.join(TRAVEL_KEYS)}"
+        )
+    values = {}
+    for key in TRAVEL_KEYS:
+        if key not in section:
+            raise TuningError(
+                f"{source}: missing key [{TRAVEL_SECTION}].{key}; all of {', '.join(TRAVEL_KEYS)} are required"
+            )
+        values[key] = _check_travel(f"{source}: [{TRAVEL_SECTION}].{key}", section[key])
+    return TravelTuning(**values)
+
+
+@dataclass(frozen=True, kw_only=True)
 class Tuning:
     """A named tuning of both axes.
 
@@ -140,26 +248,30 @@ class Tuning:
     description : str
         Free text ("" if the file has none).
     roll, pitch : AxisTuning
+    travel : TravelTuning or None
+        The ``[travel]`` table of the coupled free-rig design; ``None`` if the file has none.
     """
 
     name: str
     description: str
     roll: AxisTuning
     pitch: AxisTuning
+    travel: TravelTuning | None = None
 
     def axis(self, name: str) -> AxisTuning:
         """The tuning of axis ``"roll"`` or ``"pitch"`` (``ValueError`` otherwise)."""
         if name not in AXES:
-            raise ValueError(f"axis {name!r} is not tuned; valid axes: {', '.join(AXES)}")
+            raise TuningError(f"axis {name!r} is not tuned; valid axes: {', '.join(AXES)}")
         return getattr(self, name)
 
     def as_dict(self) -> dict[str, object]:
-        """JSON/TOML-ready dict: name, description and one dict per axis."""
+        """JSON/TOML-ready dict: name, description, one dict per axis and ``travel`` (a dict or ``None``)."""
         return {
             "name": self.name,
             "description": self.description,
             "roll": self.roll.as_dict(),
             "pitch": self.pitch.as_dict(),
+            TRAVEL_SECTION: None if self.travel is None else self.travel.as_dict(),
         }
 
 
@@ -169,8 +281,8 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
     Parameters
     ----------
     data
-        Top-level mapping with the sections ``roll`` and ``pitch`` and an
-        optional ``description`` string.
+        Top-level mapping with the sections ``roll`` and ``pitch``, an optional
+        ``travel`` section (all of :data:`TRAVEL_KEYS`) and an optional ``description`` string.
     source
         Where ``data`` came from (a file path or a shipped name), quoted in errors.
     name
@@ -188,7 +300,7 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
     if unknown:
         raise TuningError(
             f"{source}: unknown top-level key(s) or section(s) {', '.join(map(repr, unknown))}; "
-            f"valid: 'description' and the sections [roll], [pitch]"
+            f"valid: 'description' and the sections [roll], [pitch], [{TRAVEL_SECTION}] (optional)"
         )
     description = data.get("description", "")
     if not isinstance(description, str):
@@ -211,11 +323,13 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
                 raise TuningError(f"{source}: missing key [{axis}].{key}; all of {', '.join(_RULES)} are required")
             values[key] = _check(f"{source}: [{axis}].{key}", section[key], key)
         axes[axis] = AxisTuning(**values)
+    travel = _parse_travel(data[TRAVEL_SECTION], source) if TRAVEL_SECTION in data else None
     return Tuning(
         name=name if name is not None else Path(source).stem,
         description=description,
         roll=axes["roll"],
         pitch=axes["pitch"],
+        travel=travel,
     )
 
 

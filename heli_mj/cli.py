@@ -1,7 +1,9 @@
 """The ``heli-mj`` command line: a thin layer that parses arguments and calls pure functions.
 
 Exit codes: 0 ran; 1 ran with ``--strict`` and a spec failed; 2 bad input (the
-message on stderr names the bad value and what would be valid).
+message on stderr names the bad value and what would be valid), or the output folder
+is being written by another process (the message names it); 130 / 143 stopped by
+SIGINT (Ctrl-C) / SIGTERM (one line on stderr, no temporary file left).
 """
 
 from __future__ import annotations
@@ -10,16 +12,18 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 from collections.abc import Sequence
 from typing import Any
 
 from heli_mj import __version__
+from heli_mj.errors import INPUT_ERRORS, InputError
 
 __all__ = ["main"]
 
 
-class CliError(Exception):
+class CliError(InputError):
     """Bad input from the command line (exit code 2)."""
 
 
@@ -34,6 +38,10 @@ def _params(args: argparse.Namespace) -> Any:
     return preset(args.preset, **overrides)
 
 
+# Argument types: each checks its value when the command line is parsed, before any work, so a bad
+# value exits 2 with argparse's "argument --flag: ..." message naming the flag and the value.
+
+
 def _finite(text: str) -> float:
     try:
         value = float(text)
@@ -44,16 +52,137 @@ def _finite(text: str) -> float:
     return value
 
 
+def _named_number(name: str, text: str) -> float:
+    """``text`` as a finite float; the message names the value as the API does (``name=value``)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{name}={text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{name}={text!r} is not a finite number")
+    return value
+
+
+def _positive(name: str, unit: str = "") -> Any:
+    """A finite number > 0."""
+
+    def parse(text: str) -> float:
+        value = _named_number(name, text)
+        if value <= 0:
+            raise argparse.ArgumentTypeError(f"{name}={value!r} must be a positive number{unit}")
+        return value
+
+    return parse
+
+
+def _nonnegative(name: str) -> Any:
+    """A finite number >= 0."""
+
+    def parse(text: str) -> float:
+        value = _named_number(name, text)
+        if value < 0:
+            raise argparse.ArgumentTypeError(f"{name}={value!r} must be a non-negative number (>= 0)")
+        return value
+
+    return parse
+
+
+def _seconds(name: str) -> Any:
+    """A run length or period, s: > 0 and at most the longest run (time and memory scale with it)."""
+
+    def parse(text: str) -> float:
+        from heli_mj.sim.setup import MAX_DURATION
+
+        value = _positive(name, " of seconds")(text)
+        if value > MAX_DURATION:
+            raise argparse.ArgumentTypeError(f"{name}={value!r} s is longer than the {MAX_DURATION:g} s a run may last")
+        return value
+
+    return parse
+
+
+def _whole(name: str, lo: int, hi: int | None = None) -> Any:
+    """An integer type in ``[lo, hi]``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}={text!r} is not a whole number") from None
+        if value < lo or (hi is not None and value > hi):
+            valid = f"between {lo} and {hi}" if hi is not None else f"at least {lo}"
+            raise argparse.ArgumentTypeError(f"{name}={value!r} must be {valid}")
+        return value
+
+    return parse
+
+
+def _damping(field: str) -> Any:
+    """``--lp``/``--mq``: a damping inside the report's range (the CLI has no way past it)."""
+
+    def parse(text: str) -> float:
+        from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE
+
+        lo, hi = {"L_p": L_P_RANGE, "M_q": M_Q_RANGE}[field]
+        value = _finite(text)
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{field}={text} N m s/rad is outside the report's range [{lo:g}, {hi:g}]")
+        return value
+
+    return parse
+
+
+def _rerun_url(text: str) -> str:
+    """``--connect``: a rerun viewer's gRPC URL, ``rerun+http://host:port/proxy`` (or rerun://, rerun+https://)."""
+    from urllib.parse import urlsplit
+
+    schemes = ("rerun", "rerun+http", "rerun+https")
+    example = "e.g. rerun+http://127.0.0.1:9876/proxy"
+    try:
+        url = urlsplit(text)
+        port = url.port
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a URL ({exc}); {example}") from None
+    if url.scheme not in schemes:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a rerun URL; valid schemes: {', '.join(s + '://' for s in schemes)}; {example}"
+        )
+    if not url.hostname or port is None:
+        raise argparse.ArgumentTypeError(f"{text!r} must name a host and a port; {example}")
+    return text
+
+
+def _path_text(text: str) -> str:
+    """A file or folder path: not empty (an empty path would silently mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not a path; give a file or folder name")
+    return text
+
+
 def _out_folder(text: str) -> Any:
     """``--out`` as a writable folder, created now (before any work) so a bad path fails first."""
     from pathlib import Path
 
     from heli_mj.files import ensure_folder
 
+    if not text.strip():
+        raise CliError(f"--out {text!r} is not a folder name; give a folder (it is created if missing)")
     try:
         return ensure_folder(Path(text))
     except ValueError as exc:
         raise CliError(f"--out: {exc}") from None
+
+
+def _out_path(text: str) -> Any:
+    """``--out`` checked as a folder name (not empty, not a file) without creating it yet."""
+    from pathlib import Path
+
+    if not text.strip():
+        raise CliError(f"--out {text!r} is not a folder name; give a folder (it is created if missing)")
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise CliError(f"--out: {text!r} is a file, not a folder; give a folder (it is created if missing)")
+    return path
 
 
 def _print_json(obj: Any) -> None:
@@ -85,10 +214,10 @@ def cmd_info(args: argparse.Namespace) -> int:
                     "na": model.na,
                     "nu": model.nu,
                     "timestep": model.opt.timestep,
-                    "joints": [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(model.njnt)],
-                    "actuators": [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)],
-                    "sensors": [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SENSOR, i) for i in range(model.nsensor)],
-                    "cameras": [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)],
+                    "joints": [model.joint(i).name for i in range(model.njnt)],
+                    "actuators": [model.actuator(i).name for i in range(model.nu)],
+                    "sensors": [model.sensor(i).name for i in range(model.nsensor)],
+                    "cameras": [model.camera(i).name for i in range(model.ncam)],
                 },
             }
         )
@@ -272,18 +401,35 @@ def _sim_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     return kw
 
 
-def cmd_simulate(args: argparse.Namespace) -> int:
+def _check_run(*, scenario: str, travel: str | None, kwargs: dict[str, Any]) -> None:
+    """Resolve a run's options (scenario, rig, tuning, duration, period, sensors) now, before any work."""
+    from heli_mj.sim.setup import resolve_options, timestep_of
 
+    options = {k: v for k, v in kwargs.items() if k != "params"}
+    resolve_options(scenario=scenario, travel=travel, timestep=timestep_of(kwargs["params"]), **options)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    import contextlib
+
+    from heli_mj.files import output_set
     from heli_mj.sim.cases import fly, write_outputs
     from heli_mj.tables import metrics_table
 
+    kwargs = _sim_kwargs(args)
+    _check_run(scenario=args.scenario, travel=args.travel, kwargs=kwargs)
     _check_media_args(args)
     out_dir = _out_folder(args.out) if args.out is not None else None
-    case = fly(scenario=args.scenario, travel=args.travel, **_sim_kwargs(args))
-    written = []
-    if out_dir is not None:
-        written = write_outputs(case=case, out_dir=out_dir)
-    written += _write_media(args, case)
+    with contextlib.ExitStack() as stack:  # --out: locked before flying; its three files moved in together
+        outset = stack.enter_context(output_set(out_dir, command=_holder(args))) if out_dir is not None else None
+        if outset is not None:
+            _note_takeover(args, outset.lock)
+        case = fly(scenario=args.scenario, travel=args.travel, **kwargs)
+        written = []
+        if outset is not None:
+            write_outputs(case=case, out_dir=outset.staging)
+            written = outset.commit()
+        written += _write_media(args, case)  # --rrd / --video may point into --out: still locked
     if args.json:
         _print_json(case.metrics.as_dict())
     else:
@@ -307,20 +453,26 @@ def _check_media_args(args: argparse.Namespace) -> None:
             raise CliError(f"--rrd {args.rrd!r} must end in .rrd")
         check_writable(path)
     if getattr(args, "video", None) or getattr(args, "videos", True):
-        from heli_mj.media.video import VIDEO_SUFFIXES, check_camera, check_quality, check_size
+        from heli_mj.media.gl import check_backend, fallback_note
+        from heli_mj.media.video import VIDEO_SUFFIXES, check_video
         from heli_mj.plant.model import build_model
+        from heli_mj.sim.scenario import load_scenario, table2_names
 
         if getattr(args, "video", None):
             path = Path(args.video)
             if path.suffix.lower() not in VIDEO_SUFFIXES:
                 raise CliError(f"--video {args.video!r} must end in one of {', '.join(VIDEO_SUFFIXES)}")
             check_writable(path)
-        if not (math.isfinite(args.fps) and args.fps > 0):
-            raise CliError(f"--fps {args.fps!r} must be a positive number of frames per second")
-        check_quality(args.quality)
-        scene = build_model()
-        check_camera(scene, args.camera)
-        check_size(scene, width=args.width, height=args.height, even=True)
+        # The longest video asked for: --duration, else the scenario's (run: the longest Table 2 case).
+        scenarios = [args.scenario] if getattr(args, "scenario", None) is not None else table2_names()
+        duration = getattr(args, "duration", None)
+        if duration is None:
+            duration = max(load_scenario(name).duration for name in scenarios)
+        video_options = {"fps": args.fps, "width": args.width, "height": args.height, "camera": args.camera}
+        check_video(model=build_model(), quality=args.quality, duration_s=duration, **video_options)
+        check_backend()  # MUJOCO_GL's value and a probe context: refused (exit 2) before any simulation
+        if fallback_note():
+            print(f"heli-mj {args.command}: note: {fallback_note()}", file=sys.stderr)
 
 
 def _write_media(args: argparse.Namespace, case: Any, out_dir: Any = None) -> list[Any]:
@@ -331,19 +483,16 @@ def _write_media(args: argparse.Namespace, case: Any, out_dir: Any = None) -> li
 
     written: list[Any] = []
     result = case.result
-    result.metadata["specs"] = {k: vars(v) for k, v in case.metrics.specs.items()}
     rrd = Path(out_dir) / f"{case.stem}.rrd" if out_dir is not None and args.rrds else getattr(args, "rrd", None)
     video = Path(out_dir) / f"{case.stem}.mp4" if out_dir is not None and args.videos else getattr(args, "video", None)
     spawn, connect = getattr(args, "spawn", False), getattr(args, "connect", None)
     scene = None
     if rrd or spawn or connect or video:
-        from heli_mj.plant.params import Params
-
-        scene = build_model(params=Params(**result.metadata["params"]), travel=case.travel)
+        scene = build_model(params=result.info.params, travel=case.travel)
     if rrd or spawn or connect:
         from heli_mj.media.recording import record
 
-        out = record(result=result, path=rrd, model=scene, spawn=spawn, connect=connect)
+        out = record(result=result, path=rrd, model=scene, spawn=spawn, connect=connect, specs=case.metrics.specs)
         if out is not None:
             written.append(out)
     if video:
@@ -389,9 +538,8 @@ def cmd_picture(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from heli_mj.media.picture import render_picture
-    from heli_mj.plant.model import model_dir
 
-    target = Path(args.out) if args.out else model_dir() / "quanser_3dof.png"
+    target = Path(args.out)
     render_picture(
         path=target,
         camera=args.camera,
@@ -407,64 +555,126 @@ def cmd_picture(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     import time
 
-    from heli_mj.sim.cases import fly, write_json, write_outputs
+    from heli_mj.files import output_set
+    from heli_mj.sim.cases import fly, json_default, write_outputs
     from heli_mj.sim.scenario import table2_names
     from heli_mj.tables import metrics_table
 
-    out = _out_folder(args.out)
-    _check_media_args(args)
-    cases = []
     names_ = table2_names()
+    for rig in args.travel:  # every case's options and the media options checked before the folder exists
+        for name in names_:
+            _check_run(scenario=name, travel=rig, kwargs=_sim_kwargs(args))
+    _check_media_args(args)
+    out = _out_folder(args.out)
+    cases = []
     total = len(names_) * len(args.travel)
     start = time.perf_counter()
-    videos = args.videos
-    args.videos = False  # videos are rendered below, in parallel, once every case has flown
-    for rig in args.travel:
-        for name in names_:
-            k = len(cases) + 1
-            print(f"[{k}/{total}] {name} ({rig} travel) ...", end="", flush=True)
-            t0 = time.perf_counter()
-            case = fly(scenario=name, travel=rig, **_sim_kwargs(args))
-            write_outputs(case=case, out_dir=out)
-            _write_media(args, case, out_dir=out)
-            cases.append(case)
-            verdict = "pass" if case.metrics.passed else "FAIL"
-            print(f" {verdict} ({time.perf_counter() - t0:.1f} s)")
-    args.videos = videos
-    if videos:
-        _render_videos(args, cases, out)
-    summary = {
-        "cases": [{"scenario": c.scenario.name, "travel": c.travel, **c.metrics.as_dict()} for c in cases],
-        "passed": {rig: all(c.metrics.passed for c in cases if c.travel == rig) for rig in args.travel},
-        "wall_time_s": time.perf_counter() - start,
-    }
-    write_json(obj=summary, path=out / "summary.json")
+    # One set: every file is staged in a hidden folder of `out` and moved into place with
+    # summary.json at the end; an interrupted run leaves `out` as it was. Locked against a
+    # second writer before any work.
+    with output_set(out, command=_holder(args)) as outset:
+        _note_takeover(args, outset.lock)
+        videos = args.videos
+        args.videos = False  # videos are rendered below, once every case has flown
+        try:
+            for rig in args.travel:
+                for name in names_:
+                    k = len(cases) + 1
+                    print(f"[{k}/{total}] {name} ({rig} travel) ...", end="", flush=True)
+                    t0 = time.perf_counter()
+                    case = fly(scenario=name, travel=rig, **_sim_kwargs(args))
+                    write_outputs(case=case, out_dir=outset.staging)
+                    _write_media(args, case, out_dir=outset.staging)
+                    cases.append(case)
+                    verdict = "pass" if case.metrics.passed else "FAIL"
+                    print(f" {verdict} ({time.perf_counter() - t0:.1f} s)")
+        finally:
+            args.videos = videos
+        filmed = _video_cases(args, cases) if videos else []
+        if filmed:
+            _render_videos(args, filmed, outset.staging)
+        summary = {
+            "cases": [{"scenario": c.scenario.name, "travel": c.travel, **c.metrics.as_dict()} for c in cases],
+            "passed": {rig: all(c.metrics.passed for c in cases if c.travel == rig) for rig in args.travel},
+            "videos": [f"{c.stem}.mp4" for c in filmed],
+            "wall_time_s": time.perf_counter() - start,
+        }
+        outset.commit(summary=summary, summary_name="summary.json", json_default=json_default)
     print()
     print(metrics_table(cases=cases))
-    kinds = ["csv", "npz", "json"] + (["rrd"] if args.rrds else []) + (["mp4"] if args.videos else [])
+    kinds = ["csv", "npz", "json"] + (["rrd"] if args.rrds else [])
+    shown = "".join(f", {out / f'{c.stem}.mp4'}" for c in filmed) if len(filmed) < len(cases) else ""
+    if filmed and not shown:
+        kinds.append("mp4")
     print(
-        f"\nwrote {out}/<scenario>-<travel>.{{{','.join(kinds)}}} and {out / 'summary.json'} "
+        f"\nwrote {out}/<scenario>-<travel>.{{{','.join(kinds)}}}{shown} and {out / 'summary.json'} "
         f"in {time.perf_counter() - start:.0f} s"
     )
     return 1 if (args.strict and not all(c.metrics.passed for c in cases)) else 0
 
 
+#: The case ``heli-mj run`` films by default (``--all-videos``: every case): a pitch step with
+#: roll held at 20 deg on the free rig, where the tilted thrust also swings the travel axis, so
+#: all three joints move: the case that shows the most.
+DEFAULT_VIDEO_CASE = ("pitch+15-roll20", "free")
+
+
+def _video_cases(args: argparse.Namespace, cases: list[Any]) -> list[Any]:
+    """The cases to film: all with ``--all-videos``, else :data:`DEFAULT_VIDEO_CASE` (on the rig flown)."""
+    if getattr(args, "all_videos", False):
+        return list(cases)
+    name, rig = DEFAULT_VIDEO_CASE
+    rig = rig if rig in args.travel else args.travel[0]
+    chosen = [c for c in cases if c.scenario.name == name and c.travel == rig]
+    return chosen or cases[:1]
+
+
+def _holder(args: argparse.Namespace) -> str:
+    """How the lock file of an output folder describes this command."""
+    return getattr(args, "command_line", None) or f"heli-mj {args.command}"
+
+
+def _note_takeover(args: argparse.Namespace, lock: Any) -> None:
+    """Say so on stderr when a lock left by a process that died was taken over."""
+    if lock.took_over:
+        old = lock.took_over
+        print(
+            f"heli-mj {args.command}: note: took over the lock of {str(lock.folder)!r} left by pid {old.get('pid')} "
+            f"({old.get('command', '?')!r}, started {old.get('started', '?')}), which is no longer running",
+            file=sys.stderr,
+        )
+
+
 def _render_one(job: dict[str, Any]) -> str:
-    """Render one case's video in a worker process (module-level, so it pickles)."""
+    """Render one case's video (here, or in a worker process: module-level, so it pickles)."""
     from heli_mj.media.video import render_video
     from heli_mj.plant.model import build_model
-    from heli_mj.plant.params import Params
 
     result = job["result"]
-    scene = build_model(params=Params(**result.metadata["params"]), travel=job["travel"])
+    scene = build_model(params=result.info.params, travel=job["travel"])
     render_video(result=result, path=job["path"], model=scene, **job["options"])
     return str(job["path"])
 
 
+def _render_in_worker(job: dict[str, Any]) -> str:
+    """:func:`_render_one` in a render worker: SIGTERM unwinds it (no partial video left) and ends the worker."""
+    from heli_mj.files import worker_job
+
+    with worker_job():
+        return _render_one(job)
+
+
 def _render_videos(args: argparse.Namespace, cases: list[Any], out: Any) -> None:
-    """Render every case's video on all cores (one EGL context per worker process)."""
+    """Render the cases' videos: one here, several on all cores (one EGL context per worker process).
+
+    The workers die with this process (``PR_SET_PDEATHSIG`` on Linux) and are stopped
+    (SIGTERM, then SIGKILL) if the rendering is interrupted or fails; none is left behind.
+    """
     import concurrent.futures
+    import functools
     import multiprocessing
+
+    from heli_mj.files import init_worker, signals_deferred, stop_processes
 
     options = {
         "fps": args.fps,
@@ -476,11 +686,27 @@ def _render_videos(args: argparse.Namespace, cases: list[Any], out: Any) -> None
     }
     jobs = [{"result": c.result, "travel": c.travel, "path": out / f"{c.stem}.mp4", "options": options} for c in cases]
     workers = max(1, min(len(jobs), os.cpu_count() or 1))
+    if workers == 1:
+        for k, job in enumerate(jobs, start=1):
+            print(f"rendering {job['path'].name} ({k}/{len(jobs)}) ...", flush=True)
+            _render_one(job)
+        return
     print(f"rendering {len(jobs)} videos on {workers} processes ...", flush=True)
     ctx = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        for k, path in enumerate(pool.map(_render_one, jobs), start=1):
-            print(f"  [{k}/{len(jobs)}] {path}", flush=True)
+    before = set(multiprocessing.active_children())
+    pool = concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=functools.partial(init_worker, parent_pid=os.getpid())
+    )
+    try:
+        with signals_deferred():  # the workers start with stop signals blocked until init_worker has run
+            rendered = pool.map(_render_in_worker, jobs)
+        for k, job in enumerate(rendered, start=1):
+            print(f"  [{k}/{len(jobs)}] {job}", flush=True)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        stop_processes([p for p in multiprocessing.active_children() if p not in before])
+        raise
+    pool.shutdown()
 
 
 # ----- sweep -------------------------------------------------------------------------------------
@@ -489,7 +715,7 @@ def _render_videos(args: argparse.Namespace, cases: list[Any], out: Any) -> None
 def cmd_sweep(args: argparse.Namespace) -> int:
     import sys as _sys
 
-    from heli_mj.sim.cases import write_json
+    from heli_mj.files import Interrupted
     from heli_mj.sim.sweep import MAX_SWEEP_POINTS, parse_range, sweep
 
     grid = args.lp is not None or args.mq is not None
@@ -505,41 +731,44 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise CliError(f"--chunk-size {args.chunk_size} must be at least 1")
     lp = parse_range(text=args.lp, name="lp") if args.lp else None
     mq = parse_range(text=args.mq, name="mq") if args.mq else None
-    out = _out_folder(args.out) if args.out else None
+    # --out is created by the sweep itself once every argument has been checked (bad input leaves nothing).
+    out = _out_path(args.out) if args.out is not None else None
+    if args.resume and out is None:
+        raise CliError("--resume needs --out DIR, the folder holding the partial sweep")
+    state = {"done": 0, "total": 0}
 
     def progress(done: int, total: int) -> None:
+        state.update(done=done, total=total)
         width = 30
         filled = int(width * done / total)
         print(f"\rsweep [{'#' * filled}{'.' * (width - filled)}] {done}/{total}", end="", file=_sys.stderr, flush=True)
         if done == total:
             print(file=_sys.stderr)
 
-    res = sweep(
-        scenario=args.scenario,
-        travel=args.travel,
-        tuning=args.tuning,
-        lp=lp,
-        mq=mq,
-        samples=args.samples,
-        seed=args.seed,
-        duration=args.duration,
-        metric=args.metric,
-        chunk_size=args.chunk_size,
-        progress=progress,
-    )
-    written = []
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        stem = f"sweep-{res.scenario}-{res.travel}"
-        res.write_csv(out / f"{stem}.csv")
-        written.append(out / f"{stem}.csv")
-        if res.write_parquet(out / f"{stem}.parquet"):
-            written.append(out / f"{stem}.parquet")
-        if res.write_heatmap(out / f"{stem}.png"):
-            written.append(out / f"{stem}.png")
-        summary = {k: v for k, v in res.as_dict().items() if k != "samples"}
-        write_json(obj=summary, path=out / f"{stem}.json")
-        written.append(out / f"{stem}.json")
+    try:
+        # the sweep locks `out` (naming this command line) once its arguments are checked
+        res = sweep(
+            scenario=args.scenario,
+            travel=args.travel,
+            tuning=args.tuning,
+            lp=lp,
+            mq=mq,
+            samples=args.samples,
+            seed=args.seed,
+            duration=args.duration,
+            metric=args.metric,
+            chunk_size=args.chunk_size,
+            progress=progress,
+            out=out,
+            resume=args.resume,
+            holder=_holder(args),
+        )
+    except Interrupted as exc:
+        if state["total"] and state["done"] < state["total"]:
+            print(file=_sys.stderr)  # end the progress line
+        if out is not None:
+            exc.note = f"kept {state['done']} of {state['total'] or '?'} samples in {out}/ (continue with --resume)"
+        raise
     if args.json:
         _print_json(res.as_dict())
         return 0
@@ -550,7 +779,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         f"pass rate {res.pass_rate:.1%}"
     )
     print(f"worst {w['axis']} {w['metric']}: {value} at L_p={w['params']['L_p']:.4g}, M_q={w['params']['M_q']:.4g}")
-    for path in written:
+    for path in res.files:
         print(f"wrote {path}")
     return 0
 
@@ -560,11 +789,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
 
+    from heli_mj.files import folder_lock
     from heli_mj.report import build_report
 
     out = _out_folder(args.out)
     print(f"heli-mj report{' --quick' if args.quick else ''} -> {out}/")
-    report = build_report(out=out, quick=args.quick, progress=print)
+    with folder_lock(out, command=_holder(args)) as lock:  # one writer per folder
+        _note_takeover(args, lock)
+        report = build_report(out=out, quick=args.quick, progress=print)
     print("\nclaims of the course report, checked\n")
     print(report.claims_table())
     print("\nrobustness of the Table 3 design (designed at nominal damping)\n")
@@ -584,8 +816,12 @@ def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
         "--preset", choices=("nominal", "worst"), default="nominal", help="parameter preset (default nominal)"
     )
     if damping:
-        p.add_argument("--lp", type=_finite, default=None, help="roll damping L_p, N m s/rad (report range 0.02..0.2)")
-        p.add_argument("--mq", type=_finite, default=None, help="pitch damping M_q, N m s/rad (report range 0.1..0.9)")
+        p.add_argument(
+            "--lp", type=_damping("L_p"), default=None, help="roll damping L_p, N m s/rad (report range 0.02..0.2)"
+        )
+        p.add_argument(
+            "--mq", type=_damping("M_q"), default=None, help="pitch damping M_q, N m s/rad (report range 0.1..0.9)"
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -634,14 +870,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="a shipped scenario name (see 'heli-mj scenarios') or a TOML file")
     p.add_argument("--travel", choices=("free", "locked"), default=None, help="rig (default: the scenario's)")
     _add_sim_options(p)
-    p.add_argument("--out", default=None, help="write <scenario>-<travel>.csv/.npz/.json into this folder")
+    p.add_argument(
+        "--out", type=_path_text, default=None, help="write <scenario>-<travel>.csv/.npz/.json into this folder"
+    )
     p.add_argument("--strict", action="store_true", help="exit 1 if a spec fails")
     p.add_argument("--json", action="store_true")
     _add_media_options(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("run", help="every Table 2 case on both rigs, with files under ./out/")
-    p.add_argument("--out", default="out", help="output folder (default ./out)")
+    p.add_argument("--out", type=_path_text, default="out", help="output folder (default ./out)")
     p.add_argument("--travel", nargs="+", choices=("free", "locked"), default=["locked", "free"])
     _add_sim_options(p)
     p.add_argument("--strict", action="store_true", help="exit 1 if any spec fails")
@@ -652,14 +890,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario")
     p.add_argument("--travel", choices=("free", "locked"), default=None)
     p.add_argument("--tuning", default=None)
+    # --lp/--mq (parse_range) and --samples are checked by cmd_sweep, first thing, before any work.
     p.add_argument("--lp", default=None, metavar="A:B:N", help="grid over L_p (report range 0.02:0.2)")
     p.add_argument("--mq", default=None, metavar="A:B:N", help="grid over M_q (report range 0.1:0.9)")
     p.add_argument("--samples", type=int, default=None, help="random samples over both ranges instead of a grid")
-    p.add_argument("--seed", type=int, default=0, help="sampling and noise seed (default 0)")
-    p.add_argument("--duration", type=_finite, default=None)
+    p.add_argument("--seed", type=_whole("seed", 0), default=0, help="sampling and noise seed (default 0)")
+    p.add_argument("--duration", type=_seconds("duration"), default=None, help="seconds (default: the scenario's)")
     p.add_argument("--metric", default="settling_time_s", help="ranking metric of the commanded axis")
-    p.add_argument("--chunk-size", type=int, default=64, help="samples per batch (default 64)")
-    p.add_argument("--out", default=None, help="write CSV (and Parquet), a summary JSON and a heat map here")
+    p.add_argument(
+        "--chunk-size",
+        type=_whole("chunk_size", 1),
+        default=64,
+        help="samples per batch (default 64; memory scales with it)",
+    )
+    p.add_argument(
+        "--out",
+        type=_path_text,
+        default=None,
+        help="keep the sweep here as it runs (CSV, sample journal, summary JSON; Parquet and heat map at the end)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the partial sweep in --out (same scenario, rig, tuning, duration, points and seed)",
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sweep)
 
@@ -668,56 +922,88 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--print-only", action="store_true", help="only print how to open it")
     p.set_defaults(func=cmd_view)
 
-    p = sub.add_parser("picture", help="render the model README's picture (models/quanser_3dof/quanser_3dof.png)")
-    p.add_argument("--out", default=None, help="PNG path (default: the model folder's quanser_3dof.png)")
+    p = sub.add_parser("picture", help="render the model README's picture (a still of the rig, PNG)")
+    p.add_argument(
+        "--out",
+        type=_path_text,
+        default="quanser_3dof.png",
+        help="PNG path (default ./quanser_3dof.png; the model README's is models/quanser_3dof/quanser_3dof.png)",
+    )
     p.add_argument("--camera", default="overview")
-    p.add_argument("--width", type=int, default=960)
-    p.add_argument("--height", type=int, default=540)
+    p.add_argument("--width", type=_whole("width", 1), default=960)
+    p.add_argument("--height", type=_whole("height", 1), default=540)
     p.add_argument("--pitch-deg", type=_finite, default=10.0)
     p.add_argument("--roll-deg", type=_finite, default=15.0)
     p.set_defaults(func=cmd_picture)
 
     p = sub.add_parser("report", help="the course report's figures, tables and claims, recomputed (PNG + report.md)")
-    p.add_argument("--out", default="report", help="output folder (default ./report)")
+    p.add_argument("--out", type=_path_text, default="report", help="output folder (default ./report)")
     p.add_argument(
         "--quick",
         action="store_true",
         help="fewer MuJoCo runs and a 5-point robustness study on two cases (well under a minute)",
     )
     p.set_defaults(func=cmd_report)
+    for command in (parser, *sub.choices.values()):
+        # argparse (before Python 3.13) reads "-1e-5", "-inf" as an option, so "--mq -1e-5" failed with
+        # "expected one argument" instead of naming the value; take every negative number as a value.
+        command._negative_number_matcher = _NEGATIVE_NUMBER
     return parser
+
+
+#: A value starting with a negative number as typed: -5, -0.5, -.5, -1e-5, -1.5E+3, -inf, -nan, and a
+#: sweep axis -0.1:0.2:5 (no command option looks like one).
+_NEGATIVE_NUMBER = re.compile(r"^-((\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|inf|infinity|nan)(:\S*)?$", re.IGNORECASE)
 
 
 def _add_sim_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tuning", default=None, help="a shipped tuning name or a TOML file (default: the scenario's)")
-    p.add_argument("--duration", type=_finite, default=None, help="seconds (default: the scenario's)")
-    p.add_argument("--control-period", type=_finite, default=None, help="controller period, s (default 0.001)")
+    p.add_argument("--duration", type=_seconds("duration"), default=None, help="seconds (default: the scenario's)")
+    p.add_argument(
+        "--control-period", type=_seconds("control_period"), default=None, help="controller period, s (default 0.001)"
+    )
     p.add_argument("--quantize", action="store_true", help="quantise the sensors to the encoders' resolution")
-    p.add_argument("--noise-deg", type=_finite, default=None, help="Gaussian sensor noise, standard deviation, deg")
-    p.add_argument("--seed", type=int, default=None, help="noise seed")
+    p.add_argument(
+        "--noise-deg",
+        type=_nonnegative("noise_deg"),
+        default=None,
+        help="Gaussian sensor noise, standard deviation, deg",
+    )
+    p.add_argument("--seed", type=_whole("seed", 0), default=None, help="noise seed")
     _add_params(p, damping=True)
 
 
 def _add_video_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--fps", type=_finite, default=30.0, help="video frames per second (default 30)")
-    p.add_argument("--width", type=int, default=640, help="video width, px (default 640)")
-    p.add_argument("--height", type=int, default=480, help="video height, px (default 480)")
+    p.add_argument(
+        "--fps",
+        type=_positive("fps", " of frames per second"),
+        default=30.0,
+        help="video frames per second, 1 to 240 (default 30)",
+    )
+    p.add_argument("--width", type=_whole("width", 1), default=640, help="video width, px (default 640)")
+    p.add_argument("--height", type=_whole("height", 1), default=480, help="video height, px (default 480)")
     p.add_argument("--camera", default="tracking", help="camera: tracking (default, follows travel) or overview")
     p.add_argument(
         "--quality",
         choices=("fast", "high"),
         default="fast",
-        help="fast: no shadows or reflections (default); high: both, ~6x slower per frame",
+        help="fast: no shadows, reflections or anti-aliasing (default); high: all three, 10-20x slower per frame",
     )
     p.add_argument("--no-overlay", action="store_true", help="no time and angle text on the video")
 
 
 def _add_media_options(p: argparse.ArgumentParser) -> None:
     """Recording and video options of ``simulate``."""
-    p.add_argument("--rrd", default=None, help="write a rerun recording (.rrd) of the run")
+    p.add_argument("--rrd", type=_path_text, default=None, help="write a rerun recording (.rrd) of the run")
     p.add_argument("--spawn", action="store_true", help="stream the recording to a new rerun viewer")
-    p.add_argument("--connect", default=None, metavar="URL", help="stream the recording to a running rerun viewer")
-    p.add_argument("--video", default=None, help="render the run offscreen to a video (.mp4)")
+    p.add_argument(
+        "--connect",
+        type=_rerun_url,
+        default=None,
+        metavar="URL",
+        help="stream the recording to a running rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)",
+    )
+    p.add_argument("--video", type=_path_text, default=None, help="render the run offscreen to a video (.mp4)")
     _add_video_options(p)
     p.set_defaults(videos=False, rrds=False)
 
@@ -725,7 +1011,12 @@ def _add_media_options(p: argparse.ArgumentParser) -> None:
 def _add_run_media_options(p: argparse.ArgumentParser) -> None:
     """Recording and video options of ``run`` (both on by default)."""
     p.add_argument("--no-rrd", dest="rrds", action="store_false", help="skip the .rrd recordings")
-    p.add_argument("--no-video", dest="videos", action="store_false", help="skip the .mp4 videos")
+    p.add_argument("--no-video", dest="videos", action="store_false", help="skip the .mp4 video(s)")
+    p.add_argument(
+        "--all-videos",
+        action="store_true",
+        help="a video of every case (default: only pitch+15-roll20 on the free rig)",
+    )
     _add_video_options(p)
 
 
@@ -736,14 +1027,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     # The matrices here are at most 8 x 8: a multi-threaded BLAS only adds overhead (and fights
     # mujoco.batch's threads). Takes effect when numpy is first imported, i.e. below.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    import shlex
+
+    from heli_mj.media.gl import prepare_environment
+
+    prepare_environment()  # before anything imports mujoco: an unknown MUJOCO_GL would make that raise
+
+    from heli_mj.files import Interrupted, raise_on_signals
+
+    # SIGINT and SIGTERM raise Interrupted: every with-block unwinds (temporary files, staged
+    # output sets, locks, render workers) and the command ends with one line, exit 128 + signal.
+    name = "heli-mj"
     try:
-        return int(args.func(args))
-    except (CliError, ValueError, KeyError, OSError) as exc:  # OSError: missing, unwritable, refused
-        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"heli-mj {args.command}: error: {message}", file=sys.stderr)
-        return 2
+        with raise_on_signals():
+            parser = build_parser()
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # --help / --version (0) or a usage error (2, argparse printed why)
+                return exc.code if isinstance(exc.code, int) else int(exc.code is not None and 2)
+            name = f"heli-mj {args.command}"
+            args.command_line = shlex.join(["heli-mj", *(sys.argv[1:] if argv is None else argv)])
+            try:
+                return int(args.func(args))
+            except INPUT_ERRORS as exc:  # bad input only: any other exception is a bug and surfaces as one
+                print(f"heli-mj {args.command}: error: {exc}", file=sys.stderr)
+                return 2
+    except Interrupted as exc:
+        print(f"{name}: interrupted ({exc.signame}){'; ' + exc.note if exc.note else ''}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:  # before the handlers were in place
+        print(f"{name}: interrupted (SIGINT)", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # the reader went away (`heli-mj info | head`): stop quietly, as a shell tool does
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so the interpreter's final flush cannot raise again
+        return 141
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ import numpy as np
 
 from heli_mj.linear.linearize import Linearization
 
-__all__ = ["format_table", "linearization_table"]
+__all__ = ["design_markdown", "design_table", "format_table", "linearization_table", "metrics_table"]
 
 
 def format_table(*, header: list[str], rows: list[list[Any]], align: str | None = None) -> str:
@@ -95,7 +95,7 @@ def metrics_table(*, cases: list[Any]) -> str:
                 _fmt(a.settling_time_s, ".2f"),
                 _fmt(a.overshoot_pct, ".1f"),
                 _fmt(b.max_deviation_deg, ".2f"),
-                _fmt(m.axes["travel"]["max_rate_deg_s"], ".1f"),
+                _fmt(m.axes.travel.max_rate_deg_s, ".1f"),
                 _fmt(m.peak_V_cyc, ".2f"),
                 _fmt(m.peak_dV_coll, ".2f"),
                 "pass" if m.passed else "FAIL: " + ", ".join(failed),
@@ -163,3 +163,37 @@ def _vec(v: Any) -> str:
 
 def _poles(p: list[list[float]]) -> str:
     return ", ".join(f"{re:.4g}{im:+.4g}j" if abs(im) > 0 else f"{re:.4g}" for re, im in p)
+
+
+def _md_num(value: float | None, spec: str) -> str:
+    """A number for a markdown table: ``spec``-formatted, with a typographic minus; ``inf`` for ``None``."""
+    return "inf" if value is None else format(value, spec).replace("-", "\u2212")
+
+
+def _md_vec(v: Any) -> str:
+    return "[" + ", ".join(_md_num(float(x), ".4g") for x in v) + "]"
+
+
+def design_markdown(*, designs: dict[str, dict[str, Any]]) -> str:
+    """The README's design table: per axis (``AxisDesign.as_dict()`` of a DOFB), gains, margins, step figures.
+
+    Columns: K = [K_x, k_I] (V per state unit), L (per state), gain margin (dB), phase margin
+    (deg), and the linear 20 degree step's rise time, 2 % settling time (s), overshoot (%) and
+    peak input (V). ``None`` margins (infinite) print as ``inf``.
+    """
+    header = (
+        "| axis | K = [K_x, k_I] | L | gain margin | phase margin "
+        "| linear 20° step: rise / 2 % settling / overshoot / peak input |"
+    )
+    rows = [header, "|---|---|---|---|---|---|"]
+    for axis, d in designs.items():
+        st = d["step"]
+        step = (
+            f"{_md_num(st['rise_time_s'], '.2f')} s / {_md_num(st['settling_time_s'], '.2f')} s / "
+            f"{_md_num(st['overshoot_pct'], '.1f')} % / {_md_num(st['peak_input_V'], '.2f')} V"
+        )
+        rows.append(
+            f"| {axis} | {_md_vec(d['K'])} | {_md_vec(d['L'])} | {_md_num(d['gain_margin_db'], '.3g')} dB "
+            f"| {_md_num(d['phase_margin_deg'], '.3g')}° | {step} |"
+        )
+    return "\n".join(rows)

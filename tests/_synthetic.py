@@ -17,11 +17,14 @@ import os
 import mujoco
 import numpy as np
 
+from controllers.tuning import load_tuning
 from heli_mj.plant import names
 from heli_mj.plant.mixer import unmix
 from heli_mj.plant.model import build_model, indices, step
 from heli_mj.plant.params import Params
-from heli_mj.sim.result import UNITS, Result
+from heli_mj.plant.trim import hover_trim
+from heli_mj.sim.result import UNITS, Result, RunInfo
+from heli_mj.sim.scenario import Scenario
 
 #: Constant offsets added to the true state to make the "estimate" (unit of the state).
 EST_OFFSET = {
@@ -96,23 +99,35 @@ def _cached(duration: float, dv: float, bias_s: float) -> Result:
         # The control applied over the next step.
         data.ctrl[jf], data.ctrl[jb] = v_front, v_back
     signals = {k: np.asarray(v, dtype=np.float64) for k, v in rows.items()}
-    metadata = {
-        "scenario": {
-            "name": "synthetic roll kick",
-            "duration_s": duration,
-            "cyclic_bias_V": dv,
-            "bias_s": bias_s,
-        },
-        "tuning": {
-            "roll": {"Q": [1.0, 0.1, 0.0], "R": 1.0},
-            "pitch": {"Q": [1.0, 0.1, 0.0], "R": 2.0},
-        },
-        "specs": {
-            "roll overshoot": {"value": 0.05, "limit": 0.1, "unit": "1", "pass": True},
-            "pitch rise time": {"value": 1.2, "limit": 2.0, "unit": "s", "pass": True},
-        },
-    }
-    return Result(signals=signals, qpos=qpos, metadata=metadata, status="ok")
+    scenario = Scenario(
+        name="synthetic roll kick",
+        description=f"a cyclic bias of {dv:g} V for {bias_s:g} s, then hover voltage",
+        duration=duration,
+        controller="dofb",
+        tuning="table3",
+        travel="free",
+        initial_roll=0.0,
+        initial_pitch=0.0,
+        steps=(),
+    )
+    info = RunInfo(
+        scenario=scenario,
+        tuning=load_tuning("table3"),
+        controller="dofb",
+        travel="free",
+        params=params,
+        design_params=params,
+        control_period_s=float(model.opt.timestep),
+        timestep_s=float(model.opt.timestep),
+        quantize=False,
+        noise_deg=0.0,
+        seed=0,
+        V_coll0=params.V_coll0,
+        initial_trim=hover_trim(params=params),
+        gains={},
+        versions={},
+    )
+    return Result(signals=signals, qpos=qpos, info=info, status="ok")
 
 
 def synthetic_result(*, duration: float = 2.0, dv: float = 0.3, bias_s: float = 0.5) -> Result:
@@ -121,7 +136,7 @@ def synthetic_result(*, duration: float = 2.0, dv: float = 0.3, bias_s: float = 
     return Result(
         signals={k: v.copy() for k, v in r.signals.items()},
         qpos=r.qpos.copy(),
-        metadata=dict(r.metadata),
+        info=r.info,
         status=r.status,
     )
 

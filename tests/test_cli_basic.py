@@ -115,3 +115,25 @@ def test_linearize_text(capsys):
     assert "A[phi_dot, phi]" in out
     assert "rel. diff" in out
     assert "controllable" in out
+
+
+def test_a_closed_pipe_ends_quietly():
+    """``heli-mj info | head -0``: the reader is gone before the first write; no traceback."""
+    import os
+    import subprocess
+    import sys
+
+    r, w = os.pipe()
+    os.close(r)  # nobody will ever read
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "heli_mj.cli", "info"],
+        stdout=w,
+        stderr=subprocess.PIPE,
+        env=env,
+        timeout=120,
+        check=False,
+    )
+    os.close(w)
+    assert "Traceback" not in proc.stderr.decode(), proc.stderr.decode()
+    assert proc.returncode == 141

@@ -63,7 +63,7 @@ def test_done_when_pitch15_roll20_locked_passes(capsys):
             "iae_deg_s",
             "max_deviation_deg",
         }
-    assert set(d["axes"]["travel"]) == {"final_deg", "max_rate_deg_s"}
+    assert set(d["axes"]["travel"]) == {"initial_deg", "final_deg", "max_rate_deg_s", "final_rate_deg_s"}
     for spec in d["specs"].values():
         assert set(spec) == {"limit", "value", "passed"}
 
@@ -229,6 +229,7 @@ def test_run_writes_every_case(tmp_path, capsys):
                 "120",
                 "--travel",
                 "locked",
+                "--all-videos",
             ]
         )
         == 0

@@ -131,7 +131,7 @@ def test_description_is_optional() -> None:
             "description = 3",
             r"description = 3 is not valid; valid: a string",
         ),
-        ('description = "test"', "travel = 1", r"unknown top-level .* 'travel'"),
+        ('description = "test"', "travel = 1", r"travel = 1 is not valid; valid: a table \[travel\]"),
     ],
 )
 def test_bad_files_name_key_and_value(tmp_path: Path, old: str, new: str, expected: str) -> None:

@@ -35,7 +35,7 @@ def test_presets():
 @pytest.mark.parametrize(
     ("field", "value", "pattern"),
     [
-        ("m", 0.0, r"m=0.0 kg is outside its valid range \(0, inf\)"),
+        ("m", 0.0, r"m=0.0 kg is outside its valid range \(0, 50\]"),
         ("M", -1.0, r"M=-1.0 kg"),
         ("l_boom", -0.66, r"l_boom=-0.66 m"),
         ("I_xx", 0.0, r"I_xx=0.0"),

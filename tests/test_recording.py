@@ -17,6 +17,7 @@ from _synthetic import synthetic_result
 
 from heli_mj.media.recording import THRUST_SCALE, Recording, read_recording, record
 from heli_mj.plant.model import build_model
+from heli_mj.sim.metrics import SpecResult
 from heli_mj.sim.result import Result
 
 DEG = 180.0 / math.pi
@@ -45,6 +46,10 @@ ERROR_STATES = {
     "omega_coll": 1.0,
 }
 HELI = "rig/pedestal/yoke/boom/heli"
+SPECS = {
+    "roll_overshoot_pct": SpecResult(limit=10.0, value=5.0, passed=True),
+    "pitch_rise_time_s": SpecResult(limit=2.0, value=1.2, passed=True),
+}
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +60,7 @@ def result() -> Result:
 @pytest.fixture(scope="module")
 def rrd(result: Result, tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("rrd") / "run.rrd"
-    assert record(result=result, path=path) == path
+    assert record(result=result, path=path, specs=SPECS) == path
     return path
 
 
@@ -145,10 +150,12 @@ def test_thrust_arrows_scale_with_thrust(rec: Recording, result: Result) -> None
         np.testing.assert_allclose(vectors[:, :2], 0.0, atol=1e-9)
 
 
-def test_text_documents_render_metadata(rec: Recording) -> None:
+def test_text_documents_render_the_run_info(rec: Recording) -> None:
     assert "synthetic roll kick" in rec.text("info/scenario")
-    assert "| roll overshoot | 0.05 | 0.1 | 1 | True |" in rec.text("info/specs")
-    assert "pitch" in rec.text("info/tuning")
+    assert "| roll_overshoot_pct | 10 | 5 | True |" in rec.text("info/specs")
+    tuning = rec.text("info/tuning")
+    assert "### pitch" in tuning
+    assert "| rho | 0.15 |" in tuning
 
 
 def test_blueprint_is_stored(rrd: Path, rec: Recording) -> None:
@@ -171,7 +178,7 @@ def test_blueprint_is_stored(rrd: Path, rec: Recording) -> None:
 
 
 def test_missing_metadata_and_nan_estimates(result: Result, tmp_path: Path) -> None:
-    bare = Result(signals={k: v.copy() for k, v in result.signals.items()}, qpos=result.qpos, metadata={})
+    bare = Result(signals={k: v.copy() for k, v in result.signals.items()}, qpos=result.qpos)
     for k in list(bare.signals):
         if k.startswith("est_"):
             bare.signals[k][:] = np.nan
@@ -188,7 +195,7 @@ def test_missing_metadata_and_nan_estimates(result: Result, tmp_path: Path) -> N
 def test_locked_rig_recorded(tmp_path: Path) -> None:
     # A locked-rig result (no travel column) gets the locked model by qpos width.
     r = synthetic_result(duration=0.2)
-    locked = Result(signals=r.signals, qpos=r.qpos[:, 1:], metadata=r.metadata)
+    locked = Result(signals=r.signals, qpos=r.qpos[:, 1:])
     got = read_recording(record(result=locked, path=tmp_path / "locked.rrd"))
     assert "rig/pedestal/yoke/boom/heli" in got.entities
 
@@ -230,7 +237,7 @@ def test_bad_arguments(
 
 
 def test_qpos_must_fit_the_model(result: Result, tmp_path: Path) -> None:
-    bad = Result(signals=result.signals, qpos=result.qpos[:, :1], metadata={})
+    bad = Result(signals=result.signals, qpos=result.qpos[:, :1])
     with pytest.raises(ValueError, match="qpos"):
         record(result=bad, path=tmp_path / "x.rrd")
     with pytest.raises(ValueError, match="qpos"):

@@ -188,15 +188,21 @@ def test_quick_robustness_is_the_corners_and_centre_and_shows_the_unstable_roll(
     assert "robustness-locked.png" in (quick.out / "report.md").read_text()
 
 
-def test_robustness_paths_return_the_same_structure():
-    loop = _robustness_runs("roll+15", "locked", [0.2], [0.9], 2.0, use_sweep=False)
-    other = _robustness_runs("roll+15", "locked", [0.2], [0.9], 2.0)
-    assert [sorted(s) for s in loop] == [sorted(s) for s in other] == [["metrics", "params", "passed"]]
-    assert [s["params"] for s in loop] == [s["params"] for s in other] == [{"L_p": 0.2, "M_q": 0.9}]
-    assert loop[0]["passed"] == other[0]["passed"]
-    assert sorted(loop[0]["metrics"]) == sorted(other[0]["metrics"])
+def test_robustness_runs_go_through_the_sweep_and_match_a_single_run():
+    """One execution path (the sweep engine); its sample is the run ``fly`` makes at that plant."""
+    from heli_mj.plant.params import Params
+    from heli_mj.sim.cases import fly
+
+    got = _robustness_runs("roll+15", "locked", [0.2], [0.9], 2.0)
+    assert [sorted(s) for s in got] == [["metrics", "params", "passed"]]
+    assert [s["params"] for s in got] == [{"L_p": 0.2, "M_q": 0.9}]
+    case = fly(
+        scenario="roll+15", travel="locked", params=Params(L_p=0.2, M_q=0.9), design_params=Params(), duration=2.0
+    )
+    assert got[0]["passed"] == case.metrics.passed
+    assert sorted(got[0]["metrics"]) == sorted(case.metrics.as_dict())
     for key in ("peak_V_cyc", "peak_dV_coll"):
-        assert loop[0]["metrics"][key] == pytest.approx(other[0]["metrics"][key], rel=1e-9, abs=1e-12)
+        assert got[0]["metrics"][key] == pytest.approx(getattr(case.metrics, key), rel=1e-9, abs=1e-12)
 
 
 def test_gallery_block_links_existing_figures_and_has_the_claims(quick):

@@ -1,5 +1,6 @@
 """Closed loop in MuJoCo: the report's Table 2 cases, the figures' cases, metrics, determinism, errors."""
 
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -8,6 +9,7 @@ import numpy as np
 import pytest
 
 from controllers.tuning import load_tuning
+from heli_mj.plant import names
 from heli_mj.plant.params import Params
 from heli_mj.sim import setup as sim_module
 from heli_mj.sim.cases import fly
@@ -47,7 +49,7 @@ def test_locked_rig_meets_specs_and_follows_linear_prediction(table2, name):
     designs = design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params(), travel="locked")
     pred = linear_prediction(scenario=case.scenario, designs=designs, t=case.result.time)
     axis = case.scenario.commanded_axes[0]
-    sig = {"roll": "phi", "pitch": "theta"}[axis]
+    sig = names.AXIS_ANGLE[axis]
     step = case.scenario.steps[0].size
     # Whole trajectories, not only the settling time: RMS difference within 2 % of the step.
     assert rms_difference(a=case.result[sig], b=pred[axis]["y"], scale=step) < 0.02
@@ -60,7 +62,7 @@ def test_free_rig_is_measured_and_reported_in_readme(table2):
     for name in table2_names():
         free = table2[(name, "free")]
         if abs(free.scenario.initial_roll) > 0 or free.scenario.commanded_axes == ("roll",):
-            assert free.metrics.axes["travel"]["max_rate_deg_s"] > 10.0  # rolled thrust turns the rig
+            assert free.metrics.axes.travel.max_rate_deg_s > 10.0  # rolled thrust turns the rig
     readme = (ROOT / "README.md").read_text()
     block = re.search(r"<!-- run-table:start -->\n```\n(.*?)\n```\n<!-- run-table:end -->", readme, re.DOTALL)
     assert block, "README has no run-table block"
@@ -104,10 +106,12 @@ def test_quantisation_and_noise_change_the_measurement_not_the_plant():
     assert np.std(err) == pytest.approx(math.radians(0.1), rel=0.1)
     # Same plant: the rig's initial state and parameters do not depend on the sensor model.
     assert noisy["phi"][0] == base["phi"][0] == q["phi"][0]
-    assert noisy.metadata["params"] == base.metadata["params"]
+    assert noisy.info is not None
+    assert base.info is not None
+    assert noisy.info.params == base.info.params
 
 
-def test_result_carries_named_signals_and_metadata():
+def test_result_carries_named_signals_and_run_info():
     r = simulate(scenario="pitch+15", travel="free", duration=1.5)
     assert r.n == 1501
     for key in (
@@ -127,11 +131,18 @@ def test_result_carries_named_signals_and_metadata():
         assert r[key].shape == (1501,)
     assert r.units["V_front"] == "V"
     assert r.units["theta"] == "rad"
-    for key in ("scenario", "tuning", "params", "versions", "seed", "travel"):
-        assert key in r.metadata
-    assert r.metadata["versions"]["mujoco"].startswith("4.")
+    info = r.info
+    assert info is not None
+    assert info.scenario.name == "pitch+15"
+    assert info.travel == "free"
+    assert info.tuning.name == "table3"
+    assert info.params == Params()
+    assert info.versions["mujoco"].startswith("4.")
+    assert info.V_coll0 == pytest.approx(Params().V_coll0)
+    assert len(info.gains["roll"].K) == 4
+    assert info.gains["roll"].L is not None
     # Bumpless start: at rest, the first commanded voltages equal the trim.
-    assert r["V_coll"][0] == pytest.approx(r.metadata["initial_trim"]["V_coll"], abs=1e-9)
+    assert r["V_coll"][0] == pytest.approx(info.initial_trim.V_coll, abs=1e-9)
     assert np.max(np.abs(r["theta"][:900] - r["theta"][0])) < 1e-6  # still until the step at 1 s
 
 
@@ -146,12 +157,12 @@ def test_saturation_at_the_amplifier_with_anti_windup(monkeypatch):
     assert clipped.mean() > 0.01  # the amplifier really limits this run (2.8 % of the samples)
     assert np.max(np.abs(r["V_front"])) <= 0.6
     assert np.max(np.abs(r["V_back"])) <= 0.6
-    # The same run with the integrator never frozen (windup).
-    real = discrete._integrate
+    # The same run with the integrator never frozen (windup): no compensator state freezes.
+    real = discrete.compensator
     monkeypatch.setattr(
-        discrete,
-        "_integrate",
-        lambda xi, *, T, r, y, saturated: real(xi, T=T, r=r, y=y, saturated=np.zeros_like(saturated)),
+        sim_module,
+        "compensator",
+        lambda **kw: dataclasses.replace(c := real(**kw), freeze=np.zeros_like(c.freeze)),
     )
     wound = simulate(**kw)
     assert np.max(wound["theta"]) > np.max(r["theta"]) + math.radians(0.5)
@@ -172,17 +183,19 @@ def test_unstable_run_stops_early_with_a_reason(monkeypatch):
 
 def test_nan_run_stops_early_and_keeps_only_finite_samples(monkeypatch):
     """A sensor that starts reading NaN at t = 0.5 s makes the controller output NaN: the run stops there."""
-    from heli_mj.sim import engine
+    from heli_mj.sim import simulate as simulate_module
 
-    real_read = engine._read
+    real_prepare = simulate_module.prepare_runs
 
-    def failing_read(backend, idx, inp, tick):
-        out = real_read(backend, idx, inp, tick)
-        if tick >= 500:
-            out["roll"] = out["roll"] * np.nan
-        return out
+    def failing_sensor(**kw):
+        prep = real_prepare(**kw)
+        inp = prep.inputs
+        noise = np.zeros((inp.n // inp.every + 1, len(prep.models), 3))
+        noise[500:, :, 0] = np.nan  # the roll sensor's reading, from tick 500 on
+        inp.noise = noise
+        return prep
 
-    monkeypatch.setattr(engine, "_read", failing_read)
+    monkeypatch.setattr(simulate_module, "prepare_runs", failing_sensor)
     r = simulate(scenario="roll+15", travel="locked", duration=2.0)
     # The compensator is strictly proper: y_k reaches u from k + 1 on.
     assert r.status == "nan: the controller's output became non-finite at t=0.5010 s"
@@ -236,3 +249,42 @@ def test_full_state_designs_refuse_a_sensor_model():
         simulate(scenario="roll+15", duration=1.0005)
     with pytest.raises(ValueError, match="longer than the 3600 s"):
         simulate(scenario="roll+15", duration=1e9)
+
+
+def test_run_info_round_trips_through_the_npz(tmp_path):
+    """The typed RunInfo is written into the NPZ as JSON and read back equal (scenario to rounding of degrees)."""
+    from heli_mj.sim.result import Result
+
+    r = simulate(scenario="pitch+15-roll20", travel="locked", duration=1.5, control_period=0.002)
+    r.save_npz(tmp_path / "run.npz")
+    back = Result.load_npz(tmp_path / "run.npz")
+    assert r.info is not None
+    assert back.info is not None
+    for field in ("tuning", "controller", "travel", "params", "design_params", "initial_trim", "gains", "versions"):
+        assert getattr(back.info, field) == getattr(r.info, field), field
+    assert back.info.control_period_s == 0.002
+    sc, sc_back = r.info.scenario, back.info.scenario
+    assert (sc_back.name, sc_back.duration, sc_back.travel, sc_back.specs) == (sc.name, 1.5, sc.travel, sc.all_specs())
+    assert sc_back.initial_roll == pytest.approx(sc.initial_roll, abs=1e-15)
+    assert [s.size for s in sc_back.steps] == pytest.approx([s.size for s in sc.steps], abs=1e-15)
+    np.testing.assert_array_equal(back["theta"], r["theta"])
+
+
+def test_travel_metrics_on_the_free_rig():
+    """Travel has no reference: its metrics are the angle and the rate, measured on the run's psi and psi_dot."""
+    case = fly(scenario="roll+15", travel="free", duration=3.0)
+    tr = case.metrics.axes.travel
+    last = case.result.time >= case.metrics.duration_s - 1.0  # the last second, as the final angles
+    assert tr.initial_deg == pytest.approx(math.degrees(case.result["psi"][0]))
+    assert tr.final_deg == pytest.approx(math.degrees(np.mean(case.result["psi"][last])))
+    assert tr.max_rate_deg_s == pytest.approx(math.degrees(np.max(np.abs(case.result["psi_dot"]))))
+    assert tr.final_rate_deg_s == pytest.approx(math.degrees(np.mean(case.result["psi_dot"][last])))
+    assert abs(tr.final_rate_deg_s) > 1.0  # 15 deg of roll turns the free rig
+    assert set(case.metrics.as_dict()["axes"]["travel"]) == {
+        "initial_deg",
+        "final_deg",
+        "max_rate_deg_s",
+        "final_rate_deg_s",
+    }
+    with pytest.raises(KeyError, match="travel"):
+        case.metrics.axes["travel"]

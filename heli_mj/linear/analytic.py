@@ -1,7 +1,7 @@
 """The report's analytic linear model (Appendix 1), from the same parameters as the MJCF.
 
 Linearised about level hover, rotor gyroscopic terms neglected, with the sign
-fix of ``shared/GUIDE.md`` (``omega_coll0 > 0``) and heli-mj's roll convention
+fix of the report's eq. 11 (``omega_coll0 > 0``, ``docs/model.md``) and heli-mj's roll convention
 (a positive roll tilts the thrust towards positive travel, so the travel
 coupling is positive). State order and units:
 :mod:`heli_mj.plant.names`.

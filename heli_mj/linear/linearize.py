@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from heli_mj.linear.analytic import output_matrix
 from heli_mj.linear.statespace import LinearModel
 from heli_mj.plant import names
-from heli_mj.plant.mixer import mix_matrix
+from heli_mj.plant.mixer import mix_matrix, rotor_speed_matrix
 from heli_mj.plant.model import Travel, build_model, indices
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
@@ -81,7 +81,7 @@ class Linearization:
     native_inputs: tuple[str, ...]
     dt: float
     trim: TrimPoint
-    travel: str
+    travel: Travel
     params: Params
 
     def ss(self) -> control.StateSpace:
@@ -108,6 +108,9 @@ def continuous_from_discrete(
 
     .. math:: \\begin{bmatrix} A & B \\\\ 0 & 0 \\end{bmatrix} =
               \\frac{1}{h} \\log \\begin{bmatrix} A_d & B_d \\\\ 0 & I \\end{bmatrix}
+
+    Hand-written on purpose: the inverse of the ZOH (a matrix logarithm) has no python-control
+    or SciPy function; :func:`discrete_from_continuous` (``control.c2d``) is its check.
     """
     n, m = B_d.shape
     aug = np.zeros((n + m, n + m))
@@ -126,13 +129,10 @@ def continuous_from_discrete(
 def discrete_from_continuous(
     *, A: NDArray[np.float64], B: NDArray[np.float64], dt: float
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Zero-order-hold discretisation ``(A_d, B_d)`` of ``(A, B)`` at ``dt`` (matrix exponential)."""
+    """Zero-order-hold discretisation ``(A_d, B_d)`` of ``(A, B)`` at ``dt`` (``control.c2d``, method ``zoh``)."""
     n, m = B.shape
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n] = A * dt
-    aug[:n, n:] = B * dt
-    ex = scipy.linalg.expm(aug)
-    return ex[:n, :n].copy(), ex[:n, n:].copy()
+    sys_d = control.c2d(control.ss(A, B, np.eye(n), np.zeros((n, m))), dt, method="zoh")
+    return np.asarray(sys_d.A, dtype=np.float64), np.asarray(sys_d.B, dtype=np.float64)
 
 
 def linearize(
@@ -200,10 +200,10 @@ def linearize(
         if s in names.STATE_JOINT:
             j = idx.dof[names.STATE_JOINT[s]]
             T[i, j + (nv if s.endswith("_dot") else 0)] = 1.0
-    w = p.rotor_speed_per_volt
     a_f, a_b = (2 * nv + act for act in idx.rotor_act)
-    T[report_states.index("omega_cyc"), [a_f, a_b]] = [w, -w]
-    T[report_states.index("omega_coll"), [a_f, a_b]] = [w, w]
+    W = rotor_speed_matrix(per_volt=p.rotor_speed_per_volt)
+    T[report_states.index("omega_cyc"), [a_f, a_b]] = W[0]
+    T[report_states.index("omega_coll"), [a_f, a_b]] = W[1]
     T_inv = np.linalg.inv(T)
     A_r = T @ A_c @ T_inv
     B_r = T @ B_c @ mix_matrix(params=p)

@@ -6,5 +6,6 @@ module          what it holds
 ``recording``   ``record``: a run as a rerun ``.rrd`` (``send_columns``, blueprint)
 ``video``       ``render_video``: a run rendered offscreen to ``.mp4``
 ``picture``     the model README's picture
+``gl``          the OpenGL backend (``MUJOCO_GL``): checked and probed before any work
 ==============  ==============================================================
 """

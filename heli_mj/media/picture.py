@@ -16,14 +16,15 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_writable
+from heli_mj.media import gl
 from heli_mj.media.video import (
     Quality,
     check_camera,
     check_quality,
     check_size,
     open_renderer,
-    set_quality,
 )
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel, build_model, indices
@@ -74,18 +75,21 @@ def render_picture(
 
     Raises
     ------
-    ValueError
+    heli_mj.errors.InputError
         Unknown camera (lists the model's cameras), bad size, an angle outside its joint's
-        range, a path that is not ``.png`` or is in a missing / unwritable folder.
+        range, a path that is not ``.png`` or is in a missing / unwritable folder, or no
+        OpenGL backend that can start (:func:`heli_mj.media.gl.check_backend`); all before
+        any rendering.
     """
     target = Path(path)
     if target.suffix.lower() != ".png":
-        raise ValueError(f"path={str(target)!r} must end in .png")
+        raise InputError(f"path={str(target)!r} must end in .png")
     check_writable(target)
     check_quality(quality)
     model = build_model(params=params, travel=travel, scene=True)
     check_camera(model, camera)
     check_size(model, width=width, height=height)
+    gl.check_backend()
     idx = indices(model)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
@@ -98,24 +102,20 @@ def render_picture(
         if joint not in idx.qpos:
             continue
         if isinstance(deg, bool) or not isinstance(deg, int | float) or not math.isfinite(deg):
-            raise ValueError(f"{joint}_deg={deg!r} must be a finite number of degrees")
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
-        if model.jnt_limited[jid]:
-            lo, hi = np.rad2deg(model.jnt_range[jid])
+            raise InputError(f"{joint}_deg={deg!r} must be a finite number of degrees")
+        jnt = model.joint(joint)
+        if jnt.limited[0]:
+            lo, hi = np.rad2deg(jnt.range)
             if not lo <= deg <= hi:
-                raise ValueError(f"{joint}_deg={deg!r} is outside the {joint} stops [{lo:.1f}, {hi:.1f}] deg")
+                raise InputError(f"{joint}_deg={deg!r} is outside the {joint} stops [{lo:.1f}, {hi:.1f}] deg")
         data.qpos[idx.qpos[joint]] = math.radians(deg)
     mujoco.mj_forward(model, data)
 
     import mediapy
 
-    renderer = open_renderer(model, width=width, height=height)
-    try:
+    with open_renderer(model, width=width, height=height, quality=quality) as renderer:
         renderer.update_scene(data, camera=camera)
-        set_quality(renderer, quality)
-        image = renderer.render()
-    finally:
-        renderer.close()
+        image = renderer.render().copy()
     with atomic_path(target, suffix=".png") as tmp:
         mediapy.write_image(tmp, image)
     return target

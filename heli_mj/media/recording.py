@@ -38,8 +38,9 @@ entity path                             unit   source
 ``estimator/error/{phi,theta}_dot``     deg/s  true - estimate
 ``estimator/error/omega_{cyc,coll}``    rad/s  true - estimate
 ``rotors/omega_{front,back}``           rad/s  rotor speeds
-``info/{scenario,tuning,specs}``        text   markdown rendering of ``result.metadata``
-                                               keys ``scenario``, ``tuning``, ``specs``
+``info/{scenario,tuning,specs}``        text   markdown rendering of ``result.info``'s
+                                               ``scenario`` and ``tuning`` and of the
+                                               ``specs`` passed to :func:`record`
                                                (``"not given"`` when absent)
 ======================================  =====  ==============================================
 
@@ -63,6 +64,7 @@ the run; the first call in a process also pays ``import rerun`` (0.25-0.45 s).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import uuid
@@ -75,8 +77,10 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_writable
 from heli_mj.plant import names
+from heli_mj.plant.model import Travel, named
 from heli_mj.sim.result import Result
 
 __all__ = [
@@ -155,6 +159,7 @@ def record(
     rate_3d_hz: float = 60.0,
     thrust_scale: float = THRUST_SCALE,
     timeout_s: float = 10.0,
+    specs: Mapping[str, Any] | None = None,
 ) -> Path | None:
     """Turn a run into a rerun recording: 3-D rig, signals, text and a ready layout.
 
@@ -167,8 +172,9 @@ def record(
         Write an ``.rrd`` file here (atomically: a temporary file beside it, renamed
         when complete). ``None``: no file (then ``spawn`` or ``connect`` is required).
     model
-        The compiled rig the run came from (geometry, kinematics). Default: the nominal
-        :func:`heli_mj.plant.model.build_model`, free or locked by ``qpos``'s width.
+        The compiled rig the run came from (geometry, kinematics). Default: the rig of
+        ``result.info`` (its travel and plant parameters), or for a result without
+        :class:`~heli_mj.sim.result.RunInfo` the nominal rig, free or locked by ``qpos``'s width.
     spawn
         Start a rerun viewer process (port 9876) and stream the recording to it.
     connect
@@ -181,6 +187,10 @@ def record(
         Thrust-arrow length per newton, m/N.
     timeout_s
         How long to wait for the data to reach the file or the viewer, s.
+    specs
+        The run's specs for the ``info/specs`` document, by name: each a
+        :class:`~heli_mj.sim.metrics.SpecResult` (or a mapping of its fields), e.g.
+        ``fly(...).metrics.specs``; ``None``: "not given".
 
     Returns
     -------
@@ -189,35 +199,35 @@ def record(
 
     Raises
     ------
-    ValueError
+    InputError
         No destination, a folder that is missing or unwritable, a ``qpos`` that does not
         fit the model, a non-positive rate, scale or timeout, or a result without samples.
-    ConnectionError
-        ``spawn``/``connect``: the viewer could not be reached within ``timeout_s`` (a
+    InputError
+        Also ``spawn``/``connect``: the viewer could not be reached within ``timeout_s`` (a
         file asked for with ``path`` is written first and kept).
     RuntimeError
         rerun logging is disabled (``RERUN=off``).
     """
     if path is None and not spawn and connect is None:
-        raise ValueError("record() has nowhere to send the recording: give path=, spawn=True or connect=URL")
+        raise InputError("record() has nowhere to send the recording: give path=, spawn=True or connect=URL")
     if not (isinstance(rate_3d_hz, int | float) and np.isfinite(rate_3d_hz) and rate_3d_hz > 0):
-        raise ValueError(f"rate_3d_hz={rate_3d_hz!r} must be a positive number of Hz")
+        raise InputError(f"rate_3d_hz={rate_3d_hz!r} must be a positive number of Hz")
     if not (isinstance(thrust_scale, int | float) and np.isfinite(thrust_scale) and thrust_scale > 0):
-        raise ValueError(f"thrust_scale={thrust_scale!r} must be a positive length per newton (m/N)")
+        raise InputError(f"thrust_scale={thrust_scale!r} must be a positive length per newton (m/N)")
     if not (isinstance(timeout_s, int | float) and timeout_s > 0):
-        raise ValueError(f"timeout_s={timeout_s!r} must be a positive number of seconds")
+        raise InputError(f"timeout_s={timeout_s!r} must be a positive number of seconds")
     if connect is not None and not connect.startswith(("rerun://", "rerun+http://", "rerun+https://")):
-        raise ValueError(
+        raise InputError(
             f"connect={connect!r} is not a rerun gRPC URL; valid schemes: rerun://, rerun+http://, "
             "rerun+https:// (e.g. 'rerun+http://127.0.0.1:9876/proxy')"
         )
     if result.n < 1:
-        raise ValueError("result has no samples; nothing to record")
+        raise InputError("result has no samples; nothing to record")
     model = model_for(result=result, model=model)
     target = Path(path) if path is not None else None
     if target is not None:
         if target.suffix != ".rrd":
-            raise ValueError(f"path={str(target)!r} must end in .rrd")
+            raise InputError(f"path={str(target)!r} must end in .rrd")
         check_writable(target)
 
     os.environ.setdefault("RERUN_ANALYTICS", "0")
@@ -243,6 +253,7 @@ def record(
                 model=model,
                 rate_3d_hz=float(rate_3d_hz),
                 thrust_scale=float(thrust_scale),
+                specs=specs,
             )
             rec.flush(timeout_sec=float(timeout_s))
         finally:
@@ -260,56 +271,51 @@ def record(
         try:
             send([rr.GrpcSink(url) for url in urls], live=True)
         except RuntimeError as err:
-            raise ConnectionError(f"could not stream the recording to {', '.join(urls)}: {err}") from err
+            raise InputError(
+                f"could not stream the recording to {', '.join(urls)} (is a rerun viewer listening there?): {err}"
+            ) from err
     return target
 
 
 def model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel:
     """``model``, or the scene model the run came from; checks ``qpos``'s shape against it.
 
-    Without ``model``: the rig of ``result.metadata["travel"]`` (else by ``qpos``'s width:
-    3 free, 2 locked) built with ``result.metadata["params"]`` (as
-    :meth:`~heli_mj.plant.params.Params.as_dict` writes it; nominal when absent), so the
-    geometry (boom length, rotor spacing) is the run's.
+    Without ``model``: the rig of ``result.info.travel`` built with ``result.info.params``, so
+    the geometry (boom length, rotor spacing) is the run's; for a result without
+    :class:`~heli_mj.sim.result.RunInfo`, the nominal rig chosen by ``qpos``'s width (3 free, 2 locked).
     """
     qpos = np.asarray(result.qpos)
     if model is None:
         from heli_mj.plant.model import build_model
 
-        md = result.metadata or {}
-        widths = {3: "free", 2: "locked"}
-        width = qpos.shape[1] if qpos.ndim == 2 else None
-        rig = md.get("travel") if md.get("travel") in widths.values() else widths.get(width)
-        if rig is None:
-            raise ValueError(
-                f"result.qpos has shape {qpos.shape}; expected (n x 3) for the free rig or (n x 2) "
-                "for the locked rig (or pass model=)"
-            )
-        model = build_model(params=_params_of(md), travel=rig)
+        if result.info is not None:
+            model = build_model(params=result.info.params, travel=result.info.travel)
+        else:
+            widths: dict[int, Travel] = {3: "free", 2: "locked"}
+            rig = widths.get(qpos.shape[1]) if qpos.ndim == 2 else None
+            if rig is None:
+                raise InputError(
+                    f"result.qpos has shape {qpos.shape}; expected (n x 3) for the free rig or (n x 2) "
+                    "for the locked rig (or pass model=)"
+                )
+            model = build_model(travel=rig)
     if qpos.shape != (result.n, model.nq):
-        raise ValueError(f"result.qpos has shape {qpos.shape}; the model needs ({result.n}, {model.nq})")
+        raise InputError(f"result.qpos has shape {qpos.shape}; the model needs ({result.n}, {model.nq})")
     return model
 
 
-def _params_of(metadata: Mapping[str, Any]) -> Any:
-    """The run's :class:`~heli_mj.plant.params.Params` from its metadata, or ``None`` (nominal)."""
-    from heli_mj.plant.params import ParameterError, Params
-
-    fields = metadata.get("params")
-    if not isinstance(fields, Mapping):
-        return None
-    for extra in ({}, {"allow_out_of_range": True}):
-        try:
-            return Params(**fields, **extra)
-        except (TypeError, ParameterError):
-            continue
-    return None
-
-
-def _log_all(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: float, thrust_scale: float) -> None:
+def _log_all(
+    rec: Any,
+    *,
+    result: Result,
+    model: mujoco.MjModel,
+    rate_3d_hz: float,
+    thrust_scale: float,
+    specs: Mapping[str, Any] | None,
+) -> None:
     _log_rig(rec, result=result, model=model, rate_3d_hz=rate_3d_hz, thrust_scale=thrust_scale)
     _log_signals(rec, result=result)
-    _log_info(rec, result=result)
+    _log_info(rec, result=result, specs=specs)
 
 
 # ----- 3-D rig ----------------------------------------------------------------------------
@@ -352,6 +358,7 @@ def _log_geoms(rec: Any, model: mujoco.MjModel, paths: Mapping[int, str]) -> Non
         pos, quat, size = model.geom_pos[g], model.geom_quat[g], model.geom_size[g]
         xyzw = _xyzw(quat)
         solid = rr.components.FillMode.Solid
+        shape: Any
         if gtype == mujoco.mjtGeom.mjGEOM_BOX:
             shape = rr.Boxes3D(
                 half_sizes=[size],
@@ -433,7 +440,7 @@ def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: flo
         if not moving:
             rec.log(
                 paths[b],
-                rr.Transform3D(translation=model.body_pos[b], quaternion=_xyzw(model.body_quat[b])),
+                rr.Transform3D(translation=model.body_pos[b], quaternion=rr.Quaternion(xyzw=_xyzw(model.body_quat[b]))),
                 static=True,
             )
             continue
@@ -445,9 +452,10 @@ def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: flo
         )
 
     for rotor, signal in ((names.ROTOR_FRONT, "thrust_front"), (names.ROTOR_BACK, "thrust_back")):
-        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, rotor)
-        if sid < 0 or signal not in result.signals:
+        site = named(model.site, rotor)
+        if site is None or signal not in result.signals:
             continue
+        sid = int(site.id)
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, model.site_quat[sid])
         axis = rot.reshape(3, 3)[:, 2]
@@ -464,31 +472,17 @@ def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: flo
         )
 
 
-def _quat_mul(a: NDArray, b: NDArray) -> NDArray:
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        axis=-1,
-    )
-
-
-def _rotate(q: NDArray, v: NDArray) -> NDArray:
-    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4, wxyz)."""
-    qv = np.concatenate([np.zeros((*v.shape[:-1], 1)), v], axis=-1)
-    conj = q * np.array([1.0, -1.0, -1.0, -1.0])
-    return _quat_mul(_quat_mul(q, qv), conj)[..., 1:]
-
-
 def _relative_pose(p_pos: NDArray, p_quat: NDArray, c_pos: NDArray, c_quat: NDArray) -> tuple[NDArray, NDArray]:
-    """Pose of the child in the parent's frame (translations (n x 3), quaternions (n x 4) wxyz)."""
-    inv = p_quat * np.array([1.0, -1.0, -1.0, -1.0])
-    return _rotate(inv, c_pos - p_pos), _quat_mul(inv, c_quat)
+    """Pose of the child in the parent's frame: translations (n x 3) and quaternions (n x 4, wxyz).
+
+    SciPy's :class:`~scipy.spatial.transform.Rotation` does the quaternion algebra (vectorised
+    over the frames): ``R_rel = R_p^-1 R_c``, ``t_rel = R_p^-1 (p_c - p_p)``.
+    """
+    from scipy.spatial.transform import Rotation
+
+    inv = Rotation.from_quat(_xyzw(p_quat)).inv()
+    rel = inv * Rotation.from_quat(_xyzw(c_quat))
+    return inv.apply(c_pos - p_pos), rel.as_quat()[..., [3, 0, 1, 2]]
 
 
 # ----- signals ----------------------------------------------------------------------------
@@ -579,15 +573,25 @@ def to_markdown(value: Any, *, title: str, level: int = 2) -> str:
     return "\n".join(parts)
 
 
-def _log_info(rec: Any, *, result: Result) -> None:
+def _log_info(rec: Any, *, result: Result, specs: Mapping[str, Any] | None) -> None:
     import rerun as rr
 
-    md = result.metadata or {}
+    info = result.info
+    docs: dict[str, Any] = {
+        "scenario": None if info is None else info.scenario.as_dict(),
+        "tuning": None if info is None else info.tuning.as_dict(),
+        "specs": None if specs is None else {k: _fields(v) for k, v in specs.items()},
+    }
     for key in _INFO_KEYS:
-        text = to_markdown(md.get(key), title=key)
+        text = to_markdown(docs[key], title=key)
         if key == "scenario":
             text += f"\n**status**: {_cell(result.status)}, {result.n} samples\n"
         rec.log(f"info/{key}", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
+
+
+def _fields(value: Any) -> Any:
+    """A dataclass (e.g. a :class:`~heli_mj.sim.metrics.SpecResult`) as its fields; anything else as is."""
+    return dataclasses.asdict(value) if dataclasses.is_dataclass(value) and not isinstance(value, type) else value
 
 
 # ----- blueprint --------------------------------------------------------------------------
@@ -597,9 +601,9 @@ def _blueprint(model: mujoco.MjModel) -> Any:
     import rerun.blueprint as rrb
 
     eye = None
-    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, names.CAMERA_OVERVIEW)
-    if cam >= 0 and int(model.cam_bodyid[cam]) == 0:
-        eye = rrb.EyeControls3D(position=model.cam_pos[cam], look_target=model.stat.center, eye_up=[0.0, 0.0, 1.0])
+    cam = named(model.camera, names.CAMERA_OVERVIEW)
+    if cam is not None and int(cam.bodyid[0]) == 0:
+        eye = rrb.EyeControls3D(position=cam.pos, look_target=model.stat.center, eye_up=[0.0, 0.0, 1.0])
     rig = rrb.Spatial3DView(origin="rig", name="rig", eye_controls=eye, line_grid=True)
     text = rrb.Tabs(*(rrb.TextDocumentView(origin=f"info/{k}", name=k) for k in _INFO_KEYS))
     series = rrb.Vertical(
@@ -702,11 +706,11 @@ def read_recording(path: str | Path) -> Recording:
 
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"no recording at {str(p)!r}")
+        raise InputError(f"no recording at {str(p)!r}")
     reader = RrdReader(p)
     stores = reader.recordings()
     if not stores:
-        raise ValueError(f"{str(p)!r} holds no recording store")
+        raise InputError(f"{str(p)!r} holds no recording store")
     out = Recording(application_id=stores[0].application_id)
     parts: dict[str, dict[str, list[tuple[NDArray, list[Any]]]]] = {}
     for chunk in reader.stream(store=stores[0]).to_chunks():

@@ -23,7 +23,16 @@ from numpy.typing import NDArray
 
 from heli_mj.plant.params import Params
 
-__all__ = ["mix", "mix_matrix", "mix_ratio", "unmix", "unmix_matrix", "unmix_ratio"]
+__all__ = [
+    "mix",
+    "mix_matrix",
+    "mix_ratio",
+    "rotor_speed_matrix",
+    "rotor_speeds",
+    "unmix",
+    "unmix_matrix",
+    "unmix_ratio",
+]
 
 
 def mix_matrix(*, params: Params) -> NDArray[np.float64]:
@@ -59,3 +68,24 @@ def mix(*, V_cyc: Voltage, V_coll: Voltage, params: Params) -> tuple[Voltage, Vo
 def unmix(*, V_front: Voltage, V_back: Voltage, params: Params) -> tuple[Voltage, Voltage]:
     """The report's inputs ``(V_cyc, V_coll)`` in V for the rotor voltages."""
     return unmix_ratio(V_front=V_front, V_back=V_back, ratio=params.cyc_mix)
+
+
+def rotor_speed_matrix(*, per_volt: float) -> NDArray[np.float64]:
+    """``[omega_cyc, omega_coll] = W @ [act_front, act_back]`` (2 x 2, (rad/s)/V).
+
+    Each rotor's actuator state ``act`` (V) is the lag ``act_dot = a (V - act)``, so its speed
+    is ``omega = (k / a) act`` with ``per_volt = k / a`` (:attr:`Params.rotor_speed_per_volt`).
+    """
+    return per_volt * np.array([[1.0, -1.0], [1.0, 1.0]])
+
+
+def rotor_speeds(
+    *, act_front: Voltage, act_back: Voltage, per_volt: float | NDArray[np.float64]
+) -> tuple[Voltage, Voltage]:
+    """The cyclic and collective rotor speeds ``(omega_cyc, omega_coll)``, rad/s, from the activations.
+
+    ``act_front``, ``act_back``: the rotor actuators' states (V, scalars or arrays);
+    ``per_volt``: :attr:`Params.rotor_speed_per_volt`, (rad/s)/V (scalar or one per simulation).
+    The one place heli-mj turns activations into rotor speeds (:func:`rotor_speed_matrix` in matrix form).
+    """
+    return per_volt * (act_front - act_back), per_volt * (act_front + act_back)

@@ -16,13 +16,15 @@ report's assumption that travel is left out.
 from __future__ import annotations
 
 import importlib.resources
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import mujoco
 import numpy as np
 
+from heli_mj.errors import InputError
 from heli_mj.plant import names
 from heli_mj.plant.inertia import mass_properties
 from heli_mj.plant.params import Params
@@ -63,10 +65,13 @@ def model_path(*, scene: bool = True) -> Path:
     return model_dir() / ("scene.xml" if scene else f"{MODEL_NAME}.xml")
 
 
-def check_travel(travel: str) -> None:
-    """``ValueError`` naming ``travel`` unless it is one of :data:`TRAVEL_MODES`."""
-    if travel not in TRAVEL_MODES:
-        raise ValueError(f"travel={travel!r} is not a rig; valid: {', '.join(TRAVEL_MODES)}")
+def check_travel(travel: str) -> Travel:
+    """``travel`` as the :data:`Travel` literal; :class:`~heli_mj.errors.InputError` naming it unless it is a rig."""
+    if travel == "free":
+        return "free"
+    if travel == "locked":
+        return "locked"
+    raise InputError(f"travel={travel!r} is not a rig; valid: {', '.join(TRAVEL_MODES)}")
 
 
 def build_spec(*, params: Params | None = None, travel: Travel = "free", scene: bool = True) -> mujoco.MjSpec:
@@ -160,43 +165,47 @@ class Indices:
         return names.JOINT_TRAVEL in self.dof
 
 
+def named(lookup: Callable[[str], Any], name: str) -> Any | None:
+    """MuJoCo's named accessor (``model.joint``, ``model.sensor``, ...) at ``name``, or ``None`` if absent.
+
+    For the elements only one rig has (the travel joint, its sensor and the K_v actuator of the
+    free rig); a required element is looked up directly (``model.actuator(name)``), whose
+    ``KeyError`` lists the valid names.
+    """
+    try:
+        return lookup(name)
+    except KeyError:
+        return None
+
+
 def indices(model: mujoco.MjModel) -> Indices:
     """Look up every named element heli-mj uses (raises ``KeyError`` naming a missing one)."""
     qpos, dof, sensor = {}, {}, {}
     for joint in names.JOINTS:
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
-        if jid < 0:
+        jnt = named(model.joint, joint)
+        if jnt is None:
             continue
-        qpos[joint] = int(model.jnt_qposadr[jid])
-        dof[joint] = int(model.jnt_dofadr[jid])
-        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, joint)
-        if sid >= 0:
-            sensor[joint] = int(model.sensor_adr[sid])
-    rotor_act, rotor_ctrl = [], []
-    for rotor in names.ROTORS:
-        aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, rotor)
-        if aid < 0:
-            raise KeyError(f"actuator {rotor!r} not in the model")
-        rotor_ctrl.append(aid)
-        rotor_act.append(int(model.actuator_actadr[aid]))
-    loss = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, names.TRAVEL_RATE_LOSS)
+        qpos[joint] = int(jnt.qposadr[0])
+        dof[joint] = int(jnt.dofadr[0])
+        sens = named(model.sensor, joint)
+        if sens is not None:
+            sensor[joint] = int(sens.adr[0])
+    rotors = [model.actuator(rotor) for rotor in names.ROTORS]
+    loss = named(model.actuator, names.TRAVEL_RATE_LOSS)
     stops = {}
     for stop in names.STOP_SENSORS:
-        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, stop)
-        if sid >= 0:
-            stops[stop] = int(model.sensor_adr[sid])
-    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, names.KEY_HOVER)
-    if key < 0:
-        raise KeyError(f"keyframe {names.KEY_HOVER!r} not in the model")
+        sens = named(model.sensor, stop)
+        if sens is not None:
+            stops[stop] = int(sens.adr[0])
     return Indices(
         qpos=qpos,
         dof=dof,
-        rotor_act=(rotor_act[0], rotor_act[1]),
-        rotor_ctrl=(rotor_ctrl[0], rotor_ctrl[1]),
-        loss_ctrl=None if loss < 0 else int(loss),
+        rotor_act=(int(rotors[0].actadr[0]), int(rotors[1].actadr[0])),
+        rotor_ctrl=(int(rotors[0].id), int(rotors[1].id)),
+        loss_ctrl=None if loss is None else int(loss.id),
         sensor=sensor,
         stop_sensor=stops,
-        key_hover=int(key),
+        key_hover=int(model.key(names.KEY_HOVER).id),
     )
 
 

@@ -77,11 +77,15 @@ STATE_JOINT: Final = {
     "psi_dot": JOINT_TRAVEL,
 }
 
+#: Axis -> its angle's name: the report's state and output, the run's signal (``Result["phi"]``)
+#: and its ``_ref``/``_meas``/``est_`` variants (rad). The one table of axis -> signal names.
+AXIS_ANGLE: Final[dict[str, str]] = {"roll": "phi", "pitch": "theta", "travel": "psi"}
+
 #: The report's subsystems (q4.m-q9.m): states, input, output, by name.
 SUBSYSTEMS: Final = {
-    "roll": {"states": ("phi", "phi_dot", "omega_cyc"), "input": "V_cyc", "output": "phi"},
-    "pitch": {"states": ("theta", "theta_dot", "omega_coll"), "input": "V_coll", "output": "theta"},
-    "travel": {"states": ("psi", "psi_dot"), "input": None, "output": "psi"},
+    "roll": {"states": ("phi", "phi_dot", "omega_cyc"), "input": "V_cyc", "output": AXIS_ANGLE["roll"]},
+    "pitch": {"states": ("theta", "theta_dot", "omega_coll"), "input": "V_coll", "output": AXIS_ANGLE["pitch"]},
+    "travel": {"states": ("psi", "psi_dot"), "input": None, "output": AXIS_ANGLE["travel"]},
 }
 
 #: Which axes a controller commands (each its own SISO loop, as in the report).

@@ -1,8 +1,10 @@
 """Physical parameters of the Quanser 3-DOF helicopter: the one source of truth.
 
-Every number here comes from the course report's Table 1 and equations 9-12
-(``shared/reference/quanser-3dof-course-report.txt``), with the sign slip of its
-equation 11 corrected (see ``shared/GUIDE.md``). Everything else in heli-mj (the
+The rig's physics comes from the course report *MECH-7672 Flight Dynamics and
+Control of UAVs Course Project* (Table 1 and equations 9-12), with the sign slip of
+its equation 11 corrected; the stops, encoders and amplifier limit are the Quanser
+hardware's. ``docs/model.md`` lists every value with its unit, source and valid
+range, and derives the correction. Everything else in heli-mj (the
 MJCF model, the analytic linear model, the trim, the controllers' plant) derives
 from a :class:`Params` instance; no other module types a physical constant.
 
@@ -14,12 +16,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from heli_mj.errors import InputError
+
 __all__ = [
+    "G_RANGE",
     "L_P_RANGE",
     "M_Q_RANGE",
+    "OUT_OF_RANGE_HINT",
     "PRESETS",
     "ParameterError",
     "Params",
@@ -31,7 +39,7 @@ __all__ = [
 PresetName = Literal["nominal", "worst"]
 
 
-class ParameterError(ValueError):
+class ParameterError(InputError):
     """A parameter value is outside its valid range (names the field and the range)."""
 
 
@@ -62,7 +70,26 @@ def _p(
     }
 
 
-_POS = {"lo": 0.0, "lo_open": True}
+_POS: dict[str, Any] = {"lo": 0.0, "lo_open": True}
+
+#: Appended to a physical damping value outside the report's range: how an API caller goes past it.
+OUT_OF_RANGE_HINT = " (pass allow_out_of_range=True to go past the report's range)"
+
+# Upper bounds. Every field has one, so that no value can reach MuJoCo or the designs that
+# no bench-top rig could have (``g=1e308`` overflows the trim). They are generous: each is
+# far past any laboratory helicopter (the Quanser rig's values are in the defaults) and below
+# where the 1 kHz physics stops being a model of one. Lengths in m, masses in kg, inertias in
+# kg m^2, gains per the field's unit.
+_MAX_MASS = 50.0
+_MAX_LENGTH = 5.0
+_MAX_INERTIA = 50.0
+#: Earth's surface gravity, m/s^2: 9.76 (equator, high altitude) to 9.83 (poles), with margin.
+G_RANGE = (9.7, 9.9)
+#: The physics runs at 1 kHz (1 ms step): a rotor pole or a gain past these is not resolved by it.
+_MAX_POLE = 1000.0
+_MAX_INPUT_GAIN = 1.0e5
+#: Encoder resolutions up to 24 bits per revolution (the finest rotary encoders).
+_MAX_COUNTS = float(2**24)
 
 #: The report's uncertainty ranges for the damping coefficients (Table 1), N m s/rad.
 L_P_RANGE = (0.02, 0.2)
@@ -86,41 +113,66 @@ class Params:
     """
 
     m: float = field(
-        default=1.15, metadata=_p("kg", "Table 1", "mass of the rotor assembly (the rolling body)", **_POS)
+        default=1.15,
+        metadata=_p("kg", "Table 1", "mass of the rotor assembly (the rolling body)", hi=_MAX_MASS, **_POS),
     )
     M: float = field(
         default=3.57,
-        metadata=_p("kg", "Table 1", "mass of the whole pitching setup (boom, counterweight, rotor assembly)", **_POS),
+        metadata=_p(
+            "kg",
+            "Table 1",
+            "mass of the whole pitching setup (boom, counterweight, rotor assembly)",
+            hi=_MAX_MASS,
+            **_POS,
+        ),
     )
     l_boom: float = field(
-        default=0.66, metadata=_p("m", "Table 1", "pitch axis to the roll axis (heli body) along the boom", **_POS)
+        default=0.66,
+        metadata=_p("m", "Table 1", "pitch axis to the roll axis (heli body) along the boom", hi=_MAX_LENGTH, **_POS),
     )
     l_phi: float = field(
         default=0.004,
-        metadata=_p("m", "Table 1", "roll pendulum length: roll axis to the rotor assembly's centre of mass", lo=0.0),
+        metadata=_p(
+            "m",
+            "Table 1",
+            "roll pendulum length: roll axis to the rotor assembly's centre of mass",
+            lo=0.0,
+            hi=_MAX_LENGTH,
+        ),
     )
     l_theta: float = field(
         default=0.014,
         metadata=_p(
-            "m", "Table 1", "pitch pendulum length: pitch axis to the pitching assembly's centre of mass", lo=0.0
+            "m",
+            "Table 1",
+            "pitch pendulum length: pitch axis to the pitching assembly's centre of mass",
+            lo=0.0,
+            hi=_MAX_LENGTH,
         ),
     )
-    l_h: float = field(default=0.177, metadata=_p("m", "Table 1", "roll axis to each rotor", **_POS))
-    I_xx: float = field(default=0.036, metadata=_p("kg m^2", "Table 1", "inertia about the roll axis", **_POS))
+    l_h: float = field(default=0.177, metadata=_p("m", "Table 1", "roll axis to each rotor", hi=_MAX_LENGTH, **_POS))
+    I_xx: float = field(
+        default=0.036, metadata=_p("kg m^2", "Table 1", "inertia about the roll axis", hi=_MAX_INERTIA, **_POS)
+    )
     I_yy: float = field(
-        default=0.93, metadata=_p("kg m^2", "Table 1", "inertia about the pitch axis at level hover", **_POS)
+        default=0.93,
+        metadata=_p("kg m^2", "Table 1", "inertia about the pitch axis at level hover", hi=_MAX_INERTIA, **_POS),
     )
     I_zz: float = field(
-        default=0.93, metadata=_p("kg m^2", "eq. 9", "inertia about the travel axis at level hover", **_POS)
+        default=0.93,
+        metadata=_p("kg m^2", "eq. 9", "inertia about the travel axis at level hover", hi=_MAX_INERTIA, **_POS),
     )
     K_tau: float = field(
-        default=4.25e-3, metadata=_p("N s/rad", "Table 1 (K_t)", "thrust per unit rotor speed, per rotor", **_POS)
+        default=4.25e-3,
+        metadata=_p("N s/rad", "Table 1 (K_t)", "thrust per unit rotor speed, per rotor", hi=1.0, **_POS),
     )
     theta_rest: float = field(
         default=math.radians(-25.0),
         metadata=_p("rad", "Table 1", "pitch at rest with no thrust (heli end down)", lo=-math.pi / 2, hi=0.0),
     )
-    g: float = field(default=9.81, metadata=_p("m/s^2", "Table 1", "gravitational acceleration", **_POS))
+    g: float = field(
+        default=9.81, metadata=_p("m/s^2", "Table 1", "gravitational acceleration", lo=G_RANGE[0], hi=G_RANGE[1])
+    )
     L_p: float = field(
         default=sum(L_P_RANGE) / 2,
         metadata=_p(
@@ -134,48 +186,59 @@ class Params:
         ),
     )
     K_D: float = field(
-        default=0.0, metadata=_p("N s/rad", "eq. 10", "travel drag coefficient (D = K_D psi_dot at l_boom)", lo=0.0)
+        default=0.0,
+        metadata=_p("N s/rad", "eq. 10", "travel drag coefficient (D = K_D psi_dot at l_boom)", lo=0.0, hi=10.0),
     )
     motor_pole: float = field(
-        default=6.0, metadata=_p("1/s", "eqs. 7-8", "rotor speed lag pole: omega_dot = -a omega + k V", **_POS)
+        default=6.0,
+        metadata=_p("1/s", "eqs. 7-8", "rotor speed lag pole: omega_dot = -a omega + k V", hi=_MAX_POLE, **_POS),
     )
     k_cyc: float = field(
-        default=780.0, metadata=_p("rad/s^2/V", "eq. 7", "cyclic input gain of the report's model", **_POS)
+        default=780.0,
+        metadata=_p("rad/s^2/V", "eq. 7", "cyclic input gain of the report's model", hi=_MAX_INPUT_GAIN, **_POS),
     )
     k_coll: float = field(
         default=540.0,
         metadata=_p(
-            "rad/s^2/V", "eq. 8", "collective input gain of the report's model; also each rotor's gain", **_POS
+            "rad/s^2/V",
+            "eq. 8",
+            "collective input gain of the report's model; also each rotor's gain",
+            hi=_MAX_INPUT_GAIN,
+            **_POS,
         ),
     )
     K_v_factor: float = field(
-        default=0.0125, metadata=_p("1", "eq. 12", "K_v = factor * omega_coll0 * K_tau * l_boom", lo=0.0)
+        default=0.0125, metadata=_p("1", "eq. 12", "K_v = factor * omega_coll0 * K_tau * l_boom", lo=0.0, hi=1.0)
     )
-    V_amplifier: float = field(default=24.0, metadata=_p("V", "GUIDE (hardware)", "amplifier limit per motor", **_POS))
+    V_amplifier: float = field(
+        default=24.0, metadata=_p("V", "Quanser amplifier", "amplifier limit per motor", hi=100.0, **_POS)
+    )
     V_design: float = field(
         default=5.0,
-        metadata=_p("V", "report, Problem Definition", "design limit on |V_cyc| and |V_coll - V_coll0|", **_POS),
+        metadata=_p(
+            "V", "report, Problem Definition", "design limit on |V_cyc| and |V_coll - V_coll0|", hi=100.0, **_POS
+        ),
     )
     pitch_min: float = field(
         default=math.radians(-27.5),
-        metadata=_p("rad", "GUIDE (hardware stop)", "lower pitch (elevation) stop", lo=-math.pi / 2, hi=0.0),
+        metadata=_p("rad", "Quanser hardware stop", "lower pitch (elevation) stop", lo=-math.pi / 2, hi=0.0),
     )
     pitch_max: float = field(
         default=math.radians(36.0),
-        metadata=_p("rad", "GUIDE (hardware stop)", "upper pitch (elevation) stop", lo=0.0, hi=math.pi / 2),
+        metadata=_p("rad", "Quanser hardware stop", "upper pitch (elevation) stop", lo=0.0, hi=math.pi / 2),
     )
     roll_max: float = field(
         default=math.radians(32.0),
-        metadata=_p("rad", "GUIDE (hardware stop)", "roll stop, symmetric (+-)", lo=0.0, lo_open=True, hi=math.pi / 2),
+        metadata=_p("rad", "Quanser hardware stop", "roll stop, symmetric (+-)", lo=0.0, lo_open=True, hi=math.pi / 2),
     )
     counts_pitch: int = field(
-        default=4096, metadata=_p("counts/rev", "GUIDE (encoder)", "pitch encoder resolution", lo=1.0)
+        default=4096, metadata=_p("counts/rev", "Quanser encoder", "pitch encoder resolution", lo=1.0, hi=_MAX_COUNTS)
     )
     counts_roll: int = field(
-        default=4096, metadata=_p("counts/rev", "GUIDE (encoder)", "roll encoder resolution", lo=1.0)
+        default=4096, metadata=_p("counts/rev", "Quanser encoder", "roll encoder resolution", lo=1.0, hi=_MAX_COUNTS)
     )
     counts_travel: int = field(
-        default=8192, metadata=_p("counts/rev", "GUIDE (encoder)", "travel encoder resolution", lo=1.0)
+        default=8192, metadata=_p("counts/rev", "Quanser encoder", "travel encoder resolution", lo=1.0, hi=_MAX_COUNTS)
     )
     allow_out_of_range: bool = field(
         default=False,
@@ -190,7 +253,14 @@ class Params:
                 continue
             value = getattr(self, f.name)
             md = f.metadata
-            if isinstance(value, bool) or not isinstance(value, int | float):
+            if f.type in ("int", int):
+                # Encoder counts: a whole number of counts per revolution (1.5 counts is no encoder).
+                if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+                    raise ParameterError(
+                        f"{f.name}={value!r} is not a whole number; expected an integer in {_range_text(md)} "
+                        f"{md['unit']}"
+                    )
+            elif isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ParameterError(
                     f"{f.name}={value!r} is not a number; expected a real in {_range_text(md)} {md['unit']}"
                 )
@@ -200,9 +270,16 @@ class Params:
             below = lo is not None and (value <= lo if md["lo_open"] else value < lo)
             above = hi is not None and value > hi
             if below or above:
-                if not md["hard"] and self.allow_out_of_range and value >= 0.0:
+                physical = value >= 0.0
+                if not md["hard"] and self.allow_out_of_range and physical:
                     continue
-                hint = "" if md["hard"] else " (pass allow_out_of_range=True to go past the report's range)"
+                if not md["hard"] and not physical:
+                    raise ParameterError(
+                        f"{f.name}={value!r} {md['unit']} is negative: damping cannot be; the report's range is "
+                        f"{_range_text(md)}"
+                    )
+                # The hint only where it can help: a physical damping outside the report's band.
+                hint = "" if md["hard"] else OUT_OF_RANGE_HINT
                 raise ParameterError(
                     f"{f.name}={value!r} {md['unit']} is outside its valid range {_range_text(md)}{hint}"
                 )
@@ -282,11 +359,11 @@ class Params:
         }
 
 
-def _range_text(md: dict[str, Any]) -> str:
+def _range_text(md: Mapping[str, Any]) -> str:
     lo, hi = md.get("lo"), md.get("hi")
     left = "(" if md.get("lo_open") else "["
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
+    lo_s = "-inf" if lo is None else f"{lo:.10g}"
+    hi_s = "inf" if hi is None else f"{hi:.10g}"
     right = ")" if hi is None else "]"
     if lo is None:
         left = "("

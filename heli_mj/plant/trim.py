@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
+from heli_mj.errors import InputError
 from heli_mj.plant import names
 from heli_mj.plant.mixer import unmix
 from heli_mj.plant.model import Travel, build_model, indices, mass_matrix
@@ -26,7 +27,7 @@ from heli_mj.plant.params import Params
 __all__ = ["TrimError", "TrimPoint", "apply_trim", "hover_trim"]
 
 
-class TrimError(ValueError):
+class TrimError(InputError):
     """No trim exists at the requested attitude (names the value and the valid range)."""
 
 
@@ -115,10 +116,8 @@ def hover_trim(
     if model is None:
         model = build_model(params=p, travel=travel, scene=False)
     idx = indices(model)
-    pj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.JOINT_PITCH)
-    rj = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, names.JOINT_ROLL)
-    _check_inside(pitch, *model.jnt_range[pj], "pitch")
-    _check_inside(roll, *model.jnt_range[rj], "roll")
+    _check_inside(pitch, *model.joint(names.JOINT_PITCH).range, "pitch")
+    _check_inside(roll, *model.joint(names.JOINT_ROLL).range, "roll")
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
     data.qpos[idx.qpos[names.JOINT_PITCH]] = pitch

@@ -376,12 +376,12 @@ def _dofb_claims(m: Measurements) -> list[Claim]:
     out = []
     best = {}
     for axis, rows in m.dofb.items():
-        best[axis] = _fastest(rows, "settling_linear_s", "peak_u_linear_V", m.V_limit)
+        fastest = best[axis] = _fastest(rows, "settling_linear_s", "peak_u_linear_V", m.V_limit)
         chosen = rows[DOFB_CHOSEN]
         # Sets that differ only in R_vv give the same reference response: compare (rho, penalty).
-        same_reg = best[axis] is not None and (
-            rows[best[axis]]["weights"][0],
-            rows[best[axis]]["weights"][3],
+        same_reg = fastest is not None and (
+            rows[fastest]["weights"][0],
+            rows[fastest]["weights"][3],
         ) == (chosen["weights"][0], chosen["weights"][3])
         listing = "; ".join(
             f"[{', '.join(f'{w:g}' for w in r['weights'])}]: {_s(r['settling_linear_s'], 's', '.2f')}" for r in rows

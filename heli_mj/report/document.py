@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from heli_mj.errors import InputError
 from heli_mj.files import atomic_path
 from heli_mj.report import experiments as ex
 from heli_mj.report import figures as fg
@@ -51,7 +52,7 @@ GALLERY = (
 )
 
 
-class ReportError(ValueError):
+class ReportError(InputError):
     """Bad output folder (names it)."""
 
 

@@ -30,8 +30,9 @@ from controllers.tuning import AxisTuning, Tuning, load_tuning
 from heli_mj.linear.analysis import Analysis, analyze_all
 from heli_mj.linear.analytic import analytic_model
 from heli_mj.linear.linearize import linearize
-from heli_mj.plant.mixer import mix
-from heli_mj.plant.model import build_model, indices
+from heli_mj.plant import names
+from heli_mj.plant.mixer import mix, rotor_speeds
+from heli_mj.plant.model import Travel, build_model, indices
 from heli_mj.plant.model import step as step_plant
 from heli_mj.plant.params import Params, preset
 from heli_mj.plant.trim import apply_trim, hover_trim
@@ -93,20 +94,15 @@ DOFB_STEP = math.radians(10.0)
 #: Sample period of the linear responses, s (the rig's timestep and the scripts' ``dt``).
 DT = 0.001
 
-_SIG = {"roll": "phi", "pitch": "theta"}
-
 
 def _grid(duration: float) -> Array:
-    return np.arange(round(duration / DT) + 1) * DT
+    return np.arange(round(duration / DT) + 1, dtype=np.float64) * np.float64(DT)
 
 
 def _trim_u0(case: Case) -> dict[str, float]:
     """Per-axis deviation input at the initial trim, V (``u0`` of :func:`linear_prediction`)."""
-    trim = case.result.metadata["initial_trim"]
-    return {
-        "roll": float(trim["V_cyc"]),
-        "pitch": float(trim["V_coll"]) - float(case.result.metadata["V_coll0"]),
-    }
+    trim = case.info.initial_trim
+    return {"roll": trim.V_cyc, "pitch": trim.V_coll - case.info.V_coll0}
 
 
 # ----- Fig. 1-2: LQR with N-bar (q4.m) ----------------------------------------------------------
@@ -151,7 +147,7 @@ def lqr_experiment() -> LqrExperiment:
         controller="lqr",
         tuning=load_tuning(sc.tuning),
         params=Params(),
-        travel=case.travel,  # type: ignore[arg-type]
+        travel=case.travel,
     )
     d = designs["roll"]
     assert isinstance(d, LqrDesign)
@@ -225,7 +221,7 @@ def lqservo_experiment(*, pairs: tuple[tuple[float, float], ...] = LQSERVO_PAIRS
             description=f"{base.name} with rho = {rho:g}, integration penalty {pen:g} (q5.m)",
         )
         case = fly(scenario=sc, tuning=tun)
-        designs = design_controllers(controller="lqservo", tuning=tun, params=Params(), travel=case.travel)  # type: ignore[arg-type]
+        designs = design_controllers(controller="lqservo", tuning=tun, params=Params(), travel=case.travel)
         pred = linear_prediction(scenario=sc, designs=designs, t=case.result.time)
         out.append(ServoRun(rho=rho, int_penalty=pen, case=case, y=pred["pitch"]["y"], u=pred["pitch"]["u"]))
     return out
@@ -320,8 +316,8 @@ def _lqe_mujoco(
     xhat = np.zeros((t.size, 3))
     contact = False
     for k in range(t.size):
-        af, ab = data.act[act_f], data.act[act_b]
-        omega = w * (af - ab) if axis == "roll" else w * (af + ab) - trim.omega_coll
+        omega_cyc, omega_coll = rotor_speeds(act_front=data.act[act_f], act_back=data.act[act_b], per_volt=w)
+        omega = omega_cyc if axis == "roll" else omega_coll - trim.omega_coll
         x[k] = (data.qpos[q], data.qvel[dof], omega)
         xhat[k] = est.estimate
         contact = contact or (data.nefc > 0 and bool(np.any(data.efc_type[: data.nefc] == limit)))
@@ -451,9 +447,9 @@ class Table2Run:
     rms: float
 
 
-def table2_experiment(*, rigs: tuple[str, ...] = ("locked", "free")) -> dict[tuple[str, str], Table2Run]:
+def table2_experiment(*, rigs: tuple[Travel, ...] = ("locked", "free")) -> dict[tuple[str, Travel], Table2Run]:
     """Every Table 2 case on each rig (Table 3 tuning), keyed ``(name, rig)``."""
-    out = {}
+    out: dict[tuple[str, Travel], Table2Run] = {}
     for rig in rigs:
         for name in table2_names():
             case = fly(scenario=name, travel=rig)
@@ -461,12 +457,12 @@ def table2_experiment(*, rigs: tuple[str, ...] = ("locked", "free")) -> dict[tup
                 controller=case.scenario.controller,
                 tuning=load_tuning(case.scenario.tuning),
                 params=Params(),
-                travel=rig,  # type: ignore[arg-type]
+                travel=rig,
             )
             pred = linear_prediction(scenario=case.scenario, designs=designs, t=case.result.time, u0=_trim_u0(case))
             axis = case.scenario.commanded_axes[0]
             step = case.scenario.final_reference(axis) - case.scenario.initial(axis)
-            rms = rms_difference(a=case.result[_SIG[axis]], b=pred[axis]["y"], scale=step)
+            rms = rms_difference(a=case.result[names.AXIS_ANGLE[axis]], b=pred[axis]["y"], scale=step)
             out[(name, rig)] = Table2Run(case=case, pred=pred, rms=rms)
     return out
 

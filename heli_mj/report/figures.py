@@ -23,6 +23,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from heli_mj.files import atomic_path
+from heli_mj.plant import names
 from heli_mj.plant.params import Params
 from heli_mj.report.experiments import (
     DOFB_STEP,
@@ -49,7 +50,6 @@ __all__ = [
 DPI = 100
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 _DEG = 180.0 / math.pi
-_SIG = {"roll": "phi", "pitch": "theta"}
 _GREEK = {"roll": r"$\phi$", "pitch": r"$\theta$"}
 
 
@@ -196,7 +196,7 @@ def fig_lqservo_vcoll(*, runs: Sequence[ServoRun], path: Path) -> Path:
     a = ax[0, 0]
     for c, r in zip(COLORS, runs, strict=False):
         res = r.case.result
-        v0 = float(res.metadata["V_coll0"])
+        v0 = r.case.info.V_coll0
         _line(a, res.time, r.u, ":", color=c, lw=2.0, label=f"{_servo_label(r)} (linear)")
         _line(
             a,
@@ -316,8 +316,8 @@ def fig_dofb(*, runs: Sequence[DofbRun], path: Path, number: int) -> Path:
         _line(b, r.t, r.u, ":", color=c, lw=2.0, label=f"{label} (linear)")
         if r.case is not None:
             res = r.case.result
-            _line(a, res.time, res[_SIG[axis]] * _DEG, "-", color=c, lw=1.1, label=f"{label} (MuJoCo)")
-            u = res["V_cyc"] if axis == "roll" else res["V_coll"] - float(res.metadata["V_coll0"])
+            _line(a, res.time, res[names.AXIS_ANGLE[axis]] * _DEG, "-", color=c, lw=1.1, label=f"{label} (MuJoCo)")
+            u = res["V_cyc"] if axis == "roll" else res["V_coll"] - r.case.info.V_coll0
             _line(b, res.time, u, "-", color=c, lw=1.1, label=f"{label} (MuJoCo)")
     _line(
         a,
@@ -372,13 +372,13 @@ def fig_table2(*, runs: dict[str, Table2Run], appendix: int, path: Path) -> Path
             _line(
                 a,
                 res.time,
-                res[_SIG[axis]] * _DEG,
+                res[names.AXIS_ANGLE[axis]] * _DEG,
                 "-",
                 color=c,
                 lw=1.1,
                 label=f"MuJoCo, {rig} rig",
             )
-        v0 = float(res.metadata["V_coll0"])
+        v0 = run.case.info.V_coll0
         _line(
             ax[1, 0],
             res.time,
@@ -419,7 +419,7 @@ def fig_table2(*, runs: dict[str, Table2Run], appendix: int, path: Path) -> Path
     _line(
         ax[0, 0],
         res.time,
-        res[f"{_SIG[cmd]}_ref"] * _DEG,
+        res[f"{names.AXIS_ANGLE[cmd]}_ref"] * _DEG,
         "--",
         color="black",
         lw=0.8,
@@ -428,7 +428,7 @@ def fig_table2(*, runs: dict[str, Table2Run], appendix: int, path: Path) -> Path
     _line(
         ax[0, 1],
         res.time,
-        res[f"{_SIG[held]}_ref"] * _DEG,
+        res[f"{names.AXIS_ANGLE[held]}_ref"] * _DEG,
         "--",
         color="black",
         lw=0.8,

@@ -10,11 +10,13 @@ the verdict follow.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
+from controllers.analysis import settling_time
 from heli_mj.linear.analysis import Analysis
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import hover_trim
@@ -75,11 +77,11 @@ def _settling(t: np.ndarray, y: np.ndarray, y0: float, r: float, t_step: float =
 
 
 def _error_settling(t: np.ndarray, e: np.ndarray, e0: float) -> float | None:
-    """Time after which ``|e| <= 2 % |e0|`` until the end (``None`` if outside at the end)."""
-    outside = np.abs(e) > SETTLING_BAND * abs(e0)
-    if outside[-1]:
-        return None
-    return 0.0 if not outside.any() else float(t[np.nonzero(outside)[0][-1] + 1])
+    """Time after which ``|e| <= 2 % |e0|`` until the end (``None`` if outside at the end).
+
+    :func:`controllers.analysis.settling_time` with the band around zero (the error's final value).
+    """
+    return settling_time(t=t, y=e, target=0.0, step=e0, band=SETTLING_BAND)
 
 
 def _analysis_flags(a: Analysis) -> dict[str, bool]:
@@ -135,7 +137,7 @@ def measure(
     servo_worst_sse_deg: float,
     lqe: dict[str, LqeRun],
     dofb: dict[str, list[DofbRun]],
-    table2: dict[tuple[str, str], Table2Run],
+    table2: Mapping[tuple[str, str], Table2Run],
     analysis: dict[str, dict[str, Analysis]],
     robustness: Robustness,
     quick: bool,
@@ -174,9 +176,9 @@ def measure(
             default=math.nan,
         )
     t2 = []
-    for (name, rig), run in table2.items():
-        m = run.case.metrics
-        axis = run.case.scenario.commanded_axes[0]
+    for (name, rig), t2_run in table2.items():
+        m = t2_run.case.metrics
+        axis = t2_run.case.scenario.commanded_axes[0]
         t2.append(
             {
                 "scenario": name,
@@ -189,7 +191,7 @@ def measure(
                 "sse_deg": m.axes[axis].steady_state_error_deg,
                 "peak_V_cyc": m.peak_V_cyc,
                 "peak_dV_coll": m.peak_dV_coll,
-                "rms_vs_linear": run.rms,
+                "rms_vs_linear": t2_run.rms,
             }
         )
     return Measurements(

@@ -9,15 +9,12 @@ Besides the MuJoCo run, the nominal design's linear closed loop with the perturb
 plant's linearisation says whether the loop is linearly unstable there (its largest
 pole real part), which explains a failure rather than only recording it.
 
-Runs go through :func:`heli_mj.sim.sweep.sweep` when that module is importable, otherwise
-through :func:`heli_mj.sim.cases.fly` one point at a time; both paths return the same
-samples (see :func:`_robustness_runs`).
+Runs go through :func:`heli_mj.sim.sweep.sweep` (see :func:`_robustness_runs`).
 """
 
 from __future__ import annotations
 
 import functools
-import inspect
 import math
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
@@ -29,19 +26,22 @@ import numpy as np
 from controllers.output_feedback import DofbDesign
 from controllers.tuning import load_tuning
 from heli_mj.linear.linearize import linearize
+from heli_mj.plant.model import Travel
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, Params
-from heli_mj.sim.cases import fly
 from heli_mj.sim.scenario import load_scenario, table2_names
 from heli_mj.sim.setup import design_controllers
+from heli_mj.sim.sweep import sweep
 
 __all__ = [
     "QUICK_CASES",
     "Robustness",
     "RobustnessRow",
+    "closed_loop_poles",
     "corner_points",
     "grid_values",
     "linear_max_real",
     "robustness_study",
+    "unstable_pair_text",
 ]
 
 #: Cases of ``heli-mj report --quick`` (one per commanded axis) and their shortened durations, s
@@ -80,106 +80,35 @@ def _sample(*, lp: float, mq: float, metrics: dict[str, Any], passed: bool) -> S
     }
 
 
-def _fly_point(scenario: str, travel: str, lp: float, mq: float, duration: float | None) -> Sample:
-    """One run of the loop path (a module-level function, so an executor can pickle it)."""
-    case = fly(
-        scenario=scenario,
-        travel=travel,
-        params=Params(L_p=lp, M_q=mq),
-        design_params=Params(),
-        duration=duration,
-    )
-    return _sample(lp=lp, mq=mq, metrics=case.metrics.as_dict(), passed=case.metrics.passed)
-
-
 def _robustness_runs(
     scenario: str,
-    travel: str,
+    travel: Travel,
     lp_values: Sequence[float],
     mq_values: Sequence[float],
     duration: float | None,
     *,
     executor: Executor | None = None,
-    use_sweep: bool = True,
 ) -> list[Sample]:
-    """Fly ``scenario`` on every (L_p, M_q) of ``lp_values x mq_values``, designed at nominal.
+    """Fly ``scenario`` on the ``travel`` rig at every ``(L_p, M_q)`` of the grid, nominal design.
 
-    Parameters
-    ----------
-    scenario
-        A shipped scenario name.
-    travel
-        ``"free"`` or ``"locked"``.
-    lp_values, mq_values
-        Damping values, N m s/rad; every pair is flown.
-    duration
-        Seconds per run; ``None`` for the scenario's.
-    executor
-        Optional executor for the runs (passed to the sweep engine, or used by the loop).
-    use_sweep
-        Use :func:`heli_mj.sim.sweep.sweep` if it is importable (default); ``False`` forces the loop.
+    The points go through :func:`heli_mj.sim.sweep.sweep` (``points=``, design at nominal
+    damping, ``executor`` passed on).
 
     Returns
     -------
     list of dict
         One per point, sorted by ``(L_p, M_q)``:
         ``{"params": {"L_p": ..., "M_q": ...}, "metrics": Metrics.as_dict(), "passed": bool}``.
-        The sweep engine's samples are reduced to exactly these keys; if it returned other
-        points than the grid asked for, the loop flies the grid instead.
     """
-    return _runs(scenario, travel, lp_values, mq_values, duration, executor=executor, use_sweep=use_sweep)[0]
-
-
-def _runs(
-    scenario: str,
-    travel: str,
-    lp_values: Sequence[float],
-    mq_values: Sequence[float],
-    duration: float | None,
-    *,
-    executor: Executor | None,
-    use_sweep: bool,
-) -> tuple[list[Sample], str]:
-    """:func:`_robustness_runs` and the name of the engine that flew the points."""
-    wanted = sorted(_key(float(lp), float(mq)) for lp in lp_values for mq in mq_values)
-    if use_sweep:
-        try:
-            from heli_mj.sim.sweep import sweep  # written concurrently; optional
-        except ImportError:
-            sweep = None  # type: ignore[assignment]
-        if sweep is not None:
-            res = sweep(
-                scenario=scenario,
-                travel=travel,
-                duration=duration,
-                executor=executor,
-                **_grid_kwargs(sweep, lp_values, mq_values),
-            )
-            got = [
-                _sample(
-                    lp=s["params"]["L_p"],
-                    mq=s["params"]["M_q"],
-                    metrics=dict(s["metrics"]),
-                    passed=s["passed"],
-                )
-                for s in res.samples
-            ]
-            if sorted(_key(g["params"]["L_p"], g["params"]["M_q"]) for g in got) == wanted:
-                return _sorted(got), "heli_mj.sim.sweep.sweep"
-    args = [(scenario, travel, float(lp), float(mq), duration) for lp in lp_values for mq in mq_values]
-    if executor is None:
-        samples = [_fly_point(*a) for a in args]
-    else:
-        samples = list(executor.map(_fly_point, *zip(*args, strict=True)))
-    return _sorted(samples), "heli_mj.sim.cases.fly"
-
-
-def _grid_kwargs(sweep: Callable[..., Any], lp_values: Sequence[float], mq_values: Sequence[float]) -> dict[str, Any]:
-    """The grid in the sweep engine's terms: ``points`` if taken, else ``(start, stop, n)``."""
-    if "points" in inspect.signature(sweep).parameters:
-        return {"points": [{"L_p": float(lp), "M_q": float(mq)} for lp in lp_values for mq in mq_values]}
-    lps, mqs = sorted(set(lp_values)), sorted(set(mq_values))
-    return {"lp": (lps[0], lps[-1], len(lps)), "mq": (mqs[0], mqs[-1], len(mqs))}
+    points = [{"L_p": float(lp), "M_q": float(mq)} for lp in lp_values for mq in mq_values]
+    res = sweep(scenario=scenario, travel=travel, duration=duration, executor=executor, points=points)
+    got = [
+        _sample(lp=s["params"]["L_p"], mq=s["params"]["M_q"], metrics=dict(s["metrics"]), passed=s["passed"])
+        for s in res.samples
+    ]
+    flown = sorted(_key(g["params"]["L_p"], g["params"]["M_q"]) for g in got)
+    assert flown == sorted(_key(p["L_p"], p["M_q"]) for p in points), "the sweep flew other points than asked"
+    return _sorted(got)
 
 
 def _sorted(samples: list[Sample]) -> list[Sample]:
@@ -187,20 +116,32 @@ def _sorted(samples: list[Sample]) -> list[Sample]:
 
 
 @functools.lru_cache(maxsize=256)
-def linear_max_real(*, lp: float, mq: float, travel: str, axis: str) -> float:
-    """Largest pole real part (1/s) of the nominal Table 3 DOFB on the plant at ``(lp, mq)``.
+def closed_loop_poles(*, lp: float, mq: float, travel: Travel, axis: str) -> tuple[complex, ...]:
+    """Poles (1/s) of the nominal Table 3 DOFB on the plant at ``(lp, mq)``, by real part (largest last).
 
     The compensator (designed on the rig's linearisation at nominal damping) is closed
     around the perturbed plant ``(A', B', C')``: state ``[x, z]`` with
     ``x' = A' x + B' C_c z``, ``z' = A_c z + B_{c,y} C' x`` (reference zero).
     """
-    design = design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params(), travel=travel)[axis]  # type: ignore[arg-type]
+    design = design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params(), travel=travel)[axis]
     assert isinstance(design, DofbDesign)
-    plant = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model.subsystem(axis)  # type: ignore[arg-type]
+    plant = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model.subsystem(axis)
     comp = design.compensator
     Ac, Bcy, Cc = np.asarray(comp.A), np.asarray(comp.B)[:, 1:2], np.asarray(comp.C)
     A = np.block([[plant.A, plant.B @ Cc], [Bcy @ plant.C, Ac]])
-    return float(np.max(np.linalg.eigvals(A).real))
+    return tuple(complex(z) for z in sorted(np.linalg.eigvals(A), key=lambda z: (z.real, z.imag)))
+
+
+def linear_max_real(*, lp: float, mq: float, travel: Travel, axis: str) -> float:
+    """Largest pole real part (1/s) of :func:`closed_loop_poles`."""
+    return max(z.real for z in closed_loop_poles(lp=lp, mq=mq, travel=travel, axis=axis))
+
+
+def unstable_pair_text(*, travel: Travel = "locked", axis: str = "roll") -> str:
+    """The least stable pole pair of the nominal design at the least damping (``L_p``, ``M_q`` minimal),
+    as ``+0.449 +- 4.01j`` (the report's and the README's prose quote it)."""
+    top = closed_loop_poles(lp=L_P_RANGE[0], mq=M_Q_RANGE[0], travel=travel, axis=axis)[-1]
+    return f"{top.real:+.3f} +- {abs(top.imag):.3g}j"
 
 
 @dataclass(frozen=True)
@@ -212,7 +153,7 @@ class RobustnessRow:
     """
 
     scenario: str
-    rig: str
+    rig: Travel
     axis: str
     samples: list[Sample]
     linear: dict[tuple[float, float], tuple[float, str]]
@@ -310,27 +251,22 @@ class RobustnessRow:
 class Robustness:
     """The whole study: one row per (case, rig); ``quick`` says which plan was flown.
 
-    ``durations`` maps a case to its run duration, s (``None``: the scenario's own);
-    ``engine`` names what flew the runs.
+    ``durations`` maps a case to its run duration, s (``None``: the scenario's own).
     """
 
     rows: list[RobustnessRow]
     quick: bool
     durations: dict[str, float | None]
-    engine: str
-
-    @property
-    def all_passed(self) -> bool:
-        """Whether every point of every row passed (:meth:`RobustnessRow.ok`)."""
-        return all(r.n_passed == r.n for r in self.rows)
 
 
-def _plan(quick: bool) -> list[tuple[str, str, list[tuple[list[float], list[float]]]]]:
+def _plan(quick: bool) -> list[tuple[str, Travel, list[tuple[list[float], list[float]]]]]:
+    locked: Travel = "locked"
+    free: Travel = "free"
     if quick:
-        return [(name, "locked", corner_points()) for name in QUICK_CASES]
+        return [(name, locked, corner_points()) for name in QUICK_CASES]
     grid = [grid_values()]
-    plan = [(name, "locked", grid) for name in table2_names()]
-    plan += [(name, "free", corner_points()) for name in table2_names()]
+    plan = [(name, locked, grid) for name in table2_names()]
+    plan += [(name, free, corner_points()) for name in table2_names()]
     return plan
 
 
@@ -354,16 +290,13 @@ def robustness_study(
         Called with a line of text per (case, rig).
     """
     durations: dict[str, float | None] = {}
-    engines: set[str] = set()
     rows = []
     for name, rig, grids in _plan(quick):
         duration = QUICK_CASES[name] if quick else None
         durations[name] = duration
         samples: list[Sample] = []
         for lp_values, mq_values in grids:
-            got, engine = _runs(name, rig, lp_values, mq_values, duration, executor=executor, use_sweep=True)
-            samples += got
-            engines.add(engine)
+            samples += _robustness_runs(name, rig, lp_values, mq_values, duration, executor=executor)
         axis = load_scenario(name).commanded_axes[0]
         linear = {}
         for s in samples:
@@ -375,4 +308,4 @@ def robustness_study(
         rows.append(row)
         if progress is not None:
             progress(f"  robustness {name} ({rig}): {row.n_passed}/{row.n} pass")
-    return Robustness(rows=rows, quick=quick, durations=durations, engine=" and ".join(sorted(engines)))
+    return Robustness(rows=rows, quick=quick, durations=durations)

@@ -1,12 +1,11 @@
-"""Many closed loops at once: ``mujoco.batch.Batch`` for the physics, NumPy for the controllers.
+"""Many closed loops at once: the compiled kernel on every core, one run per thread at a time.
 
 :func:`simulate_batch` runs ``N`` simulations of one scenario, each on its own
-compiled model (its own physical parameters), with its own noise seed and
-initial-condition offset, all stepped together: the physics by
-``mujoco.batch.Batch`` on a thread pool (all cores by default), the discrete
-controllers as one set of ``(N, ...)`` arrays. It is the same engine
-(:mod:`heli_mj.sim.engine`) as :func:`heli_mj.sim.simulate.simulate`, so each of its
-results equals the single run with the same inputs (tested to 1e-12).
+compiled model (its own physical parameters) and its own ``MjData``, with its own
+noise seed and initial-condition offset, spread over a thread pool (all cores by
+default; the kernel releases the GIL). It is the same kernel
+(:mod:`heli_mj.sim.kernel`) as :func:`heli_mj.sim.simulate.simulate`, so each of its
+results is bit-identical to the single run with the same inputs (tested).
 
 The controllers are designed once, for ``design_params`` (default: the nominal
 parameters), and flown on every plant: a robustness run, as the report's
@@ -15,12 +14,15 @@ parameters), and flown on every plant: a robustness run, as the report's
 
 from __future__ import annotations
 
+import concurrent.futures
+import contextlib
+import itertools
 import math
 from collections.abc import Sequence
 
 from controllers.tuning import Tuning
+from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
-from heli_mj.sim.engine import BatchBackend, run_engine
 from heli_mj.sim.result import Result
 from heli_mj.sim.scenario import Scenario
 from heli_mj.sim.setup import prepare_runs, resolve_options, timestep_of
@@ -63,7 +65,7 @@ def simulate_batch(
         Per simulation ``(roll, pitch)`` offsets of the initial trimmed attitude, deg;
         the references still follow the scenario (an initial-condition error).
     nthread
-        Threads for the physics (0: all cores).
+        Threads running the simulations (0: every core this process may use).
     keep_qpos
         Keep each run's ``(n, nq)`` trajectory (memory: ``N (n+1) nq`` floats).
 
@@ -72,9 +74,11 @@ def simulate_batch(
     list of Result
         In the order of ``params``; ``Result.qpos`` is empty unless ``keep_qpos``.
     """
+    from heli_mj.sim import kernel  # imported at the first run: it sets up numba and its cache
+
     plist = list(params)
     if not plist:
-        raise ValueError("params is empty; give at least one Params")
+        raise InputError("params is empty; give at least one Params")
     dp = design_params if design_params is not None else Params()
     opts = resolve_options(
         scenario=scenario,
@@ -89,29 +93,55 @@ def simulate_batch(
     )
     seed_list = list(seeds) if seeds is not None else [opts.seed] * len(plist)
     if len(seed_list) != len(plist):
-        raise ValueError(f"seeds has {len(seed_list)} entries; expected one per simulation ({len(plist)})")
+        raise InputError(f"seeds has {len(seed_list)} entries; expected one per simulation ({len(plist)})")
     offsets = None
     if initial_offsets_deg is not None:
         if len(initial_offsets_deg) != len(plist):
-            raise ValueError(f"initial_offsets_deg has {len(initial_offsets_deg)} entries; expected {len(plist)}")
+            raise InputError(f"initial_offsets_deg has {len(initial_offsets_deg)} entries; expected {len(plist)}")
         offsets = [(math.radians(r), math.radians(p)) for r, p in initial_offsets_deg]
-    prep = prepare_runs(
-        opts=opts, params=plist, design_params=dp, seeds=seed_list, initial_offsets=offsets, keep_qpos=keep_qpos
-    )
-    backend = BatchBackend(prep.models, prep.datas, nthread=nthread)
-    sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs)
-    return [
-        make_result(
-            opts=opts,
-            prep=prep,
-            sim=i,
-            sig=sig,
-            qpos=qpos,
-            kept=int(kept[i]),
-            status=status[i],
-            params=plist[i],
-            design_params=dp,
-            seed=seed_list[i],
-        )
-        for i in range(len(plist))
-    ]
+    workers = min(kernel.threads(nthread), len(plist))
+    # In pieces: this thread builds and trims the next piece's plants while the pool flies the
+    # previous ones (the kernel holds no GIL). Each run is on its own model and data either way.
+    # The first piece is one run per worker, so the pool starts at once.
+    if workers <= 1:
+        bounds = [0, len(plist)]
+    else:
+        size = max(1, math.ceil(len(plist) / (4 * workers)))
+        bounds = [0, *range(workers, len(plist), size), len(plist)]
+    results: list[Result] = []
+    with contextlib.ExitStack() as stack:
+        pool = None
+        if workers > 1:
+            pool = stack.enter_context(
+                concurrent.futures.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="heli-mj-kernel")
+            )
+        pending = []
+        for lo, hi in itertools.pairwise(bounds):
+            part = slice(lo, hi)
+            prep = prepare_runs(
+                opts=opts,
+                params=plist[part],
+                design_params=dp,
+                seeds=seed_list[part],
+                initial_offsets=offsets[part] if offsets is not None else None,
+                keep_qpos=keep_qpos,
+            )
+            pending.append((lo, prep, kernel.start(prep=prep, executor=pool)))
+        for lo, prep, finish in pending:
+            sig, qpos, kept, status = finish()
+            results.extend(
+                make_result(
+                    opts=opts,
+                    prep=prep,
+                    sim=j,
+                    sig=sig,
+                    qpos=qpos,
+                    kept=int(kept[j]),
+                    status=status[j],
+                    params=plist[lo + j],
+                    design_params=dp,
+                    seed=seed_list[lo + j],
+                )
+                for j in range(len(prep.models))
+            )
+    return results

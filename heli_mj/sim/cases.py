@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,9 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from heli_mj.errors import InputError
 from heli_mj.files import atomic_path
+from heli_mj.plant.model import Travel, check_travel
 from heli_mj.sim.metrics import Metrics, compute_metrics
-from heli_mj.sim.result import Result
+from heli_mj.sim.result import Result, RunInfo
 from heli_mj.sim.scenario import Scenario, load_scenario
 from heli_mj.sim.simulate import simulate
 
@@ -53,9 +56,15 @@ class Case:
     """One flown scenario: its definition, result and metrics."""
 
     scenario: Scenario
-    travel: str
+    travel: Travel
     result: Result
     metrics: Metrics
+
+    @property
+    def info(self) -> RunInfo:
+        """The run's facts, ``result.info`` (a flown case always has them)."""
+        assert self.result.info is not None, "simulate() attaches a RunInfo to every result"
+        return self.result.info
 
     @property
     def stem(self) -> str:
@@ -68,13 +77,19 @@ def fly(*, scenario: Scenario | str, travel: str | None = None, **kwargs: Any) -
 
     ``kwargs`` are :func:`~heli_mj.sim.simulate.simulate`'s (``duration``, ``tuning``, ``params``, ...).
     """
-    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    if not isinstance(scenario, Scenario | str | Path):
+        raise InputError(
+            f"scenario={scenario!r} must be a Scenario, a shipped scenario name (see scenario_names()) or a .toml path"
+        )
+    sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
     duration = kwargs.pop("duration", None)
     if duration is not None:
+        if isinstance(duration, bool) or not isinstance(duration, numbers.Real):
+            raise InputError(f"duration={duration!r} must be a number of seconds")
         sc = sc.with_duration(float(duration))
-    result = simulate(scenario=sc, travel=travel, **kwargs)  # type: ignore[arg-type]
-    metrics = compute_metrics(result=result, scenario=sc, V_coll0=float(result.metadata["V_coll0"]))
-    return Case(scenario=sc, travel=str(result.metadata["travel"]), result=result, metrics=metrics)
+    result = simulate(scenario=sc, travel=None if travel is None else check_travel(travel), **kwargs)
+    metrics = compute_metrics(result=result, scenario=sc)
+    return Case(scenario=sc, travel=metrics.travel, result=result, metrics=metrics)
 
 
 def write_csv(*, result: Result, path: Path) -> None:

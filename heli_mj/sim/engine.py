@@ -1,4 +1,8 @@
-"""The closed-loop stepping engine, vectorised over simulations; one code path for one run and many.
+"""The NumPy closed-loop engine, vectorised over simulations: the test oracle of the compiled kernel.
+
+Production runs go through :mod:`heli_mj.sim.kernel`; this engine is what the kernel was
+written from and is tested against (trajectories equal to 1e-9), kept out of the production
+path: nothing but the tests and the benchmark imports it.
 
 A run of ``nsim`` simulations of one scenario is a loop over physics steps on
 ``(nsim, ...)`` arrays. The physics is advanced by a *backend*: one
@@ -24,7 +28,6 @@ Per step ``k`` (time ``t_k = k h``):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Protocol
 
 import mujoco
@@ -32,43 +35,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heli_mj.plant import names
-from heli_mj.plant.mixer import mix_ratio, unmix_ratio
+from heli_mj.plant.mixer import mix_ratio, rotor_speeds, unmix_ratio
 from heli_mj.plant.model import Indices
+from heli_mj.sim.setup import CHECK_EVERY, SAT_TOL, SIGNALS, EngineInputs
 
 __all__ = ["SIGNALS", "BatchBackend", "EngineInputs", "SingleBackend", "run_engine"]
-
-#: Signals recorded every step, in :mod:`heli_mj.sim.result`'s names.
-SIGNALS: tuple[str, ...] = (
-    "time",
-    "phi",
-    "theta",
-    "psi",
-    "phi_dot",
-    "theta_dot",
-    "psi_dot",
-    "omega_cyc",
-    "omega_coll",
-    "omega_front",
-    "omega_back",
-    "phi_meas",
-    "theta_meas",
-    "psi_meas",
-    "phi_ref",
-    "theta_ref",
-    "est_phi",
-    "est_phi_dot",
-    "est_omega_cyc",
-    "est_theta",
-    "est_theta_dot",
-    "est_omega_coll",
-    "V_cyc",
-    "V_coll",
-    "V_front",
-    "V_back",
-    "thrust_front",
-    "thrust_back",
-    "stop_contact",
-)
 
 _EST = {
     "roll": ("est_phi", "est_phi_dot", "est_omega_cyc"),
@@ -182,8 +153,9 @@ def _differing_fields(models: list[mujoco.MjModel]) -> list[str]:
         if name.startswith("_"):
             continue
         v0 = getattr(first, name, None)
-        numeric = isinstance(v0, np.ndarray) and v0.dtype.kind in "fiub"
-        if numeric and any(not np.array_equal(v0, getattr(m, name)) for m in models[1:]):
+        if not (isinstance(v0, np.ndarray) and v0.dtype.kind in "fiub"):
+            continue
+        if any(not np.array_equal(v0, getattr(m, name)) for m in models[1:]):
             out.append(name)
     for name in dir(first.opt):
         if name.startswith("_"):
@@ -194,39 +166,6 @@ def _differing_fields(models: list[mujoco.MjModel]) -> list[str]:
         ):
             out.append(f"opt.{name}")
     return out
-
-
-@dataclass
-class EngineInputs:
-    """Everything the loop needs, per simulation (leading axis ``nsim``) or shared.
-
-    ``refs[axis]`` is ``(n_ticks, nsim)`` (rad); ``noise`` is ``(n_ticks, nsim, 3)`` (rad, roll,
-    pitch, travel); ``quant`` the quantisation step per joint (rad, 0 = none);
-    ``u_design`` the design point's inputs (V); ``omega0`` the design point's rotor
-    speed per axis (rad/s); ``rotor_gain``, ``loss_gain`` the thrust per volt of
-    activation and the K_v gain (per simulation); ``w`` the rotor speed per volt;
-    ``r0`` and ``u0`` per axis the initial reference (rad) and the trim's deviation input
-    (V), at which the controllers start without a bump.
-    """
-
-    idx: Indices
-    n: int
-    every: int
-    refs: dict[str, NDArray[np.float64]]
-    noise: NDArray[np.float64] | None
-    quant: dict[str, float]
-    u_design: dict[str, float]
-    omega0: dict[str, float]
-    w: NDArray[np.float64]
-    rotor_gain: NDArray[np.float64]
-    loss_gain: NDArray[np.float64]
-    vmax: float
-    cyc_mix: NDArray[np.float64]
-    max_travel_rate: float
-    is_dofb: bool
-    r0: dict[str, NDArray[np.float64]]
-    u0: dict[str, NDArray[np.float64]]
-    keep_qpos: bool = True
 
 
 def _read(backend: Backend, idx: Indices, inp: EngineInputs, tick: int) -> dict[str, NDArray[np.float64]]:
@@ -247,8 +186,10 @@ def _read(backend: Backend, idx: Indices, inp: EngineInputs, tick: int) -> dict[
 def _axis_state(backend: Backend, inp: EngineInputs, axis: str) -> NDArray[np.float64]:
     """True deviation state ``(angle, rate, omega - omega0)`` of ``axis``, ``(nsim, 3)`` (rad, rad/s, rad/s)."""
     idx = inp.idx
-    af, ab = backend.act[:, idx.rotor_act[0]], backend.act[:, idx.rotor_act[1]]
-    omega = inp.w * (af - ab) if axis == "roll" else inp.w * (af + ab) - inp.omega0["pitch"]
+    omega_cyc, omega_coll = rotor_speeds(
+        act_front=backend.act[:, idx.rotor_act[0]], act_back=backend.act[:, idx.rotor_act[1]], per_volt=inp.w
+    )
+    omega = omega_cyc if axis == "roll" else omega_coll - inp.omega0["pitch"]
     return np.stack([backend.qpos[:, idx.qpos[axis]], backend.qvel[:, idx.dof[axis]], omega], axis=-1)
 
 
@@ -376,6 +317,7 @@ def run_engine(
                     kept[i] = lo + first_bad
                     status[i] = f"nan: the state became non-finite at t={rec_t[i, lo + first_bad]:.4f} s"
                 else:
+                    assert first_fast is not None  # stop means bad or fast somewhere in the block
                     kept[i] = lo + first_fast + 1
                     t_stop = rec_t[i, lo + first_fast]
                     status[i] = f"unstable: |travel rate| exceeds {inp.max_travel_rate:g} rad/s at t={t_stop:.4f} s"
@@ -389,9 +331,9 @@ def run_engine(
 
 
 #: Divergence checks run every this many steps on the recorded block (the first bad sample ends the run).
-_CHECK_EVERY = 10
+_CHECK_EVERY = CHECK_EVERY
 #: A channel counts as saturated where the applied input differs from the command by more than this, V.
-_SAT_TOL = 1e-12
+_SAT_TOL = SAT_TOL
 
 
 def _derive(
@@ -411,6 +353,7 @@ def _derive(
     w = inp.w[:, None]
     free = idx.travel_free
     psi_dot = rec_v[:, :, idx.dof[names.JOINT_TRAVEL]] if free else np.zeros_like(af)
+    omega_cyc, omega_coll = rotor_speeds(act_front=af, act_back=ab, per_volt=w)
     out = {
         "time": rec_t,
         "phi": rec_q[:, :, idx.qpos["roll"]],
@@ -421,8 +364,8 @@ def _derive(
         "psi_dot": psi_dot,
         "omega_front": w * af,
         "omega_back": w * ab,
-        "omega_cyc": w * (af - ab),
-        "omega_coll": w * (af + ab),
+        "omega_cyc": omega_cyc,
+        "omega_coll": omega_coll,
         "thrust_front": inp.rotor_gain[:, None] * af + inp.loss_gain[:, None] * psi_dot,
         "thrust_back": inp.rotor_gain[:, None] * ab,
         "stop_contact": rec_c.astype(np.float64),

@@ -7,11 +7,16 @@ final reference ``r``; a single step starts from the initial angle):
 - **final**: mean of the last second of the run; **steady-state error**: ``|final - r|``;
 - **rise time**: from 10 % to 90 % of ``Delta`` (python-control ``step_info``);
 - **settling time**: time after ``t_s`` from which ``|y - r| <= 2 % |Delta|`` until the end
-  (``None`` if it never settles); the spec "settled before the end" asks for it to be
-  settled for at least the last second (settling time <= duration - t_s - 1 s);
+  (``None`` if it never settles): :func:`controllers.analysis.settling_time`, the one
+  definition the design-time analysis uses too, with the band around the reference ``r``;
+  the spec "settled before the end" asks for it to be settled for at least the last second
+  (settling time <= duration - t_s - 1 s);
 - **overshoot**: largest excursion past ``r`` in the step's direction, % of ``|Delta|``;
 - **IAE**: integral of ``|r(t) - y(t)|`` over the run, deg s;
-- held axes: the largest ``|y - y0|``, deg; travel: final angle and largest ``|psi_dot|``.
+- held axes: the largest ``|y - y0|``, deg;
+- travel (no reference: the rig turns freely on the free rig, not at all on the locked one):
+  initial and final angle, deg, the largest ``|psi_dot|`` and the mean travel rate over the
+  last second, deg/s.
 """
 
 from __future__ import annotations
@@ -24,17 +29,30 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.analysis import RISE_TIME_LIMITS, SETTLING_THRESHOLD, settling_time
+from heli_mj.plant import names
+from heli_mj.plant.model import Travel
 from heli_mj.sim.result import Result
 from heli_mj.sim.scenario import Scenario
 
-__all__ = ["AxisMetrics", "Metrics", "SpecResult", "compute_metrics", "step_metrics"]
+__all__ = [
+    "SETTLING_BAND",
+    "AxesMetrics",
+    "AxisMetrics",
+    "Metrics",
+    "SpecResult",
+    "TravelMetrics",
+    "compute_metrics",
+    "step_metrics",
+]
 
-SETTLING_BAND = 0.02
+#: The settling band, a fraction of the step (the design-time analysis's, one definition).
+SETTLING_BAND = SETTLING_THRESHOLD
 
 
 @dataclass(frozen=True)
 class AxisMetrics:
-    """One axis, degrees and seconds (``None`` where a metric does not apply)."""
+    """One controlled axis (roll or pitch), degrees and seconds (``None`` where a metric does not apply)."""
 
     initial_deg: float
     reference_deg: float
@@ -45,6 +63,48 @@ class AxisMetrics:
     overshoot_pct: float | None
     iae_deg_s: float
     max_deviation_deg: float | None
+
+
+@dataclass(frozen=True)
+class TravelMetrics:
+    """The travel axis (no controller, no reference), degrees and deg/s.
+
+    Attributes
+    ----------
+    initial_deg : float
+        Travel angle at the first sample, deg.
+    final_deg : float
+        Mean travel angle over the last second, deg.
+    max_rate_deg_s : float
+        Largest ``|psi_dot|`` of the run, deg/s.
+    final_rate_deg_s : float
+        Mean ``psi_dot`` over the last second, deg/s (signed: counter-clockwise from above positive).
+    """
+
+    initial_deg: float
+    final_deg: float
+    max_rate_deg_s: float
+    final_rate_deg_s: float
+
+
+@dataclass(frozen=True)
+class AxesMetrics:
+    """The three axes' metrics; ``axes["roll"]``/``axes["pitch"]`` index the controlled two by name."""
+
+    roll: AxisMetrics
+    pitch: AxisMetrics
+    travel: TravelMetrics
+
+    def __getitem__(self, axis: str) -> AxisMetrics:
+        if axis == "roll":
+            return self.roll
+        if axis == "pitch":
+            return self.pitch
+        raise KeyError(f"{axis!r} is not a controlled axis; valid: {', '.join(names.AXES)} (travel: .travel)")
+
+    def as_dict(self) -> dict[str, dict[str, Any]]:
+        """``{"roll": {...}, "pitch": {...}, "travel": {...}}``."""
+        return {"roll": asdict(self.roll), "pitch": asdict(self.pitch), "travel": asdict(self.travel)}
 
 
 @dataclass(frozen=True)
@@ -61,9 +121,9 @@ class Metrics:
     """Everything the CLI's ``simulate --json`` prints."""
 
     scenario: str
-    travel: str
+    travel: Travel
     duration_s: float
-    axes: dict[str, Any]
+    axes: AxesMetrics
     peak_V_cyc: float
     peak_dV_coll: float
     peak_V_front: float
@@ -76,7 +136,7 @@ class Metrics:
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict (keys as the CLI documents)."""
         d = asdict(self)
-        d["axes"] = {k: (asdict(v) if isinstance(v, AxisMetrics) else v) for k, v in self.axes.items()}
+        d["axes"] = self.axes.as_dict()
         return d
 
 
@@ -85,9 +145,9 @@ def step_metrics(
 ) -> tuple[float | None, float | None, float | None]:
     """Rise time (10-90 %), 2 % settling time and overshoot % of a step from ``y0`` to ``r`` at ``t_step``.
 
-    Times are measured from ``t_step``. Returns ``(rise, settling, overshoot)``; ``settling`` is
-    ``None`` if the response is outside the 2 % band at the end, ``rise`` is ``None`` if it never
-    reaches 90 %.
+    Times are measured from ``t_step``. Returns ``(rise, settling, overshoot)``; ``settling``
+    (:func:`controllers.analysis.settling_time`, band around ``r``) is ``None`` if the response
+    is outside the 2 % band at the end, ``rise`` is ``None`` if it never reaches 90 %.
     """
     mask = t >= t_step - 1e-12
     tt, yy = t[mask] - t_step, y[mask] - y0
@@ -96,16 +156,12 @@ def step_metrics(
         return None, None, None
     frac = yy / delta
     rise = None
-    if np.any(frac >= 0.9):  # python-control's step_info needs the 90 % crossing to exist
-        info = control.step_info(yy, T=tt, yfinal=delta, SettlingTimeThreshold=SETTLING_BAND, RiseTimeLimits=(0.1, 0.9))
+    if np.any(frac >= RISE_TIME_LIMITS[1]):  # python-control's step_info needs the 90 % crossing to exist
+        info = control.step_info(
+            yy, T=tt, yfinal=delta, SettlingTimeThreshold=SETTLING_BAND, RiseTimeLimits=RISE_TIME_LIMITS
+        )
         rise = float(info["RiseTime"])
-    outside = np.abs(yy - delta) > SETTLING_BAND * abs(delta)
-    if outside[-1]:
-        settling = None
-    elif not outside.any():
-        settling = 0.0
-    else:
-        settling = float(tt[np.nonzero(outside)[0][-1] + 1])
+    settling = settling_time(t=tt, y=yy, target=delta, step=delta, band=SETTLING_BAND)
     overshoot = float(max(0.0, (np.max(frac) - 1.0) * 100.0))
     return rise, settling, overshoot
 
@@ -115,15 +171,28 @@ def _spec(limit: float, value: float | None) -> SpecResult:
     return SpecResult(limit=limit, value=value, passed=bool(passed))
 
 
-def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float) -> Metrics:
-    """Metrics and specs of ``result`` for ``scenario`` (``V_coll0``: the design-point collective, V)."""
+def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float | None = None) -> Metrics:
+    """Metrics and specs of ``result`` for ``scenario``.
+
+    ``V_coll0`` is the design-point collective, V (default ``result.info.V_coll0``); the rig
+    is ``result.info.travel`` (the scenario's for a result without :class:`~heli_mj.sim.result.RunInfo`).
+    """
+    info = result.info
+    if V_coll0 is None:
+        if info is None:
+            raise TypeError("compute_metrics() needs V_coll0= for a result without RunInfo")
+        V_coll0 = info.V_coll0
     t = result.time
-    duration = float(t[-1]) if t.size else 0.0
+    # The run's length is its step count times the timestep (to the nanosecond, far below a step), not
+    # the last accumulated MuJoCo time: 20 s of 1 ms steps sums to 20.00000000000146.
+    h = info.timestep_s if info is not None else None
+    duration = (round((t.size - 1) * h, 9) if h else float(t[-1])) if t.size else 0.0
     last = t >= duration - 1.0
-    axes: dict[str, Any] = {}
+    axes: dict[str, AxisMetrics] = {}
     specs = scenario.all_specs()
     out_specs: dict[str, SpecResult] = {}
-    for axis, sig in (("roll", "phi"), ("pitch", "theta")):
+    for axis in names.AXES:
+        sig = names.AXIS_ANGLE[axis]
         y = result[sig]
         ref = result[f"{sig}_ref"]
         y0 = scenario.initial(axis)
@@ -172,13 +241,15 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float) -> Me
             out_specs[f"{axis}_held_deviation_deg"] = _spec(
                 specs["max_held_deviation_deg"], axes[axis].max_deviation_deg
             )
-    psi = result["psi"]
-    axes["travel"] = {
-        "final_deg": float(math.degrees(np.mean(psi[last]))),
-        "max_rate_deg_s": float(math.degrees(np.max(np.abs(result["psi_dot"])))),
-    }
+    psi, psi_dot = result["psi"], result["psi_dot"]
+    travel = TravelMetrics(
+        initial_deg=math.degrees(float(psi[0])),
+        final_deg=float(math.degrees(np.mean(psi[last]))),
+        max_rate_deg_s=float(math.degrees(np.max(np.abs(psi_dot)))),
+        final_rate_deg_s=float(math.degrees(np.mean(psi_dot[last]))),
+    )
     if "max_travel_rate_deg_s" in specs:
-        out_specs["travel_rate_deg_s"] = _spec(specs["max_travel_rate_deg_s"], axes["travel"]["max_rate_deg_s"])
+        out_specs["travel_rate_deg_s"] = _spec(specs["max_travel_rate_deg_s"], travel.max_rate_deg_s)
     peak_cyc = float(np.max(np.abs(result["V_cyc"])))
     peak_dcoll = float(np.max(np.abs(result["V_coll"] - V_coll0)))
     out_specs["peak_V_cyc_V"] = _spec(specs["max_abs_V_cyc_V"], peak_cyc)
@@ -189,9 +260,9 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float) -> Me
         out_specs["ran_to_end"] = SpecResult(limit=True, value=False, passed=False)
     return Metrics(
         scenario=scenario.name,
-        travel=str(result.metadata.get("travel", "")),
+        travel=info.travel if info is not None else scenario.travel,
         duration_s=duration,
-        axes=axes,
+        axes=AxesMetrics(roll=axes["roll"], pitch=axes["pitch"], travel=travel),
         peak_V_cyc=peak_cyc,
         peak_dV_coll=peak_dcoll,
         peak_V_front=float(np.max(np.abs(result["V_front"]))),

@@ -35,7 +35,7 @@ def linear_prediction(
     scenario
         Initial angles and steps.
     designs
-        Per-axis designs (:func:`heli_mj.sim.simulate.design_controllers`).
+        Per-axis designs (:func:`heli_mj.sim.setup.design_controllers`).
     t
         Sample times, s (increasing, from 0).
     u0

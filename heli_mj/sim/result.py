@@ -1,4 +1,4 @@
-"""The result of one closed-loop run: named arrays with units, the trajectory, metadata.
+"""The result of one closed-loop run: named arrays with units, the trajectory, the run's facts.
 
 Signals (each an array of shape ``(n,)`` sampled at every physics step, SI units):
 
@@ -27,19 +27,33 @@ name                               unit    meaning
 
 ``qpos`` has shape ``(n, nq)``: the MuJoCo configuration at every sample, so a
 video or a 3-D recording can be made from the run without simulating again.
+
+``info`` is a :class:`RunInfo`: what was flown (scenario, tuning, controller, rig), on which
+plant (``params``) with which design (``design_params``, the gains), how it was sampled and
+the package versions; typed attributes, written into the NPZ as JSON (:meth:`RunInfo.as_dict`)
+and read back by :meth:`Result.load_npz`.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["UNITS", "Result"]
+if TYPE_CHECKING:
+    from controllers.tuning import Tuning
+    from heli_mj.plant.model import Travel
+    from heli_mj.plant.params import Params
+    from heli_mj.plant.trim import TrimPoint
+    from heli_mj.sim.scenario import Scenario
+
+__all__ = ["UNITS", "AxisGains", "Result", "RunInfo"]
 
 UNITS: dict[str, str] = {
     "time": "s",
@@ -74,17 +88,201 @@ UNITS: dict[str, str] = {
 }
 
 
+@dataclass(frozen=True, kw_only=True)
+class AxisGains:
+    """The gains one axis flew with (the design's, see :mod:`controllers`).
+
+    Attributes
+    ----------
+    K : tuple of float
+        Regulator gain on the axis state ``(angle, rate, omega)`` (V/rad, V/(rad/s),
+        V/(rad/s)), with the integrator gain last (V/(rad s)) for ``lqservo`` and ``dofb``.
+    Nbar : float or None
+        Reference gain, V/rad (``lqr`` only).
+    L : tuple of float or None
+        Estimator gain on the measured angle, per state ``(angle, rate, omega)`` (1/s,
+        1/s^2, 1/s^2; ``dofb`` only).
+    """
+
+    K: tuple[float, ...]
+    Nbar: float | None = None
+    L: tuple[float, ...] | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        """``{"K": [...]}`` plus ``"Nbar"`` or ``"L"`` where the design has one."""
+        d: dict[str, Any] = {"K": list(self.K)}
+        if self.Nbar is not None:
+            d["Nbar"] = self.Nbar
+        if self.L is not None:
+            d["L"] = list(self.L)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> AxisGains:
+        """Inverse of :meth:`as_dict`."""
+        L = d.get("L")
+        Nbar = d.get("Nbar")
+        return cls(
+            K=tuple(float(k) for k in d["K"]),
+            Nbar=None if Nbar is None else float(Nbar),
+            L=None if L is None else tuple(float(v) for v in L),
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunInfo:
+    """The facts of one run, typed (SI units unless a name says otherwise).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario flown (its duration the run's, after any override).
+    tuning : Tuning
+        The design weights of both axes.
+    controller : str
+        ``"lqr"``, ``"lqservo"`` or ``"dofb"``.
+    travel : Travel
+        The rig: ``"free"`` or ``"locked"``.
+    params : Params
+        The plant flown.
+    design_params : Params
+        The plant the controllers were designed for (``params`` unless testing model error).
+    control_period_s : float
+        Controller period, s.
+    timestep_s : float
+        MuJoCo timestep, s.
+    quantize : bool
+        Whether the measured angles were quantised to encoder counts.
+    noise_deg : float
+        Standard deviation of the measurement noise, deg.
+    seed : int
+        Seed of the measurement noise.
+    V_coll0 : float
+        The design point's collective voltage, V (``design_params.V_coll0``).
+    initial_trim : TrimPoint
+        The trim the run started from.
+    gains : Mapping[str, AxisGains]
+        Per axis (``"roll"``, ``"pitch"``).
+    versions : Mapping[str, str]
+        Python and package versions (``python``, ``heli-mj``, ``mujoco``, ...).
+    """
+
+    scenario: Scenario
+    tuning: Tuning
+    controller: str
+    travel: Travel
+    params: Params
+    design_params: Params
+    control_period_s: float
+    timestep_s: float
+    quantize: bool
+    noise_deg: float
+    seed: int
+    V_coll0: float
+    initial_trim: TrimPoint
+    gains: Mapping[str, AxisGains]
+    versions: Mapping[str, str]
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: the records as their own ``as_dict`` gives them (scenario in degrees)."""
+        return {
+            "scenario": self.scenario.as_dict(),
+            "tuning": self.tuning.as_dict(),
+            "controller": self.controller,
+            "travel": self.travel,
+            "params": self.params.as_dict(),
+            "design_params": self.design_params.as_dict(),
+            "control_period_s": self.control_period_s,
+            "timestep_s": self.timestep_s,
+            "quantize": self.quantize,
+            "noise_deg": self.noise_deg,
+            "seed": self.seed,
+            "V_coll0": self.V_coll0,
+            "initial_trim": self.initial_trim.as_dict(),
+            "gains": {axis: g.as_dict() for axis, g in self.gains.items()},
+            "versions": dict(self.versions),
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> RunInfo:
+        """Inverse of :meth:`as_dict` (angles converted back from degrees: equal to rounding)."""
+        from controllers.tuning import parse_tuning
+        from heli_mj.plant.model import check_travel
+        from heli_mj.plant.trim import TrimPoint
+
+        tun = d["tuning"]
+        trim = d["initial_trim"]
+        return cls(
+            scenario=_scenario_from_dict(d["scenario"]),
+            tuning=parse_tuning(
+                {k: v for k, v in tun.items() if k != "name" and v is not None},
+                source="the run's tuning",
+                name=tun["name"],
+            ),
+            controller=str(d["controller"]),
+            travel=check_travel(str(d["travel"])),
+            params=_params_from_dict(d["params"]),
+            design_params=_params_from_dict(d["design_params"]),
+            control_period_s=float(d["control_period_s"]),
+            timestep_s=float(d["timestep_s"]),
+            quantize=bool(d["quantize"]),
+            noise_deg=float(d["noise_deg"]),
+            seed=int(d["seed"]),
+            V_coll0=float(d["V_coll0"]),
+            initial_trim=TrimPoint(**{k: float(trim[k]) for k in TrimPoint.__dataclass_fields__}),
+            gains={axis: AxisGains.from_dict(g) for axis, g in d["gains"].items()},
+            versions={str(k): str(v) for k, v in d["versions"].items()},
+        )
+
+
+def _params_from_dict(d: Mapping[str, Any]) -> Params:
+    """:class:`~heli_mj.plant.params.Params` from its ``as_dict`` (a run outside the report's ranges too)."""
+    from heli_mj.plant.params import ParameterError, Params
+
+    try:
+        return Params(**d)
+    except ParameterError:
+        return Params(**d, allow_out_of_range=True)
+
+
+def _scenario_from_dict(d: Mapping[str, Any]) -> Scenario:
+    """:class:`~heli_mj.sim.scenario.Scenario` from its ``as_dict`` (degrees back to radians)."""
+    from heli_mj.plant.model import check_travel
+    from heli_mj.sim.scenario import Measurement, Scenario, Step
+
+    meas = d["measurement"]
+    period = d["control_period_s"]
+    return Scenario(
+        name=str(d["name"]),
+        description=str(d["description"]),
+        duration=float(d["duration_s"]),
+        controller=str(d["controller"]),
+        tuning=str(d["tuning"]),
+        travel=check_travel(str(d["travel"])),
+        initial_roll=math.radians(d["initial"]["roll_deg"]),
+        initial_pitch=math.radians(d["initial"]["pitch_deg"]),
+        steps=tuple(
+            Step(axis=str(st["axis"]), size=math.radians(st["size_deg"]), time=float(st["time_s"])) for st in d["steps"]
+        ),
+        measurement=Measurement(quantize=bool(meas["quantize"]), noise=float(meas["noise"]), seed=int(meas["seed"])),
+        specs={str(k): float(v) for k, v in d["specs"].items()},
+        control_period=None if period is None else float(period),
+        group=str(d.get("group", "")),
+    )
+
+
 @dataclass
 class Result:
     """One run. ``signals`` maps the names of :data:`UNITS` to ``(n,)`` arrays.
 
-    ``status`` is ``"ok"`` or the reason the run stopped early (``"unstable: ..."``,
+    ``info`` holds the run's facts (:class:`RunInfo`; ``None`` for a result put together by
+    hand). ``status`` is ``"ok"`` or the reason the run stopped early (``"unstable: ..."``,
     ``"nan: ..."``); an early-stopped run holds only the samples before the stop.
     """
 
     signals: dict[str, NDArray[np.float64]]
     qpos: NDArray[np.float64]
-    metadata: dict[str, Any] = field(default_factory=dict)
+    info: RunInfo | None = None
     status: str = "ok"
 
     @property
@@ -109,24 +307,20 @@ class Result:
         return {k: UNITS.get(k, "") for k in self.signals}
 
     def save_npz(self, path: str | Path) -> None:
-        """Write every array and the metadata (as JSON) to ``path`` atomically."""
+        """Write every array and the run's facts (``info`` as JSON) to ``path`` atomically."""
         from heli_mj.files import atomic_path
 
-        arrays = {f"signal_{k}": v for k, v in self.signals.items()}
+        info = json.dumps(None if self.info is None else self.info.as_dict())
+        arrays: dict[str, Any] = {"qpos": self.qpos, "info": np.array(info), "status": np.array(self.status)}
+        arrays.update({f"signal_{k}": v for k, v in self.signals.items()})
         with atomic_path(Path(path)) as tmp, open(tmp, "wb") as fh:
-            np.savez_compressed(
-                fh,
-                qpos=self.qpos,
-                metadata=np.array(json.dumps(self.metadata, default=str)),
-                status=np.array(self.status),
-                **arrays,
-            )
+            np.savez_compressed(fh, **arrays)
 
     @classmethod
     def load_npz(cls, path: str | Path) -> Result:
         """Read a file written by :meth:`save_npz`."""
         with np.load(Path(path), allow_pickle=False) as z:
             signals = {k[len("signal_") :]: z[k] for k in z.files if k.startswith("signal_")}
-            return cls(
-                signals=signals, qpos=z["qpos"], metadata=json.loads(str(z["metadata"])), status=str(z["status"])
-            )
+            d = json.loads(str(z["info"]))
+            info = None if d is None else RunInfo.from_dict(d)
+            return cls(signals=signals, qpos=z["qpos"], info=info, status=str(z["status"]))

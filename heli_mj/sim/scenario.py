@@ -23,7 +23,7 @@ are refused)::
     time_s = 1.0
 
     [measurement]                    # optional
-    quantize = false                 # encoder resolution of shared/GUIDE.md
+    quantize = false                 # encoder resolution (docs/model.md)
     noise_deg = 0.0                  # Gaussian noise, standard deviation
     seed = 0
 
@@ -38,9 +38,14 @@ import math
 import tomllib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from heli_mj.errors import InputError
 from heli_mj.plant import names
+from heli_mj.plant.params import Params
+
+if TYPE_CHECKING:
+    from heli_mj.plant.model import Travel
 
 __all__ = [
     "DEFAULT_SPECS",
@@ -75,7 +80,7 @@ OPTIONAL_SPECS = (
 SPEC_NAMES = (*DEFAULT_SPECS, *OPTIONAL_SPECS)
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario file or name is invalid (names the field, the value and what is valid)."""
 
 
@@ -106,7 +111,7 @@ class Scenario:
     duration: float
     controller: str
     tuning: str
-    travel: str
+    travel: Travel
     initial_roll: float
     initial_pitch: float
     steps: tuple[Step, ...]
@@ -209,6 +214,37 @@ def _no_unknown(data: dict[str, Any], allowed: tuple[str, ...], source: str, pre
         raise ScenarioError(f"{_where(source, prefix + unknown[0])} is not a known key; valid: {', '.join(allowed)}")
 
 
+def _check_inside_stops(*, roll0: float, pitch0: float, steps: list[Step], source: str) -> None:
+    """Refuse an initial angle or a reference level (after any step) not strictly inside the hardware stops.
+
+    The stops are the rig's (:class:`~heli_mj.plant.params.Params` defaults: pitch -27.5..+36 deg,
+    roll +-32 deg): a reference beyond them cannot be reached, as an initial angle beyond them
+    cannot be trimmed at (:func:`heli_mj.plant.trim.hover_trim` refuses that too).
+    """
+    rig = Params()
+    limits = {"roll": (-rig.roll_max, rig.roll_max), "pitch": (rig.pitch_min, rig.pitch_max)}
+    level = {"roll": roll0, "pitch": pitch0}
+    for axis, key in (("roll", "initial.roll_deg"), ("pitch", "initial.pitch_deg")):
+        lo, hi = limits[axis]
+        if not lo < level[axis] < hi:
+            raise ScenarioError(
+                f"{_where(source, key)}={math.degrees(level[axis]):.6g} is outside the hardware stops; valid: "
+                f"strictly between {math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg"
+            )
+    for i, st in sorted(enumerate(steps), key=lambda item: item[1].time):
+        level[st.axis] += st.size
+        lo, hi = limits[st.axis]
+        same_time_rest = [s for s in steps if s.axis == st.axis and s.time == st.time]
+        if st is not same_time_rest[-1]:
+            continue  # steps at the same instant: only the level after all of them is ever the reference
+        if not lo < level[st.axis] < hi:
+            raise ScenarioError(
+                f"{_where(source, f'steps[{i}].size_deg')}={math.degrees(st.size):.6g} takes the {st.axis} reference "
+                f"to {math.degrees(level[st.axis]):.6g} deg at t={st.time:g} s, beyond the hardware stops; the "
+                f"reference must stay strictly between {math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg"
+            )
+
+
 def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_dir: Path | None = None) -> Scenario:
     """Validate a scenario mapping (as read from TOML) and build a :class:`Scenario`."""
     top = (
@@ -229,7 +265,9 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
     _no_unknown(data, top, source)
     duration = _number(data, "duration_s", source, positive=True)
     controller = _choice(data, "controller", CONTROLLERS, source)
-    travel = _choice(data, "travel", ("free", "locked"), source, default="free")
+    travel: Travel = (
+        "locked" if _choice(data, "travel", ("free", "locked"), source, default="free") == "locked" else "free"
+    )
     tuning = data.get("tuning", "table3")
     if not isinstance(tuning, str) or not tuning:
         raise ScenarioError(f"{_where(source, 'tuning')}={tuning!r} must be a tuning name or a file path")
@@ -265,6 +303,7 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
         if time >= duration:
             raise ScenarioError(f"{_where(source, prefix + 'time_s')}={time!r} is not before duration_s={duration!r}")
         steps.append(Step(axis=str(axis), size=size, time=time))
+    _check_inside_stops(roll0=roll0, pitch0=pitch0, steps=steps, source=source)
     meas = data.get("measurement", {})
     if not isinstance(meas, dict):
         raise ScenarioError(f"{_where(source, 'measurement')} must be a table")
@@ -352,9 +391,14 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             f"unknown scenario {text_path!r}; valid names: {', '.join(scenario_names())} (or a .toml file)"
         )
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario file {text_path!r}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"cannot read scenario file {text_path!r}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at "
+            f"offset {exc.start}); a scenario is a TOML text file"
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -3,8 +3,10 @@
 :func:`resolve_options` checks a scenario and the caller's overrides;
 :func:`design_controllers` designs roll and pitch on the rig's linearisation;
 :func:`prepare_runs` builds, trims and initialises one or many runs for the
-stepping engine (:mod:`heli_mj.sim.engine`). :mod:`heli_mj.sim.simulate` (one
-run) and :mod:`heli_mj.sim.batch` (many) both start here.
+compiled closed loop (:mod:`heli_mj.sim.kernel`; each axis's controller as a
+:class:`~controllers.compensator.Compensator` record) and for the NumPy engine kept as
+its test oracle (:mod:`heli_mj.sim.engine`). :mod:`heli_mj.sim.simulate` (one run) and
+:mod:`heli_mj.sim.batch` (many) both start here.
 """
 
 from __future__ import annotations
@@ -18,23 +20,30 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import NDArray
 
-from controllers.discrete import discrete_controller
-from controllers.output_feedback import DofbDesign, dofb
-from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
+from controllers.analysis import design_loop
+from controllers.compensator import Compensator
+from controllers.discrete import compensator, discrete_controller
+from controllers.output_feedback import DofbDesign
+from controllers.regulator import LqrDesign, LqServoDesign
 from controllers.tuning import Tuning, load_tuning
+from heli_mj.errors import InputError
 from heli_mj.linear.linearize import Linearization, linearize
 from heli_mj.plant import names
-from heli_mj.plant.model import Travel, build_model, check_travel, indices
+from heli_mj.plant.model import Indices, Travel, build_model, check_travel, indices
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
-from heli_mj.sim.engine import EngineInputs
 from heli_mj.sim.scenario import Scenario, load_scenario
 
 __all__ = [
+    "CHECK_EVERY",
     "MAX_DURATION",
     "MAX_TRAVEL_RATE",
+    "SAT_TOL",
+    "SIGNALS",
     "Design",
+    "EngineInputs",
     "Prepared",
     "RunOptions",
     "design_controllers",
@@ -50,12 +59,89 @@ MAX_TRAVEL_RATE = 50.0
 #: The longest run accepted, s (a run records ~40 floats per step: one hour is ~1.2 GB).
 MAX_DURATION = 3600.0
 
+#: Divergence is checked every this many steps on the block recorded since the last check
+#: (the first bad sample of the block ends the run).
+CHECK_EVERY = 10
+#: A channel counts as saturated where the applied input differs from the command by more than this, V.
+SAT_TOL = 1e-12
+
+#: Signals recorded every step, in :mod:`heli_mj.sim.result`'s names.
+SIGNALS: tuple[str, ...] = (
+    "time",
+    "phi",
+    "theta",
+    "psi",
+    "phi_dot",
+    "theta_dot",
+    "psi_dot",
+    "omega_cyc",
+    "omega_coll",
+    "omega_front",
+    "omega_back",
+    "phi_meas",
+    "theta_meas",
+    "psi_meas",
+    "phi_ref",
+    "theta_ref",
+    "est_phi",
+    "est_phi_dot",
+    "est_omega_cyc",
+    "est_theta",
+    "est_theta_dot",
+    "est_omega_coll",
+    "V_cyc",
+    "V_coll",
+    "V_front",
+    "V_back",
+    "thrust_front",
+    "thrust_back",
+    "stop_contact",
+)
+
 Design = LqrDesign | LqServoDesign | DofbDesign
 
 
+@dataclass
+class EngineInputs:
+    """Everything the loop needs, per simulation (leading axis ``nsim``) or shared.
+
+    ``refs[axis]`` is ``(n_ticks, nsim)`` (rad); ``noise`` is ``(n_ticks, nsim, 3)`` (rad, roll,
+    pitch, travel); ``quant`` the quantisation step per joint (rad, 0 = none);
+    ``u_design`` the design point's inputs (V); ``omega0`` the design point's rotor
+    speed per axis (rad/s); ``rotor_gain``, ``loss_gain`` the thrust per volt of
+    activation and the K_v gain (per simulation); ``w`` the rotor speed per volt;
+    ``r0`` and ``u0`` per axis the initial reference (rad) and the trim's deviation input
+    (V), at which the controllers start without a bump. ``vmax_sim`` (V, ``(nsim,)``) and
+    ``quant_sim`` (rad, ``(nsim, 3)``: roll, pitch, travel) are each simulation's own
+    amplifier limit and encoder steps, which the kernel uses (the engine uses the shared
+    ``vmax`` and ``quant`` of the first simulation).
+    """
+
+    idx: Indices
+    n: int
+    every: int
+    refs: dict[str, NDArray[np.float64]]
+    noise: NDArray[np.float64] | None
+    quant: dict[str, float]
+    u_design: dict[str, float]
+    omega0: dict[str, float]
+    w: NDArray[np.float64]
+    rotor_gain: NDArray[np.float64]
+    loss_gain: NDArray[np.float64]
+    vmax: float
+    cyc_mix: NDArray[np.float64]
+    max_travel_rate: float
+    is_dofb: bool
+    r0: dict[str, NDArray[np.float64]]
+    u0: dict[str, NDArray[np.float64]]
+    keep_qpos: bool = True
+    vmax_sim: NDArray[np.float64] | None = None
+    quant_sim: NDArray[np.float64] | None = None
+
+
 @functools.lru_cache(maxsize=64)
-def _linearization(params: Params, travel: str) -> Linearization:
-    return linearize(params=params, travel=travel)  # type: ignore[arg-type]
+def _linearization(params: Params, travel: Travel) -> Linearization:
+    return linearize(params=params, travel=travel)
 
 
 def design_controllers(
@@ -83,19 +169,11 @@ def design_controllers(
 
         lm = analytic_model(params=params)
     else:
-        raise ValueError(f"model={model!r} is not valid; valid: mujoco, analytic")
+        raise InputError(f"model={model!r} is not valid; valid: mujoco, analytic")
     out: dict[str, Design] = {}
     for axis in names.AXES:
         plant = lm.subsystem(axis).ss()
-        t = tuning.axis(axis)
-        if controller == "lqr":
-            out[axis] = lqr(plant=plant, rho=t.rho)
-        elif controller == "lqservo":
-            out[axis] = lq_servo(plant=plant, rho=t.rho, int_penalty=t.int_penalty)
-        elif controller == "dofb":
-            out[axis] = dofb(plant=plant, tuning=t)
-        else:
-            raise ValueError(f"controller={controller!r} is not valid; valid: lqr, lqservo, dofb")
+        out[axis] = design_loop(controller=controller, plant=plant, tuning=tuning.axis(axis))
     return out
 
 
@@ -115,7 +193,7 @@ class RunOptions:
     """A run's options, resolved from the scenario and the caller's overrides (SI units)."""
 
     scenario: Scenario
-    travel: str
+    travel: Travel
     tuning: Tuning
     duration: float
     period: float
@@ -139,37 +217,43 @@ def resolve_options(
     timestep: float = 0.001,
 ) -> RunOptions:
     """Validate the caller's overrides against the scenario (``ValueError`` naming the bad value)."""
+    if not isinstance(scenario, Scenario | str):
+        raise InputError(f"scenario={scenario!r} must be a Scenario, a shipped scenario name or a .toml path")
+    for key, value in (("duration", duration), ("control_period", control_period), ("noise_deg", noise_deg)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float | np.floating)):
+            raise InputError(f"{key}={value!r} must be a number")
+    if quantize is not None and not isinstance(quantize, bool | np.bool_):
+        raise InputError(f"quantize={quantize!r} must be True, False or None")
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    rig = travel if travel is not None else sc.travel
-    check_travel(rig)
+    rig = check_travel(travel if travel is not None else sc.travel)
     tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning if tuning is not None else sc.tuning)
     if duration is not None:
         sc = sc.with_duration(float(duration))
     T_end = sc.duration
     if T_end > MAX_DURATION:
-        raise ValueError(f"duration={T_end:g} s is longer than the {MAX_DURATION:g} s a run may last")
+        raise InputError(f"duration={T_end:g} s is longer than the {MAX_DURATION:g} s a run may last")
     steps = T_end / timestep
     if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
-        raise ValueError(f"duration={T_end:g} s must be a whole number (>= 1) of timesteps of {timestep:g} s")
+        raise InputError(f"duration={T_end:g} s must be a whole number (>= 1) of timesteps of {timestep:g} s")
     period = control_period if control_period is not None else (sc.control_period or timestep)
     ratio = period / timestep
     if not (math.isfinite(ratio) and ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) < 1e-6 and period <= T_end):
-        raise ValueError(
+        raise InputError(
             f"control_period={period!r} s must be a positive multiple of the timestep {timestep:g} s, "
             f"at most the duration {T_end:g} s"
         )
     noise = sc.measurement.noise if noise_deg is None else math.radians(noise_deg)
     if not (math.isfinite(noise) and noise >= 0):
-        raise ValueError(f"noise_deg={noise_deg!r} must be a non-negative number")
+        raise InputError(f"noise_deg={noise_deg!r} must be a non-negative number")
     q_on = sc.measurement.quantize if quantize is None else bool(quantize)
     if sc.controller != "dofb" and (noise > 0 or q_on):
-        raise ValueError(
+        raise InputError(
             f"quantize={q_on!r}, noise_deg={math.degrees(noise):g}: the sensor model applies to output feedback "
             f"(controller dofb) only; {sc.controller!r} is a full-state design that reads the true state"
         )
     rng_seed = sc.measurement.seed if seed is None else seed
     if isinstance(rng_seed, bool) or not isinstance(rng_seed, int) or rng_seed < 0:
-        raise ValueError(f"seed={rng_seed!r} must be a non-negative integer")
+        raise InputError(f"seed={rng_seed!r} must be a non-negative integer")
     return RunOptions(
         scenario=sc,
         travel=rig,
@@ -186,14 +270,61 @@ def resolve_options(
 
 @dataclass
 class Prepared:
-    """Runs built, trimmed and initialised, ready for :func:`heli_mj.sim.engine.run_engine`."""
+    """Runs built, trimmed and initialised, ready for :func:`heli_mj.sim.kernel.run`.
+
+    ``compensators`` (per axis) are what the kernel runs; :attr:`controllers` (per axis,
+    batched, made on first use) the same designs for the NumPy oracle
+    :func:`heli_mj.sim.engine.run_engine`.
+    """
 
     models: list[mujoco.MjModel]
     datas: list[mujoco.MjData]
     trims: list[TrimPoint]
     inputs: EngineInputs
-    controllers: dict[str, Any]
     designs: dict[str, Design]
+    compensators: dict[str, Compensator]
+    period: float
+
+    @functools.cached_property
+    def controllers(self) -> dict[str, Any]:
+        """Per axis, the design's :func:`~controllers.discrete.discrete_controller` batched over the runs."""
+        nsim = len(self.models)
+        return {
+            axis: discrete_controller(design=self.designs[axis], period=self.period, batch_shape=(nsim,))
+            for axis in names.AXES
+        }
+
+
+@functools.lru_cache(maxsize=64)
+def _run_designs(controller: str, tuning: Tuning, params: Params, travel: Travel) -> dict[str, Design]:
+    """:func:`design_controllers`, remembered: designs are immutable, so every run asking for the same shares them."""
+    return design_controllers(controller=controller, tuning=tuning, params=params, travel=travel)
+
+
+@functools.lru_cache(maxsize=64)
+def _run_compensators(
+    controller: str, tuning: Tuning, params: Params, travel: Travel, period: float, build: Any
+) -> dict[str, Compensator]:
+    """The designs' compensator records at ``period``, remembered (``build`` is the builder, part of the key)."""
+    designs = _run_designs(controller, tuning, params, travel)
+    return {axis: build(design=designs[axis], period=period) for axis in names.AXES}
+
+
+def _references(sc: Scenario, axis: str, t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:meth:`Scenario.reference` at every time of ``t`` at once (rad), checked against it at each step's edges."""
+    acc = np.zeros_like(t)
+    for s in sc.steps:
+        if s.axis == axis:
+            acc = acc + np.where(t >= s.time, s.size, 0.0)
+    ref = sc.initial(axis) + acc
+    edges = {0, t.size - 1}
+    for s in sc.steps:
+        k = int(np.searchsorted(t, s.time))
+        edges |= {max(k - 1, 0), min(k, t.size - 1)}
+    for k in sorted(edges):
+        if ref[k] != sc.reference(axis, float(t[k])):
+            raise RuntimeError(f"references of {sc.name!r} on {axis}: the vectorised form disagrees at t={t[k]:g} s")
+    return ref
 
 
 def prepare_runs(
@@ -214,7 +345,7 @@ def prepare_runs(
     offsets = initial_offsets or [(0.0, 0.0)] * nsim
     models, datas, trims = [], [], []
     for p, (d_roll, d_pitch) in zip(params, offsets, strict=True):
-        model = build_model(params=p, travel=opts.travel, scene=False)  # type: ignore[arg-type]
+        model = build_model(params=p, travel=opts.travel, scene=False)
         data = mujoco.MjData(model)
         trim = hover_trim(pitch=sc.initial_pitch + d_pitch, roll=sc.initial_roll + d_roll, params=p, model=model)
         apply_trim(model=model, data=data, trim=trim)
@@ -222,29 +353,21 @@ def prepare_runs(
         datas.append(data)
         trims.append(trim)
     idx = indices(models[0])
-    designs = design_controllers(
-        controller=sc.controller,
-        tuning=opts.tuning,
-        params=design_params,
-        travel=opts.travel,  # type: ignore[arg-type]
-    )
-    ctrls = {
-        axis: discrete_controller(design=designs[axis], period=opts.period, batch_shape=(nsim,)) for axis in names.AXES
-    }
+    designs = dict(_run_designs(sc.controller, opts.tuning, design_params, opts.travel))
+    comps = dict(_run_compensators(sc.controller, opts.tuning, design_params, opts.travel, opts.period, compensator))
     n_ticks = opts.n // opts.every + 1
     h = float(models[0].opt.timestep)
-    quant = {
-        j: (2 * math.pi / getattr(params[0], f"counts_{j}") if opts.quantize else 0.0)
-        for j in ("roll", "pitch", "travel")
-    }
+    joints = ("roll", "pitch", "travel")
+    quant_sim = np.array(
+        [[2 * math.pi / getattr(p, f"counts_{j}") if opts.quantize else 0.0 for j in joints] for p in params]
+    )
+    quant = dict(zip(joints, (float(q) for q in quant_sim[0]), strict=True))
     noise = None
     if opts.noise > 0:
         noise = np.stack([np.random.default_rng(s).normal(0.0, opts.noise, size=(n_ticks, 3)) for s in seeds], axis=1)
-    tick_times = np.arange(n_ticks) * opts.every * h
-    refs = {
-        a: np.repeat(np.array([sc.reference(a, float(t)) for t in tick_times])[:, None], nsim, axis=1)
-        for a in names.AXES
-    }
+    tick_times: NDArray[np.float64] = np.asarray(np.arange(n_ticks) * opts.every * h, dtype=np.float64)
+    # One reference for every run: a read-only (n_ticks, nsim) view, not nsim copies.
+    refs = {a: np.broadcast_to(_references(sc, a, tick_times)[:, None], (n_ticks, nsim)) for a in names.AXES}
     u_design = {"roll": 0.0, "pitch": design_params.V_coll0}
     omega0 = {"roll": 0.0, "pitch": design_params.omega_coll0}
     loss = idx.loss_ctrl
@@ -261,6 +384,8 @@ def prepare_runs(
         rotor_gain=np.array([float(m.actuator_gainprm[idx.rotor_ctrl[0], 0]) for m in models]),
         loss_gain=np.array([float(m.actuator_gainprm[loss, 0]) if loss is not None else 0.0 for m in models]),
         vmax=float(models[0].actuator_ctrlrange[idx.rotor_ctrl[0], 1]),
+        vmax_sim=np.array([float(m.actuator_ctrlrange[idx.rotor_ctrl[0], 1]) for m in models]),
+        quant_sim=quant_sim,
         cyc_mix=np.array([p.cyc_mix for p in params]),
         max_travel_rate=MAX_TRAVEL_RATE,
         is_dofb=sc.controller == "dofb",
@@ -271,7 +396,9 @@ def prepare_runs(
             "pitch": np.array([t.V_coll for t in trims]) - u_design["pitch"],
         },
     )
-    return Prepared(models=models, datas=datas, trims=trims, inputs=inp, controllers=ctrls, designs=designs)
+    return Prepared(
+        models=models, datas=datas, trims=trims, inputs=inp, designs=designs, compensators=comps, period=opts.period
+    )
 
 
 @functools.lru_cache(maxsize=8)

@@ -1,6 +1,8 @@
 """The closed loop in MuJoCo: a scenario flown by the report's controllers.
 
-Per physics step ``h`` (the model timestep, 1 ms):
+The run is one call of the compiled kernel (:mod:`heli_mj.sim.kernel`), with each axis's
+controller handed over as a :class:`~controllers.compensator.Compensator` record. Per
+physics step ``h`` (the model timestep, 1 ms):
 
 1. the K_v actuator's control is set to the travel rate (:func:`heli_mj.plant.model.set_travel_rate_loss`);
 2. ``mj_step1`` computes the position and velocity stages, including the
@@ -36,7 +38,6 @@ reset, so a diverging state shows as NaN); the
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
@@ -45,8 +46,7 @@ from controllers.tuning import Tuning
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel
 from heli_mj.plant.params import Params
-from heli_mj.sim.engine import SingleBackend, run_engine
-from heli_mj.sim.result import Result
+from heli_mj.sim.result import AxisGains, Result, RunInfo
 from heli_mj.sim.scenario import Scenario
 from heli_mj.sim.setup import (
     Design,
@@ -114,9 +114,10 @@ def simulate(
         seed=seed,
         timestep=timestep_of(p),
     )
+    from heli_mj.sim import kernel  # imported at the first run: it sets up numba and its cache
+
     prep = prepare_runs(opts=opts, params=[p], design_params=dp, seeds=[opts.seed])
-    backend = SingleBackend(prep.models[0], prep.datas[0])
-    sig, qpos, kept, status = run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs)
+    sig, qpos, kept, status = kernel.run(prep=prep, nthread=1)
     return make_result(
         opts=opts,
         prep=prep,
@@ -150,29 +151,30 @@ def make_result(
     """
     signals = {key: v[sim, :kept] for key, v in sig.items()}
     q = qpos[sim, :kept] if qpos is not None else np.zeros((kept, 0))
-    metadata: dict[str, Any] = {
-        "scenario": opts.scenario.as_dict(),
-        "tuning": opts.tuning.as_dict(),
-        "controller": opts.scenario.controller,
-        "travel": opts.travel,
-        "params": params.as_dict(),
-        "design_params": design_params.as_dict(),
-        "control_period_s": opts.period,
-        "timestep_s": float(prep.models[sim].opt.timestep),
-        "quantize": opts.quantize,
-        "noise_deg": math.degrees(opts.noise),
-        "seed": seed,
-        "V_coll0": design_params.V_coll0,
-        "initial_trim": prep.trims[sim].as_dict(),
-        "gains": {axis: _gains(prep.designs[axis]) for axis in names.AXES},
-        "versions": dict(versions()),
-    }
-    return Result(signals=signals, qpos=q, metadata=metadata, status=status)
+    info = RunInfo(
+        scenario=opts.scenario,
+        tuning=opts.tuning,
+        controller=opts.scenario.controller,
+        travel=opts.travel,
+        params=params,
+        design_params=design_params,
+        control_period_s=opts.period,
+        timestep_s=float(prep.models[sim].opt.timestep),
+        quantize=opts.quantize,
+        noise_deg=math.degrees(opts.noise),
+        seed=seed,
+        V_coll0=design_params.V_coll0,
+        initial_trim=prep.trims[sim],
+        gains={axis: _gains(prep.designs[axis]) for axis in names.AXES},
+        versions=dict(versions()),
+    )
+    return Result(signals=signals, qpos=q, info=info, status=status)
 
 
-def _gains(design: Design) -> dict[str, Any]:
+def _gains(design: Design) -> AxisGains:
+    K = tuple(float(k) for k in np.asarray(design.K).ravel())
     if isinstance(design, LqrDesign):
-        return {"K": np.asarray(design.K).tolist(), "Nbar": float(design.Nbar)}
+        return AxisGains(K=K, Nbar=float(design.Nbar))
     if isinstance(design, LqServoDesign):
-        return {"K": np.asarray(design.K).tolist()}
-    return {"K": np.asarray(design.K).tolist(), "L": np.asarray(design.L).ravel().tolist()}
+        return AxisGains(K=K)
+    return AxisGains(K=K, L=tuple(float(v) for v in np.asarray(design.L).ravel()))

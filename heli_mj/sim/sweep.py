@@ -17,9 +17,15 @@ infinitely bad).
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import csv
+import hashlib
+import json
 import math
-from collections.abc import Callable, Iterable, Sequence
+import numbers
+import os
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,7 +33,8 @@ from typing import Any
 import numpy as np
 
 from controllers.tuning import Tuning, load_tuning
-from heli_mj.files import atomic_path
+from heli_mj.errors import InputError
+from heli_mj.files import atomic_path, ensure_folder, folder_lock, signals_deferred
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
 from heli_mj.sim.scenario import Scenario, load_scenario
 
@@ -36,11 +43,13 @@ __all__ = [
     "METRICS",
     "ChunkTask",
     "SweepResult",
+    "check_range",
     "grid_points",
     "parse_range",
     "random_points",
     "run_chunk",
     "sweep",
+    "sweep_files",
 ]
 
 #: The most points one sweep accepts (a point is ~3 MB of signals while its chunk runs).
@@ -53,48 +62,123 @@ _RANGES = {"L_p": L_P_RANGE, "M_q": M_Q_RANGE}
 
 
 def parse_range(*, text: str, name: str) -> tuple[float, float, int]:
-    """``"A:B:N"`` -> ``(A, B, N)``, checked: ``A <= B``, ``N >= 1``, inside the parameter's valid range."""
+    """``"A:B:N"`` -> ``(A, B, N)``, checked by :func:`check_range` (the API's grid axes get the same check)."""
+    if not isinstance(text, str):
+        raise InputError(f"{name}={text!r} must be a string A:B:N (start, stop, number of points)")
     parts = text.split(":")
     if len(parts) != 3:
-        raise ValueError(f"{name}={text!r} must be A:B:N (start, stop, number of points)")
+        raise InputError(f"{name}={text!r} must be A:B:N (start, stop, number of points)")
     try:
         a, b = float(parts[0]), float(parts[1])
         n = int(parts[2])
     except ValueError:
-        raise ValueError(f"{name}={text!r} must be A:B:N with numbers A, B and an integer N") from None
+        raise InputError(f"{name}={text!r} must be A:B:N with numbers A, B and an integer N") from None
+    return check_range(value=(a, b, n), name=name, shown=repr(text))
+
+
+def check_range(*, value: Any, name: str, shown: str | None = None) -> tuple[float, float, int]:
+    """One grid axis ``(A, B, N)`` checked: finite ``A <= B`` inside the report's range, ``1 <= N <= MAX``.
+
+    The one check of a grid axis, for the CLI's ``--lp A:B:N`` (:func:`parse_range`) and the
+    API's ``sweep(lp=(A, B, N))`` alike. ``name`` is ``lp``/``mq`` (or ``L_p``/``M_q``);
+    ``shown`` how the caller wrote the value (default its ``repr``).
+
+    Raises
+    ------
+    InputError
+        Naming the axis, the value and what is valid.
+    """
+    label = f"{name}={shown if shown is not None else repr(value)}"
+    if not isinstance(value, tuple | list) or len(value) != 3:
+        raise InputError(f"{label} must be (A, B, N): start, stop, number of points")
+    a, b, n = value
+    for part, what in ((a, "A"), (b, "B")):
+        if isinstance(part, bool) or not isinstance(part, numbers.Real):
+            raise InputError(f"{label}: {what}={part!r} is not a number")
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral):
+        raise InputError(f"{label}: N={n!r} must be a whole number of points")
+    a, b, n = float(a), float(b), int(n)
     if not (math.isfinite(a) and math.isfinite(b)):
-        raise ValueError(f"{name}={text!r}: A and B must be finite")
+        raise InputError(f"{label}: A and B must be finite")
     if a > b:
-        raise ValueError(f"{name}={text!r}: A={a:g} is greater than B={b:g}")
+        raise InputError(f"{label}: A={a:g} is greater than B={b:g}")
     if n < 1:
-        raise ValueError(f"{name}={text!r}: N={n} must be at least 1")
+        raise InputError(f"{label}: N={n} must be at least 1")
     if n > MAX_SWEEP_POINTS:
-        raise ValueError(f"{name}={text!r}: N={n} is more than the {MAX_SWEEP_POINTS} points a sweep accepts")
+        raise InputError(f"{label}: N={n} is more than the {MAX_SWEEP_POINTS} points a sweep accepts")
     if n > 1 and a == b:
-        raise ValueError(f"{name}={text!r}: N={n} points need A < B")
+        raise InputError(f"{label}: N={n} points need A < B")
     field_name = {"lp": "L_p", "mq": "M_q"}.get(name, name)
+    if field_name not in _RANGES:
+        raise InputError(f"{label}: {name!r} is not a swept parameter; valid: lp, mq")
     lo, hi = _RANGES[field_name]
     if a < lo or b > hi:
-        raise ValueError(f"{name}={text!r} leaves the report's range of {field_name}, [{lo:g}, {hi:g}]")
+        raise InputError(f"{label} leaves the report's range of {field_name}, [{lo:g}, {hi:g}]")
     return a, b, n
 
 
+def _grid_size(lp: tuple[float, float, int] | None, mq: tuple[float, float, int] | None) -> int:
+    """The number of grid points, from the axes' counts (checked before any point is built)."""
+    n_lp = check_range(value=lp, name="lp")[2] if lp is not None else 1
+    n_mq = check_range(value=mq, name="mq")[2] if mq is not None else 1
+    total = n_lp * n_mq
+    if total > MAX_SWEEP_POINTS:
+        raise InputError(
+            f"lp x mq: a grid of {n_lp} x {n_mq} = {total} points is more than the {MAX_SWEEP_POINTS} a sweep accepts"
+        )
+    return total
+
+
 def grid_points(*, lp: tuple[float, float, int] | None, mq: tuple[float, float, int] | None) -> list[dict[str, float]]:
-    """The grid's points (``L_p`` major, ``M_q`` minor); a missing axis stays at its nominal value."""
+    """The grid's points (``L_p`` major, ``M_q`` minor); a missing axis stays at its nominal value.
+
+    The axes are checked (:func:`check_range`) and the point count (the product of the axes'
+    counts) limited to :data:`MAX_SWEEP_POINTS` before any point is built.
+    """
+    _grid_size(lp, mq)
     nominal = Params()
-    lps = np.linspace(*lp) if lp else np.array([nominal.L_p])
-    mqs = np.linspace(*mq) if mq else np.array([nominal.M_q])
+    lps = np.linspace(*check_range(value=lp, name="lp")) if lp is not None else np.array([nominal.L_p])
+    mqs = np.linspace(*check_range(value=mq, name="mq")) if mq is not None else np.array([nominal.M_q])
     return [{"L_p": float(a), "M_q": float(b)} for a in lps for b in mqs]
+
+
+def _check_count(value: Any, name: str, lo: int, hi: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InputError(f"{name}={value!r} must be a whole number")
+    count = int(value)
+    if count < lo or (hi is not None and count > hi):
+        valid = f"between {lo} and {hi}" if hi is not None else f"at least {lo}"
+        raise InputError(f"{name}={value!r} must be {valid}")
+    return count
 
 
 def random_points(*, n: int, seed: int) -> list[dict[str, float]]:
     """``n`` points drawn uniformly over both damping ranges (reproducible from ``seed``)."""
-    if not 1 <= n <= MAX_SWEEP_POINTS:
-        raise ValueError(f"samples={n} must be between 1 and {MAX_SWEEP_POINTS}")
-    if seed < 0:
-        raise ValueError(f"seed={seed} must be a non-negative integer")
+    _check_count(n, "samples", 1, MAX_SWEEP_POINTS)
+    _check_count(seed, "seed", 0)
     rng = np.random.default_rng(seed)
     return [{"L_p": float(rng.uniform(*L_P_RANGE)), "M_q": float(rng.uniform(*M_Q_RANGE))} for _ in range(n)]
+
+
+def _check_points(points: Any) -> list[dict[str, float]]:
+    """Explicit sweep points: a non-empty sequence of ``{"L_p": .., "M_q": ..}``, each a valid plant."""
+    if isinstance(points, str | bytes | dict) or not isinstance(points, Sequence | np.ndarray | Iterable):
+        raise InputError(f"points={points!r} must be a sequence of {{'L_p': .., 'M_q': ..}} mappings")
+    pts = list(points)
+    if not pts:
+        raise InputError("points=[] is empty: a sweep needs at least one point")
+    if len(pts) > MAX_SWEEP_POINTS:
+        raise InputError(f"points has {len(pts)} entries, more than the {MAX_SWEEP_POINTS} a sweep accepts")
+    out = []
+    for i, p in enumerate(pts):
+        if not isinstance(p, Mapping) or set(p) != {"L_p", "M_q"}:
+            raise InputError(f"points[{i}]={p!r} must be a mapping with exactly the keys 'L_p' and 'M_q'")
+        try:
+            Params(**p)
+        except ParameterError as exc:
+            raise InputError(f"points[{i}]={dict(p)}: {exc}") from None
+        out.append({"L_p": float(p["L_p"]), "M_q": float(p["M_q"])})
+    return out
 
 
 @dataclass(frozen=True)
@@ -128,7 +212,7 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     )
     out = []
     for pt, seed, res in zip(task.points, task.seeds, results, strict=True):
-        m = compute_metrics(result=res, scenario=task.scenario, V_coll0=float(res.metadata["V_coll0"]))
+        m = compute_metrics(result=res, scenario=task.scenario)
         out.append({"params": dict(pt), "seed": seed, "metrics": m.as_dict(), "passed": m.passed, "status": res.status})
     return out
 
@@ -144,11 +228,20 @@ class SweepResult:
     grid: dict[str, list[float]] | None = None
     wall_time_s: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
+    n_total: int | None = None
+    files: list[Path] = field(default_factory=list)
+    #: The scenario's commanded axis, the one ranked (kept here: a scenario file need not be shipped).
+    commanded_axis: str = "roll"
 
     @property
     def n_samples(self) -> int:
-        """Number of samples."""
+        """Number of samples done."""
         return len(self.samples)
+
+    @property
+    def partial(self) -> bool:
+        """Whether the sweep stopped before every point was flown (``n_samples < n_total``)."""
+        return self.n_total is not None and self.n_samples < self.n_total
 
     @property
     def pass_rate(self) -> float:
@@ -157,8 +250,7 @@ class SweepResult:
 
     def axis(self) -> str:
         """The scenario's commanded axis (the one ranked)."""
-        sc = load_scenario(self.scenario) if isinstance(self.scenario, str) else self.scenario
-        return sc.commanded_axes[0] if sc.commanded_axes else "roll"
+        return self.commanded_axis
 
     def badness(self, sample: dict[str, Any]) -> float:
         """The ranking value of a sample: its metric, infinite if unset or the run stopped early."""
@@ -168,8 +260,13 @@ class SweepResult:
         return math.inf if value is None else float(value)
 
     @property
-    def worst(self) -> dict[str, Any]:
-        """The worst sample: its parameters, the metric, its value (``inf``: never settled / unstable)."""
+    def worst(self) -> dict[str, Any] | None:
+        """The worst sample: its parameters, the metric, its value (``inf``: never settled / unstable).
+
+        ``None`` for a sweep with no sample done yet (a partial one).
+        """
+        if not self.samples:
+            return None
         worst = max(self.samples, key=self.badness)
         return {
             "params": worst["params"],
@@ -181,15 +278,17 @@ class SweepResult:
         }
 
     def as_dict(self) -> dict[str, Any]:
-        """The CLI's JSON: ``n_samples``, ``pass_rate``, ``worst``, ``samples``, and the grid."""
-        worst = dict(self.worst)
-        if math.isinf(worst["value"]):
+        """The CLI's JSON: ``n_samples`` (done), ``n_total``, ``partial``, ``pass_rate``, ``worst``, the grid, ``samples``."""
+        worst = None if self.worst is None else dict(self.worst)
+        if worst is not None and math.isinf(worst["value"]):
             worst["value"] = None
             worst["note"] = "never settled or stopped early"
         return {
             "scenario": self.scenario,
             "travel": self.travel,
+            "partial": self.partial,
             "n_samples": self.n_samples,
+            "n_total": self.n_total if self.n_total is not None else self.n_samples,
             "pass_rate": self.pass_rate,
             "worst": worst,
             "grid": self.grid,
@@ -274,6 +373,149 @@ class SweepResult:
         return True
 
 
+def sweep_files(*, folder: Path, scenario: str, travel: str) -> dict[str, Path]:
+    """The files a sweep of ``scenario`` on the ``travel`` rig writes into ``folder``, by kind.
+
+    ``csv`` (one row a sample), ``samples`` (JSON lines: a header, then every finished sample's
+    full record: the journal ``resume`` continues from), ``json`` (the summary, ``"partial"``
+    until the last sample), ``parquet`` (with pyarrow) and ``png`` (the heat map of a 2-D grid),
+    the last two written when the sweep completes.
+    """
+    stem = f"sweep-{scenario}-{travel}"
+    return {
+        "csv": folder / f"{stem}.csv",
+        "samples": folder / f"{stem}.samples.jsonl",
+        "json": folder / f"{stem}.json",
+        "parquet": folder / f"{stem}.parquet",
+        "png": folder / f"{stem}.png",
+    }
+
+
+class _Journal:
+    """A sweep's files in its output folder, kept valid after every chunk.
+
+    After each chunk (stop signals held back until it is written): its samples are appended
+    to the JSON-lines journal and flushed to disk, its rows appended to the CSV, and the
+    summary JSON rewritten with ``"partial": true`` and ``n_samples`` of ``n_total``.
+    """
+
+    def __init__(self, *, folder: Path, identity: dict[str, Any], result: SweepResult) -> None:
+        self.paths = sweep_files(folder=folder, scenario=result.scenario, travel=result.travel)
+        self.identity = identity
+        self.result = result
+        self.fieldnames: list[str] | None = None
+
+    def start(self) -> None:
+        """A fresh sweep: the journal holds only its header; older files of this sweep's name go."""
+        with signals_deferred():
+            for kind in ("csv", "parquet", "png"):
+                with contextlib.suppress(FileNotFoundError):
+                    self.paths[kind].unlink()
+            with atomic_path(self.paths["samples"]) as tmp, open(tmp, "w") as fh:
+                fh.write(json.dumps({"sweep": self.identity}) + "\n")
+            self._write_summary()
+
+    def load(self) -> dict[int, dict[str, Any]]:
+        """The finished samples of the partial sweep on disk, by index (``InputError`` if it is another sweep)."""
+        path = self.paths["samples"]
+        with open(path, "rb") as fh:
+            lines = fh.read().split(b"\n")
+        try:
+            header = json.loads(lines[0])["sweep"]
+        except (ValueError, KeyError, TypeError, IndexError):
+            raise InputError(f"resume: {str(path)!r} is not a heli-mj sweep journal") from None
+        for key, value in self.identity.items():
+            if header.get(key) != value:
+                raise InputError(
+                    f"resume: the partial sweep in {str(path)!r} differs in {_what_differs(key, header.get(key), value)}"
+                    "; give the same scenario, rig, tuning, duration, points and seed, or drop --resume"
+                )
+        done: dict[int, dict[str, Any]] = {}
+        good = len(lines[0]) + 1
+        for raw in lines[1:]:
+            try:
+                record = json.loads(raw)
+                index = int(record.pop("index"))
+            except (ValueError, KeyError, TypeError):
+                break  # a line torn by a kill: drop it and what follows
+            done[index] = record
+            good += len(raw) + 1
+        with signals_deferred():
+            if good < sum(len(raw) + 1 for raw in lines):
+                os.truncate(path, min(good, path.stat().st_size))
+            self.result.samples = [done[i] for i in sorted(done)]
+            self._rewrite_csv()
+            self._write_summary()
+        return done
+
+    def append(self, indexed: list[tuple[int, dict[str, Any]]]) -> None:
+        """Record one finished chunk (journal, CSV, summary), all or nothing as far as signals go."""
+        from heli_mj.sim.cases import json_default
+
+        with signals_deferred():
+            with open(self.paths["samples"], "a") as fh:
+                fh.writelines(
+                    json.dumps({"index": index, **sample}, default=json_default) + "\n" for index, sample in indexed
+                )
+                fh.flush()
+                os.fsync(fh.fileno())
+            rows = SweepResult(
+                scenario=self.result.scenario,
+                travel=self.result.travel,
+                samples=[s for _, s in indexed],
+                metric=self.result.metric,
+                commanded_axis=self.result.commanded_axis,
+            ).rows()
+            new = not self.paths["csv"].exists()
+            with open(self.paths["csv"], "a", newline="") as fh:
+                writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+                if new:
+                    writer.writeheader()
+                writer.writerows(rows)
+            self._write_summary()
+
+    def finish(self) -> list[Path]:
+        """The complete sweep: Parquet and heat map too, the summary without ``partial``; returns the files."""
+        written = [self.paths["csv"], self.paths["samples"]]
+        if self.result.samples and self.result.write_parquet(self.paths["parquet"]):
+            written.append(self.paths["parquet"])
+        if self.result.write_heatmap(self.paths["png"]):
+            written.append(self.paths["png"])
+        self._write_summary()
+        written.append(self.paths["json"])
+        return written
+
+    def _rewrite_csv(self) -> None:
+        if not self.result.samples:
+            with contextlib.suppress(FileNotFoundError):
+                self.paths["csv"].unlink()
+            return
+        self.result.write_csv(self.paths["csv"])
+
+    def _write_summary(self) -> None:
+        from heli_mj.sim.cases import write_json
+
+        summary = {k: v for k, v in self.result.as_dict().items() if k != "samples"}
+        summary["files"] = {k: p.name for k, p in self.paths.items()}
+        write_json(obj=summary, path=self.paths["json"])
+
+
+def _what_differs(key: str, old: Any, new: Any) -> str:
+    """``"seed: 3 there, 4 here"``, or for a scenario / tuning the fields of it that differ."""
+    if key == "points_sha256":
+        return "its points (another grid, sample count or point list)"
+    if isinstance(old, dict) and isinstance(new, dict):
+        if old.get("name") != new.get("name"):
+            return f"{key}: {old.get('name')!r} there, {new.get('name')!r} here"
+        parts = [
+            f"{k}: {old.get(k)!r} there, {new.get(k)!r} here" if not isinstance(new.get(k), dict | list) else k
+            for k in sorted({*old, *new})
+            if old.get(k) != new.get(k)
+        ]
+        return f"{key} {new.get('name')!r} ({'; '.join(parts)})"
+    return f"{key}: {old!r} there, {new!r} here"
+
+
 def sweep(
     *,
     scenario: Scenario | str,
@@ -290,6 +532,9 @@ def sweep(
     metric: str = "settling_time_s",
     nthread: int = 0,
     progress: Callable[[int, int], None] | None = None,
+    out: Path | str | None = None,
+    resume: bool = False,
+    holder: str | None = None,
 ) -> SweepResult:
     """Fly ``scenario`` over a grid (``lp``/``mq`` as ``(A, B, N)``), ``samples`` random points, or ``points``.
 
@@ -300,7 +545,8 @@ def sweep(
     lp, mq
         Grid axes ``(start, stop, n)``; an axis not given stays nominal.
     samples, seed
-        Random points over both damping ranges instead of a grid.
+        Random points over both damping ranges instead of a grid. ``seed`` also seeds the
+        noise: sample ``i`` flies with seed ``seed + i``.
     points
         Explicit ``{"L_p": .., "M_q": ..}`` points instead of either.
     executor
@@ -312,62 +558,183 @@ def sweep(
     nthread
         Physics threads per chunk (0: all cores).
     progress
-        Called as ``progress(done, total)`` after each chunk.
-    """
-    import time
+        Called as ``progress(done, total)`` after each chunk (and once at the start of a resumed sweep).
+    out
+        A folder to keep the sweep in, written as it goes (see :func:`sweep_files`): after every
+        chunk the CSV, the sample journal and the summary JSON hold every finished sample, the
+        summary marked ``"partial": true`` until the last one. An interrupted sweep (a stop
+        signal, an error in a later chunk) leaves them valid. The folder is locked while the
+        sweep runs (:func:`heli_mj.files.folder_lock`).
+    resume
+        With ``out``: continue the partial sweep found there, flying only the samples it lacks
+        (``InputError`` naming what differs if it was another sweep: scenario, rig, tuning,
+        duration, seed or points). Starts afresh if ``out`` holds no such sweep.
+    holder
+        How the folder's lock names this writer (default: this call and the program).
 
-    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    Returns
+    -------
+    SweepResult
+        Every sample in point order (those of a resumed sweep read back from its journal);
+        ``files`` lists what was written into ``out``; ``wall_time_s`` is this call's flying time.
+    """
+    from heli_mj.sim.budget import check_record
+    from heli_mj.sim.setup import resolve_options, timestep_of
+
+    if scenario is None or not isinstance(scenario, Scenario | str | Path):
+        raise InputError(f"scenario={scenario!r} must be a Scenario, a shipped scenario name or a .toml path")
+    sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
     tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning if tuning is not None else sc.tuning)
     if metric not in METRICS:
-        raise ValueError(f"metric={metric!r} is not valid; valid: {', '.join(METRICS)}")
-    if chunk_size < 1:
-        raise ValueError(f"chunk_size={chunk_size} must be at least 1")
-    chosen = [x is not None for x in ((lp or mq), samples, points)]
+        raise InputError(f"metric={metric!r} is not valid; valid: {', '.join(METRICS)}")
+    chunk_size = _check_count(chunk_size, "chunk_size", 1)
+    seed = _check_count(seed, "seed", 0)
+    nthread = _check_count(nthread, "nthread", 0)
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress={progress!r} must be callable as progress(done, total) or None")
+    chosen = [lp is not None or mq is not None, samples is not None, points is not None]
     if sum(chosen) != 1:
-        raise ValueError("give exactly one of a grid (lp and/or mq), samples, or points")
+        raise InputError("give exactly one of a grid (lp and/or mq), samples, or points")
+    # Every argument checked, and the size of the work known from the counts, before any point is built.
+    timestep = timestep_of(Params())
+    opts = resolve_options(scenario=sc, travel=travel, tuning=tun, duration=duration, timestep=timestep)
+    if points is not None:
+        pts_checked = _check_points(points)
+        n_points = len(pts_checked)
+    elif samples is not None:
+        n_points = _check_count(samples, "samples", 1, MAX_SWEEP_POINTS)
+    else:
+        n_points = _grid_size(lp, mq)
+    check_record(
+        duration=opts.duration,
+        timestep=timestep,
+        nsim=min(chunk_size, n_points),
+        keep_qpos=False,
+        what=f"chunk_size={chunk_size} (samples per chunk, of {n_points})",
+    )
     grid = None
     if points is not None:
-        pts = [dict(p) for p in points]
+        pts = pts_checked
     elif samples is not None:
-        pts = random_points(n=samples, seed=seed)
+        pts = random_points(n=n_points, seed=seed)
     else:
         pts = grid_points(lp=lp, mq=mq)
-        if len(pts) > MAX_SWEEP_POINTS:
-            raise ValueError(f"the grid has {len(pts)} points, more than the {MAX_SWEEP_POINTS} a sweep accepts")
         grid = {"L_p": sorted({p["L_p"] for p in pts}), "M_q": sorted({p["M_q"] for p in pts})}
-    for p in pts:
-        try:
-            Params(**p)
-        except ParameterError as exc:
-            raise ValueError(f"sweep point {p}: {exc}") from None
     seeds = [seed + i for i in range(len(pts))]
+    if resume and out is None:
+        raise InputError("resume=True needs out= (the folder holding the partial sweep)")
+    rig = travel if travel is not None else sc.travel
+    result = SweepResult(
+        scenario=sc.name,
+        travel=rig,
+        samples=[],
+        metric=metric,
+        grid=grid,
+        n_total=len(pts),
+        commanded_axis=sc.commanded_axes[0] if sc.commanded_axes else "roll",
+    )
+    if out is None:
+        return _fly(
+            result=result,
+            sc=sc,
+            travel=travel,
+            tun=tun,
+            pts=pts,
+            seeds=seeds,
+            done={},
+            journal=None,
+            executor=executor,
+            chunk_size=chunk_size,
+            duration=duration,
+            nthread=nthread,
+            progress=progress,
+        )
+    folder = ensure_folder(Path(out))
+    flown = sc if duration is None else sc.with_duration(float(duration))
+    identity = {
+        "scenario": flown.as_dict(),
+        "travel": rig,
+        "tuning": tun.as_dict(),
+        "seed": seed,
+        "n_points": len(pts),
+        "points_sha256": hashlib.sha256(json.dumps([[p["L_p"], p["M_q"]] for p in pts]).encode()).hexdigest(),
+    }
+    command = holder if holder is not None else f"heli_mj.sim.sweep.sweep(scenario={sc.name!r}) in {sys.argv[0]!r}"
+    with folder_lock(folder, command=command):
+        journal = _Journal(folder=folder, identity=identity, result=result)
+        done: dict[int, dict[str, Any]] = {}
+        if resume and journal.paths["samples"].exists():
+            done = journal.load()
+        else:
+            journal.start()
+        result = _fly(
+            result=result,
+            sc=sc,
+            travel=travel,
+            tun=tun,
+            pts=pts,
+            seeds=seeds,
+            done=done,
+            journal=journal,
+            executor=executor,
+            chunk_size=chunk_size,
+            duration=duration,
+            nthread=nthread,
+            progress=progress,
+        )
+        result.files = journal.finish()
+    return result
+
+
+def _fly(
+    *,
+    result: SweepResult,
+    sc: Scenario,
+    travel: str | None,
+    tun: Tuning,
+    pts: list[dict[str, float]],
+    seeds: list[int],
+    done: dict[int, dict[str, Any]],
+    journal: _Journal | None,
+    executor: concurrent.futures.Executor | None,
+    chunk_size: int,
+    duration: float | None,
+    nthread: int,
+    progress: Callable[[int, int], None] | None,
+) -> SweepResult:
+    """Fly the points not in ``done`` in chunks; record each chunk as it finishes; samples in point order."""
+    import time
+
+    todo = [i for i in range(len(pts)) if i not in done]
+    batches = [todo[k : k + chunk_size] for k in range(0, len(todo), chunk_size)]
     tasks = [
         ChunkTask(
             scenario=sc,
             travel=travel,
             tuning=tun,
-            points=tuple(pts[i : i + chunk_size]),
-            seeds=tuple(seeds[i : i + chunk_size]),
+            points=tuple(pts[i] for i in batch),
+            seeds=tuple(seeds[i] for i in batch),
             duration=duration,
             nthread=nthread,
         )
-        for i in range(0, len(pts), chunk_size)
+        for batch in batches
     ]
     start = time.perf_counter()
-    outcomes: list[dict[str, Any]] = []
+    outcomes = dict(done)
+    if progress is not None and done:
+        progress(len(outcomes), len(pts))
     mapped: Iterable[list[dict[str, Any]]] = (
         map(run_chunk, tasks) if executor is None else executor.map(run_chunk, tasks)
     )
-    for chunk in mapped:
-        outcomes.extend(chunk)
+    for batch, chunk in zip(batches, mapped, strict=False):
+        indexed = list(zip(batch, chunk, strict=True))
+        outcomes.update(indexed)
+        result.samples = [outcomes[i] for i in sorted(outcomes)]
+        result.wall_time_s = time.perf_counter() - start
+        if journal is not None:
+            journal.append(indexed)
         if progress is not None:
             progress(len(outcomes), len(pts))
-    rig = travel if travel is not None else sc.travel
-    return SweepResult(
-        scenario=sc.name,
-        travel=rig,
-        samples=outcomes,
-        metric=metric,
-        grid=grid,
-        wall_time_s=time.perf_counter() - start,
-    )
+    result.samples = [outcomes[i] for i in sorted(outcomes)]
+    result.wall_time_s = time.perf_counter() - start
+    return result

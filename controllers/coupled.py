@@ -1,0 +1,1015 @@
+"""Coupled free-rig design: the LQ servo on pitch and travel, its Kalman filter and their DOFB (8 states).
+
+On the free rig, roll is the only way to push travel (:math:`\\ddot\\psi \\approx 0.22\\,\\phi`), so
+travel is controlled through roll and both voltages act on the one 8-state model, the
+linearisation of the rig with travel free (coupling included). Everything here is
+MIMO design on that model with python-control (:func:`control.lqr`, :func:`control.lqe`).
+
+Vectors
+-------
+Plant state ``x`` (:data:`COUPLED_STATES`), input ``u`` (:data:`COUPLED_INPUTS`, deviations
+from the hover trim), measured output ``y`` (:data:`COUPLED_OUTPUTS`, the three encoders):
+
+=====  ===============  =====  ===========  ======  ==========  =====
+index  state            unit   input        unit    output      unit
+=====  ===============  =====  ===========  ======  ==========  =====
+0      ``phi``          rad    ``V_cyc``    V       ``phi``     rad
+1      ``theta``        rad    ``V_coll``   V       ``theta``   rad
+2      ``psi``          rad                         ``psi``     rad
+3      ``phi_dot``      rad/s
+4      ``theta_dot``    rad/s
+5      ``psi_dot``      rad/s
+6      ``omega_cyc``    rad/s
+7      ``omega_coll``   rad/s
+=====  ===============  =====  ===========  ======  ==========  =====
+
+The servo's augmented state is ``z = [x (8), xi_theta, xi_psi]`` (:data:`INTEGRATORS`,
+rad s each) with :math:`\\dot\\xi = r - y_{tr}`, the reference ``r = [r_theta, r_psi]``
+(rad) and the tracked outputs ``y_tr = [theta, psi]`` (:data:`TRACKED`). Gains:
+
+==========  =======  =========================================================
+gain        shape    entry ``[i, j]``
+==========  =======  =========================================================
+``K_x``     (2, 8)   input ``i`` per plant state ``j`` (V/rad, V/(rad/s))
+``K_i``     (2, 2)   input ``i`` per integrator ``j`` (V/(rad s))
+``L``       (8, 3)   state ``i`` per output ``j`` per second (1/s, 1/s^2)
+==========  =======  =========================================================
+
+The DOFB compensator's state is ``[x_hat (8), xi_theta, xi_psi]``, its inputs
+``[r_theta, r_psi, y_phi, y_theta, y_psi]`` (rad) and its outputs ``[V_cyc, V_coll]`` (V).
+
+Default tuning
+--------------
+The ``[travel]`` table of the tuning (:class:`controllers.tuning.TravelTuning`) holds Bryson
+scales; :func:`bryson_weights` turns them into :math:`Q = \\mathrm{diag}(1/s_i^2)`,
+:math:`R = \\mathrm{diag}(1/s_{u,j}^2)`. The shipped default (``table3.toml``, whose comments
+give each number's origin) takes the scales from the spec: roll 20 deg (the largest roll
+allowed), pitch error 1 deg, travel error the 30 deg step, |V| 5 V, rates the angle scale
+covered in half a second, rotor speeds the deviation 5 V holds in steady state, and each
+integral the error scale held for T_i = 2 s. Bryson's rule with these alone settles a 30 deg
+travel step in 15.4 s (target 10 s): it prices a 30 deg travel error like a 20 deg roll,
+though the travel error lasts seconds and the roll peak does not. The one adjustment is a
+documented factor 2 on the travel scales (travel error 15 deg, its integral 30 deg s), which
+meets the targets on the linear model with the roll at about half its limit
+(:func:`analyse_coupled` reports the figures). Measurement noise: :func:`encoder_noise_intensity`
+from the report's encoders (2 pi/4096 rad on roll and pitch, 2 pi/8192 rad on travel) plus
+0.02 deg Gaussian noise, sampled at 1 kHz; process noise on both inputs
+:math:`R_{ww} = 100\\,\\mathrm{V^2/rad^2} \\times R_{vv,\\phi}`, Table 3's roll noise ratio
+(:math:`R_{ww}/R_{vv} = 1/0.01`) kept with the encoder's :math:`R_{vv}`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Final
+
+import control
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers._checks import frozen, positive, sorted_poles
+from controllers.analysis import Margins, loop_margins, settling_time
+from controllers.errors import DesignInputError
+from controllers.tuning import TravelTuning
+
+__all__ = [
+    "COUPLED_INPUTS",
+    "COUPLED_OUTPUTS",
+    "COUPLED_STATES",
+    "DEFAULT_TRAVEL_STEP",
+    "INTEGRATORS",
+    "TRACKED",
+    "CoupledAnalysis",
+    "CoupledDofbDesign",
+    "CoupledLqeDesign",
+    "CoupledPlant",
+    "CoupledServoDesign",
+    "TravelStepMetrics",
+    "analyse_coupled",
+    "bryson_weights",
+    "coupled_closed_loop",
+    "coupled_dofb",
+    "coupled_lq_servo",
+    "coupled_lqe",
+    "coupled_plant",
+    "encoder_noise_intensity",
+    "travel_step",
+]
+
+#: Plant states, in the design's order (rad, rad, rad, rad/s, rad/s, rad/s, rad/s, rad/s).
+COUPLED_STATES: Final = ("phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot", "omega_cyc", "omega_coll")
+#: Plant inputs (V, deviations from the hover trim).
+COUPLED_INPUTS: Final = ("V_cyc", "V_coll")
+#: Measured outputs, the three encoders (rad).
+COUPLED_OUTPUTS: Final = ("phi", "theta", "psi")
+#: The outputs with a reference and integral action (rad).
+TRACKED: Final = ("theta", "psi")
+#: The integrator states, ``xi_j' = r_j - y_j`` for ``j`` in :data:`TRACKED` (rad s).
+INTEGRATORS: Final = ("xi_theta", "xi_psi")
+#: The travel step of the design checks: 30 deg, in rad.
+DEFAULT_TRAVEL_STEP: Final = math.radians(30.0)
+
+_REFERENCES: Final = tuple(f"r_{o}" for o in TRACKED)
+_CL_OUTPUTS: Final = (*COUPLED_OUTPUTS, *COUPLED_INPUTS)
+
+
+# --------------------------------------------------------------------------- plant
+
+
+@dataclass(frozen=True, eq=False)
+class CoupledPlant:
+    """The matrices of the continuous MIMO plant ``x' = A x + B u``, ``y = C x``, in the named order.
+
+    Attributes
+    ----------
+    A : (8, 8) array
+    B : (8, 2) array
+    C : (3, 8) array
+    states, inputs, outputs : tuple of str
+        :data:`COUPLED_STATES`, :data:`COUPLED_INPUTS`, :data:`COUPLED_OUTPUTS` (or the names
+        given to :func:`coupled_plant`), the order of the rows and columns.
+    tracked : (2,) int array
+        Rows of ``C`` (indices into :attr:`outputs`) of the tracked outputs ``theta, psi``.
+    """
+
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    C: NDArray[np.float64]
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    tracked: NDArray[np.int64]
+
+    @property
+    def n(self) -> int:
+        """Number of plant states (8)."""
+        return self.A.shape[0]
+
+    @property
+    def C_tracked(self) -> NDArray[np.float64]:
+        """``(2, n)`` rows of ``C`` giving ``y_tr = [theta, psi]``."""
+        return self.C[self.tracked, :]
+
+    def ss(self) -> control.StateSpace:
+        """The plant as a named ``control.StateSpace``."""
+        return control.ss(
+            self.A,
+            self.B,
+            self.C,
+            np.zeros((self.C.shape[0], self.B.shape[1])),
+            states=list(self.states),
+            inputs=list(self.inputs),
+            outputs=list(self.outputs),
+        )
+
+
+def _order(kind: str, labels: Sequence[str], names: Sequence[str]) -> list[int]:
+    names = tuple(names)
+    if len(set(names)) != len(names):
+        raise DesignInputError(f"{kind} names {names!r} repeat a name; give each {kind[:-1]} once")
+    if len(names) != len(labels) or set(names) != set(labels):
+        raise DesignInputError(
+            f"the plant's {kind} {tuple(labels)!r} are not the named {kind} {names!r}: the coupled design needs "
+            f"exactly these (e.g. linearize(travel='free').model.ss())"
+        )
+    return [list(labels).index(nm) for nm in names]
+
+
+def coupled_plant(
+    plant: object,
+    *,
+    states: Sequence[str] = COUPLED_STATES,
+    inputs: Sequence[str] = COUPLED_INPUTS,
+    outputs: Sequence[str] = COUPLED_OUTPUTS,
+) -> CoupledPlant:
+    """Check a continuous MIMO ``StateSpace`` and take its matrices in the named order.
+
+    The plant's state, input and output labels must be exactly ``states``, ``inputs`` and
+    ``outputs`` (in any order; rows and columns are permuted into the order given), and
+    ``outputs`` must include the tracked ``theta`` and ``psi``.
+
+    Parameters
+    ----------
+    plant
+        Continuous-time, strictly proper ``control.StateSpace`` (e.g. the free rig's
+        ``linearize(travel="free").model.ss()``).
+    states, inputs, outputs
+        The names, in the order the design uses (defaults :data:`COUPLED_STATES`,
+        :data:`COUPLED_INPUTS`, :data:`COUPLED_OUTPUTS`).
+
+    Raises
+    ------
+    TypeError
+        ``plant`` is not a ``control.StateSpace``.
+    DesignInputError
+        Discrete time, ``D != 0``, non-finite entries, labels that are not the names given,
+        or no ``theta``/``psi`` output.
+    """
+    if not isinstance(plant, control.StateSpace):
+        raise TypeError(f"plant must be a control.StateSpace (e.g. model.ss()); got {type(plant).__name__}")
+    if not control.isctime(plant, strict=True):
+        raise DesignInputError(f"plant must be continuous-time (dt=0); got dt={plant.dt!r}")
+    A, B, C, D = (np.array(m, dtype=np.float64) for m in (plant.A, plant.B, plant.C, plant.D))
+    if np.any(D != 0.0):
+        raise DesignInputError(f"plant must be strictly proper (D = 0); got D={D.tolist()!r}")
+    for label, mat in (("A", A), ("B", B), ("C", C)):
+        if not np.all(np.isfinite(mat)):
+            raise DesignInputError(f"plant.{label} has non-finite entries: {mat.tolist()!r}")
+    ix = _order("states", plant.state_labels, states)
+    iu = _order("inputs", plant.input_labels, inputs)
+    iy = _order("outputs", plant.output_labels, outputs)
+    outputs = tuple(outputs)
+    missing = [o for o in TRACKED if o not in outputs]
+    if missing:
+        raise DesignInputError(f"outputs {outputs!r} lack the tracked output(s) {missing!r}; valid: include theta, psi")
+    return CoupledPlant(
+        A=frozen(A[np.ix_(ix, ix)]),
+        B=frozen(B[np.ix_(ix, iu)]),
+        C=frozen(C[np.ix_(iy, ix)]),
+        states=tuple(states),
+        inputs=tuple(inputs),
+        outputs=outputs,
+        tracked=frozen([outputs.index(o) for o in TRACKED], dtype=np.int64),
+    )
+
+
+def _vector(name: str, value: ArrayLike, n: int, *, strict: bool | Sequence[bool]) -> NDArray[np.float64]:
+    """A ``(n,)`` vector of finite weights, each ``> 0`` where ``strict`` else ``>= 0``."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise DesignInputError(f"{name}={value!r} is not valid; valid: {n} finite numbers") from exc
+    if arr.shape != (n,):
+        raise DesignInputError(f"{name}={arr.tolist()!r} is not valid; valid: {n} numbers (shape ({n},))")
+    flags = np.broadcast_to(np.asarray(strict, dtype=bool), (n,))
+    for i, (v, s) in enumerate(zip(arr.tolist(), flags.tolist(), strict=True)):
+        if not math.isfinite(v) or v < 0.0 or (s and v == 0.0):
+            raise DesignInputError(
+                f"{name}[{i}]={v!r} is not valid; valid: a finite number {'> 0' if s else '>= 0'} "
+                f"(all of {name}={arr.tolist()!r})"
+            )
+    return frozen(arr)
+
+
+# --------------------------------------------------------------------------- tuning rules
+
+
+def bryson_weights(tuning: TravelTuning) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bryson's rule on the ``[travel]`` table: the diagonals of the servo's ``Q`` and ``R``.
+
+    .. math:: Q_{ii} = \\frac{1}{s_i^2}, \\qquad R_{jj} = \\frac{1}{s_{u_j}^2}
+
+    with the scales converted to SI (deg to rad).
+
+    Returns
+    -------
+    q : (10,) array
+        Weights on ``z = [phi, theta, psi, phi_dot, theta_dot, psi_dot, omega_cyc, omega_coll,
+        xi_theta, xi_psi]``: 1/rad^2 (0-2), 1/(rad/s)^2 (3-7), 1/(rad s)^2 (8, 9).
+    r : (2,) array
+        Weights on ``[V_cyc, V_coll]``, 1/V^2.
+    """
+    if not isinstance(tuning, TravelTuning):
+        raise TypeError(f"tuning must be a TravelTuning (a tuning's [travel] table); got {type(tuning).__name__}")
+    t = tuning
+    scales = np.array(
+        [
+            math.radians(t.phi_max_deg),
+            math.radians(t.theta_max_deg),
+            math.radians(t.psi_max_deg),
+            math.radians(t.phi_dot_max_deg_per_s),
+            math.radians(t.theta_dot_max_deg_per_s),
+            math.radians(t.psi_dot_max_deg_per_s),
+            t.omega_cyc_max_rad_s,
+            t.omega_coll_max_rad_s,
+            math.radians(t.xi_theta_max_deg_s),
+            math.radians(t.xi_psi_max_deg_s),
+        ]
+    )
+    return frozen(1.0 / scales**2), frozen(1.0 / np.array([t.V_cyc_max, t.V_coll_max]) ** 2)
+
+
+def encoder_noise_intensity(*, counts: float, noise_std: float, period: float) -> float:
+    """Measurement noise intensity of an encoder read every ``period``: the tuning rule for ``R_vv``.
+
+    .. math:: R_{vv} = \\left(\\frac{\\Delta^2}{12} + \\sigma^2\\right) T, \\qquad \\Delta = \\frac{2\\pi}{N}
+
+    The quantisation error of a step :math:`\\Delta` is uniform, variance :math:`\\Delta^2/12`;
+    independent Gaussian noise adds :math:`\\sigma^2`. A white sequence of variance
+    :math:`\\sigma_v^2` sampled every :math:`T` has the continuous-time intensity (the spectral
+    density a Kalman filter's :math:`R_{vv}` is) :math:`\\sigma_v^2 T`.
+
+    Parameters
+    ----------
+    counts
+        Encoder counts per revolution ``N`` (> 0).
+    noise_std
+        Standard deviation of the added noise :math:`\\sigma`, rad (>= 0).
+    period
+        Sampling period ``T``, s (> 0).
+
+    Returns
+    -------
+    float
+        :math:`R_{vv}`, rad^2 s.
+    """
+    n = positive("counts", counts)
+    if isinstance(noise_std, bool) or not isinstance(noise_std, int | float) or not math.isfinite(noise_std):
+        raise DesignInputError(f"noise_std={noise_std!r} is not valid; valid: a finite number of rad >= 0")
+    if noise_std < 0.0:
+        raise DesignInputError(f"noise_std={noise_std!r} is not valid; valid: a finite number of rad >= 0")
+    T = positive("period", period)
+    step = 2.0 * math.pi / n
+    return (step**2 / 12.0 + float(noise_std) ** 2) * T
+
+
+# --------------------------------------------------------------------------- LQ servo
+
+
+@dataclass(frozen=True, eq=False)
+class CoupledServoDesign:
+    """LQ servo with integral action on pitch and travel, on the 8-state free-rig model.
+
+    .. math::
+
+        \\dot\\xi = r - C_{tr} x, \\qquad
+        \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\xi \\end{bmatrix}
+          = \\underbrace{\\begin{bmatrix} A & 0 \\\\ -C_{tr} & 0 \\end{bmatrix}}_{A_{aug}}
+            \\begin{bmatrix} x \\\\ \\xi \\end{bmatrix}
+          + \\underbrace{\\begin{bmatrix} B \\\\ 0 \\end{bmatrix}}_{B_{aug}} u
+          + \\underbrace{\\begin{bmatrix} 0 \\\\ I_2 \\end{bmatrix}}_{B_r} r,
+
+        u = -K \\begin{bmatrix} x \\\\ \\xi \\end{bmatrix} = -K_x x - K_i \\xi, \\qquad
+        K = R^{-1} B_{aug}^T P,
+
+        A_{aug}^T P + P A_{aug} - P B_{aug} R^{-1} B_{aug}^T P + Q = 0
+
+    minimising :math:`J = \\int (z^T Q z + u^T R u)\\,dt` (python-control's convention, no 1/2),
+    :math:`z = [x, \\xi]`, with ``C_tr`` the rows of ``C`` for ``theta`` and ``psi``.
+
+    Attributes
+    ----------
+    K : (2, 10) array
+        ``[K_x, K_i]``; row ``i`` is input ``i`` (``V_cyc``, ``V_coll``).
+    K_x : (2, 8) array
+        State gain, V per state unit.
+    K_i : (2, 2) array
+        Integrator gain, V/(rad s); column ``j`` is ``xi_theta``, ``xi_psi``.
+    P : (10, 10) array
+        Riccati solution.
+    Q : (10, 10) array
+        Diagonal state weight (1/unit^2 of each entry of ``z``).
+    R : (2, 2) array
+        Diagonal input weight, 1/V^2.
+    A_aug : (10, 10) array
+    B_aug : (10, 2) array
+    B_ref : (10, 2) array
+        How ``r`` enters ``z'`` (``[0; I]``).
+    poles : (10,) complex array
+        ``eig(A_aug - B_aug K)``, rad/s, sorted by real then imaginary part.
+    plant : CoupledPlant
+    closed_loop : control.StateSpace
+        States ``z`` (the plant's names, ``xi_theta``, ``xi_psi``), inputs ``[r_theta, r_psi]``
+        (rad), outputs ``[phi, theta, psi, V_cyc, V_coll]`` (rad, V).
+    """
+
+    K: NDArray[np.float64]
+    K_x: NDArray[np.float64]
+    K_i: NDArray[np.float64]
+    P: NDArray[np.float64]
+    Q: NDArray[np.float64]
+    R: NDArray[np.float64]
+    A_aug: NDArray[np.float64]
+    B_aug: NDArray[np.float64]
+    B_ref: NDArray[np.float64]
+    poles: NDArray[np.complex128]
+    plant: CoupledPlant
+    closed_loop: control.StateSpace
+
+    def loop(self, channel: int) -> control.StateSpace:
+        """The loop broken at plant input ``channel`` (0 ``V_cyc``, 1 ``V_coll``), the other closed.
+
+        .. math:: L_i(s) = K_i \\left(sI - A_{aug} + B_{aug,j} K_j\\right)^{-1} B_{aug,i}
+
+        (row ``i`` of ``K``, column ``i`` of ``B_aug``; negative-feedback convention).
+        """
+        i, j = _channels(channel)
+        Aj = self.A_aug - self.B_aug[:, [j]] @ self.K[[j], :]
+        return control.ss(
+            Aj, self.B_aug[:, [i]], self.K[[i], :], np.zeros((1, 1)), inputs=[self.plant.inputs[i]], outputs=["Kz"]
+        )
+
+
+def _channels(channel: int) -> tuple[int, int]:
+    if isinstance(channel, bool) or channel not in (0, 1):
+        raise DesignInputError(f"channel={channel!r} is not valid; valid: 0 (V_cyc) or 1 (V_coll)")
+    return int(channel), 1 - int(channel)
+
+
+def _augment(p: CoupledPlant) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    n, m = p.n, len(TRACKED)
+    A_aug = np.block([[p.A, np.zeros((n, m))], [-p.C_tracked, np.zeros((m, m))]])
+    B_aug = np.vstack([p.B, np.zeros((m, p.B.shape[1]))])
+    B_ref = np.vstack([np.zeros((n, m)), np.eye(m)])
+    return A_aug, B_aug, B_ref
+
+
+def coupled_lq_servo(
+    *,
+    plant: control.StateSpace,
+    q: ArrayLike,
+    r: ArrayLike,
+    states: Sequence[str] = COUPLED_STATES,
+    inputs: Sequence[str] = COUPLED_INPUTS,
+    outputs: Sequence[str] = COUPLED_OUTPUTS,
+) -> CoupledServoDesign:
+    """Design the coupled LQ servo: ``control.lqr`` on the 10-state augmented model.
+
+    .. math:: u = -K_x x - K_i \\xi, \\quad \\dot\\xi = r - [\\theta, \\psi]^T, \\quad
+              Q = \\mathrm{diag}(q),\\ R = \\mathrm{diag}(r)
+
+    Parameters
+    ----------
+    plant
+        The 8-state free-rig model (see :func:`coupled_plant` for the names).
+    q
+        ``(10,)`` diagonal of ``Q`` on ``[x (8), xi_theta, xi_psi]``, finite, ``>= 0`` on the
+        plant states and ``> 0`` on the integrators (with 0 the integrator mode at ``s = 0``
+        is undetectable and the Riccati equation has no stabilising solution); e.g. from
+        :func:`bryson_weights`.
+    r
+        ``(2,)`` diagonal of ``R`` on ``[V_cyc, V_coll]``, finite, ``> 0`` (1/V^2).
+    states, inputs, outputs
+        The plant's names, in the design's order.
+
+    Returns
+    -------
+    CoupledServoDesign
+
+    Raises
+    ------
+    DesignInputError
+        Bad plant or weights (the message names the entry), or no stabilising solution.
+    """
+    p = coupled_plant(plant, states=states, inputs=inputs, outputs=outputs)
+    nz = p.n + len(TRACKED)
+    qv = _vector("q", q, nz, strict=[False] * p.n + [True] * len(TRACKED))
+    rv = _vector("r", r, p.B.shape[1], strict=True)
+    A_aug, B_aug, B_ref = _augment(p)
+    Q, R = np.diag(qv), np.diag(rv)
+    try:
+        K, P, poles = control.lqr(A_aug, B_aug, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignInputError(
+            f"coupled_lq_servo(q={qv.tolist()!r}, r={rv.tolist()!r}): the Riccati equation has no stabilising "
+            f"solution ({exc})"
+        ) from exc
+    K = np.asarray(K, dtype=np.float64)
+    z_names = [*p.states, *INTEGRATORS]
+    closed_loop = control.ss(
+        A_aug - B_aug @ K,
+        B_ref,
+        np.vstack([np.hstack([p.C, np.zeros((p.C.shape[0], len(TRACKED)))]), -K]),
+        np.zeros((p.C.shape[0] + K.shape[0], len(TRACKED))),
+        states=z_names,
+        inputs=list(_REFERENCES),
+        outputs=[*p.outputs, *p.inputs],
+    )
+    return CoupledServoDesign(
+        K=frozen(K),
+        K_x=frozen(K[:, : p.n]),
+        K_i=frozen(K[:, p.n :]),
+        P=frozen(P),
+        Q=frozen(Q),
+        R=frozen(R),
+        A_aug=frozen(A_aug),
+        B_aug=frozen(B_aug),
+        B_ref=frozen(B_ref),
+        poles=sorted_poles(poles),
+        plant=p,
+        closed_loop=closed_loop,
+    )
+
+
+# --------------------------------------------------------------------------- Kalman filter
+
+
+@dataclass(frozen=True, eq=False)
+class CoupledLqeDesign:
+    """Steady-state Kalman filter of the 8 states from the three encoders.
+
+    .. math::
+
+        \\dot x = A x + B (u + w), \\quad y = C x + v, \\qquad
+        \\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x), \\quad L = P C^T R_{vv}^{-1},
+
+        A P + P A^T - P C^T R_{vv}^{-1} C P + Q_N = 0, \\qquad
+        Q_N = \\tfrac12\\left(B R_{ww} B^T + (B R_{ww} B^T)^T\\right)
+
+    with :math:`w` (intensity :math:`R_{ww} = \\mathrm{diag}(r_{ww})`, V^2 s) on the two
+    inputs and :math:`v` (intensity :math:`R_{vv} = \\mathrm{diag}(r_{vv})`, rad^2 s) on the
+    encoders. :math:`Q_N` is passed with the noise input matrix ``G = I`` and symmetrised
+    exactly (python-control refuses a covariance that is not exactly symmetric).
+
+    Attributes
+    ----------
+    L : (8, 3) array
+        Estimator gain; ``L[i, j]`` feeds output error ``j`` into state ``i`` (state unit per
+        rad per second).
+    P : (8, 8) array
+        Steady-state estimation error covariance (state units squared).
+    QN : (8, 8) array
+        Process noise intensity on the state, ``B R_ww B^T`` (symmetric).
+    RN : (3, 3) array
+        ``R_vv``, rad^2 s.
+    r_ww : (2,) array
+        V^2 s on ``V_cyc``, ``V_coll``.
+    r_vv : (3,) array
+        rad^2 s on ``phi``, ``theta``, ``psi``.
+    poles : (8,) complex array
+        ``eig(A - L C)``, rad/s, sorted.
+    plant : CoupledPlant
+    error_dynamics : control.StateSpace
+        ``e' = (A - L C) e``, output ``C e`` (no input; for initial-condition responses).
+    """
+
+    L: NDArray[np.float64]
+    P: NDArray[np.float64]
+    QN: NDArray[np.float64]
+    RN: NDArray[np.float64]
+    r_ww: NDArray[np.float64]
+    r_vv: NDArray[np.float64]
+    poles: NDArray[np.complex128]
+    plant: CoupledPlant
+    error_dynamics: control.StateSpace
+
+
+def coupled_lqe(
+    *,
+    plant: control.StateSpace,
+    r_ww: ArrayLike,
+    r_vv: ArrayLike,
+    states: Sequence[str] = COUPLED_STATES,
+    inputs: Sequence[str] = COUPLED_INPUTS,
+    outputs: Sequence[str] = COUPLED_OUTPUTS,
+) -> CoupledLqeDesign:
+    """Design the coupled Kalman filter: ``control.lqe(A, I, C, Q_N, R_vv)``.
+
+    .. math:: L = P C^T R_{vv}^{-1}, \\quad Q_N = B\\,\\mathrm{diag}(r_{ww})\\,B^T \\text{ (symmetrised)}
+
+    Parameters
+    ----------
+    plant
+        The 8-state free-rig model.
+    r_ww
+        ``(2,)`` process noise intensities on ``V_cyc``, ``V_coll``, V^2 s, finite ``> 0``
+        (the free rig's travel mode at ``s = 0`` must be excited for a stabilising filter).
+    r_vv
+        ``(3,)`` measurement noise intensities of the ``phi``, ``theta``, ``psi`` encoders,
+        rad^2 s, finite ``> 0`` (e.g. :func:`encoder_noise_intensity`).
+    states, inputs, outputs
+        The plant's names, in the design's order.
+
+    Returns
+    -------
+    CoupledLqeDesign
+
+    Raises
+    ------
+    DesignInputError
+        Bad plant or intensities (the message names the entry), or no stabilising solution.
+    """
+    p = coupled_plant(plant, states=states, inputs=inputs, outputs=outputs)
+    ww = _vector("r_ww", r_ww, p.B.shape[1], strict=True)
+    vv = _vector("r_vv", r_vv, p.C.shape[0], strict=True)
+    qn = p.B @ np.diag(ww) @ p.B.T
+    qn = (qn + qn.T) / 2.0
+    rn = np.diag(vv)
+    try:
+        L, P, poles = control.lqe(p.A, np.eye(p.n), p.C, qn, rn)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignInputError(
+            f"coupled_lqe(r_ww={ww.tolist()!r}, r_vv={vv.tolist()!r}): the filter Riccati equation has no "
+            f"stabilising solution ({exc})"
+        ) from exc
+    L = np.asarray(L, dtype=np.float64)
+    error_dynamics = control.ss(
+        p.A - L @ p.C,
+        np.zeros((p.n, 1)),
+        p.C,
+        np.zeros((p.C.shape[0], 1)),
+        states=[f"e_{s}" for s in p.states],
+        inputs=["none"],
+        outputs=[f"e_{o}" for o in p.outputs],
+    )
+    return CoupledLqeDesign(
+        L=frozen(L),
+        P=frozen(P),
+        QN=frozen(qn),
+        RN=frozen(rn),
+        r_ww=ww,
+        r_vv=vv,
+        poles=sorted_poles(poles),
+        plant=p,
+        error_dynamics=error_dynamics,
+    )
+
+
+# --------------------------------------------------------------------------- DOFB
+
+
+@dataclass(frozen=True, eq=False)
+class CoupledDofbDesign:
+    """The coupled LQ servo driven by the Kalman filter's estimate (dynamic output feedback).
+
+    Compensator, state :math:`[\\hat x, \\xi]`, inputs :math:`[r, y]`, output :math:`u`:
+
+    .. math::
+
+        \\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y, \\qquad
+        \\dot\\xi = r - S y, \\qquad u = -K_x \\hat x - K_i \\xi
+
+    (``S`` selects ``theta``, ``psi`` from ``y``, so :math:`S C = C_{tr}`; the integrators use
+    the measured encoders). Closed loop, state :math:`[x, \\hat x, \\xi]`:
+
+    .. math::
+
+        \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} =
+        \\begin{bmatrix} A & -B K_x & -B K_i \\\\
+                         L C & A - B K_x - L C & -B K_i \\\\
+                         -C_{tr} & 0 & 0 \\end{bmatrix}
+        \\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} +
+        \\begin{bmatrix} 0 \\\\ 0 \\\\ I_2 \\end{bmatrix} r
+
+    whose poles are the servo's and the filter's (separation principle).
+
+    Attributes
+    ----------
+    servo : CoupledServoDesign
+    estimator : CoupledLqeDesign
+    tuning : TravelTuning
+        The ``[travel]`` table the weights came from.
+    compensator : control.StateSpace
+        States ``[<state>_hat (8), xi_theta, xi_psi]``, inputs ``[r_theta, r_psi, y_phi, y_theta,
+        y_psi]`` (rad), outputs ``[V_cyc, V_coll]`` (V, deviations from trim).
+    closed_loop : control.StateSpace
+        States ``[x (8), x_hat (8), xi (2)]``, inputs ``[r_theta, r_psi]``, outputs ``[phi, theta,
+        psi, V_cyc, V_coll]``.
+    poles : (18,) complex array
+        Closed-loop poles, rad/s, sorted.
+    plant : CoupledPlant
+    """
+
+    servo: CoupledServoDesign
+    estimator: CoupledLqeDesign
+    tuning: TravelTuning
+    compensator: control.StateSpace
+    closed_loop: control.StateSpace
+    poles: NDArray[np.complex128]
+    plant: CoupledPlant
+
+    @property
+    def K_x(self) -> NDArray[np.float64]:
+        """``(2, 8)`` state gain of the servo."""
+        return self.servo.K_x
+
+    @property
+    def K_i(self) -> NDArray[np.float64]:
+        """``(2, 2)`` integrator gain of the servo."""
+        return self.servo.K_i
+
+    @property
+    def L(self) -> NDArray[np.float64]:
+        """``(8, 3)`` estimator gain."""
+        return self.estimator.L
+
+    def loop(self, channel: int) -> control.StateSpace:
+        """The loop broken at plant input ``channel`` (0 ``V_cyc``, 1 ``V_coll``), the other closed, ``r = 0``.
+
+        State ``[x, x_hat, xi]``; input ``v`` into plant input ``channel``; output ``-u_channel``
+        as the compensator computes it, so closing ``v = u_channel`` is negative feedback on
+        :math:`L_i(s)`: the plant's other input is the compensator's own.
+        """
+        i, j = _channels(channel)
+        p = self.plant
+        Ac, Bc, Cc = (
+            np.asarray(m, dtype=np.float64) for m in (self.compensator.A, self.compensator.B, self.compensator.C)
+        )
+        Bcy = Bc[:, len(TRACKED) :]
+        nc = Ac.shape[0]
+        A = np.block([[p.A, p.B[:, [j]] @ Cc[[j], :]], [Bcy @ p.C, Ac]])
+        B = np.vstack([p.B[:, [i]], np.zeros((nc, 1))])
+        C = np.hstack([np.zeros((1, p.n)), -Cc[[i], :]])
+        return control.ss(A, B, C, np.zeros((1, 1)), inputs=[p.inputs[i]], outputs=[f"-{p.inputs[i]}"])
+
+
+def coupled_dofb(
+    *,
+    plant: control.StateSpace,
+    tuning: TravelTuning,
+    states: Sequence[str] = COUPLED_STATES,
+    inputs: Sequence[str] = COUPLED_INPUTS,
+    outputs: Sequence[str] = COUPLED_OUTPUTS,
+) -> CoupledDofbDesign:
+    """Design the coupled DOFB from a ``[travel]`` table: servo (:func:`bryson_weights`) plus filter.
+
+    .. math:: \\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y, \\quad
+              \\dot\\xi = r - S y, \\quad u = -K_x \\hat x - K_i \\xi
+
+    Parameters
+    ----------
+    plant
+        The 8-state free-rig model.
+    tuning
+        The ``[travel]`` table (``load_tuning().travel``).
+    states, inputs, outputs
+        The plant's names, in the design's order.
+
+    Returns
+    -------
+    CoupledDofbDesign
+
+    Raises
+    ------
+    TypeError
+        ``tuning`` is not a :class:`~controllers.tuning.TravelTuning` (``None``: the tuning
+        has no ``[travel]`` table).
+    DesignInputError
+        Bad plant, or no stabilising solution.
+    """
+    if not isinstance(tuning, TravelTuning):
+        raise TypeError(
+            f"tuning must be a TravelTuning (a tuning's [travel] table); got {type(tuning).__name__}"
+            + (": this tuning has no [travel] table" if tuning is None else "")
+        )
+    names = {"states": states, "inputs": inputs, "outputs": outputs}
+    p = coupled_plant(plant, **names)
+    q, r = bryson_weights(tuning)
+    servo = coupled_lq_servo(plant=plant, q=q, r=r, **names)
+    est = coupled_lqe(
+        plant=plant,
+        r_ww=[tuning.r_ww_cyc, tuning.r_ww_coll],
+        r_vv=[tuning.r_vv_phi, tuning.r_vv_theta, tuning.r_vv_psi],
+        **names,
+    )
+    n, m, ny = p.n, len(TRACKED), p.C.shape[0]
+    A, B, C = p.A, p.B, p.C
+    Kx, Ki, L = servo.K_x, servo.K_i, est.L
+    S = np.zeros((m, ny))
+    S[np.arange(m), p.tracked] = 1.0
+
+    Ac = np.block([[A - B @ Kx - L @ C, -B @ Ki], [np.zeros((m, n)), np.zeros((m, m))]])
+    Bc = np.block([[np.zeros((n, m)), L], [np.eye(m), -S]])
+    Cc = np.hstack([-Kx, -Ki])
+    comp_states = [*(f"{s}_hat" for s in p.states), *INTEGRATORS]
+    compensator = control.ss(
+        Ac,
+        Bc,
+        Cc,
+        np.zeros((B.shape[1], m + ny)),
+        states=comp_states,
+        inputs=[*_REFERENCES, *(f"y_{o}" for o in p.outputs)],
+        outputs=list(p.inputs),
+    )
+
+    Acl = np.block(
+        [
+            [A, -B @ Kx, -B @ Ki],
+            [L @ C, A - B @ Kx - L @ C, -B @ Ki],
+            [-p.C_tracked, np.zeros((m, n)), np.zeros((m, m))],
+        ]
+    )
+    Bcl = np.vstack([np.zeros((2 * n, m)), np.eye(m)])
+    Ccl = np.vstack([np.hstack([C, np.zeros((ny, n + m))]), np.hstack([np.zeros((B.shape[1], n)), Cc])])
+    closed_loop = control.ss(
+        Acl,
+        Bcl,
+        Ccl,
+        np.zeros((ny + B.shape[1], m)),
+        states=[*p.states, *comp_states],
+        inputs=list(_REFERENCES),
+        outputs=[*p.outputs, *p.inputs],
+    )
+    return CoupledDofbDesign(
+        servo=servo,
+        estimator=est,
+        tuning=tuning,
+        compensator=compensator,
+        closed_loop=closed_loop,
+        poles=sorted_poles(np.linalg.eigvals(Acl)),
+        plant=p,
+    )
+
+
+def coupled_closed_loop(
+    *,
+    plant: control.StateSpace,
+    design: CoupledDofbDesign,
+    states: Sequence[str] = COUPLED_STATES,
+    inputs: Sequence[str] = COUPLED_INPUTS,
+    outputs: Sequence[str] = COUPLED_OUTPUTS,
+) -> control.StateSpace:
+    """A design's compensator closed around another plant (e.g. designed on nominal, flown on worst).
+
+    .. math::
+
+        \\frac{d}{dt}\\begin{bmatrix} x \\\\ z \\end{bmatrix} =
+        \\begin{bmatrix} A_p & B_p C_c \\\\ B_{cy} C_p & A_c \\end{bmatrix}
+        \\begin{bmatrix} x \\\\ z \\end{bmatrix} +
+        \\begin{bmatrix} 0 \\\\ B_{cr} \\end{bmatrix} r
+
+    (the compensator is strictly proper; ``B_cr``, ``B_cy`` are its reference and measurement
+    columns). With ``plant`` the design's own it equals
+    :attr:`CoupledDofbDesign.closed_loop`.
+
+    Parameters
+    ----------
+    plant
+        An 8-state model with the design's names (:func:`coupled_plant`).
+    design
+        From :func:`coupled_dofb`.
+    states, inputs, outputs
+        The plant's names, in the design's order.
+
+    Returns
+    -------
+    control.StateSpace
+        States ``[x (8), x_hat (8), xi (2)]``, inputs ``[r_theta, r_psi]``, outputs ``[phi,
+        theta, psi, V_cyc, V_coll]``.
+    """
+    if not isinstance(design, CoupledDofbDesign):
+        raise TypeError(f"design must be a CoupledDofbDesign (from coupled_dofb); got {type(design).__name__}")
+    p = coupled_plant(plant, states=states, inputs=inputs, outputs=outputs)
+    Ac, Bc, Cc = (
+        np.asarray(m, dtype=np.float64) for m in (design.compensator.A, design.compensator.B, design.compensator.C)
+    )
+    m, ny, n = len(TRACKED), p.C.shape[0], p.n
+    Bcr, Bcy = Bc[:, :m], Bc[:, m:]
+    A = np.block([[p.A, p.B @ Cc], [Bcy @ p.C, Ac]])
+    B = np.vstack([np.zeros((n, m)), Bcr])
+    C = np.vstack([np.hstack([p.C, np.zeros((ny, Ac.shape[0]))]), np.hstack([np.zeros((p.B.shape[1], n)), Cc])])
+    return control.ss(
+        A,
+        B,
+        C,
+        np.zeros((ny + p.B.shape[1], m)),
+        states=[*p.states, *design.compensator.state_labels],
+        inputs=list(_REFERENCES),
+        outputs=[*p.outputs, *p.inputs],
+    )
+
+
+# --------------------------------------------------------------------------- analysis
+
+
+@dataclass(frozen=True)
+class TravelStepMetrics:
+    """A linear closed loop's response to a travel step with the pitch reference held at 0.
+
+    Attributes
+    ----------
+    step : float
+        The travel step ``r_psi``, rad.
+    settling_time_s : float
+        From the step into the 2 % band around ``r_psi`` for good
+        (:func:`controllers.analysis.settling_time`), s; ``nan`` if not settled on the grid.
+    overshoot_pct : float
+        ``100 (max psi - r_psi) / r_psi`` (0 if the response never passes the reference), %.
+    peak_roll : float
+        ``max |phi|``, rad.
+    peak_pitch : float
+        ``max |theta|`` (the pitch error, the reference being 0), rad.
+    peak_V_cyc : float
+        ``max |V_cyc|``, V.
+    peak_dV_coll : float
+        ``max |V_coll - V_coll0|``, V.
+    final_error : float
+        ``psi - r_psi`` at the end of the grid, rad.
+    """
+
+    step: float
+    settling_time_s: float
+    overshoot_pct: float
+    peak_roll: float
+    peak_pitch: float
+    peak_V_cyc: float
+    peak_dV_coll: float
+    final_error: float
+
+
+def travel_step(
+    *, closed_loop: control.StateSpace, step: float = DEFAULT_TRAVEL_STEP, duration: float = 60.0, n_points: int = 6001
+) -> TravelStepMetrics:
+    """The travel-step figures of a coupled closed loop (``control.forced_response``).
+
+    Parameters
+    ----------
+    closed_loop
+        Inputs ``[r_theta, r_psi]``, outputs ``[phi, theta, psi, V_cyc, V_coll]``
+        (``CoupledServoDesign.closed_loop`` or ``CoupledDofbDesign.closed_loop``), stable.
+    step
+        Travel step, rad, finite and non-zero.
+    duration
+        Length of the grid from the step, s (> 0).
+    n_points
+        Samples of the grid (>= 2).
+    """
+    if (closed_loop.ninputs, closed_loop.noutputs) != (2, 5):
+        raise DesignInputError(
+            f"closed_loop must have 2 inputs (r_theta, r_psi) and 5 outputs (phi, theta, psi, V_cyc, V_coll); "
+            f"got {closed_loop.ninputs} and {closed_loop.noutputs}"
+        )
+    step = float(step)
+    if not math.isfinite(step) or step == 0.0:
+        raise DesignInputError(f"step={step!r} must be a finite non-zero travel step in rad")
+    duration = positive("duration", duration)
+    if isinstance(n_points, bool) or not isinstance(n_points, int) or n_points < 2:
+        raise DesignInputError(f"n_points={n_points!r} must be an integer >= 2")
+    poles = np.linalg.eigvals(np.asarray(closed_loop.A))
+    if np.any(poles.real >= 0.0):
+        raise DesignInputError(f"closed loop is not asymptotically stable: poles {poles.tolist()!r}")
+    t = np.linspace(0.0, duration, n_points)
+    u = np.vstack([np.zeros_like(t), np.full_like(t, step)])
+    y = np.asarray(control.forced_response(closed_loop, T=t, U=u).outputs)
+    phi, theta, psi, v_cyc, v_coll = y
+    settled = settling_time(t=t, y=psi, target=step, step=step)
+    return TravelStepMetrics(
+        step=step,
+        settling_time_s=math.nan if settled is None else settled,
+        overshoot_pct=max(0.0, 100.0 * float(np.max((psi - step) * np.sign(step))) / abs(step)),
+        peak_roll=float(np.max(np.abs(phi))),
+        peak_pitch=float(np.max(np.abs(theta))),
+        peak_V_cyc=float(np.max(np.abs(v_cyc))),
+        peak_dV_coll=float(np.max(np.abs(v_coll))),
+        final_error=float(psi[-1] - step),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class CoupledAnalysis:
+    """A coupled DOFB design analysed on the linear model.
+
+    Attributes
+    ----------
+    design : CoupledDofbDesign
+    servo_poles : (10,) complex array
+        State feedback ``eig(A_aug - B_aug K)``, rad/s.
+    estimator_poles : (8,) complex array
+        ``eig(A - L C)``, rad/s.
+    dofb_poles : (18,) complex array
+        The DOFB closed loop's, rad/s.
+    servo_margins, dofb_margins : tuple of Margins
+        Loop-at-a-time margins at plant input 0 (``V_cyc``) and 1 (``V_coll``): each channel
+        broken in turn with the other closed (:meth:`CoupledServoDesign.loop`,
+        :meth:`CoupledDofbDesign.loop`), :func:`controllers.analysis.loop_margins` on the
+        SISO loop. They bound one channel's gain or phase change at a time, not simultaneous ones.
+    servo_step, dofb_step : TravelStepMetrics
+        The travel step of the two closed loops (equal on the linear model: the reference
+        does not excite the estimation error).
+    """
+
+    design: CoupledDofbDesign
+    servo_poles: NDArray[np.complex128]
+    estimator_poles: NDArray[np.complex128]
+    dofb_poles: NDArray[np.complex128]
+    servo_margins: tuple[Margins, Margins]
+    dofb_margins: tuple[Margins, Margins]
+    servo_step: TravelStepMetrics
+    dofb_step: TravelStepMetrics
+
+
+def analyse_coupled(
+    *, design: CoupledDofbDesign, step: float = DEFAULT_TRAVEL_STEP, duration: float = 60.0
+) -> CoupledAnalysis:
+    """Poles, loop-at-a-time margins and the travel step of a coupled DOFB design.
+
+    Margins: each plant input is broken in turn with the other loop closed, and
+    ``control.stability_margins`` is taken of that SISO loop (negative feedback):
+
+    .. math:: GM_i = \\frac{1}{|L_i(j\\omega_{pc})|},\\ \\angle L_i(j\\omega_{pc}) = -180^\\circ;
+              \\qquad PM_i = 180^\\circ + \\angle L_i(j\\omega_{gc}),\\ |L_i(j\\omega_{gc})| = 1
+
+    Parameters
+    ----------
+    design
+        From :func:`coupled_dofb`.
+    step
+        Travel step, rad (default 30 deg).
+    duration
+        Length of the step's grid, s.
+    """
+    if not isinstance(design, CoupledDofbDesign):
+        raise TypeError(f"design must be a CoupledDofbDesign (from coupled_dofb); got {type(design).__name__}")
+    servo = design.servo
+    return CoupledAnalysis(
+        design=design,
+        servo_poles=servo.poles,
+        estimator_poles=design.estimator.poles,
+        dofb_poles=design.poles,
+        servo_margins=(loop_margins(loop=servo.loop(0)), loop_margins(loop=servo.loop(1))),
+        dofb_margins=(loop_margins(loop=design.loop(0)), loop_margins(loop=design.loop(1))),
+        servo_step=travel_step(closed_loop=servo.closed_loop, step=step, duration=duration),
+        dofb_step=travel_step(closed_loop=design.closed_loop, step=step, duration=duration),
+    )

@@ -1,0 +1,821 @@
+"""The compiled closed loop: one whole simulation per call, MuJoCo's C API, no Python per step.
+
+:func:`run` flies the runs :func:`heli_mj.sim.setup.prepare_runs` prepared: one call of
+the compiled kernel per simulation, each on its own ``MjData`` (and its own ``MjModel``),
+spread over a thread pool (the kernel releases the GIL, so the runs use every core).
+:func:`heli_mj.sim.simulate.simulate` is one such run, :func:`heli_mj.sim.batch.simulate_batch`
+many (through :func:`start`, which submits runs to an executor so the caller can prepare
+the next ones while they fly); a run gives bit-identical signals alone and inside a batch.
+
+The kernel
+----------
+``numba.njit(nogil=True, cache=True)`` code calling ``mj_step1`` / ``mj_step2`` in the
+``libmujoco`` shared library shipped inside the ``mujoco`` wheel (declared as external
+symbols after ``llvmlite`` loads the library, so the compiled code is cached on disk),
+on the ``MjModel`` / ``MjData`` C pointers and NumPy views of ``MjData``'s arrays. Per
+physics step ``k`` (time ``t_k``), in the order of the NumPy engine it replaces
+(:mod:`heli_mj.sim.engine`, kept as the test oracle; equal to 1e-9):
+
+1. the K_v actuator's control is set to the travel rate;
+2. at control ticks (``k % every == 0``): read the jointpos sensors, quantise, add the
+   pre-drawn noise; each axis's :class:`~controllers.compensator.Compensator` gives
+   ``u = H z + D [r; y]`` (plus the design point's input), the mixer maps
+   ``(V_cyc, V_coll)`` to the rotors, each rotor is saturated at the amplifier's limit,
+   and the compensators advance with the *applied* inputs, the states the design
+   marks frozen where the amplifier changed that channel's input; the rotor voltages
+   are held until the next tick;
+3. every signal of :data:`heli_mj.sim.setup.SIGNALS` is recorded for sample ``k``;
+   divergence (a non-finite state, or ``|travel rate|`` above the limit) is checked
+   every :data:`~heli_mj.sim.setup.CHECK_EVERY` steps on the block since the last
+   check, and stops the run at the first bad sample, as the engine does;
+4. ``mj_step2`` then ``mj_step1`` advance the physics (sensors current at the new state).
+
+A run starts with ``mj_step1`` and each compensator at its bumpless initial state
+``z0 = Z0 [r0; y0; u0]`` (the trim's reference, the sensors as they read at ``t = 0``,
+the trim's input). The kernel knows nothing of which design made a compensator: what it
+measures is data (``measures``: the sensed output ``y`` or a true axis state ``x<i>``).
+
+Axis state (per axis ``a``: roll, pitch), deviations from the design point:
+
+=====  ============  =======  =========================================================
+index  name          unit     value
+=====  ============  =======  =========================================================
+0      angle         rad      ``qpos`` of the axis's joint
+1      rate          rad/s    ``qvel`` of the axis's joint
+2      omega         rad/s    roll ``w (a_f - a_b)``; pitch ``w (a_f + a_b) - omega_coll0``
+=====  ============  =======  =========================================================
+
+(``a_f``, ``a_b`` the rotors' activations, V; ``w`` the rotor speed per volt.)
+
+Compilation is cached: next to this file (``__pycache__``) when that directory is
+writable, otherwise (a read-only install) in the user cache directory
+``$XDG_CACHE_HOME/heli-mj/numba`` (default ``~/.cache/heli-mj/numba``); a
+``NUMBA_CACHE_DIR`` the user set wins over both. The choice is made when this module is
+first imported, which :mod:`heli_mj.sim.simulate` and :mod:`heli_mj.sim.batch` do at the
+first run, not when the package is imported.
+
+MuJoCo's fatal errors inside a kernel (a full arena, for one) cannot be raised through
+the compiled code; this model is far from those limits. Its warnings (e.g. a bad
+``qacc`` when a state diverges) are printed and counted in ``MjData.warning`` as they
+are when Python calls MuJoCo.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import ctypes
+import functools
+import os
+import sys
+import tempfile
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from heli_mj.errors import InputError
+from heli_mj.sim.setup import CHECK_EVERY, SAT_TOL, SIGNALS, Prepared
+
+__all__ = ["CACHE_DIR", "POOL_BYTES", "Outcome", "run", "start", "threads"]
+
+
+def _in_tree_cache_writable() -> bool:
+    """Whether numba can cache next to this file (its own test: make ``__pycache__``, write a file)."""
+    path = Path(__file__).resolve().parent / "__pycache__"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()
+    except OSError:
+        return False
+    return True
+
+
+def _user_cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "heli-mj" / "numba"
+
+
+def _choose_cache_dir() -> str | None:
+    """The directory numba caches the kernel in, or None for numba's own choice (in-tree or NUMBA_CACHE_DIR)."""
+    if os.environ.get("NUMBA_CACHE_DIR") or _in_tree_cache_writable():
+        return None
+    path = _user_cache_dir()
+    path.mkdir(parents=True, exist_ok=True)
+    return str(path)
+
+
+#: Where the kernel's compiled code is cached when the package directory is read-only (None: in-tree or
+#: the user's NUMBA_CACHE_DIR).
+CACHE_DIR: str | None = _choose_cache_dir()
+
+# numba is imported after the cache decision above, which must precede its set-up.
+import llvmlite.binding
+import numba
+from numba import types
+from numba.core import config as numba_config
+
+
+def _libmujoco() -> Path:
+    """The MuJoCo shared library inside the ``mujoco`` wheel (the one the bindings use)."""
+    here = Path(mujoco.__file__).resolve().parent
+    found = sorted(here.glob("libmujoco.so*")) + sorted(here.glob("libmujoco*.dylib"))
+    if not found:
+        raise ImportError(f"no libmujoco shared library next to {mujoco.__file__}; the kernel needs MuJoCo's C API")
+    return found[0]
+
+
+llvmlite.binding.load_library_permanently(str(_libmujoco()))
+# The user cache directory (read-only install) applies to this module's kernel only: numba fixes a
+# function's cache location when it is decorated, so the setting is restored right after.
+_numba_cache_dir = numba_config.CACHE_DIR  # type: ignore[attr-defined]
+if CACHE_DIR is not None:
+    numba_config.CACHE_DIR = CACHE_DIR  # type: ignore[attr-defined]
+_STEP_SIG = types.void(types.voidptr, types.voidptr)
+_mj_step1 = types.ExternalFunction("mj_step1", _STEP_SIG)
+_mj_step2 = types.ExternalFunction("mj_step2", _STEP_SIG)
+
+# The record's rows, in the kernel's own order (a literal, so a change here recompiles the cache).
+_REC = (
+    "time",
+    "phi",
+    "theta",
+    "psi",
+    "phi_dot",
+    "theta_dot",
+    "psi_dot",
+    "omega_cyc",
+    "omega_coll",
+    "omega_front",
+    "omega_back",
+    "phi_meas",
+    "theta_meas",
+    "psi_meas",
+    "phi_ref",
+    "theta_ref",
+    "est_phi",
+    "est_phi_dot",
+    "est_omega_cyc",
+    "est_theta",
+    "est_theta_dot",
+    "est_omega_coll",
+    "V_cyc",
+    "V_coll",
+    "V_front",
+    "V_back",
+    "thrust_front",
+    "thrust_back",
+    "stop_contact",
+)
+if set(_REC) != set(SIGNALS) or len(_REC) != len(SIGNALS):
+    raise ImportError(f"the kernel records {_REC}; heli_mj.sim.setup.SIGNALS is {SIGNALS}")
+
+# Addresses (int64 vector ``adr``), -1 where absent (the locked rig has no travel joint).
+_A_SENSOR = 0  # 0, 1, 2: sensordata address of the roll, pitch, travel jointpos sensor
+_A_QPOS = 3  # 3, 4, 5: qpos address of roll, pitch, travel
+_A_DOF = 6  # 6, 7, 8: dof address of roll, pitch, travel
+_A_ACT = 9  # 9, 10: activation address of the front, back rotor
+_A_CTRL = 11  # 11, 12: control index of the front, back rotor
+_A_LOSS = 13  # control index of the K_v travel-rate actuator
+_NADR = 14
+
+# Per-simulation parameters (float64 row ``par[i]``).
+_P_W = 0  # rotor speed per volt of activation, rad/s/V
+_P_MIX = 1  # the mixer's ratio k_cyc / k_coll, 1
+_P_VMAX = 2  # amplifier limit per rotor, V
+_P_ROTOR_GAIN = 3  # thrust per volt of activation, N/V
+_P_LOSS_GAIN = 4  # K_v actuator gain (thrust per travel rate), N s/rad
+_P_QUANT = 5  # 5, 6, 7: quantisation step of roll, pitch, travel, rad (0: none)
+_P_MAX_RATE = 8  # the divergence limit on |travel rate|, rad/s
+_P_U_DESIGN = 9  # 9, 10: the design point's input per axis (V_cyc, V_coll), V
+_P_OMEGA0 = 11  # 11, 12: the design point's rotor speed per axis, rad/s
+_P_R0 = 13  # 13, 14: initial reference per axis, rad
+_P_U0 = 15  # 15, 16: the trim's deviation input per axis, V
+_NPAR = 17
+
+# Why a run stopped (the kernel's code -> the status the engine writes).
+_OK, _NAN_CONTROL, _NAN_STATE, _FAST = 0, 1, 2, 3
+
+
+@numba.njit(nogil=True, cache=True)
+def _closed_loop(
+    m: Any,
+    d: Any,
+    qpos: Any,
+    qvel: Any,
+    act: Any,
+    ctrl: Any,
+    sens: Any,
+    tim: Any,
+    nefc: Any,
+    n: int,
+    every: int,
+    i: int,
+    check_every: int,
+    sat_tol: float,
+    adr: Any,
+    par: Any,
+    refs: Any,
+    noise: Any,
+    csize: Any,
+    cmeas: Any,
+    cphi: Any,
+    cg: Any,
+    ch: Any,
+    cd: Any,
+    cfrz: Any,
+    cz0: Any,
+    cest: Any,
+    rec: Any,
+    qrec: Any,
+) -> tuple[int, int, float]:
+    """Fly simulation ``i`` from its prepared state to the end or to its first bad sample.
+
+    Parameters
+    ----------
+    m, d
+        ``MjModel._address``, ``MjData._address``: the C ``mjModel*`` and ``mjData*``.
+    qpos, qvel, act, ctrl, sensordata
+        Live NumPy views of ``d``'s arrays (``(nq,)`` rad, ``(nv,)`` rad/s, ``(na,)`` V,
+        ``(nu,)``, ``(nsensordata,)``).
+    tim, nefc
+        1-element views of ``d.time`` (s) and ``d.nefc`` (number of active constraints).
+    n, every, i
+        The run has ``n`` steps (``n + 1`` samples); control ticks every ``every`` steps;
+        ``i`` is this simulation's row in ``par``, ``noise``, ``rec`` and ``qrec``.
+    check_every, sat_tol
+        :data:`~heli_mj.sim.setup.CHECK_EVERY` and :data:`~heli_mj.sim.setup.SAT_TOL` (V)
+        (arguments, not globals, so a cached kernel cannot hold stale values).
+    adr : (14,) int64
+        Addresses, -1 where absent: 0-2 jointpos sensordata of roll, pitch, travel; 3-5 their
+        qpos; 6-8 their dofs; 9-10 activation of the front, back rotor; 11-12 their controls;
+        13 the K_v actuator's control.
+    par : (nsim, 17) float64
+        Per simulation: 0 rotor speed per volt ``w`` (rad/s/V); 1 mixer ratio
+        ``k_cyc / k_coll``; 2 amplifier limit (V); 3 thrust per volt (N/V); 4 K_v gain
+        (N s/rad); 5-7 quantisation step of roll, pitch, travel (rad, 0: none); 8 travel-rate
+        limit (rad/s); 9-10 the design point's input per axis (V); 11-12 the design point's
+        rotor speed per axis (rad/s); 13-14 initial reference per axis (rad); 15-16 the trim's
+        deviation input per axis (V).
+    refs : (n_ticks, 2) float64
+        Reference per tick, roll and pitch, rad.
+    noise : (n_ticks, nsim, 3) or (0, nsim, 3) float64
+        Pre-drawn measurement noise per tick: roll, pitch, travel (rad); empty for none.
+    csize, cmeas, cphi, cg, ch, cd, cfrz, cz0, cest
+        The two axes' compensators (axis 0 roll, 1 pitch), padded: ``(nz, ny)``; measure codes
+        (-1 the sensed angle, ``j >= 0`` axis state ``j``); ``Phi``; ``G``; ``H``; ``D``;
+        ``freeze``; ``Z0``; indices of the state estimate in ``z`` (-1: none).
+    rec : (len(SIGNALS), nsim, n+1) float64
+        Written: row ``r`` of simulation ``i`` is signal ``_REC[r]``, NaN after a stop.
+    qrec : (nsim, n+1, nq) or (nsim, 0, nq) float64
+        Written where not empty: ``qpos`` per sample, NaN after a stop.
+
+    Returns
+    -------
+    kept : int
+        Valid samples.
+    code : int
+        0 ok; 1 the controller's output became non-finite; 2 the state became non-finite;
+        3 ``|travel rate|`` exceeded the limit.
+    t : float
+        Time of the event, s (0 if none).
+    """
+    free = adr[5] >= 0
+    loss = adr[13]
+    t_dof = adr[8]
+    af_i, ab_i = adr[9], adr[10]
+    cf_i, cb_i = adr[11], adr[12]
+    w = par[i, 0]
+    ratio = par[i, 1]
+    vmax = par[i, 2]
+    rgain = par[i, 3]
+    lgain = par[i, 4]
+    max_rate = par[i, 8]
+    has_noise = noise.shape[0] > 0
+    keep_q = qrec.shape[1] > 0
+    nq, nv, na = qpos.shape[0], qvel.shape[0], act.shape[0]
+    nzm = cphi.shape[1]
+    nwm = cg.shape[2]
+    z = np.zeros((2, nzm))
+    znew = np.zeros(nzm)
+    wv = np.zeros((2, nwm))
+    xs = np.zeros((2, 3))
+    ym = np.zeros(3)
+    sat = np.zeros(2, dtype=np.bool_)
+    u_app = np.zeros(2)
+    est = np.full((2, 3), np.nan)
+    blk_bad = np.zeros(check_every + 1, dtype=np.bool_)
+    blk_fast = np.zeros(check_every + 1, dtype=np.bool_)
+    blk_t = np.zeros(check_every + 1)
+
+    # Held tick values: measured (roll, pitch, travel), references, applied voltages.
+    m_roll = m_pitch = m_travel = 0.0
+    r_roll = r_pitch = 0.0
+    v_cyc_a = v_coll_a = vf_a = vb_a = 0.0
+
+    _mj_step1(m, d)
+    kept, code, t_event = n + 1, 0, 0.0
+    last_checked = -1
+    for k in range(n + 1):
+        if loss >= 0:
+            ctrl[loss] = qvel[t_dof]
+        if k % every == 0:
+            tick = k // every
+            # Measurements: jointpos sensors, quantised, plus the pre-drawn noise.
+            for j in range(3):
+                a = adr[j]
+                if a < 0:
+                    ym[j] = 0.0
+                    continue
+                v = sens[a]
+                q = par[i, 5 + j]
+                if q > 0:
+                    v = np.rint(v / q) * q
+                if has_noise:
+                    v = v + noise[tick, i, j]
+                ym[j] = v
+            for ax in range(2):
+                af, ab = act[af_i], act[ab_i]
+                xs[ax, 0] = qpos[adr[3 + ax]]
+                xs[ax, 1] = qvel[adr[6 + ax]]
+                if ax == 0:
+                    xs[ax, 2] = w * (af - ab) - par[i, 11]
+                else:
+                    xs[ax, 2] = w * (af + ab) - par[i, 12]
+                nz, ny = csize[ax, 0], csize[ax, 1]
+                if k == 0:
+                    # Bumpless start: z0 = Z0 [r0; y0; u0] at the trim's reference and input.
+                    wv[ax, 0] = par[i, 13 + ax]
+                    for jj in range(ny):
+                        c = cmeas[ax, jj]
+                        wv[ax, 1 + jj] = ym[ax] if c < 0 else xs[ax, c]
+                    wv[ax, 1 + ny] = par[i, 15 + ax]
+                    for r in range(nz):
+                        s = 0.0
+                        for cc in range(ny + 2):
+                            if cz0[ax, r, cc] != 0.0:
+                                s += cz0[ax, r, cc] * wv[ax, cc]
+                        z[ax, r] = s
+                wv[ax, 0] = refs[tick, ax]
+                for jj in range(ny):
+                    c = cmeas[ax, jj]
+                    wv[ax, 1 + jj] = ym[ax] if c < 0 else xs[ax, c]
+            r_roll, r_pitch = refs[tick, 0], refs[tick, 1]
+            # Outputs u = H z + D [r; y] (deviations), plus the design point's inputs.
+            u_cmd0 = 0.0
+            u_cmd1 = 0.0
+            for ax in range(2):
+                nz, ny = csize[ax, 0], csize[ax, 1]
+                s = 0.0
+                for r in range(nz):
+                    if ch[ax, r] != 0.0:
+                        s += ch[ax, r] * z[ax, r]
+                for cc in range(ny + 1):
+                    if cd[ax, cc] != 0.0:
+                        s += cd[ax, cc] * wv[ax, cc]
+                if ax == 0:
+                    u_cmd0 = s
+                else:
+                    u_cmd1 = s
+            v_cyc = par[i, 9] + u_cmd0
+            v_coll = par[i, 10] + u_cmd1
+            vf = 0.5 * (v_coll + ratio * v_cyc)
+            vb = 0.5 * (v_coll - ratio * v_cyc)
+            # Each rotor saturated at the amplifier's limit (a NaN stays NaN, to be caught below).
+            vf_a, vb_a = vf, vb
+            if vf > vmax:
+                vf_a = vmax
+            elif vf < -vmax:
+                vf_a = -vmax
+            if vb > vmax:
+                vb_a = vmax
+            elif vb < -vmax:
+                vb_a = -vmax
+            v_cyc_a = (vf_a - vb_a) / ratio
+            v_coll_a = vf_a + vb_a
+            sat[0] = abs(v_cyc_a - v_cyc) > sat_tol
+            sat[1] = abs(v_coll_a - v_coll) > sat_tol
+            u_app[0] = v_cyc_a - par[i, 9]
+            u_app[1] = v_coll_a - par[i, 10]
+            for ax in range(2):
+                nz, ny = csize[ax, 0], csize[ax, 1]
+                # The estimate before the update (as the engine records it), design point added back.
+                for e in range(3):
+                    ie = cest[ax, e]
+                    if ie >= 0:
+                        est[ax, e] = z[ax, ie] + (par[i, 11 + ax] if e == 2 else 0.0)
+                wv[ax, 1 + ny] = u_app[ax]
+                for r in range(nz):
+                    if cfrz[ax, r] and sat[ax]:
+                        znew[r] = z[ax, r]
+                        continue
+                    s = 0.0
+                    for cc in range(nz):
+                        if cphi[ax, r, cc] != 0.0:
+                            s += cphi[ax, r, cc] * z[ax, cc]
+                    for cc in range(ny + 2):
+                        if cg[ax, r, cc] != 0.0:
+                            s += cg[ax, r, cc] * wv[ax, cc]
+                    znew[r] = s
+                for r in range(nz):
+                    z[ax, r] = znew[r]
+            ctrl[cf_i] = vf_a
+            ctrl[cb_i] = vb_a
+            m_roll, m_pitch = ym[0], ym[1]
+            m_travel = ym[2] if free else 0.0
+            if code == 0 and not (np.isfinite(vf_a) and np.isfinite(vb_a)):
+                # MuJoCo would zero a non-finite control silently: stop instead.
+                kept, code, t_event = k, _NAN_CONTROL, tim[0]
+        # Record sample k.
+        af, ab = act[af_i], act[ab_i]
+        psi_dot = qvel[t_dof] if free else 0.0
+        rec[0, i, k] = tim[0]
+        rec[1, i, k] = qpos[adr[3]]
+        rec[2, i, k] = qpos[adr[4]]
+        rec[3, i, k] = qpos[adr[5]] if free else 0.0
+        rec[4, i, k] = qvel[adr[6]]
+        rec[5, i, k] = qvel[adr[7]]
+        rec[6, i, k] = psi_dot
+        rec[7, i, k] = w * (af - ab)
+        rec[8, i, k] = w * (af + ab)
+        rec[9, i, k] = w * af
+        rec[10, i, k] = w * ab
+        rec[11, i, k] = m_roll
+        rec[12, i, k] = m_pitch
+        rec[13, i, k] = m_travel
+        rec[14, i, k] = r_roll
+        rec[15, i, k] = r_pitch
+        rec[16, i, k] = est[0, 0]
+        rec[17, i, k] = est[0, 1]
+        rec[18, i, k] = est[0, 2]
+        rec[19, i, k] = est[1, 0]
+        rec[20, i, k] = est[1, 1]
+        rec[21, i, k] = est[1, 2]
+        rec[22, i, k] = v_cyc_a
+        rec[23, i, k] = v_coll_a
+        rec[24, i, k] = vf_a
+        rec[25, i, k] = vb_a
+        rec[26, i, k] = rgain * af + lgain * psi_dot
+        rec[27, i, k] = rgain * ab
+        rec[28, i, k] = 1.0 if nefc[0] > 0 else 0.0
+        if keep_q:
+            for j in range(nq):
+                qrec[i, k, j] = qpos[j]
+        # Divergence, checked on blocks as the engine does (the first bad sample of the block ends the run).
+        finite = True
+        for j in range(nq):
+            finite = finite and np.isfinite(qpos[j])
+        for j in range(nv):
+            finite = finite and np.isfinite(qvel[j])
+        for j in range(na):
+            finite = finite and np.isfinite(act[j])
+        b = k - last_checked - 1
+        blk_bad[b] = not finite
+        blk_fast[b] = free and abs(psi_dot) > max_rate
+        blk_t[b] = tim[0]
+        if k % check_every == 0 or k == n:
+            if code == 0:
+                for j in range(b + 1):
+                    if blk_bad[j]:
+                        kept, code, t_event = last_checked + 1 + j, _NAN_STATE, blk_t[j]
+                        break
+                    if blk_fast[j]:
+                        kept, code, t_event = last_checked + 2 + j, _FAST, blk_t[j]
+                        break
+            last_checked = k
+        if code != 0:
+            break
+        if k < n:
+            _mj_step2(m, d)
+            _mj_step1(m, d)
+    # Samples after the stop are not part of the run.
+    for r in range(rec.shape[0]):
+        for k in range(kept, n + 1):
+            rec[r, i, k] = np.nan
+    if keep_q:
+        for k in range(kept, n + 1):
+            for j in range(nq):
+                qrec[i, k, j] = np.nan
+    return kept, code, t_event
+
+
+numba_config.CACHE_DIR = _numba_cache_dir  # type: ignore[attr-defined]
+
+
+@functools.cache
+def _header_offsets() -> tuple[int, int]:
+    """Byte offsets of ``time`` (double) and ``nefc`` (int) in the C ``mjData`` struct.
+
+    Laid out with ``ctypes`` from the struct description MuJoCo ships
+    (``mujoco.introspect``), then checked against the bindings' values on a model whose
+    joint sits on its limit (so ``nefc`` is non-zero).
+    """
+    from mujoco.introspect import ast_nodes, structs
+
+    scalars: dict[str, Any] = {
+        "int": ctypes.c_int,
+        "mjtNum": ctypes.c_double,
+        "mjtSize": ctypes.c_int64,
+        "size_t": ctypes.c_size_t,
+        "uintptr_t": ctypes.c_size_t,
+        "mjtBool": ctypes.c_ubyte,
+        "float": ctypes.c_float,
+    }
+
+    def ctype(t: Any) -> Any:
+        if isinstance(t, ast_nodes.ArrayType):
+            c = ctype(t.inner_type)
+            for extent in reversed(t.extents):
+                c = c * extent
+            return c
+        if isinstance(t, ast_nodes.PointerType):
+            return ctypes.c_void_p
+        if t.name in scalars:
+            return scalars[t.name]
+        fields = [(f.name, ctype(f.type)) for f in structs.STRUCTS[t.name].fields]
+        return type(t.name, (ctypes.Structure,), {"_fields_": fields})
+
+    fields = []
+    for f in structs.STRUCTS["mjData"].fields:
+        fields.append((f.name, ctype(f.type)))
+        if f.name == "time":
+            break
+    header = type("mjDataHeader", (ctypes.Structure,), {"_fields_": fields})
+    off_time, off_nefc = int(header.time.offset), int(header.nefc.offset)  # type: ignore[attr-defined]
+    probe = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><joint type='hinge' range='0 1' limited='true'/><geom size='.1'/>"
+        "</body></worldbody></mujoco>"
+    )
+    pd = mujoco.MjData(probe)
+    pd.qpos[0] = 2.0
+    mujoco.mj_forward(probe, pd)
+    pd.time = 1.25
+    t = ctypes.c_double.from_address(pd._address + off_time).value
+    ne = ctypes.c_int.from_address(pd._address + off_nefc).value
+    if t != pd.time or ne != pd.nefc or pd.nefc == 0:
+        raise RuntimeError(
+            f"mjData layout check failed (time {t} vs {pd.time}, nefc {ne} vs {pd.nefc}); "
+            f"this MuJoCo ({mujoco.__version__}) is not one the kernel knows"
+        )
+    return off_time, off_nefc
+
+
+def _header_views(data: mujoco.MjData) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
+    """1-element NumPy views of ``data.time`` and ``data.nefc`` (live: the kernel reads them each step)."""
+    off_time, off_nefc = _header_offsets()
+    t = np.ctypeslib.as_array((ctypes.c_double * 1).from_address(data._address + off_time))
+    ne = np.ctypeslib.as_array((ctypes.c_int * 1).from_address(data._address + off_nefc))
+    return t, ne
+
+
+def _measure_code(name: str, axis: str) -> int:
+    if name == "y":
+        return -1
+    i = int(name[1:])
+    if i > 2:
+        raise InputError(f"a compensator on {axis} measures {name!r}; the rig's axis state has x0, x1, x2 only")
+    return i
+
+
+def _pack(prep: Prepared) -> dict[str, NDArray[Any]]:
+    """The two axes' compensators as padded arrays (axis 0: roll, 1: pitch)."""
+    comps = [prep.compensators["roll"], prep.compensators["pitch"]]
+    nzm = max(c.nz for c in comps)
+    nym = max(c.ny for c in comps)
+    out = {
+        "csize": np.zeros((2, 2), dtype=np.int64),
+        "cmeas": np.zeros((2, max(nym, 1)), dtype=np.int64),
+        "cphi": np.zeros((2, nzm, nzm)),
+        "cg": np.zeros((2, nzm, nym + 2)),
+        "ch": np.zeros((2, nzm)),
+        "cd": np.zeros((2, nym + 1)),
+        "cfrz": np.zeros((2, nzm), dtype=np.bool_),
+        "cz0": np.zeros((2, nzm, nym + 2)),
+        "cest": np.full((2, 3), -1, dtype=np.int64),
+    }
+    for ax, (axis, c) in enumerate(zip(("roll", "pitch"), comps, strict=True)):
+        nz, ny = c.nz, c.ny
+        out["csize"][ax] = nz, ny
+        out["cmeas"][ax, :ny] = [_measure_code(mname, axis) for mname in c.measures]
+        out["cphi"][ax, :nz, :nz] = c.Phi
+        out["cg"][ax, :nz, : ny + 2] = c.G
+        out["ch"][ax, :nz] = c.H
+        out["cd"][ax, : ny + 1] = c.D
+        out["cfrz"][ax, :nz] = c.freeze
+        out["cz0"][ax, :nz, : ny + 2] = c.Z0
+        if c.estimate:
+            if len(c.estimate) != 3:
+                raise InputError(f"the {axis} compensator estimates {len(c.estimate)} states; the rig's axis has 3")
+            out["cest"][ax] = c.estimate
+    return out
+
+
+#: Memory of finished runs' records kept for the next runs, bytes (0: none). Touching fresh memory
+#: (page faults, zeroing) can cost more than recording into it: on the 2-core VM this project is
+#: benchmarked on it took 12 % of a sweep's CPU time. A sweep's chunk of 200 20-s runs records
+#: about 0.93 GB, so the default lets every chunk after the first reuse the one before's memory.
+POOL_BYTES = 1 << 30
+
+
+def _refcount(bufs: list[NDArray[np.float64]], j: int) -> int:
+    """``sys.getrefcount`` of ``bufs[j]``, always taken this one way (so it compares with :data:`_UNUSED`)."""
+    return sys.getrefcount(bufs[j])
+
+
+#: The count of a buffer only its list refers to.
+_UNUSED = _refcount([np.empty(1)], 0)
+
+
+class _Pool:
+    """Record buffers reused once no record, signal or result refers to them any more.
+
+    A record is a view of a pooled 1-D buffer; every NumPy view of it (the signals, a
+    ``Result``'s rows) refers to the buffer itself, so the buffer is free exactly when its
+    reference count is the pool's own.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._bufs: list[NDArray[np.float64]] = []
+
+    def take(self, n: int) -> NDArray[np.float64]:
+        """A float64 buffer of at least ``n`` entries that nothing else uses (pooled while ``POOL_BYTES`` allows)."""
+        with self._lock:
+            free = [j for j in range(len(self._bufs)) if _refcount(self._bufs, j) <= _UNUSED]
+            fits = [j for j in free if self._bufs[j].size >= n]
+            if fits:
+                return self._bufs[min(fits, key=lambda j: self._bufs[j].size)]
+            buf = np.empty(n)
+            # Make room: drop free buffers too small for this run, largest first.
+            for j in sorted(free, key=lambda j: self._bufs[j].size, reverse=True):
+                if sum(b.nbytes for b in self._bufs) + buf.nbytes <= POOL_BYTES:
+                    break
+                self._bufs[j] = None  # type: ignore[call-overload]
+            self._bufs = [b for b in self._bufs if b is not None]
+            if sum(b.nbytes for b in self._bufs) + buf.nbytes <= POOL_BYTES:
+                self._bufs.append(buf)
+            return buf
+
+    def clear(self) -> None:
+        """Forget every pooled buffer (the ones still in use live on with their records)."""
+        with self._lock:
+            self._bufs = []
+
+
+_POOL = _Pool()
+
+
+def _status(code: int, t: float, max_rate: float) -> str:
+    if code == _NAN_CONTROL:
+        return f"nan: the controller's output became non-finite at t={t:.4f} s"
+    if code == _NAN_STATE:
+        return f"nan: the state became non-finite at t={t:.4f} s"
+    if code == _FAST:
+        return f"unstable: |travel rate| exceeds {max_rate:g} rad/s at t={t:.4f} s"
+    return "ok"
+
+
+def threads(nthread: int) -> int:
+    """Worker threads for ``nthread`` (0: every core this process may use)."""
+    if isinstance(nthread, bool) or not isinstance(nthread, int) or nthread < 0:
+        raise InputError(f"nthread={nthread!r} must be an integer >= 0 (0: every core)")
+    if nthread:
+        return nthread
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+Outcome = tuple[dict[str, NDArray[np.float64]], NDArray[np.float64] | None, NDArray[np.int64], list[str]]
+
+
+def run(*, prep: Prepared, nthread: int = 0) -> Outcome:
+    """Fly every prepared run through the compiled kernel, on ``nthread`` threads (0: all cores).
+
+    Returns what :func:`heli_mj.sim.engine.run_engine` returns:
+
+    Returns
+    -------
+    signals : dict of ``(nsim, n+1)`` arrays
+        Every signal of :data:`~heli_mj.sim.setup.SIGNALS` (row ``i``: simulation ``i``), NaN after a stop.
+    qpos : ``(nsim, n+1, nq)`` array, or None unless ``prep.inputs.keep_qpos``
+    kept : ``(nsim,)`` int array
+        The number of valid samples per simulation.
+    status : list of str
+        ``"ok"`` or why the simulation stopped early.
+    """
+    workers = min(threads(nthread), len(prep.models))
+    if workers <= 1:
+        return start(prep=prep, executor=None)()
+    # numba compiles (or loads) the kernel once under its lock; the runs then share it.
+    with concurrent.futures.ThreadPoolExecutor(max_workers=workers, thread_name_prefix="heli-mj-kernel") as pool:
+        return start(prep=prep, executor=pool)()
+
+
+def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Callable[[], Outcome]:
+    """Submit every prepared run to ``executor`` (None: run them now, here); call the result for :func:`run`'s.
+
+    The caller may prepare more runs while these fly (the kernel holds no GIL), then collect.
+    """
+    _header_offsets()  # once, here, before any worker thread needs it
+    inp = prep.inputs
+    idx = inp.idx
+    nsim, n = len(prep.models), inp.n
+    nq = prep.models[0].nq
+    travel = "travel"
+    adr = np.full(_NADR, -1, dtype=np.int64)
+    for j, joint in enumerate(("roll", "pitch", travel)):
+        adr[_A_SENSOR + j] = idx.sensor.get(joint, -1)
+        adr[_A_QPOS + j] = idx.qpos.get(joint, -1)
+        adr[_A_DOF + j] = idx.dof.get(joint, -1)
+    adr[_A_ACT : _A_ACT + 2] = idx.rotor_act
+    adr[_A_CTRL : _A_CTRL + 2] = idx.rotor_ctrl
+    adr[_A_LOSS] = -1 if idx.loss_ctrl is None else idx.loss_ctrl
+    par = np.zeros((nsim, _NPAR))
+    par[:, _P_W] = inp.w
+    par[:, _P_MIX] = inp.cyc_mix
+    par[:, _P_VMAX] = inp.vmax_sim if inp.vmax_sim is not None else inp.vmax
+    par[:, _P_ROTOR_GAIN] = inp.rotor_gain
+    par[:, _P_LOSS_GAIN] = inp.loss_gain
+    if inp.quant_sim is not None:
+        par[:, _P_QUANT : _P_QUANT + 3] = inp.quant_sim
+    else:
+        par[:, _P_QUANT : _P_QUANT + 3] = [inp.quant[j] for j in ("roll", "pitch", travel)]
+    par[:, _P_MAX_RATE] = inp.max_travel_rate
+    for ax, axis in enumerate(("roll", "pitch")):
+        par[:, _P_U_DESIGN + ax] = inp.u_design[axis]
+        par[:, _P_OMEGA0 + ax] = inp.omega0[axis]
+        par[:, _P_R0 + ax] = inp.r0[axis]
+        par[:, _P_U0 + ax] = inp.u0[axis]
+    n_ticks = n // inp.every + 1
+    refs_roll, refs_pitch = np.asarray(inp.refs["roll"]), np.asarray(inp.refs["pitch"])
+    noise = np.ascontiguousarray(inp.noise) if inp.noise is not None else np.zeros((0, nsim, 3))
+    if refs_roll.shape != (n_ticks, nsim) or refs_pitch.shape != (n_ticks, nsim):
+        raise ValueError(f"references {refs_roll.shape}, {refs_pitch.shape} are not ({n_ticks} ticks, {nsim} runs)")
+    if noise.shape[0] and noise.shape != (n_ticks, nsim, 3):
+        raise ValueError(f"noise {noise.shape} is not ({n_ticks} ticks, {nsim} runs, 3 joints)")
+    packed = _pack(prep)
+    shape = (len(_REC), nsim, n + 1)
+    rec = _POOL.take(shape[0] * shape[1] * shape[2])[: shape[0] * shape[1] * shape[2]].reshape(shape)
+    qrec = np.empty((nsim, n + 1 if inp.keep_qpos else 0, nq))
+
+    def one(i: int) -> tuple[int, int, float]:
+        model, data = prep.models[i], prep.datas[i]
+        t_view, nefc_view = _header_views(data)
+        refs = np.ascontiguousarray(np.stack([refs_roll[:, i], refs_pitch[:, i]], axis=1), dtype=np.float64)
+        return _closed_loop(
+            model._address,
+            data._address,
+            data.qpos,
+            data.qvel,
+            data.act,
+            data.ctrl,
+            data.sensordata,
+            t_view,
+            nefc_view,
+            n,
+            inp.every,
+            i,
+            CHECK_EVERY,
+            SAT_TOL,
+            adr,
+            par,
+            refs,
+            noise,
+            packed["csize"],
+            packed["cmeas"],
+            packed["cphi"],
+            packed["cg"],
+            packed["ch"],
+            packed["cd"],
+            packed["cfrz"],
+            packed["cz0"],
+            packed["cest"],
+            rec,
+            qrec,
+        )
+
+    if executor is None:
+        done = [one(i) for i in range(nsim)]
+
+        def collect() -> list[tuple[int, int, float]]:
+            return done
+
+    else:
+        futures = [executor.submit(one, i) for i in range(nsim)]
+
+        def collect() -> list[tuple[int, int, float]]:
+            return [f.result() for f in futures]
+
+    def finish() -> Outcome:
+        outcomes = collect()
+        kept = np.array([o[0] for o in outcomes], dtype=np.int64)
+        status = [_status(code, t, inp.max_travel_rate) for _, code, t in outcomes]
+        signals = {name: rec[_REC.index(name)] for name in SIGNALS}
+        return signals, (qrec if inp.keep_qpos else None), kept, status
+
+    return finish
