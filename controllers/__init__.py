@@ -42,55 +42,112 @@ omega_cyc_hat, xi]`` and its closed loop's ``[x, x_hat, xi]`` (7 states).
 Poles are in rad/s.
 """
 
-from controllers._checks import SisoPlant
-from controllers.analysis import (
-    CONTROLLERS,
-    DEFAULT_STEP_SIZE,
-    AxisDesign,
-    BodeData,
-    Margins,
-    StepMetrics,
-    bode_data,
-    design_axis,
-    loop_margins,
-    step_metrics,
-)
-from controllers.coupled import (
-    CoupledAnalysis,
-    CoupledDofbDesign,
-    CoupledLqeDesign,
-    CoupledServoDesign,
-    TravelStepMetrics,
-    analyse_coupled,
-    bryson_weights,
-    coupled_closed_loop,
-    coupled_dofb,
-    coupled_lq_servo,
-    coupled_lqe,
-    encoder_noise_intensity,
-)
-from controllers.discrete import (
-    DiscreteController,
-    DiscreteDofb,
-    DiscreteEstimator,
-    DiscreteLqr,
-    DiscreteLqServo,
-    discrete_controller,
-    zoh,
-)
-from controllers.estimator import LqeDesign, lqe
-from controllers.output_feedback import DofbDesign, dofb
-from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
-from controllers.tuning import (
-    DEFAULT_TUNING,
-    AxisTuning,
-    TravelTuning,
-    Tuning,
-    TuningError,
-    load_tuning,
-    parse_tuning,
-    tuning_names,
-)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from controllers._checks import SisoPlant
+    from controllers.analysis import (
+        CONTROLLERS,
+        DEFAULT_STEP_SIZE,
+        AxisDesign,
+        BodeData,
+        Margins,
+        StepMetrics,
+        bode_data,
+        design_axis,
+        loop_margins,
+        step_metrics,
+    )
+    from controllers.coupled import (
+        CoupledAnalysis,
+        CoupledDofbDesign,
+        CoupledLqeDesign,
+        CoupledServoDesign,
+        TravelStepMetrics,
+        analyse_coupled,
+        bryson_weights,
+        coupled_closed_loop,
+        coupled_dofb,
+        coupled_lq_servo,
+        coupled_lqe,
+        encoder_noise_intensity,
+    )
+    from controllers.discrete import (
+        DiscreteController,
+        DiscreteDofb,
+        DiscreteEstimator,
+        DiscreteLqr,
+        DiscreteLqServo,
+        discrete_controller,
+        zoh,
+    )
+    from controllers.estimator import LqeDesign, lqe
+    from controllers.output_feedback import DofbDesign, dofb
+    from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
+    from controllers.tuning import (
+        DEFAULT_TUNING,
+        AxisTuning,
+        TravelTuning,
+        Tuning,
+        TuningError,
+        load_tuning,
+        parse_tuning,
+        tuning_names,
+    )
+
+#: Public name -> the module that defines it. Each is imported on first use (module ``__getattr__``), so
+#: ``import controllers.errors`` (what heli-mj's error types need) loads neither python-control nor SciPy.
+_PUBLIC: dict[str, str] = {
+    "SisoPlant": "controllers._checks",
+    "CONTROLLERS": "controllers.analysis",
+    "DEFAULT_STEP_SIZE": "controllers.analysis",
+    "AxisDesign": "controllers.analysis",
+    "BodeData": "controllers.analysis",
+    "Margins": "controllers.analysis",
+    "StepMetrics": "controllers.analysis",
+    "bode_data": "controllers.analysis",
+    "design_axis": "controllers.analysis",
+    "loop_margins": "controllers.analysis",
+    "step_metrics": "controllers.analysis",
+    "CoupledAnalysis": "controllers.coupled",
+    "CoupledDofbDesign": "controllers.coupled",
+    "CoupledLqeDesign": "controllers.coupled",
+    "CoupledServoDesign": "controllers.coupled",
+    "TravelStepMetrics": "controllers.coupled",
+    "analyse_coupled": "controllers.coupled",
+    "bryson_weights": "controllers.coupled",
+    "coupled_closed_loop": "controllers.coupled",
+    "coupled_dofb": "controllers.coupled",
+    "coupled_lq_servo": "controllers.coupled",
+    "coupled_lqe": "controllers.coupled",
+    "encoder_noise_intensity": "controllers.coupled",
+    "DiscreteController": "controllers.discrete",
+    "DiscreteDofb": "controllers.discrete",
+    "DiscreteEstimator": "controllers.discrete",
+    "DiscreteLqr": "controllers.discrete",
+    "DiscreteLqServo": "controllers.discrete",
+    "discrete_controller": "controllers.discrete",
+    "zoh": "controllers.discrete",
+    "LqeDesign": "controllers.estimator",
+    "lqe": "controllers.estimator",
+    "DofbDesign": "controllers.output_feedback",
+    "dofb": "controllers.output_feedback",
+    "LqrDesign": "controllers.regulator",
+    "LqServoDesign": "controllers.regulator",
+    "lq_servo": "controllers.regulator",
+    "lqr": "controllers.regulator",
+    "DEFAULT_TUNING": "controllers.tuning",
+    "AxisTuning": "controllers.tuning",
+    "TravelTuning": "controllers.tuning",
+    "Tuning": "controllers.tuning",
+    "TuningError": "controllers.tuning",
+    "load_tuning": "controllers.tuning",
+    "parse_tuning": "controllers.tuning",
+    "tuning_names": "controllers.tuning",
+}
 
 __all__ = [
     "CONTROLLERS",
@@ -140,3 +197,16 @@ __all__ = [
     "tuning_names",
     "zoh",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'controllers' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_PUBLIC))

@@ -49,7 +49,7 @@ class SisoPlant:
 
 def frozen(value: ArrayLike, *, dtype: type = np.float64) -> NDArray:
     """A read-only copy of ``value`` (so frozen dataclasses are frozen all the way down)."""
-    arr = np.array(value, dtype=dtype)
+    arr: NDArray = np.array(value, dtype=dtype)
     arr.setflags(write=False)
     return arr
 

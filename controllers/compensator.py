@@ -1,9 +1,9 @@
 """A discrete compensator as data: what a compiled closed loop needs from any controller design.
 
-Every controller family (LQR with N-bar, LQ servo, DOFB, and whatever comes next)
-reduces, at its sampling period ``T``, to one linear discrete system with a
-saturation-dependent hold on some of its states. A simulation loop that runs
-:class:`Compensator` records never needs to know which design produced them:
+Every controller family (LQR with N-bar, LQ servo, DOFB, the coupled free-rig designs,
+and whatever comes next) reduces, at its sampling period ``T``, to one linear discrete
+MIMO system with a saturation-dependent hold on some of its states. A simulation loop
+that runs :class:`Compensator` records never needs to know which design produced them:
 
 .. math::
 
@@ -11,7 +11,8 @@ saturation-dependent hold on some of its states. A simulation loop that runs
     u_k = H z_k + D w_k,
 
     z_{k+1, i} = \\begin{cases}
-        z_{k, i} & \\text{if } f_i \\text{ and the channel saturated at } k \\\\
+        z_{k, i} & \\text{if } F_{i c} \\text{ and channel } c \\text{ saturated at } k
+                   \\text{ (for any } c) \\\\
         \\left(\\Phi z_k + G \\begin{bmatrix} w_k \\\\ u^{applied}_k \\end{bmatrix}\\right)_i
         & \\text{otherwise}
     \\end{cases}
@@ -19,9 +20,9 @@ saturation-dependent hold on some of its states. A simulation loop that runs
     z_0 = Z_0 \\begin{bmatrix} r_0 \\\\ y_0 \\\\ u_0 \\end{bmatrix}
     \\quad \\text{(bumpless start at an operating point)}
 
-where ``f`` is :attr:`Compensator.freeze` (conditional-integration anti-windup),
-``u_applied`` the input as the actuator applied it (after saturation) and a channel
-counts as saturated where the applied input differs from ``u_k``.
+where ``F`` is :attr:`Compensator.freeze` (conditional-integration anti-windup, per state
+and output channel), ``u_applied`` the inputs as the actuators applied them (after
+saturation) and a channel counts as saturated where its applied input differs from ``u_k``.
 
 A zero entry of ``Phi``, ``G``, ``H``, ``D`` or ``Z0`` means "no dependence": an implementation
 skips it, so a signal the design does not use (say a non-finite reading the DOFB's
@@ -33,27 +34,23 @@ the states it measures).
 
 Vectors
 -------
-``w = [r, y_0, ..., y_{ny-1}]`` (length ``1 + ny``), and the update's input
-``[w, u_applied]`` (length ``ny + 2``):
+``w = [r_0 .. r_{nr-1}, y_0 .. y_{ny-1}]`` (length ``nr + ny``), and the update's input
+``[w, u_applied_0 .. u_applied_{nu-1}]`` (length ``nr + ny + nu``):
 
-=====================  ===============  ==========================================================
-index                  name             meaning (unit)
-=====================  ===============  ==========================================================
-0                      ``r``            the reference for the plant's output (output unit, e.g. rad)
-1 ... ny               ``y_j``          what the compensator measures, :attr:`Compensator.measures`
-ny + 1 (update only)   ``u_applied``    the input as applied (input unit, e.g. V)
-=====================  ===============  ==========================================================
+==========================  ==================  ==========================================================
+index                       name                meaning (unit)
+==========================  ==================  ==========================================================
+0 ... nr-1                  ``r_i``             references, :attr:`Compensator.references` (output unit, rad)
+nr ... nr+ny-1              ``y_j``             what the compensator measures, :attr:`Compensator.measures`
+nr+ny ... (update only)     ``u_applied_c``     the inputs as applied, :attr:`Compensator.outputs` (V)
+==========================  ==================  ==========================================================
 
-:attr:`Compensator.measures` names each ``y_j`` (:data:`MEASURES`):
-
-=========  =================================================================================
-name       meaning (unit)
-=========  =================================================================================
-``y``      the plant's output as the sensor reads it (after any quantisation and noise)
-``x0``...  the plant's true state component ``i`` (its unit), a deviation from the design
-           point; a full-state design measures these (on the report's axes ``x0`` is the
-           angle in rad, ``x1`` its rate in rad/s, ``x2`` the rotor speed in rad/s)
-=========  =================================================================================
+Every reference, measurement and output is named; the names are what a closed loop binds
+to its own signals. :func:`controllers.discrete.compensator` names a SISO design's signals
+locally (reference ``r``, measurement ``y`` the sensed output or ``x<i>`` true state
+component ``i``, output ``u``); :meth:`Compensator.named` renames them for a rig (e.g.
+``r -> roll``, ``y -> phi_meas``, ``x0 -> phi``, ``u -> V_cyc``). The coupled free-rig designs
+(:func:`controllers.coupled.coupled_compensator`) are named for the rig from the start.
 
 The state ``z`` is named entry by entry in :attr:`Compensator.states`; see
 :func:`controllers.discrete.compensator` for each design's.
@@ -63,7 +60,8 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -73,10 +71,11 @@ from controllers.errors import DesignInputError
 
 __all__ = ["MEASURES", "Compensator"]
 
-#: The kinds of measurement a compensator can read: the sensed output, or a true state component ``x<i>``.
+#: The local names of a SISO design's measurements: the sensed output, or a true state component ``x<i>``
+#: (a record may use any other identifier, e.g. a rig's signal name).
 MEASURES = ("y", "x<i>")
 
-_STATE_MEASURE = re.compile(r"x(0|[1-9][0-9]*)")
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 def _matrix(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.float64]:
@@ -90,35 +89,53 @@ def _matrix(name: str, value: ArrayLike, shape: tuple[int, ...]) -> NDArray[np.f
     return frozen(arr)
 
 
+def _names(kind: str, value: Sequence[str]) -> tuple[str, ...]:
+    out = tuple(value)
+    for v in out:
+        if not isinstance(v, str) or not _NAME.fullmatch(v):
+            raise DesignInputError(
+                f"{kind[:-1]} {v!r} is not valid; valid: an identifier (letters, digits, '_'), e.g. 'y', 'x0', 'phi_meas'"
+            )
+    if len(set(out)) != len(out):
+        raise DesignInputError(f"{kind} {out!r} repeat a name; name each once")
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class Compensator:
-    """One axis's discrete compensator at period ``T`` (see the module notes for the equations).
+    """A discrete MIMO compensator at period ``T`` (see the module notes for the equations).
 
     Attributes
     ----------
     period : float
         ``T``, s: the compensator runs once per period, inputs zero-order held.
     measures : tuple of str
-        ``ny`` names, one per measured signal ``y_j``: ``"y"`` (the sensed output) or
-        ``"x<i>"`` (true state component ``i``).
+        ``ny`` names, one per measured signal ``y_j`` (identifiers).
     Phi : (nz, nz) array
         State transition.
-    G : (nz, ny + 2) array
-        Input matrix on ``[r, y_0 .. y_{ny-1}, u_applied]``.
-    H : (nz,) array
-        Output row on the state.
-    D : (ny + 1,) array
-        Feedthrough on ``[r, y_0 .. y_{ny-1}]``.
-    freeze : (nz,) bool array
-        States held (not advanced) in a period where the channel saturated.
-    Z0 : (nz, ny + 2) array
-        Bumpless initial state from ``[r0, y0_0 .. y0_{ny-1}, u0]``: the state whose next output
-        is ``u0`` at the operating point ``(r0, y0)``.
+    G : (nz, nr + ny + nu) array
+        Input matrix on ``[r, y, u_applied]``.
+    H : (nu, nz) array
+        Output matrix on the state (a SISO record may give ``(nz,)``).
+    D : (nu, nr + ny) array
+        Feedthrough on ``[r, y]`` (a SISO record may give ``(nr + ny,)``).
+    freeze : (nz, nu) bool array
+        ``freeze[i, c]``: state ``i`` is held in a period where output channel ``c`` saturated
+        (a SISO record may give ``(nz,)``).
+    Z0 : (nz, nr + ny + nu) array
+        Bumpless initial state from ``[r0, y0, u0]``: the state whose next output is ``u0`` at
+        the operating point ``(r0, y0)``.
     states : tuple of str
         Name of each entry of ``z`` (e.g. ``"x_hat[0]"``, ``"xi"``).
     estimate : tuple of int
-        Indices into ``z`` of the estimate of the plant's state, in the plant's state order
+        Indices into ``z`` of the estimate of the plant's state, one per :attr:`estimates` name
         (empty where the design does not estimate the state).
+    references : tuple of str
+        ``nr`` names, one per reference ``r_i`` (default ``("r",)``).
+    outputs : tuple of str
+        ``nu`` names, one per output channel ``u_c`` (default ``("u",)``).
+    estimates : tuple of str
+        Names of the plant states :attr:`estimate` holds, in its order (default ``x0, x1, ...``).
     """
 
     period: float
@@ -131,32 +148,48 @@ class Compensator:
     Z0: NDArray[np.float64]
     states: tuple[str, ...]
     estimate: tuple[int, ...] = ()
+    references: tuple[str, ...] = ("r",)
+    outputs: tuple[str, ...] = ("u",)
+    estimates: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not (isinstance(self.period, float | int) and math.isfinite(self.period) and self.period > 0):
             raise DesignInputError(f"period={self.period!r} must be a finite number of seconds > 0")
-        measures = tuple(self.measures)
-        for m in measures:
-            if m != "y" and not _STATE_MEASURE.fullmatch(m):
-                raise DesignInputError(f"measure {m!r} is not valid; valid: 'y' or 'x<i>' (e.g. 'x0')")
-        nz, ny = len(self.states), len(measures)
+        measures = _names("measures", self.measures)
+        refs = _names("references", self.references)
+        outs = _names("outputs", self.outputs)
+        if not outs:
+            raise DesignInputError("outputs=() is not valid; a compensator drives at least one channel")
+        nz, ny, nr, nu = len(self.states), len(measures), len(refs), len(outs)
         object.__setattr__(self, "measures", measures)
+        object.__setattr__(self, "references", refs)
+        object.__setattr__(self, "outputs", outs)
         object.__setattr__(self, "states", tuple(self.states))
+        H, D, freeze = np.asarray(self.H), np.asarray(self.D), np.asarray(self.freeze)
+        if nu == 1 and H.ndim == 1:
+            H = H.reshape(1, -1)
+        if nu == 1 and D.ndim == 1:
+            D = D.reshape(1, -1)
+        if nu == 1 and freeze.ndim == 1:
+            freeze = freeze.reshape(-1, 1)
         object.__setattr__(self, "Phi", _matrix("Phi", self.Phi, (nz, nz)))
-        object.__setattr__(self, "G", _matrix("G", self.G, (nz, ny + 2)))
-        object.__setattr__(self, "H", _matrix("H", self.H, (nz,)))
-        object.__setattr__(self, "D", _matrix("D", self.D, (ny + 1,)))
-        object.__setattr__(self, "Z0", _matrix("Z0", self.Z0, (nz, ny + 2)))
-        freeze = np.asarray(self.freeze)
-        if freeze.size == 0 and nz == 0:
-            freeze = freeze.reshape(0).astype(np.bool_)
-        if freeze.dtype != np.bool_ or freeze.shape != (nz,):
-            raise DesignInputError(f"freeze must be a boolean array of shape ({nz},); got {freeze!r}")
+        object.__setattr__(self, "G", _matrix("G", self.G, (nz, nr + ny + nu)))
+        object.__setattr__(self, "H", _matrix("H", H, (nu, nz)))
+        object.__setattr__(self, "D", _matrix("D", D, (nu, nr + ny)))
+        object.__setattr__(self, "Z0", _matrix("Z0", self.Z0, (nz, nr + ny + nu)))
+        if freeze.size == 0:
+            freeze = freeze.reshape(nz, nu).astype(np.bool_)
+        if freeze.dtype != np.bool_ or freeze.shape != (nz, nu):
+            raise DesignInputError(f"freeze must be a boolean array of shape ({nz}, {nu}); got {freeze!r}")
         object.__setattr__(self, "freeze", frozen(freeze, dtype=np.bool_))
         est = tuple(int(i) for i in self.estimate)
         if any(not 0 <= i < nz for i in est):
             raise DesignInputError(f"estimate={est!r} must index the state (0 .. {nz - 1})")
         object.__setattr__(self, "estimate", est)
+        names = tuple(self.estimates) if self.estimates else tuple(f"x{i}" for i in range(len(est)))
+        if len(names) != len(est):
+            raise DesignInputError(f"estimates={names!r} names {len(names)} states; estimate has {len(est)}")
+        object.__setattr__(self, "estimates", _names("estimates", names))
 
     @property
     def nz(self) -> int:
@@ -168,18 +201,61 @@ class Compensator:
         """Number of measured signals."""
         return len(self.measures)
 
-    def initial_state(self, *, r: float, y: ArrayLike, u: float) -> NDArray[np.float64]:
-        """:math:`z_0 = Z_0 [r_0; y_0; u_0]`, shape ``(nz,)`` (``y`` has ``ny`` entries)."""
-        return self.Z0 @ np.concatenate([[r], np.asarray(y, dtype=np.float64).reshape(self.ny), [u]])
+    @property
+    def nr(self) -> int:
+        """Number of references."""
+        return len(self.references)
 
-    def output(self, *, z: ArrayLike, r: float, y: ArrayLike) -> float:
-        """:math:`u_k = H z_k + D [r_k; y_k]`."""
-        w = np.concatenate([[r], np.asarray(y, dtype=np.float64).reshape(self.ny)])
-        return float(self.H @ np.asarray(z, dtype=np.float64) + self.D @ w)
+    @property
+    def nu(self) -> int:
+        """Number of output channels."""
+        return len(self.outputs)
 
-    def update(self, *, z: ArrayLike, r: float, y: ArrayLike, u_applied: float, saturated: bool) -> NDArray[np.float64]:
-        """:math:`z_{k+1}`: ``Phi z + G [r; y; u_applied]``, with the :attr:`freeze` states held if ``saturated``."""
+    def named(
+        self,
+        *,
+        references: Mapping[str, str] | None = None,
+        measures: Mapping[str, str] | None = None,
+        outputs: Mapping[str, str] | None = None,
+        estimates: Mapping[str, str] | None = None,
+    ) -> Compensator:
+        """This record with its signals renamed (``{old: new}``; names not in a mapping are kept)."""
+
+        def ren(kind: str, old: tuple[str, ...], table: Mapping[str, str] | None) -> tuple[str, ...]:
+            table = dict(table or {})
+            unknown = sorted(set(table) - set(old))
+            if unknown:
+                raise DesignInputError(f"{kind} has no {unknown[0]!r} to rename; it has {old!r}")
+            return tuple(table.get(n, n) for n in old)
+
+        return replace(
+            self,
+            references=ren("references", self.references, references),
+            measures=ren("measures", self.measures, measures),
+            outputs=ren("outputs", self.outputs, outputs),
+            estimates=ren("estimates", self.estimates, estimates),
+        )
+
+    def _w(self, r: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
+        return np.concatenate(
+            [np.asarray(r, dtype=np.float64).reshape(self.nr), np.asarray(y, dtype=np.float64).reshape(self.ny)]
+        )
+
+    def initial_state(self, *, r: ArrayLike, y: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+        """:math:`z_0 = Z_0 [r_0; y_0; u_0]`, shape ``(nz,)`` (``r``, ``y``, ``u``: ``nr``, ``ny``, ``nu`` entries)."""
+        return self.Z0 @ np.concatenate([self._w(r, y), np.asarray(u, dtype=np.float64).reshape(self.nu)])
+
+    def output(self, *, z: ArrayLike, r: ArrayLike, y: ArrayLike) -> NDArray[np.float64] | float:
+        """:math:`u_k = H z_k + D [r_k; y_k]`: ``(nu,)``, or a float for a one-channel record."""
+        u = self.H @ np.asarray(z, dtype=np.float64) + self.D @ self._w(r, y)
+        return float(u[0]) if self.nu == 1 else u
+
+    def update(
+        self, *, z: ArrayLike, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike
+    ) -> NDArray[np.float64]:
+        """:math:`z_{k+1}`: ``Phi z + G [r; y; u_applied]``, state ``i`` held if ``freeze[i, c]`` and ``saturated[c]``."""
         z = np.asarray(z, dtype=np.float64)
-        v = np.concatenate([[r], np.asarray(y, dtype=np.float64).reshape(self.ny), [u_applied]])
+        v = np.concatenate([self._w(r, y), np.asarray(u_applied, dtype=np.float64).reshape(self.nu)])
         nxt = self.Phi @ z + self.G @ v
-        return np.where(self.freeze & bool(saturated), z, nxt)
+        sat = np.broadcast_to(np.asarray(saturated, dtype=bool), (self.nu,))
+        return np.where((self.freeze & sat[None, :]).any(axis=1), z, nxt)

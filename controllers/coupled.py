@@ -71,10 +71,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from controllers._checks import frozen, positive, sorted_poles
 from controllers.analysis import Margins, loop_margins, settling_time
+from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
 from controllers.tuning import TravelTuning
 
 __all__ = [
+    "COMPENSATOR_REFERENCES",
+    "COMPENSATOR_SENSED",
     "COUPLED_INPUTS",
     "COUPLED_OUTPUTS",
     "COUPLED_STATES",
@@ -90,6 +93,7 @@ __all__ = [
     "analyse_coupled",
     "bryson_weights",
     "coupled_closed_loop",
+    "coupled_compensator",
     "coupled_dofb",
     "coupled_lq_servo",
     "coupled_lqe",
@@ -1012,4 +1016,120 @@ def analyse_coupled(
         dofb_margins=(loop_margins(loop=design.loop(0)), loop_margins(loop=design.loop(1))),
         servo_step=travel_step(closed_loop=servo.closed_loop, step=step, duration=duration),
         dofb_step=travel_step(closed_loop=design.closed_loop, step=step, duration=duration),
+    )
+
+
+# --------------------------------------------------------------------------- discrete compensator
+
+#: The coupled records' reference names (``r_theta``, ``r_psi``: the pitch and travel references, rad).
+COMPENSATOR_REFERENCES: Final = ("pitch", "travel")
+#: The coupled DOFB record's measurement names: the three encoders as sensed (rad).
+COMPENSATOR_SENSED: Final = ("phi_meas", "theta_meas", "psi_meas")
+
+
+def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, period: float) -> Compensator:
+    """A coupled design at period ``T`` as one MIMO :class:`~controllers.compensator.Compensator` on both channels.
+
+    The same discretisation as the report's designs (:func:`controllers.discrete.compensator`):
+    integrators by forward Euler, the estimator exact for zero-order-held inputs, driven by
+    the *applied* inputs; the output is strictly proper for the DOFB.
+
+    ===========  ===========================  ============================  =====================
+    design       measures ``y``               state ``z`` (unit)            freeze
+    ===========  ===========================  ============================  =====================
+    servo        the 8 true states            ``xi_theta, xi_psi`` (rad s)  both, on either
+                 (:data:`COUPLED_STATES`)                                   channel saturating
+    DOFB         ``phi_meas, theta_meas,``    ``<state>_hat`` (8), then     the integrators, on
+                 ``psi_meas`` (rad)           ``xi_theta, xi_psi``          either channel
+    ===========  ===========================  ============================  =====================
+
+    References ``pitch, travel`` (rad; :data:`COMPENSATOR_REFERENCES`), outputs ``V_cyc, V_coll``
+    (V, deviations from trim). Both integrators hold while either channel saturates: through
+    ``K_i`` each integrator drives both channels.
+
+    * Servo: :math:`u = -K_x x - K_i \\xi`, :math:`\\xi^+ = \\xi + T (r - C_{tr} x)`; bumpless
+      :math:`\\xi_0 = -K_i^{-1}(u_0 + K_x x_0)`.
+    * DOFB: :math:`u = -K_x \\hat x - K_i \\xi`,
+      :math:`\\hat x^+ = \\Phi_e \\hat x + \\Gamma_u u^{applied} + \\Gamma_y y`,
+      :math:`\\Phi_e = e^{(A - LC)T}`, :math:`[\\Gamma_u\\ \\Gamma_y] = \\int_0^T e^{(A-LC)s}ds\\,[B\\ L]`,
+      :math:`\\xi^+ = \\xi + T (r - S y)`; bumpless :math:`\\hat x_0 = -(A - LC)^{-1}(B u_0 + L y_0)`,
+      :math:`\\xi_0 = -K_i^{-1}(u_0 + K_x \\hat x_0)`.
+
+    Parameters
+    ----------
+    design
+        From :func:`coupled_lq_servo` or :func:`coupled_dofb`.
+    period
+        ``T`` in seconds, > 0.
+    """
+    from controllers.discrete import zoh
+
+    T = positive("period", period)
+    servo = design.servo if isinstance(design, CoupledDofbDesign) else design
+    if not isinstance(servo, CoupledServoDesign):
+        raise TypeError(f"design must be a CoupledServoDesign or CoupledDofbDesign; got {type(design).__name__}")
+    p = servo.plant
+    n, m, nu = p.n, len(TRACKED), p.B.shape[1]
+    Kx, Ki = np.asarray(servo.K_x), np.asarray(servo.K_i)
+    Ki_inv = np.linalg.inv(Ki)
+    refs, outs = COMPENSATOR_REFERENCES, tuple(p.inputs)
+    tr = [p.states.index(o) for o in TRACKED]
+    if isinstance(design, CoupledServoDesign):
+        ny = n
+        G = np.zeros((m, m + ny + nu))
+        for j in range(m):
+            G[j, j] = T
+            G[j, m + tr[j]] = -T
+        Z0 = np.zeros((m, m + ny + nu))
+        Z0[:, m : m + ny] = -Ki_inv @ Kx
+        Z0[:, m + ny :] = -Ki_inv
+        return Compensator(
+            period=T,
+            measures=tuple(p.states),
+            Phi=np.eye(m),
+            G=G,
+            H=-Ki,
+            D=np.hstack([np.zeros((nu, m)), -Kx]),
+            freeze=np.ones((m, nu), dtype=bool),
+            Z0=Z0,
+            states=INTEGRATORS,
+            references=refs,
+            outputs=outs,
+        )
+    A, B, C, L = p.A, p.B, p.C, np.asarray(design.L)
+    ny = C.shape[0]
+    Ae = A - L @ C
+    Phi_e, Gam = zoh(a=Ae, b=np.hstack([B, L]), period=T)
+    Gu, Gy = Gam[:, :nu], Gam[:, nu:]
+    Phi = np.eye(n + m)
+    Phi[:n, :n] = Phi_e
+    G = np.zeros((n + m, m + ny + nu))
+    G[:n, m : m + ny] = Gy
+    G[:n, m + ny :] = Gu
+    for j in range(m):
+        G[n + j, j] = T
+        G[n + j, m + int(p.tracked[j])] = -T
+    eq_y = -np.linalg.solve(Ae, L)  # x_hat0 per y0
+    eq_u = -np.linalg.solve(Ae, B)  # x_hat0 per u0
+    Z0 = np.zeros((n + m, m + ny + nu))
+    Z0[:n, m : m + ny] = eq_y
+    Z0[:n, m + ny :] = eq_u
+    Z0[n:, m : m + ny] = -Ki_inv @ Kx @ eq_y
+    Z0[n:, m + ny :] = -Ki_inv @ (np.eye(nu) + Kx @ eq_u)
+    freeze = np.zeros((n + m, nu), dtype=bool)
+    freeze[n:, :] = True
+    return Compensator(
+        period=T,
+        measures=tuple(COMPENSATOR_SENSED[COUPLED_OUTPUTS.index(o)] for o in p.outputs),
+        Phi=Phi,
+        G=G,
+        H=np.hstack([-Kx, -Ki]),
+        D=np.zeros((nu, m + ny)),
+        freeze=freeze,
+        Z0=Z0,
+        states=(*(f"{s}_hat" for s in p.states), *INTEGRATORS),
+        estimate=tuple(range(n)),
+        references=refs,
+        outputs=outs,
+        estimates=tuple(p.states),
     )

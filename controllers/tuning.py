@@ -14,8 +14,20 @@ A tuning file holds the four design weights of each axis, and an optional
     [pitch]
     ...
 
-All four keys are required in both sections; no other keys or sections are
-allowed. Valid values (finite real numbers, TOML integers or floats):
+A tuning sets only the keys its controller uses (:data:`CONTROLLER_KEYS`: an LQR
+needs only ``rho``; the LQ servo ``rho`` and ``int_penalty``; the LQE ``r_ww`` and
+``r_vv``; the DOFB all four), or starts from another and overrides some keys::
+
+    base = "table3"    # a shipped name, or a .toml path (relative to this file's folder)
+
+    [pitch]
+    rho = 0.3          # every other key as in table3
+
+A key or section the file leaves out is *not set* (a base's values fill it in). A
+design that reads a key the tuning does not set is refused, naming the axis and key
+(:meth:`Tuning.require`, and reading an unset :class:`AxisTuning` attribute raises
+:class:`TuningError`). No other keys or sections are allowed, and every value given is
+checked whatever the controller. Valid values (finite real numbers, TOML integers or floats):
 
 ===============  ===========  =========================================================
 key              valid        why
@@ -33,7 +45,8 @@ An optional ``[travel]`` table holds the weights of the coupled free-rig design
 8-state model). Its keys are Bryson scales, the largest acceptable value of each
 quantity (weight ``1 / scale^2``), and the estimator's noise intensities; all of
 :data:`TRAVEL_KEYS` are required and each must be a finite number ``> 0``
-(:class:`TravelTuning` lists them with their units). A tuning without the table has
+(:class:`TravelTuning` lists them with their units); with a ``base`` the table may set
+only the keys it changes. A tuning without the table (and whose base has none) has
 ``travel = None``. ``table3`` carries the default, chosen by the rule its comments state.
 
 Shipped tunings (see each file's ``description``): ``table3`` (the default, the
@@ -53,12 +66,16 @@ from importlib import resources
 from importlib.resources.abc import Traversable
 from numbers import Real
 from pathlib import Path
-from typing import Final
+from types import MappingProxyType
+from typing import Any, Final
 
 from controllers.errors import DesignInputError
 
 __all__ = [
     "AXES",
+    "AXIS_KEYS",
+    "BASE_KEY",
+    "CONTROLLER_KEYS",
     "DEFAULT_TUNING",
     "TRAVEL_KEYS",
     "AxisTuning",
@@ -79,7 +96,13 @@ AXES: Final = ("roll", "pitch")
 #: The optional table of the coupled free-rig design (:class:`TravelTuning`).
 TRAVEL_SECTION: Final = "travel"
 
-_TOP_LEVEL: Final = ("description", *AXES, TRAVEL_SECTION)
+#: The top-level key naming the tuning a file starts from (a shipped name or a ``.toml`` path).
+BASE_KEY: Final = "base"
+
+_TOP_LEVEL: Final = ("description", BASE_KEY, *AXES, TRAVEL_SECTION)
+
+#: How many tunings deep a chain of ``base`` keys may go.
+_MAX_BASE_DEPTH: Final = 16
 
 #: key -> (lowest valid value, whether the bound itself is valid, text for messages).
 _RULES: Final[dict[str, tuple[float, bool, str]]] = {
@@ -92,6 +115,20 @@ _RULES: Final[dict[str, tuple[float, bool, str]]] = {
         "a finite number > 0 (with 0 the LQ-servo Riccati equation has no stabilising solution)",
     ),
 }
+
+
+#: The keys of an axis section, in :class:`AxisTuning`'s order.
+AXIS_KEYS: Final = tuple(_RULES)
+
+#: The axis keys each per-axis controller design reads (on both axes).
+CONTROLLER_KEYS: Final[Mapping[str, tuple[str, ...]]] = MappingProxyType(
+    {
+        "lqr": ("rho",),
+        "lqservo": ("rho", "int_penalty"),
+        "lqe": ("r_ww", "r_vv"),
+        "dofb": ("rho", "r_ww", "r_vv", "int_penalty"),
+    }
+)
 
 
 class TuningError(DesignInputError):
@@ -108,9 +145,12 @@ def _check(where: str, value: object, key: str) -> float:
     return out
 
 
-@dataclass(frozen=True, kw_only=True)
 class AxisTuning:
-    """The design weights of one axis (one SISO loop).
+    """The design weights of one axis (one SISO loop); a key may be left unset.
+
+    Built as ``AxisTuning(rho=.., r_ww=.., r_vv=.., int_penalty=..)``, every keyword
+    optional (``None``: not set). Immutable, hashable, equal when the same keys are set to
+    the same values.
 
     Attributes
     ----------
@@ -124,24 +164,115 @@ class AxisTuning:
     int_penalty : float
         Weight on the integrator state :math:`\\xi` in the LQ-servo cost.
 
+    Reading a key that is not set raises :class:`TuningError` naming it (and where the
+    tuning came from: :meth:`from_mapping`'s ``where``, e.g. ``"mine.toml: [roll]"``; not
+    part of equality).
+
     Raises
     ------
     TuningError
         A value outside the valid range (see :mod:`controllers.tuning`).
     """
 
-    rho: float
-    r_ww: float
-    r_vv: float
-    int_penalty: float
+    __slots__ = ("_values", "_where")
+    _values: Mapping[str, float]
+    _where: str
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            object.__setattr__(self, f.name, _check(f"AxisTuning.{f.name}", getattr(self, f.name), f.name))
+    def __init__(
+        self,
+        *,
+        rho: float | None = None,
+        r_ww: float | None = None,
+        r_vv: float | None = None,
+        int_penalty: float | None = None,
+    ) -> None:
+        self._set({"rho": rho, "r_ww": r_ww, "r_vv": r_vv, "int_penalty": int_penalty}, "AxisTuning")
+
+    def _set(self, given: Mapping[str, object], where: str) -> None:
+        values = {k: _check(f"{where}.{k}", given[k], k) for k in AXIS_KEYS if given.get(k) is not None}
+        object.__setattr__(self, "_values", MappingProxyType(values))
+        object.__setattr__(self, "_where", str(where))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object], *, where: str) -> AxisTuning:
+        """An axis tuning from ``{key: value}`` (keys of :data:`AXIS_KEYS`), its messages naming ``where``.
+
+        Raises
+        ------
+        TuningError
+            An unknown key, or a value outside the valid range (both quoting ``where``).
+        """
+        extra = [k for k in values if k not in _RULES]
+        if extra:
+            raise TuningError(f"{where}: unknown key(s) {', '.join(extra)}; valid keys: {', '.join(_RULES)}")
+        out = cls.__new__(cls)
+        out._set(values, where)
+        return out
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"AxisTuning is immutable; cannot set {name!r}")
+
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, float], str]]:
+        return (_axis_tuning, (dict(self._values), self._where))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, AxisTuning):
+            return NotImplemented
+        return dict(self._values) == dict(other._values)
+
+    def __hash__(self) -> int:
+        return hash(tuple(sorted(self._values.items())))
+
+    def __repr__(self) -> str:
+        return f"AxisTuning({', '.join(f'{k}={v!r}' for k, v in self._values.items())})"
+
+    def _get(self, key: str) -> float:
+        try:
+            return self._values[key]
+        except KeyError:
+            given = ", ".join(self._values) or "none"
+            raise TuningError(
+                f"{self._where}.{key} is not set (this tuning sets {given}); the design asking for it needs it: "
+                f'set it, or start from a full tuning with {BASE_KEY} = "{DEFAULT_TUNING}"'
+            ) from None
+
+    @property
+    def rho(self) -> float:
+        """Control weight ``R = rho`` (1/V^2 against ``Q = C^T C`` in 1/rad^2)."""
+        return self._get("rho")
+
+    @property
+    def r_ww(self) -> float:
+        """Process noise intensity on the plant input, V^2 s."""
+        return self._get("r_ww")
+
+    @property
+    def r_vv(self) -> float:
+        """Measurement noise intensity, rad^2 s."""
+        return self._get("r_vv")
+
+    @property
+    def int_penalty(self) -> float:
+        """Weight on the integrated output error ``xi``, 1/(rad^2 s^2)."""
+        return self._get("int_penalty")
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The keys this tuning sets, in :data:`AXIS_KEYS` order."""
+        return tuple(k for k in AXIS_KEYS if k in self._values)
+
+    def missing(self, keys: tuple[str, ...]) -> tuple[str, ...]:
+        """Which of ``keys`` are not set."""
+        return tuple(k for k in keys if k not in self._values)
 
     def as_dict(self) -> dict[str, float]:
-        """``{"rho": ..., "r_ww": ..., "r_vv": ..., "int_penalty": ...}``."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        """The keys set, with their values (``{"rho": ..., "r_ww": ..., "r_vv": ..., "int_penalty": ...}`` if all)."""
+        return {k: self._values[k] for k in self.keys}
+
+
+def _axis_tuning(values: dict[str, float], where: str) -> AxisTuning:
+    """Rebuild a pickled :class:`AxisTuning`."""
+    return AxisTuning.from_mapping(values, where=where)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -218,7 +349,8 @@ def _check_travel(where: str, value: object) -> float:
     return out
 
 
-def _parse_travel(section: object, source: str) -> TravelTuning:
+def _parse_travel(section: object, source: str, base: TravelTuning | None = None) -> TravelTuning:
+    """The ``[travel]`` table checked key by key; keys it leaves out are taken from ``base`` (if any)."""
     if not isinstance(section, Mapping):
         raise TuningError(f"{source}: {TRAVEL_SECTION} = {section!r} is not valid; valid: a table [{TRAVEL_SECTION}]")
     extra = [k for k in section if k not in TRAVEL_KEYS]
@@ -229,11 +361,15 @@ def _parse_travel(section: object, source: str) -> TravelTuning:
         )
     values = {}
     for key in TRAVEL_KEYS:
-        if key not in section:
+        if key in section:
+            values[key] = _check_travel(f"{source}: [{TRAVEL_SECTION}].{key}", section[key])
+        elif base is not None:
+            values[key] = getattr(base, key)
+        else:
             raise TuningError(
-                f"{source}: missing key [{TRAVEL_SECTION}].{key}; all of {', '.join(TRAVEL_KEYS)} are required"
+                f"{source}: missing key [{TRAVEL_SECTION}].{key}; the coupled design uses all of "
+                f"{', '.join(TRAVEL_KEYS)} (give them, or a {BASE_KEY} tuning with a [{TRAVEL_SECTION}] table)"
             )
-        values[key] = _check_travel(f"{source}: [{TRAVEL_SECTION}].{key}", section[key])
     return TravelTuning(**values)
 
 
@@ -264,8 +400,31 @@ class Tuning:
             raise TuningError(f"axis {name!r} is not tuned; valid axes: {', '.join(AXES)}")
         return getattr(self, name)
 
+    def require(self, *, controller: str) -> Tuning:
+        """This tuning, checked to set every key ``controller`` reads (:data:`CONTROLLER_KEYS`) on both axes.
+
+        A controller not in :data:`CONTROLLER_KEYS` (a design that checks its own
+        weights) passes unchecked.
+
+        Raises
+        ------
+        TuningError
+            Naming each ``axis.key`` the controller needs and the tuning does not set.
+        """
+        needs = CONTROLLER_KEYS.get(controller)
+        if needs is None:
+            return self
+        missing = [f"{axis}.{key}" for axis in AXES for key in self.axis(axis).missing(needs)]
+        if missing:
+            raise TuningError(
+                f"tuning {self.name!r} does not set {', '.join(missing)}, which the {controller} design needs "
+                f"(it uses {', '.join(needs)} on each axis); set them in the file's [roll]/[pitch] tables, "
+                f'or start from a full tuning with {BASE_KEY} = "{DEFAULT_TUNING}"'
+            )
+        return self
+
     def as_dict(self) -> dict[str, object]:
-        """JSON/TOML-ready dict: name, description, one dict per axis and ``travel`` (a dict or ``None``)."""
+        """JSON/TOML-ready dict: name, description, one dict per axis (the keys set) and ``travel`` (or ``None``)."""
         return {
             "name": self.name,
             "description": self.description,
@@ -281,8 +440,11 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
     Parameters
     ----------
     data
-        Top-level mapping with the sections ``roll`` and ``pitch``, an optional
-        ``travel`` section (all of :data:`TRAVEL_KEYS`) and an optional ``description`` string.
+        Top-level mapping with the sections ``roll`` and ``pitch`` (each key optional: see
+        :mod:`controllers.tuning`), an optional ``travel`` section, an optional ``base``
+        (a shipped tuning name, or a ``.toml`` path, relative to the folder of ``source``
+        when ``source`` is a file path) whose values fill in every key this document leaves
+        out, and an optional ``description`` string (default: the base's).
     source
         Where ``data`` came from (a file path or a shipped name), quoted in errors.
     name
@@ -291,25 +453,29 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
     Raises
     ------
     TuningError
-        A missing or unknown section or key, or a bad value; the message reads
+        An unknown section or key, a bad value, a document that sets nothing, or a base
+        that cannot be loaded (or names itself through a chain of bases); the message reads
         ``"<source>: [section].key = value is not valid; valid: ..."``.
     """
+    return _parse(data, source=source, name=name, chain=())
+
+
+def _parse(data: Mapping[str, object], *, source: str, name: str | None, chain: tuple[str, ...]) -> Tuning:
     if not isinstance(data, Mapping):
         raise TuningError(f"{source}: a tuning must be a table (mapping); got {type(data).__name__}")
     unknown = [k for k in data if k not in _TOP_LEVEL]
     if unknown:
         raise TuningError(
             f"{source}: unknown top-level key(s) or section(s) {', '.join(map(repr, unknown))}; "
-            f"valid: 'description' and the sections [roll], [pitch], [{TRAVEL_SECTION}] (optional)"
+            f"valid: 'description', '{BASE_KEY}' and the sections [roll], [pitch], [{TRAVEL_SECTION}] (all optional)"
         )
     description = data.get("description", "")
     if not isinstance(description, str):
         raise TuningError(f"{source}: description = {description!r} is not valid; valid: a string")
-    axes: dict[str, AxisTuning] = {}
+    # Every value this document gives is checked before its base is read.
+    given: dict[str, dict[str, float]] = {}
     for axis in AXES:
-        if axis not in data:
-            raise TuningError(f"{source}: missing section [{axis}]; a tuning needs [roll] and [pitch]")
-        section = data[axis]
+        section = data.get(axis, {})
         if not isinstance(section, Mapping):
             raise TuningError(f"{source}: {axis} = {section!r} is not valid; valid: a table [{axis}]")
         extra = [k for k in section if k not in _RULES]
@@ -317,20 +483,55 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
             raise TuningError(
                 f"{source}: unknown key(s) {', '.join(f'[{axis}].{k}' for k in extra)}; valid keys: {', '.join(_RULES)}"
             )
-        values = {}
-        for key in _RULES:
-            if key not in section:
-                raise TuningError(f"{source}: missing key [{axis}].{key}; all of {', '.join(_RULES)} are required")
-            values[key] = _check(f"{source}: [{axis}].{key}", section[key], key)
-        axes[axis] = AxisTuning(**values)
-    travel = _parse_travel(data[TRAVEL_SECTION], source) if TRAVEL_SECTION in data else None
+        given[axis] = {k: _check(f"{source}: [{axis}].{k}", section[k], k) for k in _RULES if k in section}
+    base = _load_base(data[BASE_KEY], source=source, chain=chain) if BASE_KEY in data else None
+    if base is None and not any(given.values()) and TRAVEL_SECTION not in data:
+        raise TuningError(
+            f"{source}: the tuning sets no weights; give [roll]/[pitch] keys ({', '.join(_RULES)}) "
+            f'or a {BASE_KEY} = "{DEFAULT_TUNING}" to start from'
+        )
+    axes = {
+        axis: AxisTuning.from_mapping(
+            {**(base.axis(axis).as_dict() if base is not None else {}), **given[axis]}, where=f"{source}: [{axis}]"
+        )
+        for axis in AXES
+    }
+    base_travel = base.travel if base is not None else None
+    travel = _parse_travel(data[TRAVEL_SECTION], source, base_travel) if TRAVEL_SECTION in data else base_travel
     return Tuning(
         name=name if name is not None else Path(source).stem,
-        description=description,
+        description=description if description or base is None else base.description,
         roll=axes["roll"],
         pitch=axes["pitch"],
         travel=travel,
     )
+
+
+def _load_base(value: object, *, source: str, chain: tuple[str, ...]) -> Tuning:
+    """The tuning ``base = value`` in ``source`` names (a path relative to ``source``'s folder)."""
+    valid = f"a shipped tuning name ({', '.join(tuning_names())}) or a path to a .toml file"
+    if not isinstance(value, str) or not value.strip():
+        raise TuningError(f"{source}: {BASE_KEY} = {value!r} is not valid; valid: {valid}")
+    target: str | Path = value
+    if _is_path(value):
+        path = Path(value)
+        if not path.is_absolute() and _is_path(source):
+            path = Path(source).parent / path
+        target = path
+    here = _identity(source)
+    if len(chain) >= _MAX_BASE_DEPTH:
+        raise TuningError(f"{source}: {BASE_KEY} = {value!r}: more than {_MAX_BASE_DEPTH} tunings deep")
+    try:
+        return _load(target, chain=(*chain, here))
+    except TuningError as exc:
+        raise TuningError(f"{source}: {BASE_KEY} = {value!r}: {exc}") from None
+
+
+def _identity(name_or_path: str | os.PathLike[str]) -> str:
+    """One spelling per tuning, to see a chain of bases come back to itself."""
+    if _is_path(name_or_path):
+        return str(Path(name_or_path).resolve())
+    return str(name_or_path)
 
 
 def _tuning_dir() -> Traversable:
@@ -364,13 +565,17 @@ def load_tuning(name_or_path: str | os.PathLike[str] | None = None) -> Tuning:
         Unknown name (the message lists the valid names), unreadable file,
         TOML syntax error, or invalid content (see :func:`parse_tuning`).
     """
-    if name_or_path is None:
-        name_or_path = DEFAULT_TUNING
+    return _load(DEFAULT_TUNING if name_or_path is None else name_or_path, chain=())
+
+
+def _load(name_or_path: str | os.PathLike[str], *, chain: tuple[str, ...]) -> Tuning:
     if not isinstance(name_or_path, str | os.PathLike):
         raise TuningError(
             f"name_or_path={name_or_path!r} is not valid; give a shipped name "
             f"({', '.join(tuning_names())}) or a path to a .toml file"
         )
+    if _identity(name_or_path) in chain:
+        raise TuningError(f"{name_or_path!s}: a chain of {BASE_KEY} keys comes back to this tuning")
     if _is_path(name_or_path):
         path = Path(name_or_path)
         source, name = str(path), path.stem
@@ -390,4 +595,4 @@ def load_tuning(name_or_path: str | os.PathLike[str] | None = None) -> Tuning:
         raise TuningError(f"{source}: the tuning file is not UTF-8 text: {exc}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise TuningError(f"{source}: TOML syntax error: {exc}") from exc
-    return parse_tuning(data, source=source, name=name)
+    return _parse(data, source=source, name=name, chain=chain)

@@ -335,12 +335,23 @@ def cmd_design(args: argparse.Namespace) -> int:
     from heli_mj.tables import design_table
 
     p = _params(args)
-    tuning = load_tuning(args.tuning)
-    lm = linearize(params=p, travel=args.travel).model if args.model == "mujoco" else analytic_model(params=p)
-    out = {}
-    for axis in ("roll", "pitch"):
-        d = design_axis(plant=lm.subsystem(axis).ss(), controller=args.controller, tuning=tuning.axis(axis))
-        out[axis] = d.as_dict()
+    if args.export is not None and not args.export.lower().endswith((".mat", ".json")):
+        raise CliError(f"--export {args.export!r} must end in .mat or .json")
+    tuning = load_tuning(args.tuning).require(controller=args.controller)
+    coupled = args.controller.startswith("travel-")
+    if coupled and args.model != "mujoco":
+        raise CliError(f"--controller {args.controller} is designed on the MuJoCo linearisation only (--model mujoco)")
+    out: dict[str, Any] = {}
+    if coupled:
+        from heli_mj.sim.setup import design_controllers
+
+        design = design_controllers(controller=args.controller, tuning=tuning, params=p, travel=args.travel)["travel"]
+        out["coupled"] = _coupled_summary(design)
+    else:
+        lm = linearize(params=p, travel=args.travel).model if args.model == "mujoco" else analytic_model(params=p)
+        for axis in ("roll", "pitch"):
+            d = design_axis(plant=lm.subsystem(axis).ss(), controller=args.controller, tuning=tuning.axis(axis))
+            out[axis] = d.as_dict()
     meta = {
         "controller": args.controller,
         "tuning": tuning.name,
@@ -348,14 +359,102 @@ def cmd_design(args: argparse.Namespace) -> int:
         "model": args.model,
         "travel": args.travel,
     }
+    if args.export is not None:
+        from heli_mj.export import export_compensator
+
+        export_compensator(
+            path=args.export,
+            controller=args.controller,
+            tuning=tuning,
+            params=p,
+            travel=args.travel,
+            model=args.model,
+            rate_hz=args.rate_hz,
+        )
+        # stderr under --json, so stdout stays one JSON document
+        print(
+            f"wrote {args.export} (discrete compensator at {args.rate_hz:g} Hz)",
+            file=sys.stderr if args.json else sys.stdout,
+        )
     if args.json:
         _print_json({**out, **meta})
+        return 0
+    if coupled:
+        _print_coupled(out["coupled"], meta=meta)
         return 0
     print(design_table(designs=out, meta=meta))
     return 0
 
 
+def _coupled_summary(design: Any) -> dict[str, Any]:
+    """Gains, poles, loop-at-a-time margins and the linear 30-deg travel step of a coupled design (JSON-ready)."""
+    import math as _math
+
+    from controllers.analysis import loop_margins
+    from controllers.coupled import CoupledDofbDesign, travel_step
+
+    servo = design.servo if isinstance(design, CoupledDofbDesign) else design
+    margins = [loop_margins(loop=design.loop(channel)) for channel in (0, 1)]
+    step = travel_step(closed_loop=design.closed_loop)
+
+    def finite(x: float) -> float | None:
+        return float(x) if _math.isfinite(x) else None
+
+    return {
+        "K_x": servo.K_x.tolist(),
+        "K_i": servo.K_i.tolist(),
+        "L": design.estimator.L.tolist() if isinstance(design, CoupledDofbDesign) else None,
+        "closed_loop_poles": [[float(z.real), float(z.imag)] for z in design.poles],
+        "margins": {
+            ch: {"gain_margin_db": finite(m.gain_margin_db), "phase_margin_deg": finite(m.phase_margin_deg)}
+            for ch, m in zip(("V_cyc", "V_coll"), margins, strict=True)
+        },
+        "step": {
+            "travel_step_deg": _math.degrees(step.step),
+            "settling_time_s": finite(step.settling_time_s),
+            "overshoot_pct": finite(step.overshoot_pct),
+            "peak_roll_deg": _math.degrees(step.peak_roll),
+            "peak_V_cyc": step.peak_V_cyc,
+            "peak_dV_coll": step.peak_dV_coll,
+        },
+    }
+
+
+def _print_coupled(summary: dict[str, Any], *, meta: dict[str, Any]) -> None:
+    """The coupled design as a person reads it."""
+    print(
+        f"{meta['controller']} (tuning {meta['tuning']}, preset {meta['preset']}, {meta['travel']} rig, MuJoCo model)"
+    )
+    print("  gains u = -K_x x - K_i xi, x = (phi, theta, psi, rates, omega_cyc, omega_coll), xi = (theta, psi) errors")
+    for row, name in zip(summary["K_x"], ("V_cyc", "V_coll"), strict=True):
+        print(f"    K_x[{name}] = " + ", ".join(f"{v:.4g}" for v in row))
+    for row, name in zip(summary["K_i"], ("V_cyc", "V_coll"), strict=True):
+        print(f"    K_i[{name}] = " + ", ".join(f"{v:.4g}" for v in row))
+    slow = min(summary["closed_loop_poles"], key=lambda z: -z[0])
+    print(f"  {len(summary['closed_loop_poles'])} closed-loop poles, slowest {slow[0]:.4g} {slow[1]:+.4g}j rad/s")
+    for ch, m in summary["margins"].items():
+        gm = "inf" if m["gain_margin_db"] is None else f"{m['gain_margin_db']:.1f} dB"
+        pm = "inf" if m["phase_margin_deg"] is None else f"{m['phase_margin_deg']:.1f} deg"
+        print(f"  loop broken at {ch} (the other closed): gain margin {gm}, phase margin {pm}")
+    st = summary["step"]
+    settle = "never" if st["settling_time_s"] is None else f"{st['settling_time_s']:.2f} s"
+    print(
+        f"  linear {st['travel_step_deg']:.0f}-deg travel step: settles (2 %) in {settle}, overshoot "
+        f"{st['overshoot_pct']:.2f} %, peak roll {st['peak_roll_deg']:.2f} deg, |V_cyc| {st['peak_V_cyc']:.3f} V, "
+        f"|dV_coll| {st['peak_dV_coll']:.4f} V"
+    )
+
+
 # ----- scenarios, simulate, run -------------------------------------------------------------------
+
+
+def _controllers_epilog() -> str:
+    """The controllers a scenario can fly (``controller = "..."``, ``simulate --controller``), one a line."""
+    from heli_mj.sim.scenario import CONTROLLER_HELP
+
+    lines = ["controllers a scenario flies (scenario 'controller = ...', 'heli-mj simulate --controller NAME'):"]
+    lines += [f"  {name:<15} {text}" for name, text in CONTROLLER_HELP.items()]
+    return "\n".join(lines)
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -385,6 +484,8 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
             align="lllllrl",
         )
     )
+    print()
+    print(_controllers_epilog())
     return 0
 
 
@@ -417,6 +518,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from heli_mj.tables import metrics_table
 
     kwargs = _sim_kwargs(args)
+    if args.controller is not None:
+        kwargs["controller"] = args.controller
     _check_run(scenario=args.scenario, travel=args.travel, kwargs=kwargs)
     _check_media_args(args)
     out_dir = _out_folder(args.out) if args.out is not None else None
@@ -514,6 +617,45 @@ def _write_media(args: argparse.Namespace, case: Any, out_dir: Any = None) -> li
     return written
 
 
+def cmd_fly(args: argparse.Namespace) -> int:
+    """``fly SCENARIO --live``: the closed loop in MuJoCo's viewer, in real time (:mod:`heli_mj.live`)."""
+    from pathlib import Path
+
+    from heli_mj.live import require_display
+
+    if not args.live:
+        raise CliError("fly needs --live (MuJoCo's viewer, in real time); to fly a scenario offline use 'simulate'")
+    require_display()  # before any work: one line naming DISPLAY, exit 2
+    from heli_mj.files import check_writable
+    from heli_mj.live import fly_live, live_loop
+
+    for flag, value, suffix in (("--rrd", args.rrd, ".rrd"), ("--screenshot", args.screenshot, ".png")):
+        if value is not None:
+            if Path(value).suffix != suffix:
+                raise CliError(f"{flag} {value!r} must end in {suffix}")
+            check_writable(Path(value))
+    kwargs = {k: v for k, v in _sim_kwargs(args).items() if k != "duration"}
+    loop = live_loop(scenario=args.scenario, travel=args.travel, controller=args.controller, **kwargs)
+    summary = fly_live(
+        loop=loop,
+        duration=args.duration,
+        rrd=args.rrd,
+        spawn=args.spawn,
+        connect=args.connect,
+        screenshot=args.screenshot,
+    )
+    roll, pitch, travel = summary.final_deg
+    print(
+        f"flew {summary.sim_time_s:.2f} s in {summary.wall_time_s:.2f} s of wall time ({summary.frames} frames, "
+        f"largest lag {summary.max_lag_s * 1e3:.0f} ms): roll {roll:.2f} deg, pitch {pitch:.2f} deg, "
+        f"travel {travel:.2f} deg; {summary.status}"
+    )
+    for path in (summary.rrd, args.screenshot):
+        if path is not None:
+            print(f"wrote {path}")
+    return 0
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     import shutil
     import subprocess
@@ -557,17 +699,19 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     from heli_mj.files import output_set
     from heli_mj.sim.cases import fly, json_default, write_outputs
-    from heli_mj.sim.scenario import table2_names
-    from heli_mj.tables import metrics_table
+    from heli_mj.sim.scenario import table2_names, travel_names
+    from heli_mj.tables import metrics_table, not_applicable
 
     names_ = table2_names()
-    for rig in args.travel:  # every case's options and the media options checked before the folder exists
-        for name in names_:
-            _check_run(scenario=name, travel=rig, kwargs=_sim_kwargs(args))
+    # Table 2 on each rig, then (free rig) the coupled design's travel cases.
+    runs = [(name, rig) for rig in args.travel for name in names_]
+    runs += [(name, "free") for name in travel_names() if "free" in args.travel]
+    for name, rig in runs:  # every case's options and the media options checked before the folder exists
+        _check_run(scenario=name, travel=rig, kwargs=_sim_kwargs(args))
     _check_media_args(args)
     out = _out_folder(args.out)
-    cases = []
-    total = len(names_) * len(args.travel)
+    cases: list[Any] = []
+    total = len(runs)
     start = time.perf_counter()
     # One set: every file is staged in a hidden folder of `out` and moved into place with
     # summary.json at the end; an interrupted run leaves `out` as it was. Locked against a
@@ -577,17 +721,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         videos = args.videos
         args.videos = False  # videos are rendered below, once every case has flown
         try:
-            for rig in args.travel:
-                for name in names_:
-                    k = len(cases) + 1
-                    print(f"[{k}/{total}] {name} ({rig} travel) ...", end="", flush=True)
-                    t0 = time.perf_counter()
-                    case = fly(scenario=name, travel=rig, **_sim_kwargs(args))
-                    write_outputs(case=case, out_dir=outset.staging)
-                    _write_media(args, case, out_dir=outset.staging)
-                    cases.append(case)
-                    verdict = "pass" if case.metrics.passed else "FAIL"
-                    print(f" {verdict} ({time.perf_counter() - t0:.1f} s)")
+            for name, rig in runs:
+                k = len(cases) + 1
+                print(f"[{k}/{total}] {name} ({rig} travel) ...", end="", flush=True)
+                t0 = time.perf_counter()
+                case = fly(scenario=name, travel=rig, **_sim_kwargs(args))
+                write_outputs(case=case, out_dir=outset.staging)
+                _write_media(args, case, out_dir=outset.staging)
+                cases.append(case)
+                verdict = "pass" if case.metrics.passed else (not_applicable(case) or "FAIL")
+                print(f" {verdict} ({time.perf_counter() - t0:.1f} s)")
         finally:
             args.videos = videos
         filmed = _video_cases(args, cases) if videos else []
@@ -700,8 +843,8 @@ def _render_videos(args: argparse.Namespace, cases: list[Any], out: Any) -> None
     try:
         with signals_deferred():  # the workers start with stop signals blocked until init_worker has run
             rendered = pool.map(_render_in_worker, jobs)
-        for k, job in enumerate(rendered, start=1):
-            print(f"  [{k}/{len(jobs)}] {job}", flush=True)
+        for k, done in enumerate(rendered, start=1):
+            print(f"  [{k}/{len(jobs)}] {done}", flush=True)
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         stop_processes([p for p in multiprocessing.active_children() if p not in before])
@@ -762,6 +905,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             out=out,
             resume=args.resume,
             holder=_holder(args),
+            scheduler=args.scheduler,
+            scheduler_timeout=args.scheduler_timeout,
         )
     except Interrupted as exc:
         if state["total"] and state["done"] < state["total"]:
@@ -808,6 +953,15 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+# ----- tune --------------------------------------------------------------------------------------
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    from heli_mj.tune.command import run
+
+    return run(args)
+
+
 # ----- parser ------------------------------------------------------------------------------------
 
 
@@ -825,6 +979,8 @@ def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from heli_mj.sim.scenario import CONTROLLER_HELP
+
     parser = argparse.ArgumentParser(prog="heli-mj", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"heli-mj {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -848,8 +1004,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_linearize)
 
-    p = sub.add_parser("design", help="design roll and pitch controllers on the linear model")
-    p.add_argument("--controller", choices=("lqr", "lqservo", "lqe", "dofb"), default="dofb")
+    p = sub.add_parser(
+        "design",
+        help="design roll and pitch controllers on the linear model",
+        epilog=_controllers_epilog(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--controller", choices=("lqr", "lqservo", "lqe", "dofb", "travel-lqservo", "travel-dofb"), default="dofb"
+    )
     p.add_argument("--tuning", default="table3", help="a shipped tuning name or a TOML file (default table3)")
     p.add_argument(
         "--model",
@@ -859,6 +1022,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--travel", choices=("free", "locked"), default="free")
     _add_params(p)
+    p.add_argument(
+        "--export",
+        type=_path_text,
+        default=None,
+        metavar="FILE",
+        help="write the discrete compensator for the real rig to FILE.mat (MATLAB/Simulink) or FILE.json",
+    )
+    p.add_argument(
+        "--rate-hz",
+        type=_positive("rate_hz", " of samples per second"),
+        default=1000.0,
+        help="the exported compensator's sample rate (default 1000 Hz)",
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_design)
 
@@ -869,6 +1045,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="fly one scenario in closed loop on the MuJoCo rig")
     p.add_argument("scenario", help="a shipped scenario name (see 'heli-mj scenarios') or a TOML file")
     p.add_argument("--travel", choices=("free", "locked"), default=None, help="rig (default: the scenario's)")
+    p.add_argument(
+        "--controller",
+        choices=tuple(CONTROLLER_HELP),
+        default=None,
+        help="fly with this design instead of the scenario's (travel-*: the free rig's coupled designs)",
+    )
     _add_sim_options(p)
     p.add_argument(
         "--out", type=_path_text, default=None, help="write <scenario>-<travel>.csv/.npz/.json into this folder"
@@ -877,6 +1059,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     _add_media_options(p)
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("fly", help="fly a scenario live in MuJoCo's viewer, in real time (keys step the references)")
+    p.add_argument("scenario", help="a shipped scenario name (see 'heli-mj scenarios') or a TOML file")
+    p.add_argument("--live", action="store_true", help="open MuJoCo's interactive viewer (needs a display)")
+    p.add_argument("--travel", choices=("free", "locked"), default=None, help="rig (default: the scenario's)")
+    p.add_argument(
+        "--controller", default=None, help="fly with another design, e.g. travel-dofb (default: the scenario's)"
+    )
+    _add_sim_options(p)
+    p._option_string_actions["--duration"].help = "simulated seconds to fly (default: until the window is closed)"
+    p.add_argument("--rrd", type=_path_text, default=None, help="also stream the flight to a rerun recording (.rrd)")
+    p.add_argument("--spawn", action="store_true", help="also stream the flight to a new rerun viewer")
+    p.add_argument("--connect", type=_rerun_url, default=None, metavar="URL", help="also stream to a running viewer")
+    p.add_argument("--screenshot", type=_path_text, default=None, help="save the viewer's last frame (.png)")
+    p.set_defaults(func=cmd_fly)
 
     p = sub.add_parser("run", help="every Table 2 case on both rigs, with files under ./out/")
     p.add_argument("--out", type=_path_text, default="out", help="output folder (default ./out)")
@@ -914,6 +1111,21 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="continue the partial sweep in --out (same scenario, rig, tuning, duration, points and seed)",
     )
+    p.add_argument(
+        "--scheduler",
+        type=_path_text,
+        default=None,
+        metavar="ADDRESS",
+        help="fly the chunks on the Dask distributed cluster of this scheduler (tcp://HOST:8786; "
+        "needs the distributed extra here and heli-mj on every worker)",
+    )
+    p.add_argument(
+        "--scheduler-timeout",
+        type=_positive("scheduler_timeout", " of seconds"),
+        default=10.0,
+        metavar="SECONDS",
+        help="how long to wait for the scheduler and a first worker (default 10 s)",
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_sweep)
 
@@ -944,6 +1156,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="fewer MuJoCo runs and a 5-point robustness study on two cases (well under a minute)",
     )
     p.set_defaults(func=cmd_report)
+
+    from heli_mj.tune.command import add_arguments as add_tune_arguments  # light: no MuJoCo
+
+    p = sub.add_parser("tune", help="search tuning weights that pass every spec over the damping box (or --validate)")
+    add_tune_arguments(p)
+    p.set_defaults(func=cmd_tune)
     for command in (parser, *sub.choices.values()):
         # argparse (before Python 3.13) reads "-1e-5", "-inf" as an option, so "--mq -1e-5" failed with
         # "expected one argument" instead of naming the value; take every negative number as a value.

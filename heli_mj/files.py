@@ -312,6 +312,7 @@ def _pid_alive(pid: Any) -> bool:
 def _acquire(folder: Path, holder: dict[str, Any]) -> tuple[int, dict[str, Any] | None]:
     """Take ``folder``'s lock file; return its descriptor and the stale holder it replaced."""
     path = folder / LOCK_NAME
+    fcntl: Any
     try:
         import fcntl
     except ImportError:  # no flock here: exclusive creation, staleness by the holder's pid

@@ -75,15 +75,41 @@ def _fmt(value: Any, spec: str = ".3g") -> str:
     return format(value, spec)
 
 
+def not_applicable(case: Any) -> str | None:
+    """Why a failed case is not a controller failure, or None.
+
+    On the free rig any roll other than zero pushes travel (the decoupled per-axis designs do
+    not control travel), so a case that commands or holds roll there cannot be flown with
+    travel still: the rig turns, and the coupling drags pitch and roll off their references.
+    That is the rig's physics, not the design's fault; the coupled ``travel-*`` designs control
+    travel through roll instead.
+    """
+    sc = case.scenario
+    controller = case.result.info.controller if case.result.info is not None else sc.controller
+    rolls = sc.initial_roll != 0.0 or "roll" in sc.commanded_axes
+    if case.travel != "free" or controller.startswith("travel-") or not rolls or case.metrics.passed:
+        return None
+    what = "roll step" if "roll" in sc.commanded_axes else "held roll"
+    return f"n/a: {what} on a free rig spins travel"
+
+
 def metrics_table(*, cases: list[Any]) -> str:
-    """One row per flown case: the commanded axis's step metrics, the held axis, travel, voltages, verdict."""
+    """One row per flown case: the commanded axis's step metrics, the held axis, travel, voltages, verdict.
+
+    A travel case (a coupled design) shows travel as its axis; a free-rig roll case of the
+    decoupled designs says "n/a" (:func:`not_applicable`) with the specs it missed.
+    """
     rows = []
     for c in cases:
         m = c.metrics
-        cmd = c.scenario.commanded_axes[0] if c.scenario.commanded_axes else "roll"
-        held = "pitch" if cmd == "roll" else "roll"
-        a, b = m.axes[cmd], m.axes[held]
+        axes = c.scenario.commanded_axes
+        cmd = "travel" if "travel" in axes else (axes[0] if axes else "roll")
+        held = "pitch" if cmd in ("roll", "travel") else "roll"
+        a = m.axes.travel if cmd == "travel" else m.axes[cmd]
+        b = m.axes[held]
         failed = [k for k, s in m.specs.items() if not s.passed]
+        na = not_applicable(c)
+        verdict = f"{na} (misses {', '.join(failed)})" if na else "FAIL: " + ", ".join(failed)
         rows.append(
             [
                 c.scenario.name,
@@ -98,7 +124,7 @@ def metrics_table(*, cases: list[Any]) -> str:
                 _fmt(m.axes.travel.max_rate_deg_s, ".1f"),
                 _fmt(m.peak_V_cyc, ".2f"),
                 _fmt(m.peak_dV_coll, ".2f"),
-                "pass" if m.passed else "FAIL: " + ", ".join(failed),
+                "pass" if m.passed else verdict,
             ]
         )
     return format_table(

@@ -85,6 +85,7 @@ def _cached(duration: float, dv: float, bias_s: float) -> Result:
             "psi_meas": psi,
             "phi_ref": PHI_REF,
             "theta_ref": THETA_REF,
+            "psi_ref": 0.0,
             **{f"est_{k}": true[k] + off for k, off in EST_OFFSET.items()},
             "V_cyc": v_cyc,
             "V_coll": v_coll,

@@ -31,6 +31,10 @@ def test_scenarios_lists_every_shipped_file(capsys):
         "pitch+15-roll20",
         "lqr-roll20",
         "lqservo-pitch20",
+        "travel+30",
+        "travel+90-pitch+10",
+        "travel-circuit",
+        "pitch+15-travel-held",
     } == set(scenario_names())
 
 

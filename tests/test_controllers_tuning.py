@@ -39,6 +39,11 @@ SHIPPED = {
     "report-lqservo": ((0.05, 1.0, 0.01, 300.0), (0.05, 10.0, 0.2, 300.0)),
     "report-lqe": ((0.1, 0.1, 0.4, 100.0), (0.15, 1.0, 0.4, 20.0)),
     "report-dofb-first": ((0.01, 1.0, 0.4, 300.0), (0.01, 1.0, 0.4, 300.0)),
+    # made by `heli-mj tune` (tests/test_tune.py checks it over the box)
+    "robust": (
+        (0.023359100261336, 85.61305652089328, 0.0003276815845330497, 2536.8521996314807),
+        (0.030838731318746423, 111.94888447191529, 0.002886583288426859, 6.334791786424312),
+    ),
 }
 
 
@@ -119,7 +124,6 @@ def test_description_is_optional() -> None:
         ("rho = 0.1", 'rho = "0.1"', r"\[roll\]\.rho = '0\.1' is not a number"),
         ("rho = 0.15", "rho = true", r"\[pitch\]\.rho = True is not a number"),
         ("r_ww = 10.0", "r_ww = [1.0]", r"\[pitch\]\.r_ww = \[1\.0\] is not a number"),
-        ("rho = 0.1\n", "", r"missing key \[roll\]\.rho"),
         (
             "rho = 0.15\n",
             "rho = 0.15\ngain = 2\n",
@@ -144,11 +148,13 @@ def test_bad_files_name_key_and_value(tmp_path: Path, old: str, new: str, expect
     assert isinstance(info.value, ValueError)
 
 
-def test_missing_section(tmp_path: Path) -> None:
+def test_missing_section_is_refused_where_a_design_needs_it(tmp_path: Path) -> None:
+    """A tuning may leave out what its controller does not use; the design that needs it names the key."""
     path = tmp_path / "half.toml"
     path.write_text(GOOD.split("[pitch]")[0], encoding="utf-8")
-    with pytest.raises(TuningError, match=r"missing section \[pitch\]"):
-        load_tuning(path)
+    tuning = load_tuning(path)
+    with pytest.raises(TuningError, match=r"pitch\.rho"):
+        tuning.require(controller="dofb")
 
 
 def test_section_must_be_a_table() -> None:

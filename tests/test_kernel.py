@@ -23,7 +23,7 @@ from heli_mj.plant.params import Params
 from heli_mj.sim import engine, kernel
 from heli_mj.sim import setup as sim_setup
 from heli_mj.sim.batch import simulate_batch
-from heli_mj.sim.scenario import table2_names
+from heli_mj.sim.scenario import load_scenario, table2_names
 from heli_mj.sim.setup import SIGNALS, design_controllers, prepare_runs, resolve_options
 from heli_mj.sim.simulate import simulate
 
@@ -116,6 +116,22 @@ def test_record_memory_is_reused_only_once_nothing_refers_to_it():
     c = kernel.run(prep=_prepare(opts), nthread=1)[0]
     assert c["phi"].base.ctypes.data == address  # the first run's memory, free again, is reused
     assert not np.shares_memory(b["phi"], c["phi"])
+
+
+def test_record_pool_stays_within_its_budget(monkeypatch):
+    kernel._POOL.clear()
+    one_run = len(SIGNALS) * 1501 * 8  # a 1.5-s run's record, bytes
+    monkeypatch.setattr(kernel, "POOL_BYTES", int(2.5 * one_run))
+    opts = {"scenario": "roll+15", "travel": "locked"}
+    kept = [kernel.run(prep=_prepare({**opts, "duration": 1.5}), nthread=1)[0] for _ in range(2)]
+    assert kernel._POOL.nbytes == 2 * one_run
+    third = kernel.run(prep=_prepare({**opts, "duration": 1.5}), nthread=1)[0]  # no room: not pooled
+    assert kernel._POOL.nbytes == 2 * one_run
+    del kept, third
+    longer = kernel.run(prep=_prepare({**opts, "duration": 2.0}), nthread=1)[0]  # evicts free buffers to fit
+    assert kernel._POOL.nbytes <= kernel.POOL_BYTES
+    assert np.isfinite(longer["phi"]).all()
+    kernel._POOL.clear()
 
 
 def test_bad_thread_counts_are_refused():
@@ -276,12 +292,14 @@ def test_a_new_controller_is_data_the_kernel_runs_unchanged():
             **prep.compensators,
             "roll": Compensator(
                 period=prep.compensators["roll"].period,
-                measures=("y",),
+                references=("roll",),
+                measures=("phi_meas",),
+                outputs=("V_cyc",),
                 Phi=np.zeros((0, 0)),
                 G=np.zeros((0, 3)),
-                H=np.zeros(0),
-                D=np.array([kp, -kp]),
-                freeze=np.zeros(0, dtype=bool),
+                H=np.zeros((1, 0)),
+                D=np.array([[kp, -kp]]),
+                freeze=np.zeros((0, 1), dtype=bool),
                 Z0=np.zeros((0, 3)),
                 states=(),
             ),
@@ -301,8 +319,8 @@ def test_compensator_rejects_malformed_records():
     good = compensator(
         design=design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params())["roll"], period=1e-3
     )
-    with pytest.raises(ValueError, match="measure 'theta' is not valid"):
-        dataclasses.replace(good, measures=("theta",))
+    with pytest.raises(ValueError, match="measure '2theta' is not valid"):
+        dataclasses.replace(good, measures=("2theta",))
     with pytest.raises(ValueError, match=r"G has shape \(4, 3\); expected \(4, 4\)"):
         dataclasses.replace(good, measures=("y", "x0"))
     with pytest.raises(ValueError, match="period=0"):
@@ -368,3 +386,58 @@ def test_a_read_only_install_caches_the_kernel_in_the_user_cache(tmp_path):
     assert lines[3] == "ok"
     assert list((cache / "heli-mj" / "numba").rglob("*.nbi")), "no kernel cached in the user cache directory"
     assert not list(site.rglob("*.nbi"))
+
+
+def _stack(a, b):
+    """Two compensators as one MIMO record on both channels (block diagonal, columns by name)."""
+    refs, meas, outs = (*a.references, *b.references), (*a.measures, *b.measures), (*a.outputs, *b.outputs)
+    cols = (*refs, *meas, *outs)
+    nz = a.nz + b.nz
+
+    def place(c, m, names, width):
+        out = np.zeros((m.shape[0], width))
+        for j, name in enumerate(names):
+            out[:, cols.index(name) if width == len(cols) else (*refs, *meas).index(name)] = m[:, j]
+        return out
+
+    G = np.vstack([place(c, c.G, (*c.references, *c.measures, *c.outputs), len(cols)) for c in (a, b)])
+    Z0 = np.vstack([place(c, c.Z0, (*c.references, *c.measures, *c.outputs), len(cols)) for c in (a, b)])
+    D = np.vstack([place(c, c.D, (*c.references, *c.measures), len(refs) + len(meas)) for c in (a, b)])
+    H = np.zeros((2, nz))
+    H[0, : a.nz], H[1, a.nz :] = a.H[0], b.H[0]
+    Phi = np.zeros((nz, nz))
+    Phi[: a.nz, : a.nz], Phi[a.nz :, a.nz :] = a.Phi, b.Phi
+    freeze = np.zeros((nz, 2), dtype=bool)
+    freeze[: a.nz, 0], freeze[a.nz :, 1] = a.freeze[:, 0], b.freeze[:, 0]
+    return Compensator(
+        period=a.period,
+        references=refs,
+        measures=meas,
+        outputs=outs,
+        Phi=Phi,
+        G=G,
+        H=H,
+        D=D,
+        freeze=freeze,
+        Z0=Z0,
+        states=(*(f"roll_{s}" for s in a.states), *(f"pitch_{s}" for s in b.states)),
+        estimate=(*a.estimate, *(a.nz + i for i in b.estimate)),
+        estimates=(*a.estimates, *b.estimates),
+    )
+
+
+@pytest.mark.parametrize("controller", ["dofb", "lqservo"])
+def test_one_mimo_compensator_on_both_channels_equals_the_oracle(controller):
+    """The two axes' designs stacked into one two-channel record: the kernel's MIMO path, against the oracle."""
+
+    def stacked(prep):
+        prep.compensators = {"both": _stack(prep.compensators["roll"], prep.compensators["pitch"])}
+
+    opts = {"scenario": "roll+15-pitch10", "travel": "free", "duration": 3.0, "control_period": 0.002}
+    k, e = _both({**opts, "scenario": load_scenario("roll+15-pitch10").with_controller(controller)}, mutate=stacked)
+    _assert_same(k, e)
+    assert np.isfinite(k[0]["est_theta"]).all() == (controller == "dofb")
+    per_axis = kernel.run(
+        prep=_prepare({**opts, "scenario": load_scenario("roll+15-pitch10").with_controller(controller)}), nthread=1
+    )
+    np.testing.assert_array_equal(per_axis[0]["phi"], k[0]["phi"])  # the same sums in the same order

@@ -235,3 +235,16 @@ def test_out_pointing_at_a_file_is_refused(tmp_path, capsys):
     assert str(target) in err
     assert "not a folder" in err
     assert target.read_text() == "x"
+
+
+def test_report_goes_beyond_the_course_report_on_the_free_rig(quick):
+    """The travel section: the coupled design's cases pass, beside the linear prediction, and why the decoupled can't."""
+    text = (quick.out / "report.md").read_text()
+    section = text.split("## Beyond the report: flying the free rig", 1)[1].split("\n## ", 1)[0]
+    assert "n/a: roll step on a free rig spins travel" in section
+    for name in ("travel+30", "travel-circuit", "pitch+15-travel-held"):
+        assert f"(travel-{name}.png)" in section
+        assert (quick.out / f"travel-{name}.png").is_file()
+    rows = [line for line in section.splitlines() if line.startswith("travel+30 ") or line.startswith("travel-circuit ")]
+    assert rows
+    assert all(line.rstrip().endswith("pass") for line in rows), rows

@@ -388,6 +388,72 @@ def still_block() -> str:
     )
 
 
+BENCH_RESULTS = Path("benchmarks/results.txt")
+
+#: Rows of benchmarks/results.txt shown in the README: (row label, start of its measurement text, shown as).
+_BENCH_ROWS: tuple[tuple[str, str, str], ...] = (
+    ("(a)", "mujoco.rollout, 1 model, 1 thread", "physics floor: `mujoco.rollout`, 1 thread"),
+    ("(a)", "mujoco.rollout, 256 initial states, 2 threads", "physics floor: `mujoco.rollout`, 256 states, 2 threads"),
+    ("(b)", "simulate(roll+15, free), 20 s, DOFB", "`simulate()` of a 20-s DOFB run (build, trim, design, fly)"),
+    ("(b)", "the compiled loop alone", "the compiled closed loop alone, per step"),
+    ("(b)", "diag: the same run on the NumPy engine", "the same loop in NumPy (the tests' oracle), per step"),
+    ("(c)", "per simulation-step", "`simulate_batch` of 256 plants, per sim-step, 2 cores"),
+    ("(sweep)", "sweep(pitch+15, samples=1000)", "`sweep` of 1000 x 20-s runs, 2 cores"),
+    ("(d)", "python-control input_output_response, one combined", "python-control `input_output_response`, one run"),
+    ("(f)", "record() of the 20-s run", "rerun recording of the 20-s run"),
+    ("(f)", "per frame", "video frame, 640x480 (render, overlay, encode)"),
+    ("(g)", "compile the kernel, empty cache", "compiling the kernel (empty cache)"),
+    ("(g)", "heli-mj simulate roll+15 --travel free (20 s), fresh process, warm cache", "`heli-mj simulate` in a fresh process, warm cache"),
+)
+
+#: Ratio lines of benchmarks/results.txt shown in the README (by a phrase each contains).
+_BENCH_RATIOS: tuple[str, ...] = (
+    "NumPy engine / compiled loop",
+    "(c) batch per sim-step / rollout batch",
+    "2-thread rollout of its steps",
+)
+
+
+def benchmark_block() -> str:
+    """The benchmark's key rows and every target, as ``benchmarks/bench.py`` last wrote them (never retyped)."""
+    text = BENCH_RESULTS.read_text(encoding="utf-8")
+    lines = text.splitlines()
+    machine = next(line for line in lines if line.startswith("machine:"))[len("machine:") :].strip()
+    load = next(line for line in lines if line.startswith("load average"))
+    rows = ["| measurement | best | median | unit |", "|---|---|---|---|"]
+    for label, start, shown in _BENCH_ROWS:
+        hit = next((ln for ln in lines if ln.startswith(label) and ln[len(label) :].strip().startswith(start)), None)
+        if hit is None:
+            raise ValueError(f"{BENCH_RESULTS}: no row {label} {start!r}; rerun python benchmarks/bench.py")
+        m = re.search(r"\s(\d[\d,.]*)\s+(\d[\d,.]*)?\s+(\S+/\S+|\S+)\s+\d+\s", hit[len(label) + len(start) + 1 :])
+        if m is None:
+            raise ValueError(f"{BENCH_RESULTS}: cannot read the figures of {hit!r}")
+        rows.append(f"| {shown} | {m.group(1)} | {m.group(2) or ''} | {m.group(3)} |")
+    at = lines.index("targets")
+    targets = ["| target | measured | verdict |", "|---|---|---|"]
+    for ln in lines[at + 1 :]:
+        m = re.match(r"\s+(.*?)\s{2,}(\S+ [<>]= \S+)\s+(.*?)\s{2,}(PASS|MISS by \S+)\s*(.*)$", ln)
+        if m is None:
+            continue
+        note = f" ({m.group(5).strip()})" if m.group(5).strip() else ""
+        targets.append(f"| {m.group(1)} | {m.group(2)} {m.group(3)} | {m.group(4)}{note} |")
+    ratios = ["| ratio | value |", "|---|---|"]
+    at_r = lines.index("ratios")
+    for ln in lines[at_r + 1 : at]:
+        m = re.match(r"\s+(.*?)\s{2,}(\S+)\s*$", ln)
+        if m is not None and any(key in m.group(1) for key in _BENCH_RATIOS):
+            ratios.append(f"| {m.group(1)} | {m.group(2)} |")
+    return (
+        f"Measured by `python benchmarks/bench.py` (every row in one run; the full output, ratios and notes in "
+        f"[benchmarks/results.txt](benchmarks/results.txt)) on {machine}; {load}.\n\n"
+        + "\n".join(rows)
+        + "\n\n"
+        + "\n".join(targets)
+        + "\n\n"
+        + "\n".join(ratios)
+    )
+
+
 #: Block name -> the function that computes its content.
 BLOCKS: dict[str, Callable[[], str]] = {
     "coupling": coupling_block,
@@ -401,6 +467,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "gallery": gallery_block,
     "robustness": robustness_block,
     "still": still_block,
+    "benchmark": benchmark_block,
 }
 
 

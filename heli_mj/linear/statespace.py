@@ -9,6 +9,7 @@ extracted by name, never by index.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import control
 import numpy as np
@@ -80,7 +81,7 @@ class LinearModel:
 
     def eigenvalues(self) -> NDArray[np.complex128]:
         """Eigenvalues of ``A``, sorted by real part then imaginary part."""
-        ev = np.linalg.eigvals(self.A)
+        ev = np.linalg.eigvals(self.A).astype(np.complex128)
         return ev[np.lexsort((ev.imag, ev.real))]
 
     def subsystem(self, name: str) -> LinearModel:
@@ -93,14 +94,14 @@ class LinearModel:
         """
         if name not in names.SUBSYSTEMS:
             raise KeyError(f"subsystem {name!r} unknown; valid: {', '.join(names.SUBSYSTEMS)}")
-        sub = names.SUBSYSTEMS[name]
-        idx = [self.state_index(s) for s in sub["states"]]
+        sub: Any = names.SUBSYSTEMS[name]
+        idx = np.array([self.state_index(s) for s in sub["states"]], dtype=np.intp)
         A = self.A[np.ix_(idx, idx)]
         if sub["input"] is None:
-            B = self.A[np.ix_(idx, [self.state_index("phi")])]
+            B = self.A[np.ix_(idx, np.array([self.state_index("phi")], dtype=np.intp))]
             inputs: tuple[str, ...] = ("phi",)
         else:
-            B = self.B[np.ix_(idx, [self.input_index(sub["input"])])]
+            B = self.B[np.ix_(idx, np.array([self.input_index(sub["input"])], dtype=np.intp))]
             inputs = (sub["input"],)
         out = sub["output"]
         C = np.zeros((1, len(idx)))

@@ -32,6 +32,7 @@ entity path                             unit   source
 ``signals/pitch/reference``             deg    ``theta_ref``
 ``signals/pitch/estimate``              deg    ``est_theta``
 ``signals/travel/measured``             deg    ``psi_meas``
+``signals/travel/reference``            deg    ``psi_ref`` (the coupled ``travel-*`` designs')
 ``inputs/V_cyc``, ``inputs/V_coll``     V      the report's inputs as applied
 ``inputs/V_front``, ``inputs/V_back``   V      rotor voltages as applied
 ``estimator/error/{phi,theta}``         deg    true - estimate
@@ -127,6 +128,7 @@ _SIGNALS: tuple[tuple[str, str, float, str, tuple[int, int, int]], ...] = (
     ("signals/pitch/reference", "theta_ref", _DEG, "theta reference (deg)", _REFERENCE),
     ("signals/pitch/estimate", "est_theta", _DEG, "theta estimate (deg)", _ESTIMATE),
     ("signals/travel/measured", "psi_meas", _DEG, "psi measured (deg)", _MEASURED),
+    ("signals/travel/reference", "psi_ref", _DEG, "psi reference (deg)", _REFERENCE),
     ("inputs/V_cyc", "V_cyc", 1.0, "V_cyc (V)", (44, 160, 44)),
     ("inputs/V_coll", "V_coll", 1.0, "V_coll (V)", (214, 39, 40)),
     ("inputs/V_front", "V_front", 1.0, "V_front (V)", (148, 103, 189)),

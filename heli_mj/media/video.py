@@ -452,6 +452,10 @@ def _overlay_lines(result: Result, k: int, t: float) -> list[str]:
         lines.append(
             "  ".join(f"{name} {math.degrees(float(result.signals[key][k])):+.1f} deg" for name, key in angles)
         )
+    info = result.info
+    if "psi_ref" in result.signals and info is not None and info.controller.startswith("travel-"):
+        # A coupled design follows a travel reference: show it beside the angles.
+        lines.append(f"travel reference {math.degrees(float(result.signals['psi_ref'][k])):+.1f} deg")
     return lines
 
 
@@ -599,7 +603,8 @@ def render_video(
         A named camera of the model: ``"tracking"`` (on the yoke, follows travel) or
         ``"overview"`` (fixed, in the scene).
     overlay
-        Draw the time and the true roll, pitch and travel (deg) in the top-left corner.
+        Draw the time and the true roll, pitch and travel (deg) in the top-left corner (and the
+        travel reference, deg, for a coupled ``travel-*`` design).
     quality
         ``"fast"``: no shadows, reflections or multisampling (~10 ms to render a 640 x 480
         frame on idle software GL); ``"high"``: all three (10-20x slower).

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -109,6 +110,12 @@ def mass_properties(*, params: Params) -> MassProperties:
         _check_triangle(name, inertia)
     return MassProperties(
         yoke=BodyInertia(YOKE_MASS, (0.0, 0.0, 0.0), yoke_inertia),
-        boom=BodyInertia(m_boom, tuple(float(x) for x in boom_com), tuple(float(x) for x in boom_inertia)),
-        heli=BodyInertia(m_heli, tuple(float(x) for x in heli_com), tuple(float(x) for x in heli_inertia)),
+        boom=BodyInertia(m_boom, _vec3(boom_com), _vec3(boom_inertia)),
+        heli=BodyInertia(m_heli, _vec3(heli_com), _vec3(heli_inertia)),
     )
+
+
+def _vec3(v: Any) -> tuple[float, float, float]:
+    """Three numbers as a typed 3-tuple of floats."""
+    x, y, z = (float(c) for c in v)
+    return (x, y, z)

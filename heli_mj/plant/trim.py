@@ -116,8 +116,10 @@ def hover_trim(
     if model is None:
         model = build_model(params=p, travel=travel, scene=False)
     idx = indices(model)
-    _check_inside(pitch, *model.joint(names.JOINT_PITCH).range, "pitch")
-    _check_inside(roll, *model.joint(names.JOINT_ROLL).range, "roll")
+    pitch_lo, pitch_hi = (float(v) for v in model.joint(names.JOINT_PITCH).range)
+    roll_lo, roll_hi = (float(v) for v in model.joint(names.JOINT_ROLL).range)
+    _check_inside(pitch, pitch_lo, pitch_hi, "pitch")
+    _check_inside(roll, roll_lo, roll_hi, "roll")
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
     data.qpos[idx.qpos[names.JOINT_PITCH]] = pitch

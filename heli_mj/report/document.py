@@ -8,6 +8,7 @@ file                        content
 ``fig01-...png`` ...        the report's Figures 1-10, redrawn (linear and MuJoCo)
 ``app07-...png`` ...        the Table 2 cases (appendices 7-12), both rigs
 ``robustness-<rig>.png``    pass/fail and settling time over the damping ranges
+``robust-vs-table3.png``    cases passed per point, Table 3 and ``robust`` (heli_mj.tune.compare)
 ``report.md``               every figure with its table, the Appendix 2 analysis,
                             the robustness table and the claims table
 ``report.json``             the measurements, claims and robustness summary
@@ -38,6 +39,7 @@ from heli_mj.report.robustness import Robustness, robustness_study
 from heli_mj.report.sections import FigureRef, md_table
 from heli_mj.sim.scenario import table2_names
 from heli_mj.tables import format_table
+from heli_mj.tune.compare import compare_tunings, comparison_section
 
 __all__ = ["FigureRef", "Report", "ReportError", "build_report", "gallery_block", "md_table"]
 
@@ -136,7 +138,9 @@ def build_report(
     dofb = stage("Fig. 9-10 DOFB", lambda: ex.dofb_experiment(fly_sets=fly_sets))
     t2 = stage("Table 2 cases", ex.table2_experiment)
     analysis = stage("Appendix 2 analysis", ex.analysis_experiment)
+    travel = stage("beyond the report: travel on the free rig", ex.travel_experiment)
     rob = stage("robustness", lambda: robustness_study(quick=quick, executor=executor, progress=say))
+    comp = stage("robust tuning against Table 3", lambda: compare_tunings(out=out, quick=quick))
     meas = measure(
         lqr=lqr,
         nbar_worst_sse_deg=nbar.metrics.axes["roll"].steady_state_error_deg,
@@ -151,6 +155,14 @@ def build_report(
     )
     claims = check_claims(measurements=meas)
     figs: dict[str, list[FigureRef]] = stage("figures", lambda: _draw(out, lqr, servo, lqe, dofb, t2, rob))
+    figs["robust"] = [FigureRef(file=comp.figure, title="cases passed per point, table3 and robust")]
+    figs["travel"] = [
+        FigureRef(
+            file=fg.fig_travel(run=run, path=out / f"travel-{name}.png").name,
+            title=f"{name} on the free rig, {run.case.scenario.controller}",
+        )
+        for name, run in travel.items()
+    ]
     sections = [
         md.header_section(quick=quick),
         md.lqr_section(exp=lqr, m=meas, figs=figs["lqr"]),
@@ -160,6 +172,8 @@ def build_report(
         md.analysis_section(analysis=analysis),
         md.table2_section(runs=t2, figs=figs["table2"]),
         md.robustness_section(rob=rob, figs=figs["rob"]),
+        md.travel_section(runs=travel, table2=t2, figs=figs["travel"]),
+        comparison_section(comp=comp),
         md.claims_section(claims=claims),
     ]
     timings["total"] = time.perf_counter() - start
@@ -187,6 +201,7 @@ def build_report(
                     "claims": [c.as_dict() for c in claims],
                     "measurements": meas.as_dict(),
                     "robustness": [r.as_dict() for r in rob.rows],
+                    "robust_vs_table3": comp.as_dict(),
                     "timings_s": timings,
                 },
                 indent=1,

@@ -477,3 +477,43 @@ def analysis_experiment() -> dict[str, dict[str, Analysis]]:
         "MuJoCo": analyze_all(model=linearize(params=p, travel="free").model),
         "analytic": analyze_all(model=analytic_model(params=p)),
     }
+
+
+# ----- beyond the report: flying the free rig --------------------------------------------------
+
+#: The free-rig travel cases of the travel section: (scenario, what it shows).
+TRAVEL_CASES: tuple[tuple[str, str], ...] = (
+    ("travel+30", "a 30 deg travel step, coupled DOFB"),
+    ("travel-circuit", "travel 0 -> 90 -> 180 -> 270 -> 360 deg, pitch at +5 deg"),
+    ("pitch+15-travel-held", "the report's pitch step with travel held by the coupled DOFB"),
+)
+
+
+@dataclass(frozen=True)
+class TravelRun:
+    """One free-rig travel case flown by its coupled design, and the linear prediction of the same design.
+
+    ``rms`` is the RMS difference of travel from its prediction, as a fraction of the largest
+    travel reference change (of pitch's where travel is held).
+    """
+
+    case: Case
+    pred: dict[str, dict[str, Array]]
+    rms: float
+
+
+def travel_experiment(*, cases: tuple[tuple[str, str], ...] = TRAVEL_CASES) -> dict[str, TravelRun]:
+    """Each travel case on the free rig (its scenario's coupled controller), beside its linear prediction."""
+    out: dict[str, TravelRun] = {}
+    for name, _ in cases:
+        case = fly(scenario=name, travel="free")
+        sc = case.scenario
+        designs = design_controllers(
+            controller=sc.controller, tuning=load_tuning(sc.tuning), params=Params(), travel="free"
+        )
+        pred = linear_prediction(scenario=sc, designs=designs, t=case.result.time, u0=_trim_u0(case))
+        axis = "travel" if "travel" in sc.commanded_axes else "pitch"
+        size = max(abs(sc.final_reference(axis) - sc.initial(axis)), math.radians(1.0))
+        rms = rms_difference(a=case.result[names.AXIS_ANGLE[axis]], b=pred[axis]["y"], scale=size)
+        out[name] = TravelRun(case=case, pred=pred, rms=rms)
+    return out

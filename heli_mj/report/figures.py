@@ -32,6 +32,7 @@ from heli_mj.report.experiments import (
     LqrExperiment,
     ServoRun,
     Table2Run,
+    TravelRun,
 )
 from heli_mj.report.robustness import RobustnessRow
 
@@ -45,12 +46,13 @@ __all__ = [
     "fig_lqservo_vcoll",
     "fig_robustness",
     "fig_table2",
+    "fig_travel",
 ]
 
 DPI = 100
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
 _DEG = 180.0 / math.pi
-_GREEK = {"roll": r"$\phi$", "pitch": r"$\theta$"}
+_GREEK = {"roll": r"$\phi$", "pitch": r"$\theta$", "travel": r"$\psi$"}
 
 
 def _thin(*arrays: np.ndarray, n_max: int = 2500) -> list[np.ndarray]:
@@ -441,6 +443,34 @@ def fig_table2(*, runs: dict[str, Table2Run], appendix: int, path: Path) -> Path
     _finish(ax[1, 1], ylabel=r"travel rate $\dot\psi$ [deg/s]")
     verdicts = ", ".join(f"{rig}: {'pass' if r.case.metrics.passed else 'FAIL'}" for rig, r in runs.items())
     fig.suptitle(f"Report Appendix {appendix}: {sc.name} with the Table 3 DOFB ({verdicts})")
+    return _save(fig, path)
+
+
+# ----- beyond the report: the free rig's travel cases --------------------------------------------
+
+
+def fig_travel(*, run: TravelRun, path: Path) -> Path:
+    """A free-rig travel case flown by its coupled design, MuJoCo beside the linear prediction.
+
+    Panels: travel with its reference; roll (the inner variable that steers travel); pitch with its
+    reference; the inputs against the design limit.
+    """
+    fig, ax = _figure(width=12.0, height=7.5, rows=2, cols=2)
+    res, sc = run.case.result, run.case.scenario
+    for a, axis in ((ax[0, 0], "travel"), (ax[0, 1], "roll"), (ax[1, 0], "pitch")):
+        _line(a, res.time, run.pred[axis]["y"] * _DEG, ":", color=COLORS[1], lw=2.2, label="linear (same design)")
+        _line(a, res.time, res[names.AXIS_ANGLE[axis]] * _DEG, "-", color=COLORS[0], lw=1.1, label="MuJoCo, free rig")
+        if axis != "roll":
+            ref = res[f"{names.AXIS_ANGLE[axis]}_ref"] * _DEG
+            _line(a, res.time, ref, "--", color="black", lw=0.8, label="reference")
+        _finish(a, ylabel=f"{axis} {_GREEK[axis]} [deg]", xlabel=None if axis != "pitch" else "time [s]")
+    v0 = run.case.info.V_coll0
+    _line(ax[1, 1], res.time, res["V_cyc"], "-", color=COLORS[0], lw=1.1, label=r"$V_{cyc}$")
+    _line(ax[1, 1], res.time, res["V_coll"] - v0, "-.", color=COLORS[2], lw=1.1, label=r"$V_{coll} - V_{coll,0}$")
+    _limits(ax[1, 1], Params().V_design)
+    _finish(ax[1, 1], ylabel="input [V]")
+    verdict = "pass" if run.case.metrics.passed else "FAIL"
+    fig.suptitle(f"Beyond the report: {sc.name} on the free rig, {sc.controller} ({verdict})")
     return _save(fig, path)
 
 

@@ -395,6 +395,48 @@ def robustness_section(*, rob: Robustness, figs: list[FigureRef]) -> str:
     )
 
 
+def travel_section(
+    *, runs: dict[str, ex.TravelRun], table2: dict[tuple[str, str], ex.Table2Run], figs: list[FigureRef]
+) -> str:
+    """Beyond the course report: travel control on the free rig, and why the decoupled design cannot hold travel."""
+    from heli_mj.tables import metrics_table
+
+    cases = [r.case for r in runs.values()]
+    from heli_mj.tables import not_applicable
+
+    spin = []
+    for (n, r), run in table2.items():
+        na = not_applicable(run.case) if r == "free" else None
+        if na is not None:
+            spin.append([n, f"{run.case.metrics.axes.travel.max_rate_deg_s:.1f}", na])
+    rms = [[name, run.case.scenario.controller, f"{100 * run.rms:.2f}"] for name, run in runs.items()]
+    what = dict(ex.TRAVEL_CASES)
+    coupling = next(iter(runs.values())).case.info.params.derived()["travel_coupling"]
+    return "\n\n".join(
+        [
+            "## Beyond the report: flying the free rig",
+            (
+                "On the free rig roll is the only way to push travel (the travel-roll coupling, "
+                f"{coupling:+.5g} 1/s^2 per rad of roll at level hover): the report's decoupled DOFB holds a "
+                "roll reference, and a held roll spins the rig up without bound. Its free-rig roll cases "
+                "therefore cannot settle with travel still, whatever the tuning:"
+            ),
+            md_table(header=["Table 2 case (free rig)", "largest travel rate deg/s", "verdict"], rows=spin),
+            (
+                "The coupled design (`controllers.coupled`: an LQ servo on the 8-state MuJoCo "
+                "linearisation of the free rig with integral action on pitch and travel, and a Kalman "
+                "filter of the 8 states from the three encoders) commands pitch and travel with roll as "
+                "the inner variable. " + "; ".join(f"`{n}`: {what[n]}" for n in runs) + "."
+            ),
+            "```\n" + metrics_table(cases=cases) + "\n```",
+            md_table(
+                header=["case", "controller", "RMS(MuJoCo - linear) of the commanded angle, % of the step"], rows=rms
+            ),
+            *(_img(f) for f in figs),
+        ]
+    )
+
+
 def claims_section(*, claims: list[Claim]) -> str:
     """The claims table."""
     return "\n\n".join(

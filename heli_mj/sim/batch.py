@@ -46,6 +46,7 @@ def simulate_batch(
     noise_deg: float | None = None,
     nthread: int = 0,
     keep_qpos: bool = False,
+    controller: str | None = None,
 ) -> list[Result]:
     """Fly ``scenario`` on ``len(params)`` rigs at once.
 
@@ -55,7 +56,7 @@ def simulate_batch(
         A scenario, a shipped name or a TOML path.
     params
         One :class:`~heli_mj.plant.params.Params` per simulation (``N`` of them, N >= 1).
-    travel, tuning, duration, control_period, quantize, noise_deg
+    travel, tuning, duration, control_period, quantize, noise_deg, controller
         As :func:`heli_mj.sim.simulate.simulate`, shared by every simulation.
     design_params
         Parameters the controllers are designed for; default the nominal preset.
@@ -90,6 +91,7 @@ def simulate_batch(
         noise_deg=noise_deg,
         seed=None,
         timestep=timestep_of(plist[0]),
+        controller=controller,
     )
     seed_list = list(seeds) if seeds is not None else [opts.seed] * len(plist)
     if len(seed_list) != len(plist):

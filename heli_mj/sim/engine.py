@@ -2,7 +2,10 @@
 
 Production runs go through :mod:`heli_mj.sim.kernel`; this engine is what the kernel was
 written from and is tested against (trajectories equal to 1e-9), kept out of the production
-path: nothing but the tests and the benchmark imports it.
+path: nothing but the tests and the benchmark imports it. It flies the report's per-axis
+designs (through their :mod:`controllers.discrete` classes, an implementation independent of
+the :class:`~controllers.compensator.Compensator` records the kernel runs); the coupled
+free-rig designs are checked against an independent discretisation in ``tests/test_travel.py``.
 
 A run of ``nsim`` simulations of one scenario is a loop over physics steps on
 ``(nsim, ...)`` arrays. The physics is advanced by a *backend*: one
@@ -227,6 +230,7 @@ def run_engine(
         "psi_meas",
         "phi_ref",
         "theta_ref",
+        "psi_ref",
         "V_cyc",
         "V_coll",
         "V_front",
@@ -295,6 +299,7 @@ def run_engine(
                 ticks["psi_meas"][:, tick] = y["travel"]
             ticks["phi_ref"][:, tick] = r_roll
             ticks["theta_ref"][:, tick] = r_pitch
+            ticks["psi_ref"][:, tick] = inp.refs["travel"][tick]
             ticks["V_cyc"][:, tick] = v_cyc_a
             ticks["V_coll"][:, tick] = v_coll_a
             ticks["V_front"][:, tick] = vf_a

@@ -18,12 +18,12 @@ physics step ``k`` (time ``t_k``), in the order of the NumPy engine it replaces
 
 1. the K_v actuator's control is set to the travel rate;
 2. at control ticks (``k % every == 0``): read the jointpos sensors, quantise, add the
-   pre-drawn noise; each axis's :class:`~controllers.compensator.Compensator` gives
-   ``u = H z + D [r; y]`` (plus the design point's input), the mixer maps
-   ``(V_cyc, V_coll)`` to the rotors, each rotor is saturated at the amplifier's limit,
-   and the compensators advance with the *applied* inputs, the states the design
-   marks frozen where the amplifier changed that channel's input; the rotor voltages
-   are held until the next tick;
+   pre-drawn noise; each of the run's :class:`~controllers.compensator.Compensator` records
+   gives ``u = H z + D [r; y]``, its outputs summed onto their channels (``V_cyc``,
+   ``V_coll``; plus the design point's inputs), the mixer maps ``(V_cyc, V_coll)`` to the
+   rotors, each rotor is saturated at the amplifier's limit, and the compensators advance
+   with the *applied* inputs, a state ``i`` held where ``freeze[i, c]`` and the amplifier
+   changed channel ``c``'s input; the rotor voltages are held until the next tick;
 3. every signal of :data:`heli_mj.sim.setup.SIGNALS` is recorded for sample ``k``;
    divergence (a non-finite state, or ``|travel rate|`` above the limit) is checked
    every :data:`~heli_mj.sim.setup.CHECK_EVERY` steps on the block since the last
@@ -31,21 +31,23 @@ physics step ``k`` (time ``t_k``), in the order of the NumPy engine it replaces
 4. ``mj_step2`` then ``mj_step1`` advance the physics (sensors current at the new state).
 
 A run starts with ``mj_step1`` and each compensator at its bumpless initial state
-``z0 = Z0 [r0; y0; u0]`` (the trim's reference, the sensors as they read at ``t = 0``,
-the trim's input). The kernel knows nothing of which design made a compensator: what it
-measures is data (``measures``: the sensed output ``y`` or a true axis state ``x<i>``).
+``z0 = Z0 [r0; y0; u0]`` (the trim's references, the sensors as they read at ``t = 0``,
+the trim's inputs). The kernel knows nothing of which design made a compensator, nor how
+many there are: the report's per-axis designs fly as one record per channel, a coupled
+free-rig design as one record on both. What each reads, follows and drives is named data
+(``measures``, ``references``, ``outputs``), bound to the kernel's codes when the run starts:
 
-Axis state (per axis ``a``: roll, pitch), deviations from the design point:
+* measures (:data:`MEASURE_NAMES`, code = position): 0-2 ``phi_meas``, ``theta_meas``,
+  ``psi_meas`` (the encoders as sensed, rad); 3-5 ``phi``, ``theta``, ``psi`` (rad); 6-8
+  ``phi_dot``, ``theta_dot``, ``psi_dot`` (rad/s); 9 ``omega_cyc`` = ``w (a_f - a_b)``; 10
+  ``omega_coll`` = ``w (a_f + a_b) - omega_coll0`` (rad/s);
+* references (:data:`REFERENCE_NAMES`): 0 ``roll``, 1 ``pitch``, 2 ``travel`` (rad);
+* channels (:data:`CHANNEL_NAMES`): 0 ``V_cyc``, 1 ``V_coll`` (V, deviations from the design point)
 
-=====  ============  =======  =========================================================
-index  name          unit     value
-=====  ============  =======  =========================================================
-0      angle         rad      ``qpos`` of the axis's joint
-1      rate          rad/s    ``qvel`` of the axis's joint
-2      omega         rad/s    roll ``w (a_f - a_b)``; pitch ``w (a_f + a_b) - omega_coll0``
-=====  ============  =======  =========================================================
-
-(``a_f``, ``a_b`` the rotors' activations, V; ``w`` the rotor speed per volt.)
+(the true states are deviations from the design point, in the rig's 8-state order;
+``a_f``, ``a_b`` the rotors' activations, V; ``w`` the rotor speed per volt.) A record's
+``estimates`` name which of the 8 states its ``estimate`` entries hold (recorded as
+``est_<state>``).
 
 Compilation is cached: next to this file (``__pycache__``) when that directory is
 writable, otherwise (a read-only install) in the user cache directory
@@ -53,6 +55,10 @@ writable, otherwise (a read-only install) in the user cache directory
 ``NUMBA_CACHE_DIR`` the user set wins over both. The choice is made when this module is
 first imported, which :mod:`heli_mj.sim.simulate` and :mod:`heli_mj.sim.batch` do at the
 first run, not when the package is imported.
+
+The records are views of buffers the module keeps for reuse (:data:`POOL_BYTES`): a
+buffer is handed to a new run only once no record, signal or ``Result`` refers to it, so a
+run's signals are never written over while anything can still read them.
 
 MuJoCo's fatal errors inside a kernel (a full arena, for one) cannot be raised through
 the compiled code; this model is far from those limits. Its warnings (e.g. a bad
@@ -77,10 +83,21 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.compensator import Compensator
 from heli_mj.errors import InputError
 from heli_mj.sim.setup import CHECK_EVERY, SAT_TOL, SIGNALS, Prepared
 
-__all__ = ["CACHE_DIR", "POOL_BYTES", "Outcome", "run", "start", "threads"]
+__all__ = [
+    "CACHE_DIR",
+    "CHANNEL_NAMES",
+    "MEASURE_NAMES",
+    "POOL_BYTES",
+    "REFERENCE_NAMES",
+    "Outcome",
+    "run",
+    "start",
+    "threads",
+]
 
 
 def _in_tree_cache_writable() -> bool:
@@ -169,6 +186,7 @@ _REC = (
     "thrust_front",
     "thrust_back",
     "stop_contact",
+    "psi_ref",
 )
 if set(_REC) != set(SIGNALS) or len(_REC) != len(SIGNALS):
     raise ImportError(f"the kernel records {_REC}; heli_mj.sim.setup.SIGNALS is {SIGNALS}")
@@ -190,11 +208,32 @@ _P_ROTOR_GAIN = 3  # thrust per volt of activation, N/V
 _P_LOSS_GAIN = 4  # K_v actuator gain (thrust per travel rate), N s/rad
 _P_QUANT = 5  # 5, 6, 7: quantisation step of roll, pitch, travel, rad (0: none)
 _P_MAX_RATE = 8  # the divergence limit on |travel rate|, rad/s
-_P_U_DESIGN = 9  # 9, 10: the design point's input per axis (V_cyc, V_coll), V
-_P_OMEGA0 = 11  # 11, 12: the design point's rotor speed per axis, rad/s
-_P_R0 = 13  # 13, 14: initial reference per axis, rad
-_P_U0 = 15  # 15, 16: the trim's deviation input per axis, V
-_NPAR = 17
+_P_U_DESIGN = 9  # 9, 10: the design point's input per channel (V_cyc, V_coll), V
+_P_OMEGA0 = 11  # 11, 12: the design point's rotor speed omega_cyc, omega_coll, rad/s
+_P_R0 = 13  # 13, 14, 15: initial reference of roll, pitch, travel, rad
+_P_U0 = 16  # 16, 17: the trim's deviation input per channel (V_cyc, V_coll), V
+_NPAR = 18
+
+#: What a compensator may read, by name (kernel code = position): the three encoders as sensed, then the
+#: rig's true 8-state vector (deviations from the design point; ``omega_coll`` less ``omega_coll0``).
+MEASURE_NAMES = (
+    "phi_meas",
+    "theta_meas",
+    "psi_meas",
+    "phi",
+    "theta",
+    "psi",
+    "phi_dot",
+    "theta_dot",
+    "psi_dot",
+    "omega_cyc",
+    "omega_coll",
+)
+#: The references a compensator may follow (kernel code = position), rad.
+REFERENCE_NAMES = ("roll", "pitch", "travel")
+#: The channels a compensator's outputs land on (kernel code = position), V (deviations from the design point).
+CHANNEL_NAMES = ("V_cyc", "V_coll")
+_N_MEAS = 11
 
 # Why a run stopped (the kernel's code -> the status the engine writes).
 _OK, _NAN_CONTROL, _NAN_STATE, _FAST = 0, 1, 2, 3
@@ -221,7 +260,9 @@ def _closed_loop(
     refs: Any,
     noise: Any,
     csize: Any,
+    cref: Any,
     cmeas: Any,
+    cout: Any,
     cphi: Any,
     cg: Any,
     ch: Any,
@@ -253,21 +294,22 @@ def _closed_loop(
         Addresses, -1 where absent: 0-2 jointpos sensordata of roll, pitch, travel; 3-5 their
         qpos; 6-8 their dofs; 9-10 activation of the front, back rotor; 11-12 their controls;
         13 the K_v actuator's control.
-    par : (nsim, 17) float64
+    par : (nsim, 18) float64
         Per simulation: 0 rotor speed per volt ``w`` (rad/s/V); 1 mixer ratio
         ``k_cyc / k_coll``; 2 amplifier limit (V); 3 thrust per volt (N/V); 4 K_v gain
         (N s/rad); 5-7 quantisation step of roll, pitch, travel (rad, 0: none); 8 travel-rate
-        limit (rad/s); 9-10 the design point's input per axis (V); 11-12 the design point's
-        rotor speed per axis (rad/s); 13-14 initial reference per axis (rad); 15-16 the trim's
-        deviation input per axis (V).
-    refs : (n_ticks, 2) float64
-        Reference per tick, roll and pitch, rad.
+        limit (rad/s); 9-10 the design point's input per channel (V); 11-12 the design point's
+        ``omega_cyc``, ``omega_coll`` (rad/s); 13-15 initial reference of roll, pitch, travel
+        (rad); 16-17 the trim's deviation input per channel (V).
+    refs : (n_ticks, 3) float64
+        Reference per tick: roll, pitch, travel, rad.
     noise : (n_ticks, nsim, 3) or (0, nsim, 3) float64
         Pre-drawn measurement noise per tick: roll, pitch, travel (rad); empty for none.
-    csize, cmeas, cphi, cg, ch, cd, cfrz, cz0, cest
-        The two axes' compensators (axis 0 roll, 1 pitch), padded: ``(nz, ny)``; measure codes
-        (-1 the sensed angle, ``j >= 0`` axis state ``j``); ``Phi``; ``G``; ``H``; ``D``;
-        ``freeze``; ``Z0``; indices of the state estimate in ``z`` (-1: none).
+    csize, cref, cmeas, cout, cphi, cg, ch, cd, cfrz, cz0, cest
+        The run's ``nc`` compensators, padded: ``(nz, nr, ny, nu)``; reference codes
+        (:data:`REFERENCE_NAMES`); measure codes (:data:`MEASURE_NAMES`); channel codes
+        (:data:`CHANNEL_NAMES`); ``Phi``; ``G``; ``H``; ``D``; ``freeze`` (state, output);
+        ``Z0``; per rig state (the 8-state order) the index of its estimate in ``z`` (-1: none).
     rec : (len(SIGNALS), nsim, n+1) float64
         Written: row ``r`` of simulation ``i`` is signal ``_REC[r]``, NaN after a stop.
     qrec : (nsim, n+1, nq) or (nsim, 0, nq) float64
@@ -297,23 +339,24 @@ def _closed_loop(
     has_noise = noise.shape[0] > 0
     keep_q = qrec.shape[1] > 0
     nq, nv, na = qpos.shape[0], qvel.shape[0], act.shape[0]
+    nc = csize.shape[0]
     nzm = cphi.shape[1]
     nwm = cg.shape[2]
-    z = np.zeros((2, nzm))
+    z = np.zeros((nc, nzm))
     znew = np.zeros(nzm)
-    wv = np.zeros((2, nwm))
-    xs = np.zeros((2, 3))
-    ym = np.zeros(3)
+    wv = np.zeros((nc, nwm))
+    mv = np.zeros(11)
     sat = np.zeros(2, dtype=np.bool_)
+    u_cmd = np.zeros(2)
     u_app = np.zeros(2)
-    est = np.full((2, 3), np.nan)
+    est = np.full(8, np.nan)
     blk_bad = np.zeros(check_every + 1, dtype=np.bool_)
     blk_fast = np.zeros(check_every + 1, dtype=np.bool_)
     blk_t = np.zeros(check_every + 1)
 
     # Held tick values: measured (roll, pitch, travel), references, applied voltages.
     m_roll = m_pitch = m_travel = 0.0
-    r_roll = r_pitch = 0.0
+    r_roll = r_pitch = r_travel = 0.0
     v_cyc_a = v_coll_a = vf_a = vb_a = 0.0
 
     _mj_step1(m, d)
@@ -324,11 +367,11 @@ def _closed_loop(
             ctrl[loss] = qvel[t_dof]
         if k % every == 0:
             tick = k // every
-            # Measurements: jointpos sensors, quantised, plus the pre-drawn noise.
+            # Measurements: jointpos sensors, quantised, plus the pre-drawn noise; then the true state.
             for j in range(3):
                 a = adr[j]
                 if a < 0:
-                    ym[j] = 0.0
+                    mv[j] = 0.0
                     continue
                 v = sens[a]
                 q = par[i, 5 + j]
@@ -336,52 +379,50 @@ def _closed_loop(
                     v = np.rint(v / q) * q
                 if has_noise:
                     v = v + noise[tick, i, j]
-                ym[j] = v
-            for ax in range(2):
-                af, ab = act[af_i], act[ab_i]
-                xs[ax, 0] = qpos[adr[3 + ax]]
-                xs[ax, 1] = qvel[adr[6 + ax]]
-                if ax == 0:
-                    xs[ax, 2] = w * (af - ab) - par[i, 11]
-                else:
-                    xs[ax, 2] = w * (af + ab) - par[i, 12]
-                nz, ny = csize[ax, 0], csize[ax, 1]
+                mv[j] = v
+            af, ab = act[af_i], act[ab_i]
+            for j in range(3):
+                mv[3 + j] = qpos[adr[3 + j]] if adr[3 + j] >= 0 else 0.0
+                mv[6 + j] = qvel[adr[6 + j]] if adr[6 + j] >= 0 else 0.0
+            mv[9] = w * (af - ab) - par[i, 11]
+            mv[10] = w * (af + ab) - par[i, 12]
+            for c in range(nc):
+                nz, nr, ny, nu = csize[c, 0], csize[c, 1], csize[c, 2], csize[c, 3]
                 if k == 0:
                     # Bumpless start: z0 = Z0 [r0; y0; u0] at the trim's reference and input.
-                    wv[ax, 0] = par[i, 13 + ax]
+                    for jj in range(nr):
+                        wv[c, jj] = par[i, 13 + cref[c, jj]]
                     for jj in range(ny):
-                        c = cmeas[ax, jj]
-                        wv[ax, 1 + jj] = ym[ax] if c < 0 else xs[ax, c]
-                    wv[ax, 1 + ny] = par[i, 15 + ax]
+                        wv[c, nr + jj] = mv[cmeas[c, jj]]
+                    for jj in range(nu):
+                        wv[c, nr + ny + jj] = par[i, 16 + cout[c, jj]]
                     for r in range(nz):
                         s = 0.0
-                        for cc in range(ny + 2):
-                            if cz0[ax, r, cc] != 0.0:
-                                s += cz0[ax, r, cc] * wv[ax, cc]
-                        z[ax, r] = s
-                wv[ax, 0] = refs[tick, ax]
+                        for cc in range(nr + ny + nu):
+                            if cz0[c, r, cc] != 0.0:
+                                s += cz0[c, r, cc] * wv[c, cc]
+                        z[c, r] = s
+                for jj in range(nr):
+                    wv[c, jj] = refs[tick, cref[c, jj]]
                 for jj in range(ny):
-                    c = cmeas[ax, jj]
-                    wv[ax, 1 + jj] = ym[ax] if c < 0 else xs[ax, c]
-            r_roll, r_pitch = refs[tick, 0], refs[tick, 1]
-            # Outputs u = H z + D [r; y] (deviations), plus the design point's inputs.
-            u_cmd0 = 0.0
-            u_cmd1 = 0.0
-            for ax in range(2):
-                nz, ny = csize[ax, 0], csize[ax, 1]
-                s = 0.0
-                for r in range(nz):
-                    if ch[ax, r] != 0.0:
-                        s += ch[ax, r] * z[ax, r]
-                for cc in range(ny + 1):
-                    if cd[ax, cc] != 0.0:
-                        s += cd[ax, cc] * wv[ax, cc]
-                if ax == 0:
-                    u_cmd0 = s
-                else:
-                    u_cmd1 = s
-            v_cyc = par[i, 9] + u_cmd0
-            v_coll = par[i, 10] + u_cmd1
+                    wv[c, nr + jj] = mv[cmeas[c, jj]]
+            r_roll, r_pitch, r_travel = refs[tick, 0], refs[tick, 1], refs[tick, 2]
+            # Outputs u = H z + D [r; y] (deviations) summed per channel, plus the design point's inputs.
+            u_cmd[0] = 0.0
+            u_cmd[1] = 0.0
+            for c in range(nc):
+                nz, nr, ny, nu = csize[c, 0], csize[c, 1], csize[c, 2], csize[c, 3]
+                for o in range(nu):
+                    s = 0.0
+                    for r in range(nz):
+                        if ch[c, o, r] != 0.0:
+                            s += ch[c, o, r] * z[c, r]
+                    for cc in range(nr + ny):
+                        if cd[c, o, cc] != 0.0:
+                            s += cd[c, o, cc] * wv[c, cc]
+                    u_cmd[cout[c, o]] += s
+            v_cyc = par[i, 9] + u_cmd[0]
+            v_coll = par[i, 10] + u_cmd[1]
             vf = 0.5 * (v_coll + ratio * v_cyc)
             vb = 0.5 * (v_coll - ratio * v_cyc)
             # Each rotor saturated at the amplifier's limit (a NaN stays NaN, to be caught below).
@@ -400,32 +441,37 @@ def _closed_loop(
             sat[1] = abs(v_coll_a - v_coll) > sat_tol
             u_app[0] = v_cyc_a - par[i, 9]
             u_app[1] = v_coll_a - par[i, 10]
-            for ax in range(2):
-                nz, ny = csize[ax, 0], csize[ax, 1]
+            for c in range(nc):
+                nz, nr, ny, nu = csize[c, 0], csize[c, 1], csize[c, 2], csize[c, 3]
                 # The estimate before the update (as the engine records it), design point added back.
-                for e in range(3):
-                    ie = cest[ax, e]
+                for e in range(8):
+                    ie = cest[c, e]
                     if ie >= 0:
-                        est[ax, e] = z[ax, ie] + (par[i, 11 + ax] if e == 2 else 0.0)
-                wv[ax, 1 + ny] = u_app[ax]
+                        est[e] = z[c, ie]
+                for jj in range(nu):
+                    wv[c, nr + ny + jj] = u_app[cout[c, jj]]
                 for r in range(nz):
-                    if cfrz[ax, r] and sat[ax]:
-                        znew[r] = z[ax, r]
+                    hold = False
+                    for o in range(nu):
+                        if cfrz[c, r, o] and sat[cout[c, o]]:
+                            hold = True
+                    if hold:
+                        znew[r] = z[c, r]
                         continue
                     s = 0.0
                     for cc in range(nz):
-                        if cphi[ax, r, cc] != 0.0:
-                            s += cphi[ax, r, cc] * z[ax, cc]
-                    for cc in range(ny + 2):
-                        if cg[ax, r, cc] != 0.0:
-                            s += cg[ax, r, cc] * wv[ax, cc]
+                        if cphi[c, r, cc] != 0.0:
+                            s += cphi[c, r, cc] * z[c, cc]
+                    for cc in range(nr + ny + nu):
+                        if cg[c, r, cc] != 0.0:
+                            s += cg[c, r, cc] * wv[c, cc]
                     znew[r] = s
                 for r in range(nz):
-                    z[ax, r] = znew[r]
+                    z[c, r] = znew[r]
             ctrl[cf_i] = vf_a
             ctrl[cb_i] = vb_a
-            m_roll, m_pitch = ym[0], ym[1]
-            m_travel = ym[2] if free else 0.0
+            m_roll, m_pitch = mv[0], mv[1]
+            m_travel = mv[2] if free else 0.0
             if code == 0 and not (np.isfinite(vf_a) and np.isfinite(vb_a)):
                 # MuJoCo would zero a non-finite control silently: stop instead.
                 kept, code, t_event = k, _NAN_CONTROL, tim[0]
@@ -448,12 +494,12 @@ def _closed_loop(
         rec[13, i, k] = m_travel
         rec[14, i, k] = r_roll
         rec[15, i, k] = r_pitch
-        rec[16, i, k] = est[0, 0]
-        rec[17, i, k] = est[0, 1]
-        rec[18, i, k] = est[0, 2]
-        rec[19, i, k] = est[1, 0]
-        rec[20, i, k] = est[1, 1]
-        rec[21, i, k] = est[1, 2]
+        rec[16, i, k] = est[0]
+        rec[17, i, k] = est[3]
+        rec[18, i, k] = est[6] + par[i, 11]
+        rec[19, i, k] = est[1]
+        rec[20, i, k] = est[4]
+        rec[21, i, k] = est[7] + par[i, 12]
         rec[22, i, k] = v_cyc_a
         rec[23, i, k] = v_coll_a
         rec[24, i, k] = vf_a
@@ -461,6 +507,7 @@ def _closed_loop(
         rec[26, i, k] = rgain * af + lgain * psi_dot
         rec[27, i, k] = rgain * ab
         rec[28, i, k] = 1.0 if nefc[0] > 0 else 0.0
+        rec[29, i, k] = r_travel
         if keep_q:
             for j in range(nq):
                 qrec[i, k, j] = qpos[j]
@@ -571,45 +618,58 @@ def _header_views(data: mujoco.MjData) -> tuple[NDArray[np.float64], NDArray[np.
     return t, ne
 
 
-def _measure_code(name: str, axis: str) -> int:
-    if name == "y":
-        return -1
-    i = int(name[1:])
-    if i > 2:
-        raise InputError(f"a compensator on {axis} measures {name!r}; the rig's axis state has x0, x1, x2 only")
-    return i
+def _code(kind: str, name: str, valid: tuple[str, ...], key: str) -> int:
+    if name not in valid:
+        raise InputError(f"the {key!r} compensator's {kind} {name!r} is not one the rig has; valid: {', '.join(valid)}")
+    return valid.index(name)
 
 
-def _pack(prep: Prepared) -> dict[str, NDArray[Any]]:
-    """The two axes' compensators as padded arrays (axis 0: roll, 1: pitch)."""
-    comps = [prep.compensators["roll"], prep.compensators["pitch"]]
-    nzm = max(c.nz for c in comps)
-    nym = max(c.ny for c in comps)
+#: The rig's 8-state vector (:data:`controllers.coupled.COUPLED_STATES` order): what an estimate may name.
+_RIG_STATES = MEASURE_NAMES[3:]
+
+
+def _pack(comps: dict[str, Compensator]) -> dict[str, NDArray[Any]]:
+    """A run's compensators as padded arrays (in the dict's order), their names bound to the rig's codes.
+
+    Raises
+    ------
+    InputError
+        A reference, measure, output or estimate that is not the rig's (the message lists the valid names),
+        or no compensator at all.
+    """
+    if not comps:
+        raise InputError("a run needs at least one compensator; got none")
+    cs = list(comps.values())
+    nc = len(cs)
+    nzm = max(max(c.nz for c in cs), 1)
+    nwm = max(c.nr + c.ny + c.nu for c in cs)
     out = {
-        "csize": np.zeros((2, 2), dtype=np.int64),
-        "cmeas": np.zeros((2, max(nym, 1)), dtype=np.int64),
-        "cphi": np.zeros((2, nzm, nzm)),
-        "cg": np.zeros((2, nzm, nym + 2)),
-        "ch": np.zeros((2, nzm)),
-        "cd": np.zeros((2, nym + 1)),
-        "cfrz": np.zeros((2, nzm), dtype=np.bool_),
-        "cz0": np.zeros((2, nzm, nym + 2)),
-        "cest": np.full((2, 3), -1, dtype=np.int64),
+        "csize": np.zeros((nc, 4), dtype=np.int64),
+        "cref": np.zeros((nc, max(max(c.nr for c in cs), 1)), dtype=np.int64),
+        "cmeas": np.zeros((nc, max(max(c.ny for c in cs), 1)), dtype=np.int64),
+        "cout": np.zeros((nc, max(c.nu for c in cs)), dtype=np.int64),
+        "cphi": np.zeros((nc, nzm, nzm)),
+        "cg": np.zeros((nc, nzm, nwm)),
+        "ch": np.zeros((nc, max(c.nu for c in cs), nzm)),
+        "cd": np.zeros((nc, max(c.nu for c in cs), nwm)),
+        "cfrz": np.zeros((nc, nzm, max(c.nu for c in cs)), dtype=np.bool_),
+        "cz0": np.zeros((nc, nzm, nwm)),
+        "cest": np.full((nc, len(_RIG_STATES)), -1, dtype=np.int64),
     }
-    for ax, (axis, c) in enumerate(zip(("roll", "pitch"), comps, strict=True)):
-        nz, ny = c.nz, c.ny
-        out["csize"][ax] = nz, ny
-        out["cmeas"][ax, :ny] = [_measure_code(mname, axis) for mname in c.measures]
-        out["cphi"][ax, :nz, :nz] = c.Phi
-        out["cg"][ax, :nz, : ny + 2] = c.G
-        out["ch"][ax, :nz] = c.H
-        out["cd"][ax, : ny + 1] = c.D
-        out["cfrz"][ax, :nz] = c.freeze
-        out["cz0"][ax, :nz, : ny + 2] = c.Z0
-        if c.estimate:
-            if len(c.estimate) != 3:
-                raise InputError(f"the {axis} compensator estimates {len(c.estimate)} states; the rig's axis has 3")
-            out["cest"][ax] = c.estimate
+    for j, (key, c) in enumerate(comps.items()):
+        nz, nr, ny, nu = c.nz, c.nr, c.ny, c.nu
+        out["csize"][j] = nz, nr, ny, nu
+        out["cref"][j, :nr] = [_code("reference", v, REFERENCE_NAMES, key) for v in c.references]
+        out["cmeas"][j, :ny] = [_code("measure", v, MEASURE_NAMES, key) for v in c.measures]
+        out["cout"][j, :nu] = [_code("output", v, CHANNEL_NAMES, key) for v in c.outputs]
+        out["cphi"][j, :nz, :nz] = c.Phi
+        out["cg"][j, :nz, : nr + ny + nu] = c.G
+        out["ch"][j, :nu, :nz] = c.H
+        out["cd"][j, :nu, : nr + ny] = c.D
+        out["cfrz"][j, :nz, :nu] = c.freeze
+        out["cz0"][j, :nz, : nr + ny + nu] = c.Z0
+        for name, iz in zip(c.estimates, c.estimate, strict=True):
+            out["cest"][j, _code("estimate", name, _RIG_STATES, key)] = iz
     return out
 
 
@@ -649,15 +709,25 @@ class _Pool:
             if fits:
                 return self._bufs[min(fits, key=lambda j: self._bufs[j].size)]
             buf = np.empty(n)
-            # Make room: drop free buffers too small for this run, largest first.
+            # Make room: forget free buffers (all too small for this run), largest first.
+            total = sum(b.nbytes for b in self._bufs)
+            drop = set()
             for j in sorted(free, key=lambda j: self._bufs[j].size, reverse=True):
-                if sum(b.nbytes for b in self._bufs) + buf.nbytes <= POOL_BYTES:
+                if total + buf.nbytes <= POOL_BYTES:
                     break
-                self._bufs[j] = None  # type: ignore[call-overload]
-            self._bufs = [b for b in self._bufs if b is not None]
-            if sum(b.nbytes for b in self._bufs) + buf.nbytes <= POOL_BYTES:
+                drop.add(j)
+                total -= self._bufs[j].nbytes
+            if drop:
+                self._bufs = [b for j, b in enumerate(self._bufs) if j not in drop]
+            if total + buf.nbytes <= POOL_BYTES:
                 self._bufs.append(buf)
             return buf
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of every pooled buffer, in use or free."""
+        with self._lock:
+            return sum(b.nbytes for b in self._bufs)
 
     def clear(self) -> None:
         """Forget every pooled buffer (the ones still in use live on with their records)."""
@@ -749,16 +819,18 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
     for ax, axis in enumerate(("roll", "pitch")):
         par[:, _P_U_DESIGN + ax] = inp.u_design[axis]
         par[:, _P_OMEGA0 + ax] = inp.omega0[axis]
-        par[:, _P_R0 + ax] = inp.r0[axis]
         par[:, _P_U0 + ax] = inp.u0[axis]
+    for j, ref in enumerate(REFERENCE_NAMES):
+        par[:, _P_R0 + j] = inp.r0[ref]
     n_ticks = n // inp.every + 1
-    refs_roll, refs_pitch = np.asarray(inp.refs["roll"]), np.asarray(inp.refs["pitch"])
+    ref_arrays = [np.asarray(inp.refs[ref]) for ref in REFERENCE_NAMES]
     noise = np.ascontiguousarray(inp.noise) if inp.noise is not None else np.zeros((0, nsim, 3))
-    if refs_roll.shape != (n_ticks, nsim) or refs_pitch.shape != (n_ticks, nsim):
-        raise ValueError(f"references {refs_roll.shape}, {refs_pitch.shape} are not ({n_ticks} ticks, {nsim} runs)")
+    for ref, arr in zip(REFERENCE_NAMES, ref_arrays, strict=True):
+        if arr.shape != (n_ticks, nsim):
+            raise ValueError(f"references of {ref} {arr.shape} are not ({n_ticks} ticks, {nsim} runs)")
     if noise.shape[0] and noise.shape != (n_ticks, nsim, 3):
         raise ValueError(f"noise {noise.shape} is not ({n_ticks} ticks, {nsim} runs, 3 joints)")
-    packed = _pack(prep)
+    packed = _pack(prep.compensators)
     shape = (len(_REC), nsim, n + 1)
     rec = _POOL.take(shape[0] * shape[1] * shape[2])[: shape[0] * shape[1] * shape[2]].reshape(shape)
     qrec = np.empty((nsim, n + 1 if inp.keep_qpos else 0, nq))
@@ -766,7 +838,7 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
     def one(i: int) -> tuple[int, int, float]:
         model, data = prep.models[i], prep.datas[i]
         t_view, nefc_view = _header_views(data)
-        refs = np.ascontiguousarray(np.stack([refs_roll[:, i], refs_pitch[:, i]], axis=1), dtype=np.float64)
+        refs = np.ascontiguousarray(np.stack([arr[:, i] for arr in ref_arrays], axis=1), dtype=np.float64)
         return _closed_loop(
             model._address,
             data._address,
@@ -787,7 +859,9 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
             refs,
             noise,
             packed["csize"],
+            packed["cref"],
             packed["cmeas"],
+            packed["cout"],
             packed["cphi"],
             packed["cg"],
             packed["ch"],

@@ -14,9 +14,15 @@ final reference ``r``; a single step starts from the initial angle):
 - **overshoot**: largest excursion past ``r`` in the step's direction, % of ``|Delta|``;
 - **IAE**: integral of ``|r(t) - y(t)|`` over the run, deg s;
 - held axes: the largest ``|y - y0|``, deg;
-- travel (no reference: the rig turns freely on the free rig, not at all on the locked one):
-  initial and final angle, deg, the largest ``|psi_dot|`` and the mean travel rate over the
-  last second, deg/s.
+- travel: initial and final angle, deg, the largest ``|psi_dot|`` and the mean travel rate
+  over the last second, deg/s, and the largest ``|phi|`` of the run (deg: on the free rig roll
+  is what pushes travel, and it must stay clear of the +-32 deg stops). Where the scenario
+  steps travel (flown by a coupled design, ``travel-*``) also the step metrics above, for its
+  last step, and each step's settling time measured up to the next travel step (the legs
+  of a circuit: spec ``travel_legs_settled``, every leg settled before the next starts).
+
+Held axes are the controlled ones without a step; under a coupled design roll is its inner
+variable, not held (its spec is ``max_roll_deg`` instead).
 """
 
 from __future__ import annotations
@@ -79,12 +85,27 @@ class TravelMetrics:
         Largest ``|psi_dot|`` of the run, deg/s.
     final_rate_deg_s : float
         Mean ``psi_dot`` over the last second, deg/s (signed: counter-clockwise from above positive).
+    max_roll_deg : float
+        Largest ``|phi|`` of the run, deg.
+    reference_deg, steady_state_error_deg, rise_time_s, settling_time_s, overshoot_pct
+        Where travel is stepped: the final reference (deg), ``|final - r|`` (deg), and the last
+        step's rise time (s), 2 % settling time (s, from the step) and overshoot (%); ``None`` otherwise.
+    leg_settling_s : tuple of float or None
+        Per travel step, its 2 % settling time (s, from that step) on the window up to the
+        next travel step (or the end); ``None`` for a leg that did not settle in its window.
     """
 
     initial_deg: float
     final_deg: float
     max_rate_deg_s: float
     final_rate_deg_s: float
+    max_roll_deg: float = math.nan
+    reference_deg: float | None = None
+    steady_state_error_deg: float | None = None
+    rise_time_s: float | None = None
+    settling_time_s: float | None = None
+    overshoot_pct: float | None = None
+    leg_settling_s: tuple[float | None, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -103,8 +124,11 @@ class AxesMetrics:
         raise KeyError(f"{axis!r} is not a controlled axis; valid: {', '.join(names.AXES)} (travel: .travel)")
 
     def as_dict(self) -> dict[str, dict[str, Any]]:
-        """``{"roll": {...}, "pitch": {...}, "travel": {...}}``."""
-        return {"roll": asdict(self.roll), "pitch": asdict(self.pitch), "travel": asdict(self.travel)}
+        """``{"roll": {...}, "pitch": {...}, "travel": {...}}`` (travel's step metrics only where travel was stepped)."""
+        travel = asdict(self.travel)
+        if self.travel.reference_deg is None:
+            travel = {k: travel[k] for k in ("initial_deg", "final_deg", "max_rate_deg_s", "final_rate_deg_s")}
+        return {"roll": asdict(self.roll), "pitch": asdict(self.pitch), "travel": travel}
 
 
 @dataclass(frozen=True)
@@ -166,6 +190,48 @@ def step_metrics(
     return rise, settling, overshoot
 
 
+def _travel_metrics(
+    *,
+    t: NDArray[np.float64],
+    psi: NDArray[np.float64],
+    psi_dot: NDArray[np.float64],
+    phi: NDArray[np.float64],
+    last: NDArray[np.bool_],
+    scenario: Scenario,
+) -> TravelMetrics:
+    """:class:`TravelMetrics` of a run (with the step metrics where ``scenario`` steps travel)."""
+    base: dict[str, Any] = {
+        "initial_deg": math.degrees(float(psi[0])),
+        "final_deg": float(math.degrees(np.mean(psi[last]))),
+        "max_rate_deg_s": float(math.degrees(np.max(np.abs(psi_dot)))),
+        "final_rate_deg_s": float(math.degrees(np.mean(psi_dot[last]))),
+        "max_roll_deg": float(math.degrees(np.max(np.abs(phi)))),
+    }
+    steps = sorted((s for s in scenario.steps if s.axis == "travel"), key=lambda s: s.time)
+    if not steps:
+        return TravelMetrics(**base)
+    r = scenario.final_reference("travel")
+    t_last = steps[-1].time
+    before = scenario.level_before("travel", t_last)
+    rise, settling, overshoot = step_metrics(t=t, y=psi, y0=before, r=r, t_step=t_last)
+    legs: list[float | None] = []
+    times = sorted({s.time for s in steps})
+    for j, ts in enumerate(times):
+        window = t < times[j + 1] - 1e-12 if j + 1 < len(times) else np.ones_like(t, dtype=bool)
+        level = scenario.level_after("travel", ts)
+        prev = scenario.level_before("travel", ts)
+        legs.append(step_metrics(t=t[window], y=psi[window], y0=prev, r=level, t_step=ts)[1])
+    return TravelMetrics(
+        **base,
+        reference_deg=math.degrees(r),
+        steady_state_error_deg=abs(math.degrees(float(np.mean(psi[last])) - r)),
+        rise_time_s=rise,
+        settling_time_s=settling,
+        overshoot_pct=overshoot,
+        leg_settling_s=tuple(legs),
+    )
+
+
 def _spec(limit: float, value: float | None) -> SpecResult:
     passed = value is not None and math.isfinite(value) and value <= limit + 1e-12
     return SpecResult(limit=limit, value=value, passed=bool(passed))
@@ -191,6 +257,8 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float | None
     axes: dict[str, AxisMetrics] = {}
     specs = scenario.all_specs()
     out_specs: dict[str, SpecResult] = {}
+    controller = info.controller if info is not None else scenario.controller
+    coupled = controller.startswith("travel-")
     for axis in names.AXES:
         sig = names.AXIS_ANGLE[axis]
         y = result[sig]
@@ -203,9 +271,7 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float | None
         if commanded:
             # The last step of the axis, from the reference just before it to the final one.
             t_step = max(s.time for s in scenario.steps if s.axis == axis)
-            before = scenario.reference(axis, t_step) - sum(
-                s.size for s in scenario.steps if s.axis == axis and s.time == t_step
-            )
+            before = scenario.level_before(axis, t_step)
             rise, settling, overshoot = step_metrics(t=t, y=y, y0=before, r=r, t_step=t_step)
             dev = None
         else:
@@ -237,17 +303,33 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float | None
             ):
                 if key in specs:
                     out_specs[f"{axis}_{key.removeprefix('max_')}"] = _spec(specs[key], value)
-        elif "max_held_deviation_deg" in specs:
+        elif "max_held_deviation_deg" in specs and not (coupled and axis == "roll"):
             out_specs[f"{axis}_held_deviation_deg"] = _spec(
                 specs["max_held_deviation_deg"], axes[axis].max_deviation_deg
             )
     psi, psi_dot = result["psi"], result["psi_dot"]
-    travel = TravelMetrics(
-        initial_deg=math.degrees(float(psi[0])),
-        final_deg=float(math.degrees(np.mean(psi[last]))),
-        max_rate_deg_s=float(math.degrees(np.max(np.abs(psi_dot)))),
-        final_rate_deg_s=float(math.degrees(np.mean(psi_dot[last]))),
-    )
+    travel = _travel_metrics(t=t, psi=psi, psi_dot=psi_dot, phi=result["phi"], last=last, scenario=scenario)
+    if travel.reference_deg is not None:
+        t_step = max(s.time for s in scenario.steps if s.axis == "travel")
+        out_specs["travel_steady_state_error_deg"] = _spec(specs["max_travel_error_deg"], travel.steady_state_error_deg)
+        out_specs["travel_settled_before_end_s"] = _spec(duration - t_step - 1.0, travel.settling_time_s)
+        for key, value in (
+            ("max_settling_time_s", travel.settling_time_s),
+            ("max_rise_time_s", travel.rise_time_s),
+            ("max_overshoot_pct", travel.overshoot_pct),
+        ):
+            if key in specs:
+                out_specs[f"travel_{key.removeprefix('max_')}"] = _spec(specs[key], value)
+        if len(travel.leg_settling_s) > 1:
+            unsettled = sum(v is None for v in travel.leg_settling_s)
+            out_specs["travel_legs_settled"] = SpecResult(limit=0, value=unsettled, passed=unsettled == 0)
+    elif coupled and "max_held_deviation_deg" in specs:
+        # A coupled design holds travel where no step moves it.
+        out_specs["travel_held_deviation_deg"] = _spec(
+            specs["max_held_deviation_deg"], float(np.degrees(np.max(np.abs(psi - psi[0]))))
+        )
+    if "max_roll_deg" in specs:
+        out_specs["max_roll_deg"] = _spec(specs["max_roll_deg"], travel.max_roll_deg)
     if "max_travel_rate_deg_s" in specs:
         out_specs["travel_rate_deg_s"] = _spec(specs["max_travel_rate_deg_s"], travel.max_rate_deg_s)
     peak_cyc = float(np.max(np.abs(result["V_cyc"])))

@@ -10,9 +10,17 @@ reference's steps (superposition), sampled at the run's times:
           u_{lin}(t) = u_0 + \\sum_i \\Delta_i\\, s_u(t - t_i)
 
 with ``s`` and ``s_u`` the unit-step responses to ``y`` and ``u``.
+
+A coupled free-rig design (key ``travel``: :class:`~controllers.coupled.CoupledDofbDesign` or
+:class:`~controllers.coupled.CoupledServoDesign`) has one MIMO closed loop from
+``[r_theta, r_psi]`` to ``[phi, theta, psi, V_cyc, V_coll]``; its prediction is that loop's
+forced response to the pitch and travel references (less their initial values), roll
+included (roll is how the design pushes travel, through the linearisation's coupling).
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import control
 import numpy as np
@@ -26,7 +34,7 @@ __all__ = ["linear_prediction", "rms_difference"]
 
 
 def linear_prediction(
-    *, scenario: Scenario, designs: dict[str, Design], t: NDArray[np.float64], u0: dict[str, float] | None = None
+    *, scenario: Scenario, designs: Mapping[str, Design], t: NDArray[np.float64], u0: dict[str, float] | None = None
 ) -> dict[str, dict[str, NDArray[np.float64]]]:
     """Predicted angle (rad) and deviation input (V) per axis at times ``t``.
 
@@ -44,9 +52,25 @@ def linear_prediction(
     Returns
     -------
     dict
-        ``{axis: {"y": (n,), "u": (n,)}}``.
+        ``{axis: {"y": (n,), "u": (n,)}}`` (roll ``u`` is ``V_cyc``, pitch's ``V_coll - V_coll0``);
+        for a coupled design also ``"travel": {"y": (n,)}``.
     """
     out: dict[str, dict[str, NDArray[np.float64]]] = {}
+    if "travel" in designs:
+        cl = designs["travel"].closed_loop
+        refs = np.array(
+            [[scenario.reference(a, float(tk)) - scenario.initial(a) for tk in t] for a in ("pitch", "travel")]
+        )
+        if np.any(refs != 0.0):
+            y = np.asarray(control.forced_response(cl, T=t, U=refs).outputs)
+        else:
+            y = np.zeros((5, t.size))
+        u0 = u0 or {}
+        return {
+            "roll": {"y": scenario.initial("roll") + y[0], "u": u0.get("roll", 0.0) + y[3]},
+            "pitch": {"y": scenario.initial("pitch") + y[1], "u": u0.get("pitch", 0.0) + y[4]},
+            "travel": {"y": scenario.initial("travel") + y[2], "u": np.zeros_like(t)},
+        }
     for axis in names.AXES:
         cl = designs[axis].closed_loop
         r = np.array([scenario.reference(axis, float(tk)) for tk in t]) - scenario.initial(axis)

@@ -13,7 +13,8 @@ name                               unit    meaning
 ``omega_front``, ``omega_back``    rad/s   true rotor speeds
 ``phi_meas``, ``theta_meas``,      rad     what the controller sees (jointpos sensors, after
 ``psi_meas``                               optional quantisation and noise)
-``phi_ref``, ``theta_ref``         rad     references
+``phi_ref``, ``theta_ref``,        rad     references (``psi_ref``: travel's, followed by the
+``psi_ref``                                coupled designs ``travel-*``; 0 where none is given)
 ``est_<state>``                    (unit   the estimator's estimate of each axis state, as a
                                    of the  deviation from the design point added back
                                    state)  (``est_phi``, ``est_phi_dot``, ``est_omega_cyc``,
@@ -85,6 +86,7 @@ UNITS: dict[str, str] = {
     "thrust_front": "N",
     "thrust_back": "N",
     "stop_contact": "1",
+    "psi_ref": "rad",
 }
 
 

@@ -8,7 +8,7 @@ are refused)::
     group = "table2"                 # optional label (the shipped groups: table2, figures)
     order = 1                        # optional: position within the group (Table 2's row)
     duration_s = 20.0                # > 0
-    controller = "dofb"              # lqr | lqservo | dofb
+    controller = "dofb"              # lqr | lqservo | dofb | travel-lqservo | travel-dofb
     tuning = "table3"                # a shipped tuning name or a .toml path (relative to this file)
     travel = "free"                  # free | locked (the CLI's --travel overrides it)
     control_period_s = 0.001         # optional, a multiple of the model timestep
@@ -18,9 +18,10 @@ are refused)::
     pitch_deg = 0.0
 
     [[steps]]                        # zero or more reference steps
-    axis = "roll"                    # roll | pitch
+    axis = "roll"                    # roll | pitch | travel (travel: the reference within +-720 deg)
     size_deg = 15.0
     time_s = 1.0
+    ramp_s = 0.0                     # optional: take the step as a ramp over this many seconds
 
     [measurement]                    # optional
     quantize = false                 # encoder resolution (docs/model.md)
@@ -41,15 +42,19 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from heli_mj.errors import InputError
-from heli_mj.plant import names
 from heli_mj.plant.params import Params
 
 if TYPE_CHECKING:
     from heli_mj.plant.model import Travel
 
 __all__ = [
+    "CONTROLLERS",
+    "CONTROLLER_HELP",
     "DEFAULT_SPECS",
+    "MAX_TRAVEL_DEG",
+    "REFERENCE_AXES",
     "SPEC_NAMES",
+    "TRAVEL_DEFAULT_SPECS",
     "Measurement",
     "Scenario",
     "ScenarioError",
@@ -58,9 +63,24 @@ __all__ = [
     "parse_scenario",
     "scenario_names",
     "table2_names",
+    "travel_names",
 ]
 
-CONTROLLERS = ("lqr", "lqservo", "dofb")
+#: Every controller a scenario can fly: the report's per-axis designs, then the coupled free-rig designs
+#: (:mod:`controllers.coupled`: LQ servo on pitch and travel with full state, and its DOFB on the encoders).
+CONTROLLERS = ("lqr", "lqservo", "dofb", "travel-lqservo", "travel-dofb")
+#: What each controller is, for listings (``heli-mj design --help``, ``heli-mj scenarios``).
+CONTROLLER_HELP: dict[str, str] = {
+    "lqr": "per-axis full-state LQR with N-bar (roll, pitch)",
+    "lqservo": "per-axis full-state LQ servo (roll, pitch)",
+    "dofb": "per-axis DOFB on the encoders: the report's design (roll, pitch)",
+    "travel-lqservo": "coupled full-state LQ servo on pitch and travel (free rig only)",
+    "travel-dofb": "coupled DOFB on the three encoders, pitch and travel (free rig only)",
+}
+#: Axes a step may command: roll and pitch (the report's), travel (the coupled designs follow it).
+REFERENCE_AXES = ("roll", "pitch", "travel")
+#: The largest travel reference a scenario may ask for, deg (two turns either way).
+MAX_TRAVEL_DEG = 720.0
 
 #: Default specs, what the report states (limits; a scenario can only tighten them).
 DEFAULT_SPECS: dict[str, float] = {
@@ -68,6 +88,9 @@ DEFAULT_SPECS: dict[str, float] = {
     "max_abs_dV_coll_V": 5.0,
     "max_steady_state_error_deg": 0.05,
 }
+#: Default specs of a stepped travel axis (a scenario can only tighten them): issue 15's final travel error.
+TRAVEL_DEFAULT_SPECS: dict[str, float] = {"max_travel_error_deg": 0.1}
+
 #: Specs a scenario may add (no default: not checked unless given).
 OPTIONAL_SPECS = (
     "max_settling_time_s",
@@ -76,8 +99,9 @@ OPTIONAL_SPECS = (
     "max_held_deviation_deg",
     "max_travel_rate_deg_s",
     "max_iae_deg_s",
+    "max_roll_deg",
 )
-SPEC_NAMES = (*DEFAULT_SPECS, *OPTIONAL_SPECS)
+SPEC_NAMES = (*DEFAULT_SPECS, *TRAVEL_DEFAULT_SPECS, *OPTIONAL_SPECS)
 
 
 class ScenarioError(InputError):
@@ -86,11 +110,24 @@ class ScenarioError(InputError):
 
 @dataclass(frozen=True)
 class Step:
-    """A reference step on ``axis`` of ``size`` rad at ``time`` s."""
+    """A reference step on ``axis`` of ``size`` rad at ``time`` s, taken at once or as a ramp over ``ramp`` s.
+
+    A ramp (``ramp > 0``, a rate-limited step: ``size / ramp`` rad/s) moves the reference
+    linearly from ``time`` to ``time + ramp``; the step is complete at ``time + ramp``.
+    """
 
     axis: str
     size: float
     time: float
+    ramp: float = 0.0
+
+    def fraction(self, t: float) -> float:
+        """How much of the step the reference has taken at ``t`` s (0 to 1)."""
+        if t < self.time:
+            return 0.0
+        if self.ramp <= 0.0:
+            return 1.0
+        return min((t - self.time) / self.ramp, 1.0)
 
 
 @dataclass(frozen=True)
@@ -124,16 +161,32 @@ class Scenario:
 
     @property
     def commanded_axes(self) -> tuple[str, ...]:
-        """Axes with at least one step, in ``roll, pitch`` order."""
-        return tuple(a for a in names.AXES if any(s.axis == a for s in self.steps))
+        """Axes with at least one step, in ``roll, pitch, travel`` order."""
+        return tuple(a for a in REFERENCE_AXES if any(s.axis == a for s in self.steps))
 
     def initial(self, axis: str) -> float:
-        """Initial angle of ``axis`` (rad)."""
-        return self.initial_roll if axis == "roll" else self.initial_pitch
+        """Initial angle of ``axis`` (rad; travel starts at 0)."""
+        if axis not in REFERENCE_AXES:
+            raise ScenarioError(f"axis={axis!r} is not valid; valid: {', '.join(REFERENCE_AXES)}")
+        return {"roll": self.initial_roll, "pitch": self.initial_pitch, "travel": 0.0}[axis]
+
+    def with_controller(self, controller: str) -> Scenario:
+        """This scenario flown by ``controller`` (``ScenarioError`` naming the valid ones)."""
+        if controller not in CONTROLLERS:
+            raise ScenarioError(f"controller={controller!r} is not valid; valid: {', '.join(CONTROLLERS)}")
+        return replace(self, controller=controller)
 
     def reference(self, axis: str, t: float) -> float:
         """Reference of ``axis`` at time ``t`` (rad)."""
-        return self.initial(axis) + sum(s.size for s in self.steps if s.axis == axis and t >= s.time)
+        return self.initial(axis) + sum(s.size * s.fraction(t) for s in self.steps if s.axis == axis and t >= s.time)
+
+    def level_before(self, axis: str, t: float) -> float:
+        """Reference of ``axis`` once every step that starts before ``t`` is complete (rad)."""
+        return self.initial(axis) + sum(s.size for s in self.steps if s.axis == axis and s.time < t)
+
+    def level_after(self, axis: str, t: float) -> float:
+        """Reference of ``axis`` once every step that starts at or before ``t`` is complete (rad)."""
+        return self.initial(axis) + sum(s.size for s in self.steps if s.axis == axis and s.time <= t)
 
     def final_reference(self, axis: str) -> float:
         """Reference of ``axis`` after every step (rad)."""
@@ -151,8 +204,9 @@ class Scenario:
         return replace(self, duration=float(duration))
 
     def all_specs(self) -> dict[str, float]:
-        """Defaults with this scenario's tightenings and additions."""
-        return {**DEFAULT_SPECS, **self.specs}
+        """Defaults with this scenario's tightenings and additions (travel's defaults where travel is stepped)."""
+        travel = TRAVEL_DEFAULT_SPECS if "travel" in self.commanded_axes else {}
+        return {**DEFAULT_SPECS, **travel, **self.specs}
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict in the file's units (degrees, seconds)."""
@@ -166,7 +220,10 @@ class Scenario:
             "control_period_s": self.control_period,
             "group": self.group,
             "initial": {"roll_deg": math.degrees(self.initial_roll), "pitch_deg": math.degrees(self.initial_pitch)},
-            "steps": [{"axis": s.axis, "size_deg": math.degrees(s.size), "time_s": s.time} for s in self.steps],
+            "steps": [
+                {"axis": s.axis, "size_deg": math.degrees(s.size), "time_s": s.time, "ramp_s": s.ramp}
+                for s in self.steps
+            ],
             "measurement": {**asdict(self.measurement), "noise_deg": math.degrees(self.measurement.noise)},
             "specs": self.all_specs(),
         }
@@ -231,7 +288,16 @@ def _check_inside_stops(*, roll0: float, pitch0: float, steps: list[Step], sourc
                 f"{_where(source, key)}={math.degrees(level[axis]):.6g} is outside the hardware stops; valid: "
                 f"strictly between {math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg"
             )
+    travel = 0.0
     for i, st in sorted(enumerate(steps), key=lambda item: item[1].time):
+        if st.axis == "travel":
+            travel += st.size
+            if abs(math.degrees(travel)) > MAX_TRAVEL_DEG:
+                raise ScenarioError(
+                    f"{_where(source, f'steps[{i}].size_deg')}={math.degrees(st.size):.6g} takes the travel reference "
+                    f"to {math.degrees(travel):.6g} deg at t={st.time:g} s; valid: within +-{MAX_TRAVEL_DEG:g} deg"
+                )
+            continue
         level[st.axis] += st.size
         lo, hi = limits[st.axis]
         same_time_rest = [s for s in steps if s.axis == st.axis and s.time == st.time]
@@ -290,11 +356,11 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
         prefix = f"steps[{i}]."
         if not isinstance(st, dict):
             raise ScenarioError(f"{_where(source, f'steps[{i}]')} must be a table with axis, size_deg, time_s")
-        _no_unknown(st, ("axis", "size_deg", "time_s"), source, prefix)
+        _no_unknown(st, ("axis", "size_deg", "time_s", "ramp_s"), source, prefix)
         axis = st.get("axis")
-        if axis not in names.AXES:
+        if axis not in REFERENCE_AXES:
             raise ScenarioError(
-                f"{_where(source, prefix + 'axis')}={axis!r} is not valid; valid: {', '.join(names.AXES)}"
+                f"{_where(source, prefix + 'axis')}={axis!r} is not valid; valid: {', '.join(REFERENCE_AXES)}"
             )
         size = math.radians(_number(st, "size_deg", source, prefix=prefix))
         if size == 0.0:
@@ -302,7 +368,13 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
         time = _number(st, "time_s", source, nonnegative=True, prefix=prefix)
         if time >= duration:
             raise ScenarioError(f"{_where(source, prefix + 'time_s')}={time!r} is not before duration_s={duration!r}")
-        steps.append(Step(axis=str(axis), size=size, time=time))
+        ramp = _number(st, "ramp_s", source, default=0.0, nonnegative=True, prefix=prefix)
+        if time + ramp >= duration:
+            raise ScenarioError(
+                f"{_where(source, prefix + 'ramp_s')}={ramp!r}: the ramp from time_s={time!r} ends at or after "
+                f"duration_s={duration!r}; valid: time_s + ramp_s < duration_s"
+            )
+        steps.append(Step(axis=str(axis), size=size, time=time, ramp=ramp))
     _check_inside_stops(roll0=roll0, pitch0=pitch0, steps=steps, source=source)
     meas = data.get("measurement", {})
     if not isinstance(meas, dict):
@@ -322,9 +394,10 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
     specs = {}
     for key in specs_in:
         value = _number(specs_in, key, source, nonnegative=True, prefix="specs.")
-        if key in DEFAULT_SPECS and value > DEFAULT_SPECS[key]:
+        defaults = {**DEFAULT_SPECS, **TRAVEL_DEFAULT_SPECS}
+        if key in defaults and value > defaults[key]:
             raise ScenarioError(
-                f"{_where(source, 'specs.' + key)}={value!r} loosens the default {DEFAULT_SPECS[key]!r}; "
+                f"{_where(source, 'specs.' + key)}={value!r} loosens the default {defaults[key]!r}; "
                 "a scenario can only tighten a default spec"
             )
         specs[key] = value
@@ -370,6 +443,12 @@ def scenario_names(*, group: str | None = None) -> tuple[str, ...]:
 def table2_names() -> tuple[str, ...]:
     """The report's Table 2 scenarios in its row order (appendices 7-12): what ``heli-mj run`` flies."""
     rows = {n: load_scenario(n).order for n in scenario_names(group="table2")}
+    return tuple(sorted(rows, key=rows.__getitem__))
+
+
+def travel_names() -> tuple[str, ...]:
+    """The shipped free-rig travel scenarios (group ``travel``, flown by the coupled design) in their order."""
+    rows = {n: load_scenario(n).order for n in scenario_names(group="travel")}
     return tuple(sorted(rows, key=rows.__getitem__))
 
 

@@ -16,7 +16,7 @@ import math
 import platform
 from dataclasses import dataclass
 from importlib.metadata import version
-from typing import Any
+from typing import Any, Literal, overload
 
 import mujoco
 import numpy as np
@@ -24,6 +24,14 @@ from numpy.typing import NDArray
 
 from controllers.analysis import design_loop
 from controllers.compensator import Compensator
+from controllers.coupled import (
+    CoupledDofbDesign,
+    CoupledServoDesign,
+    bryson_weights,
+    coupled_compensator,
+    coupled_dofb,
+    coupled_lq_servo,
+)
 from controllers.discrete import compensator, discrete_controller
 from controllers.output_feedback import DofbDesign
 from controllers.regulator import LqrDesign, LqServoDesign
@@ -34,18 +42,21 @@ from heli_mj.plant import names
 from heli_mj.plant.model import Indices, Travel, build_model, check_travel, indices
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
-from heli_mj.sim.scenario import Scenario, load_scenario
+from heli_mj.sim.scenario import REFERENCE_AXES, Scenario, load_scenario
 
 __all__ = [
     "CHECK_EVERY",
+    "COUPLED_CONTROLLERS",
     "MAX_DURATION",
     "MAX_TRAVEL_RATE",
+    "OUTPUT_FEEDBACK",
     "SAT_TOL",
     "SIGNALS",
     "Design",
     "EngineInputs",
     "Prepared",
     "RunOptions",
+    "bind_axis",
     "design_controllers",
     "prepare_runs",
     "resolve_options",
@@ -96,22 +107,59 @@ SIGNALS: tuple[str, ...] = (
     "thrust_front",
     "thrust_back",
     "stop_contact",
+    "psi_ref",
 )
 
-Design = LqrDesign | LqServoDesign | DofbDesign
+#: A per-axis (SISO) design of the report's families.
+AxisDesign = LqrDesign | LqServoDesign | DofbDesign
+#: A coupled free-rig design (both channels).
+CoupledDesign = CoupledServoDesign | CoupledDofbDesign
+Design = AxisDesign | CoupledDesign
+
+#: The coupled free-rig designs (:mod:`controllers.coupled`): one MIMO compensator on both channels.
+COUPLED_CONTROLLERS: tuple[str, ...] = ("travel-lqservo", "travel-dofb")
+#: The output-feedback designs (they read the encoders, so the sensor model applies to them).
+OUTPUT_FEEDBACK: tuple[str, ...] = ("dofb", "travel-dofb")
+
+# How a per-axis (SISO) design's local signal names bind to the rig's (see controllers.compensator).
+_AXIS_NAMES: dict[str, dict[str, dict[str, str]]] = {
+    "roll": {
+        "references": {"r": "roll"},
+        "measures": {"y": "phi_meas", "x0": "phi", "x1": "phi_dot", "x2": "omega_cyc"},
+        "outputs": {"u": "V_cyc"},
+        "estimates": {"x0": "phi", "x1": "phi_dot", "x2": "omega_cyc"},
+    },
+    "pitch": {
+        "references": {"r": "pitch"},
+        "measures": {"y": "theta_meas", "x0": "theta", "x1": "theta_dot", "x2": "omega_coll"},
+        "outputs": {"u": "V_coll"},
+        "estimates": {"x0": "theta", "x1": "theta_dot", "x2": "omega_coll"},
+    },
+}
+
+
+def bind_axis(*, comp: Compensator, axis: str) -> Compensator:
+    """A per-axis record (local names ``r``, ``y``, ``x<i>``, ``u``) named for the rig's ``axis`` signals."""
+    table = _AXIS_NAMES[axis]
+    return comp.named(
+        references=table["references"],
+        measures={k: v for k, v in table["measures"].items() if k in comp.measures},
+        outputs=table["outputs"],
+        estimates={k: v for k, v in table["estimates"].items() if k in comp.estimates},
+    )
 
 
 @dataclass
 class EngineInputs:
     """Everything the loop needs, per simulation (leading axis ``nsim``) or shared.
 
-    ``refs[axis]`` is ``(n_ticks, nsim)`` (rad); ``noise`` is ``(n_ticks, nsim, 3)`` (rad, roll,
+    ``refs[axis]`` (axis ``roll``, ``pitch``, ``travel``) is ``(n_ticks, nsim)`` (rad); ``noise`` is ``(n_ticks, nsim, 3)`` (rad, roll,
     pitch, travel); ``quant`` the quantisation step per joint (rad, 0 = none);
     ``u_design`` the design point's inputs (V); ``omega0`` the design point's rotor
     speed per axis (rad/s); ``rotor_gain``, ``loss_gain`` the thrust per volt of
     activation and the K_v gain (per simulation); ``w`` the rotor speed per volt;
-    ``r0`` and ``u0`` per axis the initial reference (rad) and the trim's deviation input
-    (V), at which the controllers start without a bump. ``vmax_sim`` (V, ``(nsim,)``) and
+    ``r0`` per reference axis (``roll``, ``pitch``, ``travel``) the initial reference (rad) and ``u0``
+    per channel (``roll``: ``V_cyc``, ``pitch``: ``V_coll``) the trim's deviation input (V), at which the controllers start without a bump. ``vmax_sim`` (V, ``(nsim,)``) and
     ``quant_sim`` (rad, ``(nsim, 3)``: roll, pitch, travel) are each simulation's own
     amplifier limit and encoder steps, which the kernel uses (the engine uses the shared
     ``vmax`` and ``quant`` of the first simulation).
@@ -144,24 +192,67 @@ def _linearization(params: Params, travel: Travel) -> Linearization:
     return linearize(params=params, travel=travel)
 
 
+@overload
+def design_controllers(  # type: ignore[overload-overlap]  # a Literal name narrows the str overload below
+    *,
+    controller: Literal["travel-lqservo", "travel-dofb"],
+    tuning: Tuning,
+    params: Params,
+    travel: Travel = "free",
+    model: str = "mujoco",
+) -> dict[str, CoupledDesign]: ...
+
+
+@overload
 def design_controllers(
     *, controller: str, tuning: Tuning, params: Params, travel: Travel = "free", model: str = "mujoco"
-) -> dict[str, Design]:
-    """Design the roll and pitch controllers on the rig's linearisation (or the report's model).
+) -> dict[str, AxisDesign]: ...
+
+
+def design_controllers(
+    *, controller: str, tuning: Tuning, params: Params, travel: Travel = "free", model: str = "mujoco"
+) -> dict[str, AxisDesign] | dict[str, CoupledDesign]:
+    """Design the run's controllers on the rig's linearisation (or the report's model).
 
     Parameters
     ----------
     controller
-        ``lqr`` (full-state LQR with N-bar), ``lqservo`` (full-state LQ servo) or ``dofb``.
+        Per axis (keys ``roll``, ``pitch``): ``lqr`` (full-state LQR with N-bar), ``lqservo``
+        (full-state LQ servo) or ``dofb``. Coupled (one key, ``travel``), on the free rig only:
+        ``travel-lqservo`` (:func:`controllers.coupled.coupled_lq_servo`, full state) or
+        ``travel-dofb`` (:func:`controllers.coupled.coupled_dofb`, the three encoders).
     tuning
-        Per-axis weights.
+        Per-axis weights; the coupled designs use its ``[travel]`` table.
     params
         Physical parameters of the plant the design is made for.
     travel
-        Which rig's linearisation to design on.
+        Which rig's linearisation to design on (the coupled designs need ``free``: on the
+        locked rig travel cannot move, so there is no travel-roll coupling to design with).
     model
-        ``mujoco`` (``mjd_transitionFD``) or ``analytic`` (the report's Appendix 1 model).
+        ``mujoco`` (``mjd_transitionFD``) or ``analytic`` (the report's Appendix 1 model; per-axis only).
     """
+    if controller in COUPLED_CONTROLLERS:
+        if travel != "free":
+            raise InputError(
+                f"controller={controller!r} with travel={travel!r}: the coupled travel designs need the free rig "
+                "(on the locked rig travel cannot turn, so roll cannot steer it); use travel='free'"
+            )
+        if model != "mujoco":
+            raise InputError(
+                f"model={model!r} is not valid for {controller!r}; valid: mujoco (the free rig's linearisation)"
+            )
+        if tuning.travel is None:
+            raise InputError(
+                f"tuning {tuning.name!r} has no [travel] table; {controller!r} needs one (e.g. tuning 'table3')"
+            )
+        plant = _linearization(params, travel).model.ss()
+        coupled: dict[str, CoupledDesign] = {}
+        if controller == "travel-dofb":
+            coupled["travel"] = coupled_dofb(plant=plant, tuning=tuning.travel)
+        else:
+            q, r = bryson_weights(tuning.travel)
+            coupled["travel"] = coupled_lq_servo(plant=plant, q=q, r=r)
+        return coupled
     if model == "mujoco":
         lm = _linearization(params, travel).model
     elif model == "analytic":
@@ -170,7 +261,7 @@ def design_controllers(
         lm = analytic_model(params=params)
     else:
         raise InputError(f"model={model!r} is not valid; valid: mujoco, analytic")
-    out: dict[str, Design] = {}
+    out: dict[str, AxisDesign] = {}
     for axis in names.AXES:
         plant = lm.subsystem(axis).ss()
         out[axis] = design_loop(controller=controller, plant=plant, tuning=tuning.axis(axis))
@@ -215,8 +306,12 @@ def resolve_options(
     noise_deg: float | None = None,
     seed: int | None = None,
     timestep: float = 0.001,
+    controller: str | None = None,
 ) -> RunOptions:
-    """Validate the caller's overrides against the scenario (``ValueError`` naming the bad value)."""
+    """Validate the caller's overrides against the scenario (``ValueError`` naming the bad value).
+
+    ``controller`` (any of :data:`heli_mj.sim.scenario.CONTROLLERS`) flies the scenario with another design.
+    """
     if not isinstance(scenario, Scenario | str):
         raise InputError(f"scenario={scenario!r} must be a Scenario, a shipped scenario name or a .toml path")
     for key, value in (("duration", duration), ("control_period", control_period), ("noise_deg", noise_deg)):
@@ -225,8 +320,11 @@ def resolve_options(
     if quantize is not None and not isinstance(quantize, bool | np.bool_):
         raise InputError(f"quantize={quantize!r} must be True, False or None")
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    if controller is not None:
+        sc = sc.with_controller(controller)
     rig = check_travel(travel if travel is not None else sc.travel)
     tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning if tuning is not None else sc.tuning)
+    tun.require(controller=sc.controller)  # a partial tuning: refused, by key, for a controller needing more
     if duration is not None:
         sc = sc.with_duration(float(duration))
     T_end = sc.duration
@@ -246,10 +344,22 @@ def resolve_options(
     if not (math.isfinite(noise) and noise >= 0):
         raise InputError(f"noise_deg={noise_deg!r} must be a non-negative number")
     q_on = sc.measurement.quantize if quantize is None else bool(quantize)
-    if sc.controller != "dofb" and (noise > 0 or q_on):
+    if sc.controller not in OUTPUT_FEEDBACK and (noise > 0 or q_on):
         raise InputError(
             f"quantize={q_on!r}, noise_deg={math.degrees(noise):g}: the sensor model applies to output feedback "
-            f"(controller dofb) only; {sc.controller!r} is a full-state design that reads the true state"
+            f"(controller {' or '.join(OUTPUT_FEEDBACK)}) only; {sc.controller!r} is a full-state design that reads "
+            "the true state"
+        )
+    if sc.controller in COUPLED_CONTROLLERS and rig != "free":
+        raise InputError(
+            f"controller={sc.controller!r} with travel={rig!r}: the coupled travel designs fly the free rig only "
+            "(on the locked rig travel cannot turn); use travel='free'"
+        )
+    if sc.controller in COUPLED_CONTROLLERS and "roll" in sc.commanded_axes:
+        raise InputError(
+            f"controller={sc.controller!r} on scenario {sc.name!r}: a coupled travel design follows pitch and travel "
+            "references (roll is its inner variable, set by the travel loop); the scenario steps roll. Step travel "
+            "instead, or fly a per-axis design (lqr, lqservo, dofb)"
         )
     rng_seed = sc.measurement.seed if seed is None else seed
     if isinstance(rng_seed, bool) or not isinstance(rng_seed, int) or rng_seed < 0:
@@ -289,16 +399,21 @@ class Prepared:
     def controllers(self) -> dict[str, Any]:
         """Per axis, the design's :func:`~controllers.discrete.discrete_controller` batched over the runs."""
         nsim = len(self.models)
-        return {
-            axis: discrete_controller(design=self.designs[axis], period=self.period, batch_shape=(nsim,))
-            for axis in names.AXES
-        }
+        if set(self.designs) != set(names.AXES):
+            raise InputError(f"the NumPy engine flies the per-axis designs only; this run's are {sorted(self.designs)}")
+        out: dict[str, Any] = {}
+        for axis in names.AXES:
+            design = self.designs[axis]
+            if isinstance(design, CoupledServoDesign | CoupledDofbDesign):
+                raise InputError(f"the {axis} design is a coupled one; the NumPy engine flies per-axis designs only")
+            out[axis] = discrete_controller(design=design, period=self.period, batch_shape=(nsim,))
+        return out
 
 
 @functools.lru_cache(maxsize=64)
 def _run_designs(controller: str, tuning: Tuning, params: Params, travel: Travel) -> dict[str, Design]:
     """:func:`design_controllers`, remembered: designs are immutable, so every run asking for the same shares them."""
-    return design_controllers(controller=controller, tuning=tuning, params=params, travel=travel)
+    return dict(design_controllers(controller=controller, tuning=tuning, params=params, travel=travel))
 
 
 @functools.lru_cache(maxsize=64)
@@ -307,7 +422,10 @@ def _run_compensators(
 ) -> dict[str, Compensator]:
     """The designs' compensator records at ``period``, remembered (``build`` is the builder, part of the key)."""
     designs = _run_designs(controller, tuning, params, travel)
-    return {axis: build(design=designs[axis], period=period) for axis in names.AXES}
+    coupled = designs.get("travel")
+    if isinstance(coupled, CoupledServoDesign | CoupledDofbDesign):
+        return {"travel": coupled_compensator(design=coupled, period=period)}
+    return {axis: bind_axis(comp=build(design=designs[axis], period=period), axis=axis) for axis in names.AXES}
 
 
 def _references(sc: Scenario, axis: str, t: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -315,12 +433,16 @@ def _references(sc: Scenario, axis: str, t: NDArray[np.float64]) -> NDArray[np.f
     acc = np.zeros_like(t)
     for s in sc.steps:
         if s.axis == axis:
-            acc = acc + np.where(t >= s.time, s.size, 0.0)
+            if s.ramp > 0.0:
+                acc = acc + np.where(t >= s.time, s.size * np.minimum((t - s.time) / s.ramp, 1.0), 0.0)
+            else:
+                acc = acc + np.where(t >= s.time, s.size, 0.0)
     ref = sc.initial(axis) + acc
     edges = {0, t.size - 1}
     for s in sc.steps:
-        k = int(np.searchsorted(t, s.time))
-        edges |= {max(k - 1, 0), min(k, t.size - 1)}
+        for edge in (s.time, s.time + s.ramp):
+            k = int(np.searchsorted(t, edge))
+            edges |= {max(k - 1, 0), min(k, t.size - 1)}
     for k in sorted(edges):
         if ref[k] != sc.reference(axis, float(t[k])):
             raise RuntimeError(f"references of {sc.name!r} on {axis}: the vectorised form disagrees at t={t[k]:g} s")
@@ -367,7 +489,7 @@ def prepare_runs(
         noise = np.stack([np.random.default_rng(s).normal(0.0, opts.noise, size=(n_ticks, 3)) for s in seeds], axis=1)
     tick_times: NDArray[np.float64] = np.asarray(np.arange(n_ticks) * opts.every * h, dtype=np.float64)
     # One reference for every run: a read-only (n_ticks, nsim) view, not nsim copies.
-    refs = {a: np.broadcast_to(_references(sc, a, tick_times)[:, None], (n_ticks, nsim)) for a in names.AXES}
+    refs = {a: np.broadcast_to(_references(sc, a, tick_times)[:, None], (n_ticks, nsim)) for a in REFERENCE_AXES}
     u_design = {"roll": 0.0, "pitch": design_params.V_coll0}
     omega0 = {"roll": 0.0, "pitch": design_params.omega_coll0}
     loss = idx.loss_ctrl
@@ -388,9 +510,13 @@ def prepare_runs(
         quant_sim=quant_sim,
         cyc_mix=np.array([p.cyc_mix for p in params]),
         max_travel_rate=MAX_TRAVEL_RATE,
-        is_dofb=sc.controller == "dofb",
+        is_dofb=sc.controller in OUTPUT_FEEDBACK,
         keep_qpos=keep_qpos,
-        r0={"roll": np.array([t.roll for t in trims]), "pitch": np.array([t.pitch for t in trims])},
+        r0={
+            "roll": np.array([t.roll for t in trims]),
+            "pitch": np.array([t.pitch for t in trims]),
+            "travel": np.full(nsim, sc.initial("travel")),
+        },
         u0={
             "roll": np.array([t.V_cyc for t in trims]) - u_design["roll"],
             "pitch": np.array([t.V_coll for t in trims]) - u_design["pitch"],

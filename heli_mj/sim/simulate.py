@@ -41,9 +41,9 @@ import math
 
 import numpy as np
 
+from controllers.coupled import CoupledDofbDesign, CoupledServoDesign
 from controllers.regulator import LqrDesign, LqServoDesign
 from controllers.tuning import Tuning
-from heli_mj.plant import names
 from heli_mj.plant.model import Travel
 from heli_mj.plant.params import Params
 from heli_mj.sim.result import AxisGains, Result, RunInfo
@@ -73,6 +73,7 @@ def simulate(
     noise_deg: float | None = None,
     seed: int | None = None,
     design_params: Params | None = None,
+    controller: str | None = None,
 ) -> Result:
     """Fly ``scenario`` on the MuJoCo rig in closed loop.
 
@@ -95,6 +96,8 @@ def simulate(
     design_params
         Parameters the controllers are designed for (default ``params``); differ
         from ``params`` to test robustness to model error.
+    controller
+        Fly with this design instead of the scenario's (:data:`heli_mj.sim.scenario.CONTROLLERS`).
 
     Returns
     -------
@@ -113,6 +116,7 @@ def simulate(
         noise_deg=noise_deg,
         seed=seed,
         timestep=timestep_of(p),
+        controller=controller,
     )
     from heli_mj.sim import kernel  # imported at the first run: it sets up numba and its cache
 
@@ -165,13 +169,18 @@ def make_result(
         seed=seed,
         V_coll0=design_params.V_coll0,
         initial_trim=prep.trims[sim],
-        gains={axis: _gains(prep.designs[axis]) for axis in names.AXES},
+        gains={key: _gains(design) for key, design in prep.designs.items()},
         versions=dict(versions()),
     )
     return Result(signals=signals, qpos=q, info=info, status=status)
 
 
 def _gains(design: Design) -> AxisGains:
+    if isinstance(design, CoupledServoDesign):
+        return AxisGains(K=tuple(float(k) for k in np.asarray(design.K).ravel()))
+    if isinstance(design, CoupledDofbDesign):
+        K = tuple(float(k) for k in np.asarray(design.servo.K).ravel())
+        return AxisGains(K=K, L=tuple(float(v) for v in np.asarray(design.L).ravel()))
     K = tuple(float(k) for k in np.asarray(design.K).ravel())
     if isinstance(design, LqrDesign):
         return AxisGains(K=K, Nbar=float(design.Nbar))

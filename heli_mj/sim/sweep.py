@@ -5,8 +5,10 @@ nominal). Its unit of work, :func:`run_chunk`, is a pure function of a
 :class:`ChunkTask` (picklable inputs in, plain dicts out), mapped through any
 ``concurrent.futures.Executor``: by default chunks run one after the other in
 this process, each a :func:`heli_mj.sim.batch.simulate_batch` on all cores. On a
-cluster pass e.g. Dask distributed's ``Client(...).get_executor()`` (or a Ray
-executor) and the chunks spread over its workers unchanged.
+Dask distributed cluster pass ``scheduler="tcp://HOST:8786"`` (:func:`dask_executor`
+connects, checks the workers and maps the chunks over them; the ``distributed`` extra,
+``pip install "heli-mj[distributed]"``, on this machine and every worker), or pass any
+other ``Executor`` (a Ray one, say) as ``executor``; the samples are the same either way.
 
 Per-sample metrics are those of :func:`heli_mj.sim.metrics.compute_metrics`. The
 *worst* sample is the one with the largest ``metric`` on the commanded axis
@@ -25,7 +27,7 @@ import math
 import numbers
 import os
 import sys
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,9 +43,11 @@ from heli_mj.sim.scenario import Scenario, load_scenario
 __all__ = [
     "MAX_SWEEP_POINTS",
     "METRICS",
+    "SCHEDULER_TIMEOUT_S",
     "ChunkTask",
     "SweepResult",
     "check_range",
+    "dask_executor",
     "grid_points",
     "parse_range",
     "random_points",
@@ -59,6 +63,9 @@ MAX_SWEEP_POINTS = 100_000
 METRICS = ("settling_time_s", "overshoot_pct", "iae_deg_s", "steady_state_error_deg", "rise_time_s")
 
 _RANGES = {"L_p": L_P_RANGE, "M_q": M_Q_RANGE}
+
+#: How long :func:`dask_executor` waits for the scheduler to answer and for a first worker, s.
+SCHEDULER_TIMEOUT_S = 10.0
 
 
 def parse_range(*, text: str, name: str) -> tuple[float, float, int]:
@@ -199,7 +206,7 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     from heli_mj.sim.batch import simulate_batch
     from heli_mj.sim.metrics import compute_metrics
 
-    params = [Params(**pt) for pt in task.points]
+    params = [Params(L_p=pt["L_p"], M_q=pt["M_q"]) for pt in task.points]
     results = simulate_batch(
         scenario=task.scenario,
         params=params,
@@ -500,6 +507,68 @@ class _Journal:
         write_json(obj=summary, path=self.paths["json"])
 
 
+@contextlib.contextmanager
+def dask_executor(*, address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> Iterator[concurrent.futures.Executor]:
+    """An ``Executor`` on the Dask distributed cluster at ``address``, checked before any chunk is sent.
+
+    Connects a ``distributed.Client`` to the scheduler, waits for at least one worker and
+    asks every worker which heli-mj is installed there (each must have this process's
+    version: the chunks are :func:`run_chunk` calls, pickled by reference). Yields
+    ``client.get_executor()``; the client is closed on leaving the block.
+
+    Parameters
+    ----------
+    address
+        The scheduler, as ``dask scheduler`` prints it (``tcp://HOST:8786``; ``HOST:PORT``
+        means tcp).
+    timeout
+        Seconds to wait for the scheduler to answer and for a first worker (> 0).
+
+    Raises
+    ------
+    InputError
+        Distributed is not installed, or the address is malformed, unreachable, has no
+        workers, or has workers without this heli-mj; the message names the address.
+    """
+    from heli_mj import __version__
+
+    if not isinstance(address, str) or not address.strip():
+        raise InputError(f"scheduler={address!r} is not an address; give the scheduler's, e.g. tcp://10.0.0.5:8786")
+    if isinstance(timeout, bool) or not isinstance(timeout, numbers.Real) or not 0 < float(timeout) < math.inf:
+        raise InputError(f"scheduler timeout={timeout!r} must be a finite number of seconds > 0")
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError(
+            f"scheduler={address!r}: Dask distributed is not installed; install it with "
+            f"pip install 'heli-mj[distributed]'"
+        ) from None
+    try:
+        client = Client(address, timeout=float(timeout), set_as_default=False)
+    except (OSError, ValueError, TypeError) as exc:  # unreachable (OSError / TimeoutError) or malformed
+        raise InputError(
+            f"scheduler={address!r}: no Dask scheduler answers there ({exc}); give the address "
+            f"`dask scheduler` prints, e.g. tcp://10.0.0.5:8786"
+        ) from None
+    with client:
+        try:
+            client.wait_for_workers(1, timeout=float(timeout))
+        except TimeoutError:
+            raise InputError(
+                f"scheduler={address!r} has no workers after {float(timeout):g} s; start one with `dask worker {address}`"
+            ) from None
+        from importlib.metadata import version
+
+        found = client.run(version, "heli-mj", on_error="return")
+        wrong = {w: v for w, v in found.items() if v != __version__}
+        if wrong:
+            shown = "; ".join(f"{w}: {v if isinstance(v, str) else 'none'}" for w, v in sorted(wrong.items()))
+            raise InputError(
+                f"scheduler={address!r}: workers must import heli-mj {__version__} (install it where they run); {shown}"
+            )
+        yield client.get_executor()
+
+
 def _what_differs(key: str, old: Any, new: Any) -> str:
     """``"seed: 3 there, 4 here"``, or for a scenario / tuning the fields of it that differ."""
     if key == "points_sha256":
@@ -527,6 +596,8 @@ def sweep(
     seed: int = 0,
     points: Sequence[dict[str, float]] | None = None,
     executor: concurrent.futures.Executor | None = None,
+    scheduler: str | None = None,
+    scheduler_timeout: float = SCHEDULER_TIMEOUT_S,
     chunk_size: int = 64,
     duration: float | None = None,
     metric: str = "settling_time_s",
@@ -551,6 +622,12 @@ def sweep(
         Explicit ``{"L_p": .., "M_q": ..}`` points instead of either.
     executor
         Where chunks run (default: here, one after the other, each on all cores).
+    scheduler, scheduler_timeout
+        Instead of ``executor``: the address of a Dask distributed scheduler
+        (``tcp://HOST:8786``) whose workers fly the chunks (:func:`dask_executor`, which
+        connects, waiting at most ``scheduler_timeout`` s, once every other argument is
+        checked and before any chunk flies or ``out`` is created). The samples are those of
+        the local run.
     chunk_size
         Samples per chunk (memory: each chunk holds its runs' signals).
     metric
@@ -623,6 +700,29 @@ def sweep(
     seeds = [seed + i for i in range(len(pts))]
     if resume and out is None:
         raise InputError("resume=True needs out= (the folder holding the partial sweep)")
+    if scheduler is not None:
+        if executor is not None:
+            raise InputError(f"give executor= or scheduler={scheduler!r}, not both")
+        with dask_executor(address=scheduler, timeout=scheduler_timeout) as on_cluster:
+            return sweep(
+                scenario=sc,
+                travel=travel,
+                tuning=tun,
+                lp=lp,
+                mq=mq,
+                samples=samples,
+                seed=seed,
+                points=points,
+                executor=on_cluster,
+                chunk_size=chunk_size,
+                duration=duration,
+                metric=metric,
+                nthread=nthread,
+                progress=progress,
+                out=out,
+                resume=resume,
+                holder=holder,
+            )
     rig = travel if travel is not None else sc.travel
     result = SweepResult(
         scenario=sc.name,

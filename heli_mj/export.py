@@ -1,0 +1,413 @@
+"""Gains for the real rig: the discrete compensator, with everything a real-time loop needs, as a file.
+
+:func:`export_compensator` designs the controllers as :func:`heli_mj.sim.simulate.simulate`
+flies them (:func:`heli_mj.sim.setup.design_controllers`, then each design's
+:class:`~controllers.compensator.Compensator` record at the chosen sample rate, named for
+the rig's signals) and writes them, with the operating point, the mixer, the amplifier
+limit and the units, to
+
+* ``FILE.mat`` (:func:`scipy.io.savemat`): MATLAB / Simulink / QUARC, ``S = load("FILE.mat")``,
+  one struct per compensator block (``S.roll``, ``S.pitch``; ``S.travel`` for the coupled
+  free-rig designs), strings as char arrays, name lists as cell arrays;
+* ``FILE.json``: plain JSON (matrices as lists of rows) for a Python loop.
+
+:func:`load_export` reads either back into the same plain structure (matrices as NumPy
+arrays of their recorded shapes).
+
+The file
+--------
+Top level (units in brackets):
+
+========================  ====================================================================
+key                       meaning
+========================  ====================================================================
+``format``                ``"heli-mj discrete compensator"``; ``format_version`` (1)
+``heli_mj_version``       the heli-mj that wrote it
+``controller``            ``lqr``, ``lqservo``, ``dofb`` (or a coupled design); ``tuning``, its
+                          weights ``tuning_weights``, ``model``, ``travel``, ``design_params``
+``rate_hz``               the sample rate [Hz]; ``period_s`` = 1 / rate [s]
+``V_cyc0``, ``V_coll0``   the design point's inputs the deviation outputs are added to [V]
+                          (level hover: 0 and ``Params.V_coll0``)
+``mixer_ratio``           ``r = k_cyc / k_coll`` (780/540); ``mixer`` the 2 x 2 matrix
+                          ``[V_front; V_back] = mixer @ [V_cyc; V_coll]``, ``unmixer`` its inverse
+``V_max``                 the amplifier limit on each rotor voltage [V]
+``sat_tol_V``             a channel counts as saturated where it changed by more than this [V]
+``blocks``                the compensator blocks, in the order the loop runs them
+``operating_point``       every bound signal's design-point value (the records work on deviations)
+``units``, ``meaning``    every bound signal's unit and what it is
+``algorithm``             the per-tick loop below, as text
+========================  ====================================================================
+
+Each block (``roll``, ``pitch``, or ``travel``) holds every field of its
+:class:`~controllers.compensator.Compensator` record under the record's own field names
+(``Phi``, ``G``, ``H``, ``D``, ``Z0``, ``freeze``, ``period``, the name lists
+``references``, ``measures``, ``outputs``, ``states``, ``estimates`` and the indices
+``estimate``, 0-based), the matrices' shapes (``shapes``), what each field is (``kinds``:
+``matrix``, ``bool matrix``, ``names``, ``indices``, ``number``) and ``state_units`` (one per
+entry of ``z``). The name lists
+give the vector orders: ``w = [references, measures]`` (``nr + ny``), the update's input
+``[w, outputs as applied]`` (``nr + ny + nu``) and the state ``z`` (``states``).
+
+The loop (every period ``T``, per block; signals as deviations ``s - operating_point[s]``)::
+
+    start:  z = Z0 @ [r0; y0; u0]          (r0, y0 the first tick's reference and reading,
+                                            u0 = the trim's inputs - (V_cyc0, V_coll0))
+    tick:   u      = H @ z + D @ [r; y]    (every block's outputs: V_cyc, V_coll deviations)
+            V_cyc  = V_cyc0 + u[V_cyc];  V_coll = V_coll0 + u[V_coll]
+            V_front, V_back = clip(mixer @ [V_cyc; V_coll], -V_max, V_max)
+            V_cyc_a, V_coll_a = unmixer @ [V_front; V_back]        (as applied)
+            sat[c] = |V_c_a - V_c| > sat_tol_V                     (per channel)
+            z_next = Phi @ z + G @ [r; y; u_a]   (u_a = V_a - V0 for the block's outputs)
+            z_next[i] = z[i] where freeze[i, c] and sat[c] for any c (anti-windup)
+            z = z_next; apply V_front, V_back until the next tick (zero-order hold)
+
+A zero entry of a matrix means "no dependence" (skip it: a signal a block does not use
+cannot reach its output through 0 * NaN).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import numbers
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controllers.compensator import Compensator
+from controllers.tuning import Tuning, load_tuning
+from heli_mj import __version__
+from heli_mj.errors import InputError
+from heli_mj.files import atomic_path
+from heli_mj.plant.params import Params
+
+__all__ = ["EXPORT_CONTROLLERS", "FORMAT", "SUFFIXES", "compensator_blocks", "export_compensator", "load_export"]
+
+#: The ``format`` entry of an exported file.
+FORMAT = "heli-mj discrete compensator"
+_FORMAT_VERSION = 1
+
+#: The file kinds :func:`export_compensator` writes, by suffix.
+SUFFIXES = (".mat", ".json")
+
+#: Controllers whose compensators drive the rotors (``lqe`` alone is an estimator: it has no output).
+EXPORT_CONTROLLERS = ("lqr", "lqservo", "dofb", "travel-lqservo", "travel-dofb")
+
+#: The most samples per second accepted, Hz (well above any rig's loop; the discretisation is exact at any rate).
+MAX_RATE_HZ = 1.0e6
+
+#: The per-tick loop of the module notes, written into every file as ``algorithm``.
+_ALGORITHM = ("The loop (" + __doc__.split("The loop (", 1)[1].split("A zero entry", 1)[0]).strip() if __doc__ else ""
+
+
+def _signal_table(params: Params) -> dict[str, tuple[str, float, str]]:
+    """The rig's signals a record can bind to: name -> (unit, design-point value, meaning)."""
+    return {
+        "roll": ("rad", 0.0, "roll reference"),
+        "pitch": ("rad", 0.0, "pitch reference"),
+        "travel": ("rad", 0.0, "travel reference"),
+        "phi_meas": ("rad", 0.0, "roll encoder reading"),
+        "theta_meas": ("rad", 0.0, "pitch encoder reading"),
+        "psi_meas": ("rad", 0.0, "travel encoder reading"),
+        "phi": ("rad", 0.0, "roll angle"),
+        "theta": ("rad", 0.0, "pitch angle"),
+        "psi": ("rad", 0.0, "travel angle"),
+        "phi_dot": ("rad/s", 0.0, "roll rate"),
+        "theta_dot": ("rad/s", 0.0, "pitch rate"),
+        "psi_dot": ("rad/s", 0.0, "travel rate"),
+        "omega_cyc": ("rad/s", 0.0, "cyclic rotor speed, front - back"),
+        "omega_coll": ("rad/s", params.omega_coll0, "collective rotor speed, front + back"),
+        # The design point's inputs, as heli_mj.sim.setup.prepare_runs adds them (u_design).
+        "V_cyc": ("V", 0.0, "cyclic voltage"),
+        "V_coll": ("V", params.V_coll0, "collective voltage"),
+    }
+
+
+def _check_rate(rate_hz: Any) -> float:
+    if isinstance(rate_hz, bool) or not isinstance(rate_hz, numbers.Real):
+        raise InputError(f"rate_hz={rate_hz!r} must be a number of samples per second")
+    rate = float(rate_hz)
+    if not (math.isfinite(rate) and 0.0 < rate <= MAX_RATE_HZ):
+        raise InputError(f"rate_hz={rate_hz!r} must be a finite sample rate > 0 and at most {MAX_RATE_HZ:g} Hz")
+    return rate
+
+
+def compensator_blocks(
+    *, controller: str, tuning: Tuning, params: Params, travel: str = "free", model: str = "mujoco", period: float
+) -> dict[str, Compensator]:
+    """The compensator records the closed loop runs, named for the rig, by block (``roll``, ``pitch`` / ``travel``).
+
+    The same records :func:`heli_mj.sim.simulate.simulate` flies at control period ``period`` (s):
+    each per-axis design's :func:`controllers.discrete.compensator` bound to its axis's signals
+    (:func:`heli_mj.sim.setup.bind_axis`), or a coupled design's MIMO record.
+    """
+    from controllers.coupled import CoupledDofbDesign, CoupledServoDesign, coupled_compensator
+    from controllers.discrete import compensator
+    from heli_mj.plant.model import check_travel
+    from heli_mj.sim import setup
+
+    if controller not in EXPORT_CONTROLLERS:
+        raise InputError(
+            f"controller={controller!r} cannot be exported: it has no voltage output; "
+            f"valid: {', '.join(EXPORT_CONTROLLERS)}"
+        )
+    designs = setup.design_controllers(
+        controller=controller,
+        tuning=tuning.require(controller=controller),
+        params=params,
+        travel=check_travel(travel),
+        model=model,
+    )
+    out: dict[str, Compensator] = {}
+    for name, design in designs.items():
+        if isinstance(design, CoupledServoDesign | CoupledDofbDesign):
+            out[name] = coupled_compensator(design=design, period=period)
+        else:
+            out[name] = setup.bind_axis(comp=compensator(design=design, period=period), axis=name)
+    return out
+
+
+def _plain(value: Any) -> Any:
+    """A record field as plain data: arrays to nested lists, tuples to lists, numbers to Python numbers."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _block(comp: Compensator, signals: dict[str, tuple[str, float, str]]) -> dict[str, Any]:
+    """Every field of ``comp`` (generically), the matrices' shapes and the unit of each state entry."""
+    out: dict[str, Any] = {}
+    shapes: dict[str, list[int]] = {}
+    kinds: dict[str, str] = {}
+    for f in dataclasses.fields(comp):
+        value = getattr(comp, f.name)
+        if isinstance(value, np.ndarray):
+            shapes[f.name] = list(value.shape)
+            kinds[f.name] = "bool matrix" if value.dtype == np.bool_ else "matrix"
+        elif isinstance(value, tuple):  # by the declared item type, so an empty tuple is typed too
+            kinds[f.name] = "names" if "str" in str(f.type) else "indices"
+        else:
+            kinds[f.name] = "number"
+        out[f.name] = _plain(value)
+    out["shapes"] = shapes
+    out["kinds"] = kinds
+    estimates = dict(zip(comp.estimate, comp.estimates, strict=True))
+    # The integrators integrate a reference's error: that reference's unit times seconds.
+    ref_units = [_unit(r, signals) for r in comp.references]
+    units = []
+    for i, name in enumerate(comp.states):
+        if i in estimates:
+            units.append(_unit(estimates[i], signals))
+        elif name.startswith("xi") and ref_units and len(set(ref_units)) == 1:
+            units.append(f"{ref_units[0]} s")
+        else:
+            raise InputError(f"state {name!r} of the compensator has no known unit; cannot export it")
+    out["state_units"] = units
+    return out
+
+
+def _unit(name: str, signals: dict[str, tuple[str, float, str]]) -> str:
+    if name not in signals:
+        raise InputError(f"signal {name!r} of the compensator is not one of the rig's ({', '.join(signals)})")
+    return signals[name][0]
+
+
+def _document(
+    *,
+    blocks: dict[str, Compensator],
+    controller: str,
+    tuning: Tuning,
+    params: Params,
+    travel: str,
+    model: str,
+    rate: float,
+) -> dict[str, Any]:
+    signals = _signal_table(params)
+    bound: list[str] = []
+    for comp in blocks.values():
+        for name in (*comp.references, *comp.measures, *comp.outputs, *comp.estimates):
+            _unit(name, signals)
+            if name not in bound:
+                bound.append(name)
+    r = params.cyc_mix
+    mixer = np.array([[0.5 * r, 0.5], [-0.5 * r, 0.5]])
+    period = next(iter(blocks.values())).period
+    doc: dict[str, Any] = {
+        "format": FORMAT,
+        "format_version": _FORMAT_VERSION,
+        "heli_mj_version": __version__,
+        "controller": controller,
+        "tuning": tuning.name,
+        "tuning_weights": {k: v for k, v in tuning.as_dict().items() if k in ("roll", "pitch", "travel") and v},
+        "model": model,
+        "travel": travel,
+        "design_params": params.as_dict(),
+        "rate_hz": rate,
+        "period_s": period,
+        "V_cyc0": signals["V_cyc"][1],
+        "V_coll0": signals["V_coll"][1],
+        "mixer_ratio": r,
+        "mixer_ratio_text": f"k_cyc / k_coll = {params.k_cyc:g} / {params.k_coll:g}",
+        "mixer": mixer.tolist(),
+        "mixer_text": "V_front = (V_coll + r V_cyc) / 2, V_back = (V_coll - r V_cyc) / 2",
+        "unmixer": np.linalg.inv(mixer).tolist(),
+        "V_max": params.V_amplifier,
+        "sat_tol_V": _sat_tol(),
+        "blocks": list(blocks),
+        "operating_point": {name: signals[name][1] for name in bound},
+        "units": {
+            **{name: signals[name][0] for name in bound},
+            "period_s": "s",
+            "rate_hz": "Hz",
+            "V_cyc0": "V",
+            "V_coll0": "V",
+            "V_max": "V",
+            "sat_tol_V": "V",
+        },
+        "meaning": {name: signals[name][2] for name in bound},
+        "algorithm": _ALGORITHM,
+    }
+    for name, comp in blocks.items():
+        doc[name] = _block(comp, signals)
+    return doc
+
+
+def _sat_tol() -> float:
+    from heli_mj.sim.setup import SAT_TOL
+
+    return float(SAT_TOL)
+
+
+def _to_mat(value: Any) -> Any:
+    """Plain data as :func:`scipy.io.savemat` takes it: dicts (structs) without ``None``, name lists as cells."""
+    if isinstance(value, dict):
+        return {k: _to_mat(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list):
+        if value and all(isinstance(v, str) for v in value):
+            cells = np.empty((1, len(value)), dtype=object)
+            cells[0, :] = value
+            return cells
+        if not value:
+            return np.zeros((0, 0))
+        return np.asarray(value)
+    return value
+
+
+def export_compensator(
+    *,
+    path: Path | str,
+    controller: str = "dofb",
+    tuning: Tuning | str | None = None,
+    params: Params | None = None,
+    travel: str = "free",
+    model: str = "mujoco",
+    rate_hz: float = 1000.0,
+) -> dict[str, Any]:
+    """Design ``controller`` and write its discrete compensator at ``rate_hz`` to ``path`` (.mat or .json).
+
+    Parameters
+    ----------
+    path
+        ``FILE.mat`` (:func:`scipy.io.savemat`, MATLAB 5 format) or ``FILE.json``; written atomically.
+    controller
+        One of :data:`EXPORT_CONTROLLERS`.
+    tuning
+        A :class:`~controllers.tuning.Tuning`, a shipped name or a TOML path (default ``table3``);
+        it must set every key ``controller`` uses.
+    params
+        The plant the design is made for (default nominal).
+    travel, model
+        As :func:`heli_mj.sim.setup.design_controllers`.
+    rate_hz
+        The real-time loop's sample rate, Hz (> 0): the matrices are the exact zero-order-hold
+        discretisation at period ``1 / rate_hz``.
+
+    Returns
+    -------
+    dict
+        The document written (see the module notes for its keys).
+
+    Raises
+    ------
+    InputError
+        Another suffix, a bad rate, a controller without output, a tuning lacking a key, or an
+        unwritable path (each named).
+    """
+    target = Path(path)
+    if target.suffix.lower() not in SUFFIXES:
+        raise InputError(f"export path {str(target)!r} must end in {' or '.join(SUFFIXES)}")
+    rate = _check_rate(rate_hz)
+    p = params if params is not None else Params()
+    tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning)
+    blocks = compensator_blocks(
+        controller=controller, tuning=tun, params=p, travel=travel, model=model, period=1 / rate
+    )
+    doc = _document(blocks=blocks, controller=controller, tuning=tun, params=p, travel=travel, model=model, rate=rate)
+    if target.suffix.lower() == ".json":
+        with atomic_path(target) as tmp:
+            tmp.write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    else:
+        from scipy.io import savemat
+
+        with atomic_path(target, suffix=".mat") as tmp:
+            savemat(tmp, _to_mat(doc), appendmat=False, long_field_names=True, do_compression=True, oned_as="row")
+    return doc
+
+
+def load_export(path: Path | str) -> dict[str, Any]:
+    """Read a file :func:`export_compensator` wrote back into its plain structure.
+
+    Each block's matrices come back as float (``freeze``: bool) NumPy arrays of their
+    recorded ``shapes``; name lists as lists of str; everything else as written.
+
+    Raises
+    ------
+    InputError
+        Not a .mat / .json file heli-mj exported, or unreadable.
+    """
+    source = Path(path)
+    try:
+        if source.suffix.lower() == ".json":
+            doc = json.loads(source.read_text(encoding="utf-8"))
+        elif source.suffix.lower() == ".mat":
+            from scipy.io import loadmat
+
+            doc = {k: v for k, v in loadmat(source, simplify_cells=True).items() if not k.startswith("__")}
+        else:
+            raise InputError(f"{str(source)!r} must end in {' or '.join(SUFFIXES)}")
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"cannot read {str(source)!r}: {exc}") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise InputError(f"{str(source)!r} is not a {FORMAT!r} file")
+    doc["blocks"] = _names(doc["blocks"])
+    for name in doc["blocks"]:
+        block = doc[name]
+        block["state_units"] = _names(block.get("state_units", []))
+        for key, kind in block["kinds"].items():
+            value = block.get(key, [])
+            if kind in ("matrix", "bool matrix"):
+                dims = [int(d) for d in np.atleast_1d(block["shapes"][key])]
+                dtype = bool if kind == "bool matrix" else np.float64
+                block[key] = np.asarray(value, dtype=dtype).reshape(dims)
+            elif kind == "names":
+                block[key] = _names(value)
+            elif kind == "indices":
+                block[key] = [int(v) for v in np.atleast_1d(value)]
+            else:
+                block[key] = float(value)
+    return doc
+
+
+def _names(value: Any) -> list[str]:
+    """A name list as read back (a .mat cell of one name reads as a bare string, an empty one as an empty array)."""
+    if isinstance(value, str):
+        return [value]
+    return [str(v) for v in np.atleast_1d(value).ravel()]
