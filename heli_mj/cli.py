@@ -35,7 +35,82 @@ def _params(args: argparse.Namespace) -> Any:
         value = getattr(args, flag, None)
         if value is not None:
             overrides[field] = value
+    rig_name = getattr(args, "rig", "report")
+    if rig_name != "report":  # --rig: that rig's Params (the report's presets and --lp/--mq applied on top)
+        from heli_mj.plant.params import PRESETS
+        from heli_mj.plant.rig import load_rig
+
+        return load_rig(rig_name).report_params().replace(**{**PRESETS[args.preset], **overrides})
     return preset(args.preset, **overrides)
+
+
+def _any_rig(args: argparse.Namespace) -> Any:
+    """The ``--rig`` when the report's ``Params`` cannot carry it (static thrust, parts), else ``None``."""
+    from heli_mj.plant.rig import DEFAULT_RIG, RigError, load_rig
+
+    name = getattr(args, "rig", DEFAULT_RIG)
+    if name == DEFAULT_RIG:
+        return None
+    rig = load_rig(name)
+    try:
+        rig.report_params()
+    except RigError:
+        return rig
+    return None
+
+
+def _cmd_any_rig(args: argparse.Namespace, rig: Any) -> int:
+    """info / trim / linearize of any rig, in MuJoCo-native coordinates (heli_mj.plant.rig)."""
+    import dataclasses
+
+    import numpy as np
+
+    from heli_mj.plant.model import build_model, check_travel
+    from heli_mj.plant.rig import native_linearization, native_trim
+
+    travel = check_travel(getattr(args, "travel", "free"))
+    if args.command == "info":
+        model = build_model(rig=rig, scene=False)
+        out: dict[str, Any] = {
+            "rig": rig.name,
+            "description": rig.description,
+            "source": rig.source,
+            "thrust": rig.thrust.model,
+            "values": {k: {"value": q.value, "unit": q.unit, "source": q.source} for k, q in rig.quantities.items()},
+            "aggregates": rig.aggregates(),
+            "model": {"nq": model.nq, "nv": model.nv, "na": model.na, "nu": model.nu},
+        }
+        if args.json:
+            _print_json(out)
+            return 0
+        print(f"rig {rig.name}: {rig.description}\n  source: {rig.source}")
+        for k, q in rig.quantities.items():
+            value = np.degrees(q.value) if q.unit == "deg" else q.value
+            print(f"  {k:<36} {np.array2string(np.asarray(value), precision=6)} {q.unit}  [{q.source}]")
+        print("aggregates (rad, kg, m, kg m^2): " + ", ".join(f"{k}={v:.6g}" for k, v in out["aggregates"].items()))
+        print(f"model nq={model.nq} nv={model.nv} na={model.na} nu={model.nu} (thrust {rig.thrust.model})")
+        return 0
+    pitch, roll = math.radians(getattr(args, "pitch_deg", 0.0)), math.radians(getattr(args, "roll_deg", 0.0))
+    if args.command == "trim":
+        trim, _ = native_trim(model=build_model(rig=rig, travel=travel, scene=False), pitch=pitch, roll=roll)
+        t = {"rig": rig.name, "travel": travel, **dataclasses.asdict(trim)}
+        if args.json:
+            _print_json(t)
+            return 0
+        print(f"hover trim of rig {rig.name} at pitch {math.degrees(pitch):g} deg, roll {math.degrees(roll):g} deg")
+        print(f"  V_front {trim.V_front: .6f} V\n  V_back  {trim.V_back: .6f} V")
+        print(f"  residual |qacc| {trim.residual_qacc:.2e} rad/s^2   travel qacc {trim.travel_qacc:.4g} rad/s^2")
+        return 0
+    lin = native_linearization(rig=rig, travel=travel)
+    if args.json:
+        _print_json({"rig": rig.name, "states": lin.states, "inputs": lin.inputs, "A": lin.A, "B": lin.B})
+        return 0
+    print(f"linear model of rig {rig.name} at level hover (MuJoCo-native states; inputs V_front, V_back)")
+    width = max(len(s) for s in lin.states)
+    for i, s in enumerate(lin.states):
+        row = " ".join(f"{v:10.4g}" for v in lin.A[i])
+        print(f"  {s:<{width}}  A: {row}   B: {lin.B[i, 0]:10.4g} {lin.B[i, 1]:10.4g}")
+    return 0
 
 
 # Argument types: each checks its value when the command line is parsed, before any work, so a bad
@@ -195,6 +270,8 @@ def _print_json(obj: Any) -> None:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
+    if (rig := _any_rig(args)) is not None:
+        return _cmd_any_rig(args, rig)
     import mujoco
 
     from heli_mj.plant.model import build_model, model_path
@@ -252,6 +329,8 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_trim(args: argparse.Namespace) -> int:
+    if (rig := _any_rig(args)) is not None:
+        return _cmd_any_rig(args, rig)
     from heli_mj.plant.trim import hover_trim
 
     p = _params(args)
@@ -285,6 +364,8 @@ def cmd_trim(args: argparse.Namespace) -> int:
 
 
 def cmd_linearize(args: argparse.Namespace) -> int:
+    if (rig := _any_rig(args)) is not None:
+        return _cmd_any_rig(args, rig)
     import numpy as np
 
     from heli_mj.linear.analysis import analyze_all
@@ -956,6 +1037,40 @@ def cmd_report(args: argparse.Namespace) -> int:
 # ----- tune --------------------------------------------------------------------------------------
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from heli_mj.plant.identify import identify, read_run
+    from heli_mj.plant.rig import dump_rig, rig_document, with_values
+
+    fit = tuple(f.strip() for f in args.fit.split(",") if f.strip())
+    run = read_run(args.run)
+    result = identify(run=run, base=_params(args), fit=fit)
+    out = Path(args.out) if args.out is not None else Path(args.run).with_name(Path(args.run).stem + "-fitted.toml")
+    source = f"heli-mj identify {Path(args.run).name} (least squares; rms residual {result.residual_rms:.3g} rad)"
+    doc = with_values(rig_document(args.rig), values=result.estimate, source=source)
+    doc["rig"]["name"] = f"{doc['rig']['name']}-fitted"
+    out.write_text(dump_rig(doc), encoding="utf-8")
+    if args.json:
+        _print_json({**_fit_json(result), "rig_file": str(out)})
+        return 0
+    for name, value in result.estimate.items():
+        print(f"  {name:<12} {value:.6g} +- {result.ci95[name]:.2g} (95 %)")
+    print(f"rms residual {math.degrees(result.residual_rms):.4g} deg over {run.time.size} samples")
+    print(f"fitted rig file {out}")
+    return 0
+
+
+def _fit_json(result: Any) -> dict[str, Any]:
+    """An identification result as JSON-ready values (estimates, 95 % half-widths, residual in rad)."""
+    return {
+        "estimate": result.estimate,
+        "ci95": result.ci95,
+        "residual_rms": result.residual_rms,
+        "evaluations": result.evaluations,
+    }
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     from heli_mj.tune.command import run
 
@@ -968,6 +1083,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
 def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
     p.add_argument(
         "--preset", choices=("nominal", "worst"), default="nominal", help="parameter preset (default nominal)"
+    )
+    p.add_argument(
+        "--rig",
+        type=_path_text,
+        default="report",
+        metavar="NAME|FILE",
+        help="a shipped rig (report, quanser-standard) or a rig file (.toml); default report",
     )
     if damping:
         p.add_argument(
@@ -1162,6 +1284,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("tune", help="search tuning weights that pass every spec over the damping box (or --validate)")
     add_tune_arguments(p)
     p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser("identify", help="fit rig parameters to a recorded run (CSV) and write the fitted rig file")
+    p.add_argument("run", type=_path_text, help="a run CSV (time_s, roll_meas_deg, pitch_meas_deg, V_front, V_back)")
+    p.add_argument("--fit", required=True, help="comma-separated Params fields to fit, e.g. L_p,M_q")
+    p.add_argument("--out", type=_path_text, default=None, help="fitted rig file (default RUN-fitted.toml)")
+    _add_params(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_identify)
     for command in (parser, *sub.choices.values()):
         # argparse (before Python 3.13) reads "-1e-5", "-inf" as an option, so "--mq -1e-5" failed with
         # "expected one argument" instead of naming the value; take every negative number as a value.

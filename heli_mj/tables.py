@@ -127,7 +127,7 @@ def metrics_table(*, cases: list[Any]) -> str:
                 "pass" if m.passed else verdict,
             ]
         )
-    return format_table(
+    table = format_table(
         header=[
             "scenario",
             "rig",
@@ -146,6 +146,18 @@ def metrics_table(*, cases: list[Any]) -> str:
         rows=rows,
         align="lll" + "r" * 9 + "l",
     )
+    # The health monitor's alarms, a line per case that raised any (a fault-free table is unchanged).
+    notes = [
+        f"alarms {c.scenario.name}-{c.travel}: "
+        + "; ".join(
+            f"{a['kind']} {a['axis']} at {a['time_s']:.3f} s"
+            + (" (false alarm)" if a["delay_s"] is None else f" (+{a['delay_s']:.3f} s)")
+            for a in c.metrics.alarms
+        )
+        for c in cases
+        if getattr(c.metrics, "alarms", ())
+    ]
+    return "\n".join([table, *notes])
 
 
 def design_table(*, designs: dict[str, dict[str, Any]], meta: dict[str, Any]) -> str:

@@ -35,6 +35,10 @@ def test_scenarios_lists_every_shipped_file(capsys):
         "travel+90-pitch+10",
         "travel-circuit",
         "pitch+15-travel-held",
+        "gust-roll",
+        "thrust-loss-back",
+        "encoder-frozen-pitch",
+        "amp-clip-3v",
     } == set(scenario_names())
 
 
@@ -110,7 +114,7 @@ def test_strict_exit_code_1_when_a_spec_fails(capsys):
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
-        (["simulate", "roll+16"], "unknown scenario 'roll+16'; valid names: lqr-roll20"),
+        (["simulate", "roll+16"], "unknown scenario 'roll+16'; valid names: amp-clip-3v"),
         (["simulate", "roll+15", "--travel", "spin"], "invalid choice: 'spin'"),
         (["simulate", "roll+15", "--duration", "-1"], "duration=-1.0 must be a positive"),
         (["simulate", "roll+15", "--duration", "0.5"], "ends before the step at t=1 s"),

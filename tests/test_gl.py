@@ -81,7 +81,7 @@ def test_rendering_refused_before_simulating(tmp_path: Path, value: str, names: 
 
 
 def test_glfw_refused_by_run_before_flying(tmp_path: Path) -> None:
-    proc = _cli(["run", "--out", str(tmp_path / "out"), "--duration", "2"], mujoco_gl="glfw")
+    proc = _cli(["run", "--out", str(tmp_path / "out")], mujoco_gl="glfw")
     _refused(proc, names=("MUJOCO_GL='glfw'", "egl", "osmesa"))
     assert "[1/" not in proc.stdout  # no case flown
 

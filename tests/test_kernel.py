@@ -441,3 +441,15 @@ def test_one_mimo_compensator_on_both_channels_equals_the_oracle(controller):
         prep=_prepare({**opts, "scenario": load_scenario("roll+15-pitch10").with_controller(controller)}), nthread=1
     )
     np.testing.assert_array_equal(per_axis[0]["phi"], k[0]["phi"])  # the same sums in the same order
+
+
+def test_sample_times_are_step_counts_times_the_timestep():
+    """``time[k]`` is exactly ``k h`` (MuJoCo's own clock accumulates rounding: 20.00000000000146 after 20 s)."""
+    import numpy as np
+
+    from heli_mj.sim.simulate import simulate
+
+    r = simulate(scenario="roll+15", travel="locked", duration=20.0)
+    h = r.info.timestep_s
+    assert np.array_equal(r.time, np.arange(r.n) * h)
+    assert r.time[-1] == 20.0

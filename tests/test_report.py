@@ -245,6 +245,6 @@ def test_report_goes_beyond_the_course_report_on_the_free_rig(quick):
     for name in ("travel+30", "travel-circuit", "pitch+15-travel-held"):
         assert f"(travel-{name}.png)" in section
         assert (quick.out / f"travel-{name}.png").is_file()
-    rows = [line for line in section.splitlines() if line.startswith("travel+30 ") or line.startswith("travel-circuit ")]
+    rows = [line for line in section.splitlines() if line.startswith(("travel+30 ", "travel-circuit "))]
     assert rows
     assert all(line.rstrip().endswith("pass") for line in rows), rows

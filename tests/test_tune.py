@@ -120,6 +120,21 @@ def test_robust_passes_unseen_points():
     assert check.runs_passed == check.runs, check.failures
 
 
+def test_robust_travel_passes_unseen_points():
+    """The coupled design's searched [travel] table: the 30 deg travel step on 12 unseen plants, free rig."""
+    plan = Plan.make(controller="travel-dofb")
+    assert plan.travel == "free"
+    assert [s.name for s in plan.scenarios] == ["travel+30"]
+    tuning = load_tuning("robust-travel")
+    assert tuning.roll == load_tuning("robust").roll
+    assert tuning.travel != load_tuning("robust").travel
+    check = check_points(plan=plan, tuning=tuning, points=random_points(box=plan.box, n=12, seed=VALIDATION_SEED))
+    assert check.runs == 12
+    assert check.runs_passed == check.runs, check.failures
+    before = check_points(plan=plan, tuning=load_tuning("table3"), points=Box().corners())
+    assert before.runs_passed < before.runs  # Table 3's [travel] table fails at the box's corners
+
+
 def test_box_validation():
     assert Box().lp == L_P_RANGE
     assert Box().mq == M_Q_RANGE
@@ -143,7 +158,8 @@ def test_box_validation():
         (["--scenarios"], "empty"),
         (["--scenarios", "no-such-case"], "no-such-case"),
         (["--scenarios", "travel+30"], "travel+30"),
-        (["--controller", "travel-dofb"], "travel-dofb"),
+        (["--controller", "travel-dofb", "--travel", "locked"], "travel='locked'"),
+        (["--controller", "no-such-design"], "no-such-design"),
         (["--budget", "0"], "--budget 0"),
         (["--validate", "robust", "--points", "0"], "--points 0"),
     ],

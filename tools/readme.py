@@ -403,7 +403,11 @@ _BENCH_ROWS: tuple[tuple[str, str, str], ...] = (
     ("(f)", "record() of the 20-s run", "rerun recording of the 20-s run"),
     ("(f)", "per frame", "video frame, 640x480 (render, overlay, encode)"),
     ("(g)", "compile the kernel, empty cache", "compiling the kernel (empty cache)"),
-    ("(g)", "heli-mj simulate roll+15 --travel free (20 s), fresh process, warm cache", "`heli-mj simulate` in a fresh process, warm cache"),
+    (
+        "(g)",
+        "heli-mj simulate roll+15 --travel free (20 s), fresh process, warm cache",
+        "`heli-mj simulate` in a fresh process, warm cache",
+    ),
 )
 
 #: Ratio lines of benchmarks/results.txt shown in the README (by a phrase each contains).

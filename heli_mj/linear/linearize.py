@@ -45,7 +45,13 @@ from heli_mj.plant.model import Travel, build_model, indices
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
 
-__all__ = ["Linearization", "continuous_from_discrete", "discrete_from_continuous", "linearize"]
+__all__ = [
+    "Linearization",
+    "continuous_from_discrete",
+    "discrete_from_continuous",
+    "linearize",
+    "native_transition",
+]
 
 
 @dataclass(frozen=True)
@@ -133,6 +139,26 @@ def discrete_from_continuous(
     n, m = B.shape
     sys_d = control.c2d(control.ss(A, B, np.eye(n), np.zeros((n, m))), dt, method="zoh")
     return np.asarray(sys_d.A, dtype=np.float64), np.asarray(sys_d.B, dtype=np.float64)
+
+
+def native_transition(
+    *, model: mujoco.MjModel, data: mujoco.MjData, eps: float = 1e-6, centered: bool = True
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Continuous ``(A, B)`` of any rig at ``data``'s state, MuJoCo-native coordinates, rotor voltages as inputs.
+
+    Steps 2-4 of the module doc: ``mjd_transitionFD``, the K_v actuator folded into ``A`` (when the rig has
+    one), the exact inverse of the zero-order hold. State ``[dq (nv), qvel (nv), act (na)]`` (a static-thrust
+    rig has ``na = 0``); inputs ``(V_front, V_back)``, V.
+    """
+    idx = indices(model)
+    nv, na, nu = model.nv, model.na, model.nu
+    nx = 2 * nv + na
+    A = np.zeros((nx, nx))
+    B = np.zeros((nx, nu))
+    mujoco.mjd_transitionFD(model, data, eps, centered, A, B, None, None)
+    if idx.loss_ctrl is not None:
+        A[:, nv + idx.dof[names.JOINT_TRAVEL]] += B[:, idx.loss_ctrl]
+    return continuous_from_discrete(A_d=A, B_d=B[:, list(idx.rotor_ctrl)].copy(), dt=float(model.opt.timestep))
 
 
 def linearize(

@@ -318,6 +318,21 @@ def _log_all(
     _log_rig(rec, result=result, model=model, rate_3d_hz=rate_3d_hz, thrust_scale=thrust_scale)
     _log_signals(rec, result=result)
     _log_info(rec, result=result, specs=specs)
+    _log_alarms(rec, result=result)
+
+
+def _log_alarms(rec: Any, *, result: Result) -> None:
+    """The health monitor's alarms on the timeline: a text log entry and a marker (a point on ``alarms/markers``)."""
+    import rerun as rr
+
+    alarms = getattr(result, "alarms", ())
+    if not alarms:
+        return
+    rec.log("alarms/markers", rr.SeriesPoints(names=["alarm"], markers=["cross"], marker_sizes=[6.0]), static=True)
+    for j, a in enumerate(alarms):
+        rec.set_time(TIMELINE, duration=a.time_s)
+        rec.log("alarms/log", rr.TextLog(f"{a.kind} {a.axis} value={a.value:.4g}", level=rr.TextLogLevel.WARN))
+        rec.log("alarms/markers", rr.Scalars(float(j + 1)))
 
 
 # ----- 3-D rig ----------------------------------------------------------------------------

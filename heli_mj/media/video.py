@@ -456,6 +456,11 @@ def _overlay_lines(result: Result, k: int, t: float) -> list[str]:
     if "psi_ref" in result.signals and info is not None and info.controller.startswith("travel-"):
         # A coupled design follows a travel reference: show it beside the angles.
         lines.append(f"travel reference {math.degrees(float(result.signals['psi_ref'][k])):+.1f} deg")
+    # The health monitor's latest alarm raised by now (heli_mj.sim.faults).
+    raised = [a for a in getattr(result, "alarms", ()) if a.time_s <= t]
+    if raised:
+        a = raised[-1]
+        lines.append(f"ALARM {a.kind} {a.axis} at {a.time_s:.2f} s")
     return lines
 
 

@@ -28,7 +28,8 @@ travel inertia than to the pitch inertia, the boom's inertia about its vertical
 axis comes out ``BOOM_IYY - BOOM_IZZ = 0.025 kg m^2`` smaller than about its
 pitch axis: a counterweight stack taller than it is wide (rms height ~0.1 m),
 which also sets ``BOOM_IXX >= BOOM_IYY - BOOM_IZZ``. Everything above is
-checked by ``tests/test_model.py`` against the compiled model.
+checked by ``tests/test_model.py`` against the compiled model. The values named in capitals
+are the report rig's ``[mass.chosen]`` (``heli_mj/plant/rigs/report.toml``), passed in as :class:`ChosenInertia`.
 """
 
 from __future__ import annotations
@@ -41,17 +42,24 @@ import numpy as np
 
 from heli_mj.plant.params import ParameterError, Params
 
-__all__ = ["BodyInertia", "MassProperties", "mass_properties"]
+__all__ = ["BodyInertia", "ChosenInertia", "MassProperties", "mass_properties"]
 
-#: Heli (rotor assembly) principal inertia about its centre of mass, kg m^2.
-HELI_IYY = 0.008
-HELI_IZZ = 0.030
-#: Boom inertia about its own long axis (through its centre of mass), kg m^2.
-BOOM_IXX = 0.030
-#: Yoke: mass (kg, not part of M) and inertias (kg m^2).
-YOKE_MASS = 0.30
-YOKE_IXX = 0.002
-YOKE_IZZ = 0.004
+
+@dataclass(frozen=True)
+class ChosenInertia:
+    """The mass properties the report leaves open (a rig file's ``[mass.chosen]``; the report's in report.toml).
+
+    ``heli_iyy``, ``heli_izz``: the heli's principal inertia about its centre of mass, kg m^2;
+    ``boom_ixx``: the boom's about its own long axis, kg m^2; ``yoke_mass`` (kg, not part of M),
+    ``yoke_ixx``, ``yoke_izz`` (kg m^2): the yoke's.
+    """
+
+    heli_iyy: float
+    heli_izz: float
+    boom_ixx: float
+    yoke_mass: float
+    yoke_ixx: float
+    yoke_izz: float
 
 
 @dataclass(frozen=True)
@@ -82,12 +90,20 @@ def _check_triangle(name: str, inertia: tuple[float, float, float]) -> None:
         )
 
 
-def mass_properties(*, params: Params) -> MassProperties:
+def mass_properties(*, params: Params, chosen: ChosenInertia | None = None) -> MassProperties:
     """Derive every body's mass, centre of mass and inertia from ``params``.
 
+    ``chosen``: the inertias the report leaves open; default the report rig's
+    (``heli_mj/plant/rigs/report.toml``, :func:`heli_mj.plant.rig.report_chosen`).
     The boom frame has x along the boom towards the heli, z up at level hover;
     the heli frame is the boom frame moved ``l_boom`` along x.
     """
+    if chosen is None:
+        from heli_mj.plant.rig import report_chosen
+
+        chosen = report_chosen()
+    HELI_IYY, HELI_IZZ, BOOM_IXX = chosen.heli_iyy, chosen.heli_izz, chosen.boom_ixx
+    YOKE_MASS, YOKE_IXX, YOKE_IZZ = chosen.yoke_mass, chosen.yoke_ixx, chosen.yoke_izz
     p = params
     m_heli = p.m
     m_boom = p.M - p.m

@@ -6,7 +6,9 @@ lights and the overview camera. :func:`build_spec` loads the shipped XML and wri
 every value that derives from :class:`~heli_mj.plant.params.Params` into it (masses,
 centres of mass, inertias, damping, stops, motor lag, thrust gain, K_v, gravity
 and the hover keyframe), so a parameter variant is an edited spec, not a string
-template. The shipped XML is exactly the nominal build (``tests/test_model.py``).
+template. The shipped XML is exactly the nominal build (``tests/test_model.py``). Every build goes
+through a rig description (:mod:`heli_mj.plant.rig`): ``build_spec(params=...)`` is the report's rig
+with those parameters, ``build_spec(rig=load_rig(NAME|FILE))`` any rig file.
 
 Rigs: ``travel="free"`` is the real rig; ``travel="locked"`` removes the travel
 joint (and its sensor and the K_v actuator, which only acts with travel rate), the
@@ -19,15 +21,17 @@ import importlib.resources
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import mujoco
 import numpy as np
 
 from heli_mj.errors import InputError
 from heli_mj.plant import names
-from heli_mj.plant.inertia import mass_properties
 from heli_mj.plant.params import Params
+
+if TYPE_CHECKING:
+    from heli_mj.plant.rig import Rig
 
 __all__ = [
     "TRAVEL_MODES",
@@ -74,70 +78,41 @@ def check_travel(travel: str) -> Travel:
     raise InputError(f"travel={travel!r} is not a rig; valid: {', '.join(TRAVEL_MODES)}")
 
 
-def build_spec(*, params: Params | None = None, travel: Travel = "free", scene: bool = True) -> mujoco.MjSpec:
+def build_spec(
+    *, params: Params | None = None, travel: Travel = "free", scene: bool = True, rig: Rig | None = None
+) -> mujoco.MjSpec:
     """Load the shipped MJCF and write every parameter-derived value into it.
 
     Parameters
     ----------
     params
-        Physical parameters; default the nominal preset.
+        Physical parameters; default the nominal preset. The inertias the report leaves
+        open come from the report's rig file (:func:`heli_mj.plant.rig.rig_from_params`).
     travel
         ``"free"`` (the real rig) or ``"locked"`` (travel joint removed).
     scene
         Include the floor, lights and overview camera (``scene.xml``).
+    rig
+        A rig description (:func:`heli_mj.plant.rig.load_rig`) to build instead of ``params``.
 
     Returns
     -------
     mujoco.MjSpec
         The edited spec; compile it with ``spec.compile()`` or use :func:`build_model`.
     """
+    from heli_mj.plant.rig import rig_from_params, rig_spec
+
     check_travel(travel)
-    p = params if params is not None else Params()
-    spec = mujoco.MjSpec.from_file(str(model_path(scene=scene)))
-    spec.option.gravity = [0.0, 0.0, -p.g]
-    mp = mass_properties(params=p)
-    for body_name, props in ((names.BODY_YOKE, mp.yoke), (names.BODY_BOOM, mp.boom), (names.BODY_HELI, mp.heli)):
-        body = spec.body(body_name)
-        body.mass = props.mass
-        body.ipos = list(props.com)
-        body.inertia = list(props.inertia)
-        body.explicitinertial = True
-    spec.body(names.BODY_HELI).pos = [p.l_boom, 0.0, 0.0]
-    for site_name, side in ((names.ROTOR_FRONT, -1.0), (names.ROTOR_BACK, 1.0)):
-        spec.site(site_name).pos = [0.0, side * p.l_h, 0.0]
-    pitch = spec.joint(names.JOINT_PITCH)
-    pitch.damping = [p.M_q, 0.0, 0.0]
-    pitch.range = [p.pitch_min, p.pitch_max]
-    roll = spec.joint(names.JOINT_ROLL)
-    roll.damping = [p.L_p, 0.0, 0.0]
-    roll.range = [-p.roll_max, p.roll_max]
-    spec.joint(names.JOINT_TRAVEL).damping = [p.K_D * p.l_boom, 0.0, 0.0]
-    for rotor in names.ROTORS:
-        act = spec.actuator(rotor)
-        act.dynprm[0] = 1.0 / p.motor_pole
-        act.gainprm[0] = p.K_tau * p.rotor_speed_per_volt
-        act.ctrlrange = [-p.V_amplifier, p.V_amplifier]
-    spec.actuator(names.TRAVEL_RATE_LOSS).gainprm[0] = -p.K_v
-    v_hover = 0.5 * p.V_coll0
-    key = spec.key(names.KEY_HOVER)
-    if travel == "locked":
-        spec.delete(spec.sensor(names.JOINT_TRAVEL))
-        spec.delete(spec.actuator(names.TRAVEL_RATE_LOSS))
-        spec.delete(spec.joint(names.JOINT_TRAVEL))
-        key.qpos = [0.0, 0.0]
-        key.qvel = [0.0, 0.0]
-        key.ctrl = [v_hover, v_hover]
-    else:
-        key.qpos = [0.0, 0.0, 0.0]
-        key.qvel = [0.0, 0.0, 0.0]
-        key.ctrl = [v_hover, v_hover, 0.0]
-    key.act = [v_hover, v_hover]
-    return spec
+    if rig is None:
+        rig = rig_from_params(params=params if params is not None else Params())
+    return rig_spec(rig=rig, travel=travel, scene=scene)
 
 
-def build_model(*, params: Params | None = None, travel: Travel = "free", scene: bool = True) -> mujoco.MjModel:
+def build_model(
+    *, params: Params | None = None, travel: Travel = "free", scene: bool = True, rig: Rig | None = None
+) -> mujoco.MjModel:
     """Compile :func:`build_spec` (same arguments)."""
-    return build_spec(params=params, travel=travel, scene=scene).compile()
+    return build_spec(params=params, travel=travel, scene=scene, rig=rig).compile()
 
 
 @dataclass(frozen=True)

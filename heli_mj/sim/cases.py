@@ -119,12 +119,22 @@ def json_default(obj: Any) -> Any:
 
 
 def write_outputs(*, case: Case, out_dir: Path, extras: list[Callable[[Case, Path], None]] | None = None) -> list[Path]:
-    """Write ``<stem>.csv``, ``<stem>.npz`` and ``<stem>.json`` (metrics) into ``out_dir``."""
+    """Write ``<stem>.csv``, ``<stem>.npz`` and ``<stem>.json`` (metrics) into ``out_dir``, and
+    ``<stem>.alarms.csv`` where the health monitor raised any alarm."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / f"{case.stem}.csv", out_dir / f"{case.stem}.npz", out_dir / f"{case.stem}.json"]
     write_csv(result=case.result, path=paths[0])
     case.result.save_npz(paths[1])
     write_json(obj=case.metrics.as_dict(), path=paths[2])
+    if case.metrics.alarms:
+        # The health monitor's alarms (heli_mj.sim.faults): time, kind, axis, value, detection delay.
+        paths.append(out_dir / f"{case.stem}.alarms.csv")
+        with atomic_path(paths[-1]) as tmp, open(tmp, "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(["time_s", "kind", "axis", "value", "delay_s"])
+            for a in case.metrics.alarms:
+                delay = "" if a["delay_s"] is None else f"{a['delay_s']:.9g}"
+                writer.writerow([f"{a['time_s']:.9g}", a["kind"], a["axis"], f"{a['value']:.9g}", delay])
     for extra in extras or []:
         extra(case, out_dir)
     return paths

@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from heli_mj.errors import InputError
 from heli_mj.plant import names
 from heli_mj.plant.mixer import mix_ratio, rotor_speeds, unmix_ratio
 from heli_mj.plant.model import Indices
@@ -213,6 +214,11 @@ def run_engine(
     kept : ``(nsim,)`` int array, the number of valid samples per simulation
     status : list of str, ``"ok"`` or why the simulation stopped early
     """
+    if inp.disturbances.shape[0] or inp.faults.shape[0]:
+        raise InputError(
+            "the NumPy engine (the kernel's oracle) models no disturbances or faults; the compiled kernel "
+            "(heli_mj.sim.kernel) flies them, tested against first principles in tests/test_faults.py"
+        )
     idx = inp.idx
     nsim = backend.qpos.shape[0]
     n, every = inp.n, inp.every

@@ -30,6 +30,12 @@ physics step ``k`` (time ``t_k``), in the order of the NumPy engine it replaces
    check, and stops the run at the first bad sample, as the engine does;
 4. ``mj_step2`` then ``mj_step1`` advance the physics (sensors current at the new state).
 
+Disturbances, faults and the health monitor (:mod:`heli_mj.sim.faults`) are data too: per step
+the disturbances' torques and forces go into ``qfrc_applied`` / ``xfrc_applied`` and a thrust fault
+scales the rotor actuator's gain; per tick an encoder fault changes the reading, an amplifier limit
+the saturation, a bias the rotor's voltage; the monitor writes alarms into a bounded event buffer.
+A run without any leaves the arithmetic above exactly as it was (the oracle's, to 1e-9).
+
 A run starts with ``mj_step1`` and each compensator at its bumpless initial state
 ``z0 = Z0 [r0; y0; u0]`` (the trim's references, the sensors as they read at ``t = 0``,
 the trim's inputs). The kernel knows nothing of which design made a compensator, nor how
@@ -85,6 +91,7 @@ from numpy.typing import NDArray
 
 from controllers.compensator import Compensator
 from heli_mj.errors import InputError
+from heli_mj.sim.faults import MAX_ALARMS, alarms_from_buffer
 from heli_mj.sim.setup import CHECK_EVERY, SAT_TOL, SIGNALS, Prepared
 
 __all__ = [
@@ -240,6 +247,17 @@ _OK, _NAN_CONTROL, _NAN_STATE, _FAST = 0, 1, 2, 3
 
 
 @numba.njit(nogil=True, cache=True)
+def _alarm(ev: Any, i: int, nev: int, t: float, kind: int, axis: int, value: float) -> int:
+    """Record an alarm in simulation ``i``'s rows of ``ev`` (if there is room); the new count."""
+    if nev < ev.shape[1]:
+        ev[i, nev, 0] = t
+        ev[i, nev, 1] = kind
+        ev[i, nev, 2] = axis
+        ev[i, nev, 3] = value
+    return nev + 1
+
+
+@numba.njit(nogil=True, cache=True)
 def _closed_loop(
     m: Any,
     d: Any,
@@ -272,7 +290,17 @@ def _closed_loop(
     cest: Any,
     rec: Any,
     qrec: Any,
-) -> tuple[int, int, float]:
+    qfrc: Any,
+    xfrc: Any,
+    xipos: Any,
+    site_xpos: Any,
+    gainprm: Any,
+    dist: Any,
+    flt: Any,
+    mon: Any,
+    madr: Any,
+    ev: Any,
+) -> tuple[int, int, float, int]:
     """Fly simulation ``i`` from its prepared state to the end or to its first bad sample.
 
     Parameters
@@ -314,6 +342,22 @@ def _closed_loop(
         Written: row ``r`` of simulation ``i`` is signal ``_REC[r]``, NaN after a stop.
     qrec : (nsim, n+1, nq) or (nsim, 0, nq) float64
         Written where not empty: ``qpos`` per sample, NaN after a stop.
+    qfrc, xfrc, xipos, site_xpos, gainprm
+        Live views of ``d.qfrc_applied`` (nv,), ``d.xfrc_applied`` (nbody, 6), ``d.xipos`` (nbody, 3),
+        ``d.site_xpos`` (nsite, 3) and the run's own ``m.actuator_gainprm`` (nu, 10).
+    dist : (nd, 11) float64
+        Disturbances (:func:`heli_mj.sim.faults.pack_disturbances`), evaluated every step; empty for none.
+    flt : (nf, 5) float64
+        Faults (:func:`heli_mj.sim.faults.pack_faults`); empty for none.
+    mon : (7,) float64
+        Health monitor: 0 saturation ticks that raise ``saturation``; 1-3 innovation threshold of roll,
+        pitch, travel (rad); 4 the timestep h (s); 5 ticks an alarm's condition must be clear before it
+        can be raised again; 6 the innovation threshold's widening per squared travel rate (rad s^2/rad^2).
+    madr : (3,) int64
+        Sensordata address of the roll stop and the pitch stop sensors (-1: none); 2 innovation ticks in a row.
+    ev : (nsim, max_alarms, 4) float64
+        Written: row ``j`` of simulation ``i`` is alarm ``j`` (time s, kind code, axis code, value) of
+        :data:`heli_mj.sim.faults.ALARM_KINDS` / ``ALARM_AXES``.
 
     Returns
     -------
@@ -324,6 +368,8 @@ def _closed_loop(
         3 ``|travel rate|`` exceeded the limit.
     t : float
         Time of the event, s (0 if none).
+    nev : int
+        Alarms raised (those beyond ``ev``'s rows are counted, not kept).
     """
     free = adr[5] >= 0
     loss = adr[13]
@@ -353,6 +399,32 @@ def _closed_loop(
     blk_bad = np.zeros(check_every + 1, dtype=np.bool_)
     blk_fast = np.zeros(check_every + 1, dtype=np.bool_)
     blk_t = np.zeros(check_every + 1)
+    # Disturbances, faults, health monitor (none of this touches the fault-free path's arithmetic).
+    nd, nf = dist.shape[0], flt.shape[0]
+    h = mon[4]
+    # Sample k is at t0 + k h: a step count times the timestep, never MuJoCo's accumulated float time.
+    t0 = tim[0]
+    gain0 = np.array([gainprm[cf_i, 0], gainprm[cb_i, 0]])
+    has_gain = False
+    for j in range(nf):
+        if flt[j, 0] <= 1:
+            has_gain = True
+    held = np.zeros(3)
+    rgain_r = np.array([rgain, rgain])
+    nev = 0
+    sat_cnt = np.zeros(2, dtype=np.int64)
+    sat_up = np.zeros(2, dtype=np.bool_)
+    stop_up = np.zeros(2, dtype=np.bool_)
+    inn_cnt = np.zeros(3, dtype=np.int64)
+    inn_up = np.zeros(3, dtype=np.bool_)
+    sat_clr = np.zeros(2, dtype=np.int64)
+    inn_clr = np.zeros(3, dtype=np.int64)
+    stop_clr = np.zeros(2, dtype=np.int64)
+    est_on = np.zeros(3, dtype=np.bool_)
+    for c in range(nc):
+        for e in range(3):
+            if cest[c, e] >= 0:
+                est_on[e] = True
 
     # Held tick values: measured (roll, pitch, travel), references, applied voltages.
     m_roll = m_pitch = m_travel = 0.0
@@ -365,6 +437,45 @@ def _closed_loop(
     for k in range(n + 1):
         if loss >= 0:
             ctrl[loss] = qvel[t_dof]
+        if has_gain:
+            # Thrust loss / dead rotor: the rotor actuator's gain (thrust per volt of activation) scaled.
+            for r in range(2):
+                rgain_r[r] = gain0[r]
+            for j in range(nf):
+                if flt[j, 0] <= 1 and flt[j, 2] <= k < flt[j, 3]:
+                    rgain_r[int(flt[j, 1])] *= 1.0 - flt[j, 4]
+            gainprm[cf_i, 0] = rgain_r[0]
+            gainprm[cb_i, 0] = rgain_r[1]
+        if nd > 0:
+            for j in range(nd):
+                ix = int(dist[j, 1])
+                if dist[j, 0] == 0:
+                    qfrc[ix] = 0.0
+                else:
+                    for cc in range(6):
+                        xfrc[ix, cc] = 0.0
+            for j in range(nd):
+                k0, k1 = dist[j, 3], dist[j, 4]
+                if not (k0 <= k < k1):
+                    continue
+                val = dist[j, 5]
+                if dist[j, 2] == 2:
+                    val = val * np.sin(2.0 * np.pi * dist[j, 6] * (k - k0) * h)
+                ix = int(dist[j, 1])
+                if dist[j, 0] == 0:
+                    qfrc[ix] += val
+                else:
+                    st = int(dist[j, 10])
+                    fx, fy, fz = val * dist[j, 7], val * dist[j, 8], val * dist[j, 9]
+                    rx = site_xpos[st, 0] - xipos[ix, 0]
+                    ry = site_xpos[st, 1] - xipos[ix, 1]
+                    rz = site_xpos[st, 2] - xipos[ix, 2]
+                    xfrc[ix, 0] += fx
+                    xfrc[ix, 1] += fy
+                    xfrc[ix, 2] += fz
+                    xfrc[ix, 3] += ry * fz - rz * fy
+                    xfrc[ix, 4] += rz * fx - rx * fz
+                    xfrc[ix, 5] += rx * fy - ry * fx
         if k % every == 0:
             tick = k // every
             # Measurements: jointpos sensors, quantised, plus the pre-drawn noise; then the true state.
@@ -380,7 +491,32 @@ def _closed_loop(
                 if has_noise:
                     v = v + noise[tick, i, j]
                 mv[j] = v
+            vlim = vmax
+            bias_f = bias_b = 0.0
+            if nf > 0:
+                for j in range(3):
+                    frozen = False
+                    for jf in range(nf):
+                        if flt[jf, 1] == j and flt[jf, 2] <= k < flt[jf, 3]:
+                            if flt[jf, 0] == 2:
+                                frozen = True
+                            elif flt[jf, 0] == 3:
+                                mv[j] = 0.0
+                    if frozen:
+                        mv[j] = held[j]
+                    else:
+                        held[j] = mv[j]
+                for jf in range(nf):
+                    if flt[jf, 2] <= k < flt[jf, 3]:
+                        if flt[jf, 0] == 5 and flt[jf, 4] < vlim:
+                            vlim = flt[jf, 4]
+                        elif flt[jf, 0] == 4:
+                            if flt[jf, 1] == 0:
+                                bias_f += flt[jf, 4]
+                            else:
+                                bias_b += flt[jf, 4]
             af, ab = act[af_i], act[ab_i]
+            psi_dot_t = qvel[t_dof] if free else 0.0
             for j in range(3):
                 mv[3 + j] = qpos[adr[3 + j]] if adr[3 + j] >= 0 else 0.0
                 mv[6 + j] = qvel[adr[6 + j]] if adr[6 + j] >= 0 else 0.0
@@ -427,14 +563,14 @@ def _closed_loop(
             vb = 0.5 * (v_coll - ratio * v_cyc)
             # Each rotor saturated at the amplifier's limit (a NaN stays NaN, to be caught below).
             vf_a, vb_a = vf, vb
-            if vf > vmax:
-                vf_a = vmax
-            elif vf < -vmax:
-                vf_a = -vmax
-            if vb > vmax:
-                vb_a = vmax
-            elif vb < -vmax:
-                vb_a = -vmax
+            if vf > vlim:
+                vf_a = vlim
+            elif vf < -vlim:
+                vf_a = -vlim
+            if vb > vlim:
+                vb_a = vlim
+            elif vb < -vlim:
+                vb_a = -vlim
             v_cyc_a = (vf_a - vb_a) / ratio
             v_coll_a = vf_a + vb_a
             sat[0] = abs(v_cyc_a - v_cyc) > sat_tol
@@ -468,17 +604,55 @@ def _closed_loop(
                     znew[r] = s
                 for r in range(nz):
                     z[c, r] = znew[r]
+            # Health monitor: a rotor clipped too long; the innovation of each estimated angle.
+            # (an alarm is raised where its condition starts; raised again only after it was clear mon[5] ticks)
+            for r in range(2):
+                clipped = abs((vf_a - vf) if r == 0 else (vb_a - vb)) > sat_tol
+                sat_cnt[r] = sat_cnt[r] + 1 if clipped else 0
+                sat_clr[r] = 0 if clipped else sat_clr[r] + 1
+                if sat_cnt[r] > mon[0] and not sat_up[r]:
+                    nev = _alarm(ev, i, nev, t0 + k * h, 0, 3 + r, vf if r == 0 else vb)
+                    sat_up[r] = True
+                elif sat_clr[r] >= mon[5]:
+                    sat_up[r] = False
+            widen = mon[6] * psi_dot_t * psi_dot_t
+            for e in range(3):
+                if est_on[e]:
+                    inn = mv[e] - est[e]
+                    over = abs(inn) > mon[1 + e] + widen
+                    inn_cnt[e] = inn_cnt[e] + 1 if over else 0
+                    inn_clr[e] = 0 if over else inn_clr[e] + 1
+                    if inn_cnt[e] >= madr[2] and not inn_up[e]:
+                        nev = _alarm(ev, i, nev, t0 + k * h, 2, e, inn)
+                        inn_up[e] = True
+                    elif inn_clr[e] >= mon[5]:
+                        inn_up[e] = False
+            for r in range(2):
+                if madr[r] >= 0:
+                    on = sens[madr[r]] != 0.0
+                    stop_clr[r] = 0 if on else stop_clr[r] + 1
+                    if on and not stop_up[r]:
+                        nev = _alarm(ev, i, nev, t0 + k * h, 1, r, sens[madr[r]])
+                        stop_up[r] = True
+                    elif stop_clr[r] >= mon[5]:
+                        stop_up[r] = False
+            if (bias_f != 0.0 or bias_b != 0.0) and np.isfinite(vf_a) and np.isfinite(vb_a):
+                # An amplifier offset the controller does not know, clipped at the limit.
+                vf_a = min(max(vf_a + bias_f, -vlim), vlim)
+                vb_a = min(max(vb_a + bias_b, -vlim), vlim)
+                v_cyc_a = (vf_a - vb_a) / ratio
+                v_coll_a = vf_a + vb_a
             ctrl[cf_i] = vf_a
             ctrl[cb_i] = vb_a
             m_roll, m_pitch = mv[0], mv[1]
             m_travel = mv[2] if free else 0.0
             if code == 0 and not (np.isfinite(vf_a) and np.isfinite(vb_a)):
                 # MuJoCo would zero a non-finite control silently: stop instead.
-                kept, code, t_event = k, _NAN_CONTROL, tim[0]
+                kept, code, t_event = k, _NAN_CONTROL, t0 + k * h
         # Record sample k.
         af, ab = act[af_i], act[ab_i]
         psi_dot = qvel[t_dof] if free else 0.0
-        rec[0, i, k] = tim[0]
+        rec[0, i, k] = t0 + k * h
         rec[1, i, k] = qpos[adr[3]]
         rec[2, i, k] = qpos[adr[4]]
         rec[3, i, k] = qpos[adr[5]] if free else 0.0
@@ -504,8 +678,8 @@ def _closed_loop(
         rec[23, i, k] = v_coll_a
         rec[24, i, k] = vf_a
         rec[25, i, k] = vb_a
-        rec[26, i, k] = rgain * af + lgain * psi_dot
-        rec[27, i, k] = rgain * ab
+        rec[26, i, k] = rgain_r[0] * af + lgain * psi_dot
+        rec[27, i, k] = rgain_r[1] * ab
         rec[28, i, k] = 1.0 if nefc[0] > 0 else 0.0
         rec[29, i, k] = r_travel
         if keep_q:
@@ -522,7 +696,7 @@ def _closed_loop(
         b = k - last_checked - 1
         blk_bad[b] = not finite
         blk_fast[b] = free and abs(psi_dot) > max_rate
-        blk_t[b] = tim[0]
+        blk_t[b] = t0 + k * h
         if k % check_every == 0 or k == n:
             if code == 0:
                 for j in range(b + 1):
@@ -538,6 +712,11 @@ def _closed_loop(
         if k < n:
             _mj_step2(m, d)
             _mj_step1(m, d)
+    if has_gain:
+        gainprm[cf_i, 0] = gain0[0]
+        gainprm[cb_i, 0] = gain0[1]
+    if code != 0:
+        nev = _alarm(ev, i, nev, t_event, 3, 5, float(code))
     # Samples after the stop are not part of the run.
     for r in range(rec.shape[0]):
         for k in range(kept, n + 1):
@@ -546,7 +725,7 @@ def _closed_loop(
         for k in range(kept, n + 1):
             for j in range(nq):
                 qrec[i, k, j] = np.nan
-    return kept, code, t_event
+    return kept, code, t_event, nev
 
 
 numba_config.CACHE_DIR = _numba_cache_dir  # type: ignore[attr-defined]
@@ -834,8 +1013,13 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
     shape = (len(_REC), nsim, n + 1)
     rec = _POOL.take(shape[0] * shape[1] * shape[2])[: shape[0] * shape[1] * shape[2]].reshape(shape)
     qrec = np.empty((nsim, n + 1 if inp.keep_qpos else 0, nq))
+    dist = np.ascontiguousarray(inp.disturbances, dtype=np.float64)
+    flt = np.ascontiguousarray(inp.faults, dtype=np.float64)
+    mon = np.ascontiguousarray(inp.monitor, dtype=np.float64)
+    madr = np.ascontiguousarray(inp.monitor_adr, dtype=np.int64)
+    ev = np.zeros((nsim, MAX_ALARMS, 4))
 
-    def one(i: int) -> tuple[int, int, float]:
+    def one(i: int) -> tuple[int, int, float, int]:
         model, data = prep.models[i], prep.datas[i]
         t_view, nefc_view = _header_views(data)
         refs = np.ascontiguousarray(np.stack([arr[:, i] for arr in ref_arrays], axis=1), dtype=np.float64)
@@ -871,24 +1055,36 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
             packed["cest"],
             rec,
             qrec,
+            data.qfrc_applied,
+            data.xfrc_applied,
+            data.xipos,
+            data.site_xpos,
+            model.actuator_gainprm,
+            dist,
+            flt,
+            mon,
+            madr,
+            ev,
         )
 
     if executor is None:
         done = [one(i) for i in range(nsim)]
 
-        def collect() -> list[tuple[int, int, float]]:
+        def collect() -> list[tuple[int, int, float, int]]:
             return done
 
     else:
         futures = [executor.submit(one, i) for i in range(nsim)]
 
-        def collect() -> list[tuple[int, int, float]]:
+        def collect() -> list[tuple[int, int, float, int]]:
             return [f.result() for f in futures]
 
     def finish() -> Outcome:
         outcomes = collect()
         kept = np.array([o[0] for o in outcomes], dtype=np.int64)
-        status = [_status(code, t, inp.max_travel_rate) for _, code, t in outcomes]
+        status = [_status(code, t, inp.max_travel_rate) for _, code, t, _ in outcomes]
+        prep.alarms = [alarms_from_buffer(events=ev[j], count=o[3]) for j, o in enumerate(outcomes)]
+        prep.alarms_dropped = [max(o[3] - MAX_ALARMS, 0) for o in outcomes]
         signals = {name: rec[_REC.index(name)] for name in SIGNALS}
         return signals, (qrec if inp.keep_qpos else None), kept, status
 

@@ -21,6 +21,15 @@ final reference ``r``; a single step starts from the initial angle):
   last step, and each step's settling time measured up to the next travel step (the legs
   of a circuit: spec ``travel_legs_settled``, every leg settled before the next starts).
 
+Disturbances and faults (:mod:`heli_mj.sim.faults`), from the *onset* ``t0`` (the first disturbance or
+fault start): per controlled axis the **peak deviation** ``max |y - r|`` after ``t0`` (deg) and the
+**recovery time**, from ``t0`` to the last sample outside the band ``2 % x`` the larger axis's peak around the reference
+(``None`` if outside at the end); per alarm its **detection delay** (alarm time minus the latest onset at
+or before it); **false alarms**: alarms before ``t0`` (every alarm of a fault-free run). Specs
+``max_peak_deviation_deg`` and ``max_recovery_time_s`` (the worse axis), ``max_detection_delay_s`` (the
+first expected alarm), ``expect_alarm`` (``alarm_<kind>``: raised at or after ``t0``) and, for a scenario
+with a disturbance or fault, ``no_false_alarms``.
+
 Held axes are the controlled ones without a step; under a coupled design roll is its inner
 variable, not held (its spec is ``max_roll_deg`` instead).
 """
@@ -46,6 +55,7 @@ __all__ = [
     "AxesMetrics",
     "AxisMetrics",
     "Metrics",
+    "Rejection",
     "SpecResult",
     "TravelMetrics",
     "compute_metrics",
@@ -141,6 +151,15 @@ class SpecResult:
 
 
 @dataclass(frozen=True)
+class Rejection:
+    """Disturbance rejection of one controlled axis after the onset: peak ``|y - r|`` (deg), recovery to the
+    2 % band (s from the onset; ``None``: not back in the band at the end)."""
+
+    peak_deviation_deg: float
+    recovery_time_s: float | None
+
+
+@dataclass(frozen=True)
 class Metrics:
     """Everything the CLI's ``simulate --json`` prints."""
 
@@ -156,6 +175,11 @@ class Metrics:
     specs: dict[str, SpecResult]
     passed: bool
     status: str
+    #: The health monitor's alarms (``time_s``, ``kind``, ``axis``, ``value``) with ``delay_s`` (from the
+    #: latest onset at or before it; ``None`` before any), false alarms, per-axis rejection (faulted runs).
+    alarms: tuple[dict[str, Any], ...] = ()
+    false_alarms: int = 0
+    rejection: dict[str, Rejection] | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict (keys as the CLI documents)."""
@@ -340,6 +364,23 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float | None
     out_specs["no_stop_contact"] = SpecResult(limit=False, value=contact, passed=not contact)
     if result.status != "ok":
         out_specs["ran_to_end"] = SpecResult(limit=True, value=False, passed=False)
+    alarms, false_alarms, rejection = _fault_metrics(result=result, scenario=scenario)
+    if rejection is not None:
+        peak = max(r.peak_deviation_deg for r in rejection.values())
+        recs = [r.recovery_time_s for r in rejection.values()]
+        recovery = None if any(r is None for r in recs) else max(r for r in recs if r is not None)
+        if "max_peak_deviation_deg" in specs:
+            out_specs["peak_deviation_deg"] = _spec(specs["max_peak_deviation_deg"], peak)
+        if "max_recovery_time_s" in specs:
+            out_specs["recovery_time_s"] = _spec(specs["max_recovery_time_s"], recovery)
+        out_specs["no_false_alarms"] = SpecResult(limit=0, value=false_alarms, passed=false_alarms == 0)
+    for kind in scenario.expect_alarms:
+        hits = [a for a in alarms if a["kind"] == kind and a["delay_s"] is not None]
+        out_specs[f"alarm_{kind}"] = SpecResult(limit=True, value=bool(hits), passed=bool(hits))
+        if "max_detection_delay_s" in specs:
+            out_specs[f"alarm_{kind}_delay_s"] = _spec(
+                specs["max_detection_delay_s"], hits[0]["delay_s"] if hits else None
+            )
     return Metrics(
         scenario=scenario.name,
         travel=info.travel if info is not None else scenario.travel,
@@ -353,4 +394,39 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float | None
         specs=out_specs,
         passed=all(s.passed for s in out_specs.values()),
         status=result.status,
+        alarms=alarms,
+        false_alarms=false_alarms,
+        rejection=rejection,
     )
+
+
+def _fault_metrics(
+    *, result: Result, scenario: Scenario
+) -> tuple[tuple[dict[str, Any], ...], int, dict[str, Rejection] | None]:
+    """The alarms with their detection delays, the false alarms, and per-axis rejection (``None``: fault-free)."""
+    onsets = sorted({d.start for d in scenario.disturbances} | {f.start for f in scenario.faults})
+    alarms = []
+    for a in result.alarms:
+        before = [t0 for t0 in onsets if t0 <= a.time_s + 1e-12]
+        alarms.append({**a.as_dict(), "delay_s": (a.time_s - before[-1]) if before else None})
+    false_alarms = sum(a["delay_s"] is None for a in alarms)
+    if not onsets:
+        return tuple(alarms), false_alarms, None
+    t = result.time
+    after = t >= onsets[0] - 1e-12
+    rejection = {}
+    devs = {
+        axis: np.abs(result[names.AXIS_ANGLE[axis]] - result[f"{names.AXIS_ANGLE[axis]}_ref"])[after]
+        for axis in names.AXES
+    }
+    if any(dev.size == 0 for dev in devs.values()):
+        return tuple(alarms), false_alarms, None
+    # One band for both axes: 2 % of the larger peak (an axis the disturbance hardly moves has recovered).
+    band = SETTLING_BAND * max(float(np.max(dev)) for dev in devs.values())
+    for axis, dev in devs.items():
+        peak = float(np.max(dev))
+        out = np.nonzero(dev > band)[0]
+        last = int(out[-1]) if out.size else -1
+        recovery = None if last == dev.size - 1 else (float(t[after][last + 1] - onsets[0]) if last >= 0 else 0.0)
+        rejection[axis] = Rejection(peak_deviation_deg=math.degrees(peak), recovery_time_s=recovery)
+    return tuple(alarms), false_alarms, rejection

@@ -47,6 +47,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from heli_mj.sim.faults import (
+    ALARM_AXES,
+    ALARM_KINDS,
+    Alarm,
+    alarms_from_buffer,
+    parse_disturbances,
+    parse_faults,
+)
+
 if TYPE_CHECKING:
     from controllers.tuning import Tuning
     from heli_mj.plant.model import Travel
@@ -270,6 +279,9 @@ def _scenario_from_dict(d: Mapping[str, Any]) -> Scenario:
         specs={str(k): float(v) for k, v in d["specs"].items()},
         control_period=None if period is None else float(period),
         group=str(d.get("group", "")),
+        disturbances=parse_disturbances(d.get("disturbances", []), duration=float(d["duration_s"]), source=""),
+        faults=parse_faults(d.get("faults", []), duration=float(d["duration_s"]), source=""),
+        expect_alarms=tuple(str(e) for e in d.get("expect_alarms", [])),
     )
 
 
@@ -279,13 +291,17 @@ class Result:
 
     ``info`` holds the run's facts (:class:`RunInfo`; ``None`` for a result put together by
     hand). ``status`` is ``"ok"`` or the reason the run stopped early (``"unstable: ..."``,
-    ``"nan: ..."``); an early-stopped run holds only the samples before the stop.
+    ``"nan: ..."``); an early-stopped run holds only the samples before the stop. ``alarms`` are
+    the health monitor's (:mod:`heli_mj.sim.faults`), saved in the NPZ as ``alarms`` (rows: time s, kind
+    code, axis code, value).
     """
 
     signals: dict[str, NDArray[np.float64]]
     qpos: NDArray[np.float64]
     info: RunInfo | None = None
     status: str = "ok"
+    #: The health monitor's alarms, in time order (:class:`heli_mj.sim.faults.Alarm`).
+    alarms: tuple[Alarm, ...] = ()
 
     @property
     def time(self) -> NDArray[np.float64]:
@@ -314,6 +330,9 @@ class Result:
 
         info = json.dumps(None if self.info is None else self.info.as_dict())
         arrays: dict[str, Any] = {"qpos": self.qpos, "info": np.array(info), "status": np.array(self.status)}
+        arrays["alarms"] = np.array(
+            [[a.time_s, ALARM_KINDS.index(a.kind), ALARM_AXES.index(a.axis), a.value] for a in self.alarms]
+        ).reshape(-1, 4)
         arrays.update({f"signal_{k}": v for k, v in self.signals.items()})
         with atomic_path(Path(path)) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, **arrays)
@@ -325,4 +344,5 @@ class Result:
             signals = {k[len("signal_") :]: z[k] for k in z.files if k.startswith("signal_")}
             d = json.loads(str(z["info"]))
             info = None if d is None else RunInfo.from_dict(d)
-            return cls(signals=signals, qpos=z["qpos"], info=info, status=str(z["status"]))
+            alarms = alarms_from_buffer(events=z["alarms"], count=len(z["alarms"])) if "alarms" in z.files else ()
+            return cls(signals=signals, qpos=z["qpos"], info=info, status=str(z["status"]), alarms=alarms)

@@ -30,6 +30,10 @@ are refused)::
 
     [specs]                          # optional: tighten a default or add one (see SPEC_NAMES)
     max_settling_time_s = 8.0
+    expect_alarm = "innovation"      # optional: passes only if the health monitor raised this alarm kind
+
+    [[disturbances]]                 # optional: torques and forces, see heli_mj.sim.faults
+    [[faults]]                       # optional: rotor, encoder and amplifier faults, see heli_mj.sim.faults
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ from typing import TYPE_CHECKING, Any
 
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
+from heli_mj.sim.faults import ALARM_KINDS, Disturbance, Fault, parse_disturbances, parse_faults
 
 if TYPE_CHECKING:
     from heli_mj.plant.model import Travel
@@ -100,6 +105,9 @@ OPTIONAL_SPECS = (
     "max_travel_rate_deg_s",
     "max_iae_deg_s",
     "max_roll_deg",
+    "max_peak_deviation_deg",
+    "max_recovery_time_s",
+    "max_detection_delay_s",
 )
 SPEC_NAMES = (*DEFAULT_SPECS, *TRAVEL_DEFAULT_SPECS, *OPTIONAL_SPECS)
 
@@ -158,6 +166,15 @@ class Scenario:
     source: str = ""
     group: str = ""
     order: int = 0
+    disturbances: tuple[Disturbance, ...] = ()
+    faults: tuple[Fault, ...] = ()
+    expect_alarms: tuple[str, ...] = ()
+
+    @property
+    def onset(self) -> float | None:
+        """When the first disturbance or fault starts, s (``None`` for a fault-free scenario)."""
+        starts = [d.start for d in self.disturbances] + [f.start for f in self.faults]
+        return min(starts) if starts else None
 
     @property
     def commanded_axes(self) -> tuple[str, ...]:
@@ -201,6 +218,11 @@ class Scenario:
             raise ScenarioError(
                 f"duration={duration:g} s ends before the step at t={late[0].time:g} s of {self.name!r}"
             )
+        starts = [(d.start, "disturbance") for d in self.disturbances] + [(f.start, "fault") for f in self.faults]
+        late_events = sorted(e for e in starts if e[0] >= duration)
+        if late_events:
+            t0, what = late_events[0]
+            raise ScenarioError(f"duration={duration:g} s ends before the {what} at t={t0:g} s of {self.name!r}")
         return replace(self, duration=float(duration))
 
     def all_specs(self) -> dict[str, float]:
@@ -226,6 +248,9 @@ class Scenario:
             ],
             "measurement": {**asdict(self.measurement), "noise_deg": math.degrees(self.measurement.noise)},
             "specs": self.all_specs(),
+            "disturbances": [d.as_dict() for d in self.disturbances],
+            "faults": [f.as_dict() for f in self.faults],
+            "expect_alarms": list(self.expect_alarms),
         }
 
 
@@ -327,6 +352,8 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
         "steps",
         "measurement",
         "specs",
+        "disturbances",
+        "faults",
     )
     _no_unknown(data, top, source)
     duration = _number(data, "duration_s", source, positive=True)
@@ -390,7 +417,15 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
     specs_in = data.get("specs", {})
     if not isinstance(specs_in, dict):
         raise ScenarioError(f"{_where(source, 'specs')} must be a table")
-    _no_unknown(specs_in, SPEC_NAMES, source, "specs.")
+    specs_in = dict(specs_in)
+    expect = specs_in.pop("expect_alarm", [])
+    expect_list = [expect] if isinstance(expect, str) else expect
+    if not isinstance(expect_list, list) or any(e not in ALARM_KINDS for e in expect_list):
+        raise ScenarioError(
+            f"{_where(source, 'specs.expect_alarm')}={expect!r} is not valid; valid: one of (or a list of) "
+            f"{', '.join(ALARM_KINDS)}"
+        )
+    _no_unknown(specs_in, (*SPEC_NAMES, "expect_alarm"), source, "specs.")
     specs = {}
     for key in specs_in:
         value = _number(specs_in, key, source, nonnegative=True, prefix="specs.")
@@ -425,6 +460,9 @@ def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_di
         source=source,
         group=group,
         order=order,
+        disturbances=parse_disturbances(data.get("disturbances", []), duration=duration, source=source),
+        faults=parse_faults(data.get("faults", []), duration=duration, source=source),
+        expect_alarms=tuple(str(e) for e in expect_list),
     )
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import functools
 import math
 import platform
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.metadata import version
 from typing import Any, Literal, overload
 
@@ -42,6 +42,8 @@ from heli_mj.plant import names
 from heli_mj.plant.model import Indices, Travel, build_model, check_travel, indices
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
+from heli_mj.sim import faults as flt
+from heli_mj.sim.faults import Alarm
 from heli_mj.sim.scenario import REFERENCE_AXES, Scenario, load_scenario
 
 __all__ = [
@@ -185,6 +187,15 @@ class EngineInputs:
     keep_qpos: bool = True
     vmax_sim: NDArray[np.float64] | None = None
     quant_sim: NDArray[np.float64] | None = None
+    #: Disturbance rows (:func:`heli_mj.sim.faults.pack_disturbances`, ``(nd, 11)``), fault rows
+    #: (:func:`~heli_mj.sim.faults.pack_faults`, ``(nf, 5)``), the monitor's parameters (``(7,)``: saturation
+    #: ticks, innovation thresholds of roll, pitch, travel in rad, the timestep in s, ticks clear before an alarm
+    #: rearms, the threshold's widening per squared travel rate in rad/(rad/s)^2) and addresses (``(3,)``:
+    #: roll stop and pitch stop sensordata, -1 none; innovation ticks in a row); see :mod:`heli_mj.sim.kernel`.
+    disturbances: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 11)))
+    faults: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 5)))
+    monitor: NDArray[np.float64] = field(default_factory=lambda: np.array([np.inf, np.inf, np.inf, np.inf, 1e-3, 1, 0]))
+    monitor_adr: NDArray[np.int64] = field(default_factory=lambda: np.array([-1, -1, 1], dtype=np.int64))
 
 
 @functools.lru_cache(maxsize=64)
@@ -394,6 +405,10 @@ class Prepared:
     designs: dict[str, Design]
     compensators: dict[str, Compensator]
     period: float
+    #: Per simulation, the health monitor's alarms (filled when the kernel's runs finish) and how many
+    #: did not fit its event buffer.
+    alarms: list[tuple[Alarm, ...]] | None = None
+    alarms_dropped: list[int] | None = None
 
     @functools.cached_property
     def controllers(self) -> dict[str, Any]:
@@ -493,6 +508,10 @@ def prepare_runs(
     u_design = {"roll": 0.0, "pitch": design_params.V_coll0}
     omega0 = {"roll": 0.0, "pitch": design_params.omega_coll0}
     loss = idx.loss_ctrl
+    # Health monitor: saturation ticks, innovation thresholds (rad) from the first run's sensor model.
+    sat_ticks = flt.SATURATION_S / (opts.every * h)
+    thresholds = [flt.innovation_threshold(axis=j, quant=quant[j], noise=opts.noise) for j in joints]
+    stop_adr = [idx.stop_sensor.get(f"{a}_stop", -1) for a in ("roll", "pitch")]
     inp = EngineInputs(
         idx=idx,
         n=opts.n,
@@ -521,6 +540,10 @@ def prepare_runs(
             "roll": np.array([t.V_cyc for t in trims]) - u_design["roll"],
             "pitch": np.array([t.V_coll for t in trims]) - u_design["pitch"],
         },
+        disturbances=flt.pack_disturbances(disturbances=sc.disturbances, model=models[0], idx=idx, n=opts.n),
+        faults=flt.pack_faults(faults=sc.faults, h=h, n=opts.n),
+        monitor=np.array([sat_ticks, *thresholds, h, flt.REARM_S / (opts.every * h), flt.INNOVATION_PER_TRAVEL_RATE2]),
+        monitor_adr=np.array([*stop_adr, flt.INNOVATION_TICKS], dtype=np.int64),
     )
     return Prepared(
         models=models, datas=datas, trims=trims, inputs=inp, designs=designs, compensators=comps, period=opts.period

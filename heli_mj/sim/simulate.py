@@ -172,7 +172,8 @@ def make_result(
         gains={key: _gains(design) for key, design in prep.designs.items()},
         versions=dict(versions()),
     )
-    return Result(signals=signals, qpos=q, info=info, status=status)
+    alarms = prep.alarms[sim] if prep.alarms is not None else ()
+    return Result(signals=signals, qpos=q, info=info, status=status, alarms=alarms)
 
 
 def _gains(design: Design) -> AxisGains:

@@ -65,15 +65,19 @@ def _count(name: str, value: int, lo: int) -> int:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The ``tune`` subcommand's options."""
-    p.add_argument("--controller", default="dofb", help="design family: dofb (default), lqservo, lqr")
+    p.add_argument(
+        "--controller",
+        default="dofb",
+        help="design: dofb (default), lqservo, lqr (the [roll]/[pitch] weights) or travel-dofb (the [travel] table)",
+    )
     p.add_argument(
         "--scenarios",
         nargs="*",
         default=None,
         metavar="NAME",
-        help="scenario set (default: the six Table 2 cases)",
+        help="scenario set (default: the six Table 2 cases; travel-dofb: travel+30)",
     )
-    p.add_argument("--travel", choices=("free", "locked"), default="locked", help="rig (default locked)")
+    p.add_argument("--travel", choices=("free", "locked"), default=None, help="rig (default locked; travel-dofb: free)")
     p.add_argument("--lp", default="0.02:0.2", metavar="LOW:HIGH", help="L_p box, N m s/rad (default 0.02:0.2)")
     p.add_argument("--mq", default="0.1:0.9", metavar="LOW:HIGH", help="M_q box, N m s/rad (default 0.1:0.9)")
     p.add_argument("--baseline", default="table3", help="tuning the bounds are centred on (default table3)")
@@ -183,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         f"on the {plan.travel} rig, cases {', '.join(s.name for s in plan.scenarios)}. "
         f"Made by: {args.command_line}"
     )
-    winner = to_tuning(res.best_x, name=args.name, description=description, travel=base.travel)
+    winner = to_tuning(res.best_x, name=args.name, description=description, travel=base.travel, like=base)
     grid = grid_points(box=plan.box, n=args.map_grid)
     print(f"heat maps: {args.map_grid}x{args.map_grid} grid, {base.name} and {args.name}", file=sys.stderr)
     before = check_points(plan=plan, tuning=base, points=grid)
@@ -203,7 +207,11 @@ def run(args: argparse.Namespace) -> int:
             f"On the {args.map_grid}x{args.map_grid} grid of the box: {after.runs_passed}/{after.runs} runs pass "
             f"({base.name}: {before.runs_passed}/{before.runs})."
         ),
-        "The [travel] table (if any) is the baseline's, unchanged: the coupled travel design is not searched.",
+        (
+            f"The [roll] and [pitch] tables are {base.name}'s, unchanged: this search tuned the [travel] table."
+            if args.controller == "travel-dofb"
+            else f"The [travel] table (if any) is {base.name}'s, unchanged: this search tuned [roll] and [pitch]."
+        ),
     ]
     paths = [out / f"{args.name}.toml", out / "scores.json", out / "heatmap.png"]
     write_text(paths[0], tuning_toml(tuning=winner, comments=comments))

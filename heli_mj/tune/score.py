@@ -42,6 +42,7 @@ from scipy.stats import qmc
 
 from controllers.compensator import Compensator
 from controllers.discrete import compensator
+from controllers.errors import DesignInputError
 from controllers.tuning import Tuning
 from heli_mj.errors import InputError
 from heli_mj.linear.linearize import linearize
@@ -51,7 +52,7 @@ from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, Params
 from heli_mj.sim.batch import simulate_batch
 from heli_mj.sim.metrics import Metrics, compute_metrics
 from heli_mj.sim.scenario import Scenario, load_scenario, table2_names
-from heli_mj.sim.setup import design_controllers
+from heli_mj.sim.setup import design_controllers, resolve_options, timestep_of
 from heli_mj.tune.defaults import LINEAR_GRID, PITCH_OVERSHOOT_PCT, SAMPLE_POINTS, SAMPLE_SEED
 
 __all__ = [
@@ -73,8 +74,17 @@ __all__ = [
 
 #: Score offset of a candidate whose linear loops are unstable somewhere on the screen's grid.
 LINEAR_FAIL = 1.0e6
+#: Score of a candidate whose weights admit no design (a Riccati equation without a stabilising solution).
+DESIGN_FAIL = 2.0 * LINEAR_FAIL
 #: Weight of one failure in :attr:`Score.value` (above any settling term: at most a few units per axis).
 FAILURE_WEIGHT = 1.0e3
+
+#: The per-axis design families the search tunes (their [roll] and [pitch] weights).
+AXIS_CONTROLLERS = ("dofb", "lqservo", "lqr")
+#: The coupled free-rig design the search tunes (its [travel] weights).
+COUPLED = ("travel-dofb",)
+#: The default scenario set of the coupled design: the 30 deg travel step (issue 16's travel target).
+TRAVEL_CASES = ("travel+30",)
 
 #: A plant: ``(L_p, M_q)``, N m s/rad.
 Point = tuple[float, float]
@@ -177,7 +187,7 @@ class Plan:
         cls,
         *,
         scenarios: Sequence[str | Scenario] | None = None,
-        travel: str = "locked",
+        travel: str | None = None,
         controller: str = "dofb",
         box: Box | None = None,
         linear_n: int = LINEAR_GRID,
@@ -187,9 +197,21 @@ class Plan:
     ) -> Plan:
         """Validate and build a plan (``InputError`` naming the bad value).
 
-        ``scenarios`` default: the six Table 2 cases; ``duration`` (s) overrides each scenario's.
+        ``scenarios`` default: the six Table 2 cases (``travel-dofb``: :data:`TRAVEL_CASES`);
+        ``travel`` default: ``locked`` (``travel-dofb``: ``free``, the only rig it flies);
+        ``duration`` (s) overrides each scenario's.
         """
-        names_ = list(table2_names()) if scenarios is None else list(scenarios)
+        if controller not in (*AXIS_CONTROLLERS, *COUPLED):
+            raise InputError(
+                f"controller={controller!r} is not valid; valid: {', '.join((*AXIS_CONTROLLERS, *COUPLED))}"
+            )
+        coupled = controller in COUPLED
+        if travel is None:
+            travel = "free" if coupled else "locked"
+        if coupled and travel != "free":
+            raise InputError(f"travel={travel!r} is not valid for {controller!r}; valid: free (travel must turn)")
+        default = TRAVEL_CASES if coupled else table2_names()
+        names_ = list(default) if scenarios is None else list(scenarios)
         if not names_:
             raise InputError("the scenario set is empty; give at least one scenario (default: the six Table 2 cases)")
         scs = []
@@ -198,17 +220,19 @@ class Plan:
             if duration is not None:
                 sc = sc.with_duration(float(duration))
             scs.append(sc)
-        if controller not in ("dofb", "lqservo", "lqr"):
-            raise InputError(
-                f"controller={controller!r} is not valid; valid: dofb, lqservo, lqr (the per-axis designs: the "
-                "coupled travel designs' [travel] weights are not searched)"
-            )
         for sc in scs:
-            if any(a not in names.AXES for a in sc.commanded_axes):
+            if not coupled and any(a not in names.AXES for a in sc.commanded_axes):
                 raise InputError(
                     f"scenario {sc.name!r} commands {', '.join(sc.commanded_axes)}; valid: scenarios that step "
-                    "roll and/or pitch only (a travel step needs the coupled design, which is not searched)"
+                    "roll and/or pitch only with a per-axis design (a travel step: --controller travel-dofb)"
                 )
+            # every run option checked now, before any work (duration a whole number of steps, ...)
+            resolve_options(
+                scenario=_with_controller(sc, controller),
+                travel=travel,
+                tuning="table3",
+                timestep=timestep_of(Params()),
+            )
         if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
             raise InputError(f"samples={samples!r} is not valid; valid: an integer >= 0")
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -261,12 +285,30 @@ def _discrete_plant(lp: float, mq: float, travel: Travel, axis: str, period: flo
     return e[:n, :n], e[:n, n:], C
 
 
-def _measurement_matrix(comp: Compensator, C: NDArray, n: int) -> NDArray:
-    """Rows mapping the plant state to what the compensator measures (``y`` or ``x<i>``)."""
+@functools.lru_cache(maxsize=4096)
+def _discrete_full(lp: float, mq: float, travel: Travel, period: float) -> tuple[Any, ...]:
+    """``(Ad, Bd, C, outputs)`` of the whole MuJoCo linearisation at ``(lp, mq)``, ZOH at ``period`` s."""
+    lm = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model
+    A, B = np.asarray(lm.A), np.asarray(lm.B)
+    n, m = A.shape[0], B.shape[1]
+    big = np.zeros((n + m, n + m))
+    big[:n, :n], big[:n, n:] = A, B
+    e = scipy.linalg.expm(big * period)
+    return e[:n, :n], e[:n, n:], np.asarray(lm.C), tuple(lm.outputs)
+
+
+def _measurement_matrix(comp: Compensator, C: NDArray, n: int, outputs: tuple[str, ...] = ()) -> NDArray:
+    """Rows mapping the plant state to what the compensator measures.
+
+    ``y`` (a SISO axis's output, ``C``'s first row), ``x<i>`` (state ``i``) or ``<output>_meas``
+    (the row of ``C`` named ``<output>`` in ``outputs``: the coupled design's encoders).
+    """
     rows = []
     for m in comp.measures:
         if m == "y":
             rows.append(C[0])
+        elif m.endswith("_meas"):
+            rows.append(C[outputs.index(m.removesuffix("_meas"))])
         else:
             row = np.zeros(n)
             row[int(m[1:])] = 1.0
@@ -274,24 +316,27 @@ def _measurement_matrix(comp: Compensator, C: NDArray, n: int) -> NDArray:
     return np.array(rows).reshape(len(comp.measures), n)
 
 
-def closed_loop_radius(*, comp: Compensator, Ad: NDArray, Bd: NDArray, C: NDArray) -> float:
+def closed_loop_radius(
+    *, comp: Compensator, Ad: NDArray, Bd: NDArray, C: NDArray, outputs: tuple[str, ...] = ()
+) -> float:
     """Largest pole magnitude of the discrete loop ``[x; z]`` at reference zero (< 1: stable).
 
     ``x+ = Ad x + Bd u``, ``u = H z + D_m M x``, ``z+ = Phi z + G_m M x + G_u u``, with ``M``
     the measurement rows, ``D_m``/``G_m`` the measurement columns and ``G_u`` the applied-input columns
-    (``nu`` of them, ``Bd``'s width).
+    (``nu`` of them, ``Bd``'s width); the ``nr`` reference columns come first.
     """
     n, nu = Ad.shape[0], Bd.shape[1]
-    M = _measurement_matrix(comp, C, n)
+    M = _measurement_matrix(comp, C, n, outputs)
     ny = M.shape[0]
     nz = np.asarray(comp.Phi).size and np.asarray(comp.Phi).shape[0]
-    D = np.asarray(comp.D, dtype=float).reshape(nu, 1 + ny)
-    Dm = D[:, 1 : 1 + ny]
+    D = np.asarray(comp.D, dtype=float).reshape(nu, -1)
+    nr = D.shape[1] - ny
+    Dm = D[:, nr : nr + ny]
     Acl = Ad + Bd @ Dm @ M
     if nz:
         H = np.asarray(comp.H, dtype=float).reshape(nu, nz)
-        G = np.asarray(comp.G, dtype=float).reshape(nz, 1 + ny + nu)
-        Gm, Gu = G[:, 1 : 1 + ny], G[:, 1 + ny :]
+        G = np.asarray(comp.G, dtype=float).reshape(nz, nr + ny + nu)
+        Gm, Gu = G[:, nr : nr + ny], G[:, nr + ny :]
         Phi = np.asarray(comp.Phi, dtype=float)
         Acl = np.block([[Acl, Bd @ H], [Gm @ M + Gu @ Dm @ M, Phi + Gu @ H]])
     return float(np.max(np.abs(np.linalg.eigvals(Acl))))
@@ -314,8 +359,27 @@ class LinearScreen:
 
 
 def _designs(plan: Plan, tuning: Tuning, period: float) -> dict[str, Compensator]:
+    if plan.controller in COUPLED:
+        from controllers.coupled import CoupledDofbDesign, CoupledServoDesign, coupled_compensator
+
+        coupled = design_controllers(controller=plan.controller, tuning=tuning, params=Params(), travel=plan.travel)
+        design = coupled["travel"]
+        assert isinstance(design, CoupledDofbDesign | CoupledServoDesign), "a coupled controller designs one loop"
+        return {"travel": coupled_compensator(design=design, period=period)}
     designs = design_controllers(controller=plan.controller, tuning=tuning, params=Params(), travel=plan.travel)
     return {axis: compensator(design=designs[axis], period=period) for axis in names.AXES}
+
+
+def _radius(plan: Plan, comps: dict[str, Compensator], lp: float, mq: float, period: float) -> float:
+    """Largest closed-loop pole magnitude at ``(lp, mq)``: both axes' loops, or the coupled loop."""
+    if "travel" in comps:
+        Ad, Bd, C, outputs = _discrete_full(lp, mq, plan.travel, period)
+        return closed_loop_radius(comp=comps["travel"], Ad=Ad, Bd=Bd, C=C, outputs=outputs)
+    return max(
+        closed_loop_radius(comp=comps[a], Ad=d[0], Bd=d[1], C=d[2])
+        for a in names.AXES
+        for d in [_discrete_plant(lp, mq, plan.travel, a, period)]
+    )
 
 
 def _period(plan: Plan) -> float:
@@ -330,11 +394,7 @@ def linear_screen(*, plan: Plan, tuning: Tuning) -> LinearScreen:
     pts = grid_points(box=plan.box, n=plan.linear_n)
     unstable, worst = 0, 0.0
     for lp, mq in pts:
-        r = max(
-            closed_loop_radius(comp=comps[a], Ad=d[0], Bd=d[1], C=d[2])
-            for a in names.AXES
-            for d in [_discrete_plant(lp, mq, plan.travel, a, period)]
-        )
+        r = _radius(plan, comps, lp, mq, period)
         worst = max(worst, r)
         unstable += r >= 1.0
     return LinearScreen(n=len(pts), unstable=int(unstable), max_real=math.log(max(worst, 1e-300)) / period)
@@ -346,12 +406,7 @@ def linearly_stable(*, plan: Plan, tuning: Tuning, points: Sequence[Point]) -> l
     comps = _designs(plan, tuning, period)
     out = []
     for lp, mq in points:
-        r = max(
-            closed_loop_radius(comp=comps[a], Ad=d[0], Bd=d[1], C=d[2])
-            for a in names.AXES
-            for d in [_discrete_plant(lp, mq, plan.travel, a, period)]
-        )
-        out.append(r < 1.0)
+        out.append(_radius(plan, comps, lp, mq, period) < 1.0)
     return out
 
 
@@ -374,9 +429,14 @@ class RunOutcome:
     error_frac: dict[str, float]
 
 
+def _axis_metrics(m: Metrics, axis: str) -> Any:
+    """The metrics of a commanded axis: roll, pitch, or travel (where a coupled design steps it)."""
+    return m.axes.travel if axis == "travel" else m.axes[axis]
+
+
 def _error_frac(m: Metrics, axis: str) -> float:
     """``|final - r| / |r - initial|`` of a commanded axis (0 if the step is zero)."""
-    a = m.axes[axis]
+    a = _axis_metrics(m, axis)
     step = abs(a.reference_deg - a.initial_deg)
     return abs(a.final_deg - a.reference_deg) / step if step > 0 else 0.0
 
@@ -387,8 +447,8 @@ def _outcome(sc: Scenario, point: Point, m: Metrics) -> RunOutcome:
         point=point,
         passed=m.passed,
         failed=tuple(k for k, v in m.specs.items() if not v.passed),
-        settling_s={a: m.axes[a].settling_time_s for a in sc.commanded_axes},
-        overshoot_pct={a: m.axes[a].overshoot_pct for a in sc.commanded_axes},
+        settling_s={a: _axis_metrics(m, a).settling_time_s for a in sc.commanded_axes},
+        overshoot_pct={a: _axis_metrics(m, a).overshoot_pct for a in sc.commanded_axes},
         error_frac={a: _error_frac(m, a) for a in sc.commanded_axes},
     )
 
@@ -457,8 +517,8 @@ class Score:
     value : float
         The objective: :data:`LINEAR_FAIL` + 1000 x unstable grid points if the linear screen
         fails; else 1000 x :attr:`failures` + :attr:`settling`.
-    stage : {"linear", "nonlinear"}
-        How far the candidate got.
+    stage : {"design", "linear", "nonlinear"}
+        How far the candidate got (``design``: no design exists for the weights, :data:`DESIGN_FAIL`).
     linear : dict
         The screen's verdict (:class:`LinearScreen` as a dict).
     failures : int or None
@@ -500,7 +560,7 @@ def nonlinear_score(
     failures = sum(not r.passed for r in runs)
     worst: dict[str, float | None] = {}
     rel = 0.0
-    axes = [a for a in names.AXES if any(a in s.commanded_axes for s in plan.scenarios)]
+    axes = [a for a in (*names.AXES, "travel") if any(a in s.commanded_axes for s in plan.scenarios)]
     for axis in axes:
         vals = [(r.settling_s[axis], r) for r in runs if axis in r.settling_s]
         settled = [v for v, _ in vals if v is not None]
@@ -558,7 +618,10 @@ def _after_step(plan: Plan, scenario: str, axis: str) -> float:
 
 def evaluate(*, plan: Plan, tuning: Tuning, targets: NominalTargets | None, nthread: int = 0) -> Score:
     """Score ``tuning``: the linear screen, then (if it passes) the nonlinear runs (see module)."""
-    lin = linear_screen(plan=plan, tuning=tuning)
+    try:
+        lin = linear_screen(plan=plan, tuning=tuning)
+    except (DesignInputError, np.linalg.LinAlgError) as exc:  # weights with no stabilising design at all
+        return Score(value=DESIGN_FAIL, stage="design", linear={"error": str(exc)})
     if not lin.passed:
         return Score(
             value=LINEAR_FAIL + FAILURE_WEIGHT * lin.unstable + max(lin.max_real, 0.0),

@@ -40,11 +40,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import differential_evolution
 
-from controllers.tuning import AXES, AxisTuning, Tuning, load_tuning
+from controllers.tuning import AXES, TRAVEL_KEYS, AxisTuning, TravelTuning, Tuning, load_tuning
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path
 from heli_mj.tune.defaults import BUDGET, POPSIZE, SEED, SPAN
-from heli_mj.tune.score import NominalTargets, Plan, Score, evaluate, nominal_targets
+from heli_mj.tune.score import COUPLED, NominalTargets, Plan, Score, evaluate, nominal_targets
 
 __all__ = [
     "KEYS",
@@ -61,17 +61,41 @@ KEYS = ("rho", "r_ww", "r_vv", "int_penalty")
 LOG_VERSION = 1
 
 
-def to_vector(tuning: Tuning) -> NDArray[np.float64]:
-    """The eight log10 weights of ``tuning`` (see the module's table); ``r_ww = 0`` is refused."""
+def to_vector(tuning: Tuning, *, coupled: bool = False) -> NDArray[np.float64]:
+    """The eight log10 weights of ``tuning`` (see the module's table); ``r_ww = 0`` is refused.
+
+    ``coupled``: instead the log10 of its ``[travel]`` table, :data:`controllers.tuning.TRAVEL_KEYS`'
+    order (17 values: Bryson scales in deg, deg/s, rad/s, deg s, V, and noise intensities).
+    """
+    if coupled:
+        if tuning.travel is None:
+            raise InputError(f"tuning {tuning.name!r} has no [travel] table; the coupled design's search needs one")
+        return np.log10(np.array([tuning.travel.as_dict()[k] for k in TRAVEL_KEYS], dtype=float))
     vals = [getattr(tuning.axis(a), k) for a in AXES for k in KEYS]
     if min(vals) <= 0:
         raise InputError(f"tuning {tuning.name!r} has a zero weight; the search works on log-weights (all > 0)")
     return np.log10(np.array(vals, dtype=float))
 
 
-def to_tuning(x: NDArray[np.float64], *, name: str, description: str = "", travel: Any = None) -> Tuning:
-    """The tuning whose log10 weights are ``x`` (8 values, the module's order); ``travel`` is carried over."""
+def to_tuning(
+    x: NDArray[np.float64], *, name: str, description: str = "", travel: Any = None, like: Tuning | None = None
+) -> Tuning:
+    """The tuning whose log10 weights are ``x``; the rest carried over.
+
+    ``x`` of 8 values (the module's order): the axes' weights, with ``travel`` as the ``[travel]``
+    table. ``x`` of ``len(TRAVEL_KEYS)`` values: the ``[travel]`` table, with ``like``'s axes.
+    """
     w = [float(10.0**v) for v in np.asarray(x, dtype=float)]
+    if len(w) == len(TRAVEL_KEYS):
+        if like is None:
+            raise InputError("to_tuning: a [travel] vector needs like=, the tuning whose axes it keeps")
+        return Tuning(
+            name=name,
+            description=description,
+            roll=like.roll,
+            pitch=like.pitch,
+            travel=TravelTuning(**dict(zip(TRAVEL_KEYS, w, strict=True))),
+        )
     axes = {a: AxisTuning(**dict(zip(KEYS, w[4 * i : 4 * i + 4], strict=True))) for i, a in enumerate(AXES)}
     return Tuning(name=name, description=description, roll=axes["roll"], pitch=axes["pitch"], travel=travel)
 
@@ -235,7 +259,8 @@ def search(
     if resume and not Path(log).is_file():  # type: ignore[arg-type]
         raise InputError(f"--resume: no log at {log}; start a new search without --resume")
     base = baseline if isinstance(baseline, Tuning) else load_tuning(baseline)
-    x0 = to_vector(base)
+    coupled = plan.controller in COUPLED
+    x0 = to_vector(base, coupled=coupled)
     bounds = bounds_around(x0, span=span)
     say = progress or (lambda _line: None)
     t_start = time.perf_counter()
@@ -270,7 +295,8 @@ def search(
         if rec is not None:
             score = Score(**rec["score"])
         else:
-            score = evaluate(plan=plan, tuning=to_tuning(x, name="candidate"), targets=targets, nthread=nthread)
+            cand = to_tuning(x, name="candidate", travel=base.travel, like=base)
+            score = evaluate(plan=plan, tuning=cand, targets=targets, nthread=nthread)
             state["flown"] += 1
             if log is not None:
                 line = json.dumps({"kind": "eval", "n": state["n"], "x": list(key), "score": score.as_dict()})
@@ -322,6 +348,8 @@ def search(
 
 
 def _describe(s: Score) -> str:
+    if s.stage == "design":
+        return "no design for these weights"
     if s.stage == "linear":
         return f"linear screen: {s.linear['unstable']}/{s.linear['n']} grid points unstable"
     w = ", ".join(f"{a} {'never' if v is None else f'{v:.3g} s'}" for a, v in s.worst_settling_s.items())

@@ -1,0 +1,999 @@
+"""Rig descriptions: any 3-DOF helicopter as a TOML file, and the MJCF built from it.
+
+A rig file (``heli_mj/plant/rigs/*.toml``; ``report.toml`` is heli-mj's default, the course report's rig;
+``quanser-standard.toml`` is Quanser's standard unit as its manual models it) gives every physical value of one rig
+as an inline table ``{ value = ..., unit = "...", source = "..." }`` (an optional ``note`` says what it is). The
+loader (:func:`load_rig`) checks that each key is known, that its unit is the one listed in :data:`SCHEMA` and that
+its value lies in the valid range listed there, and raises :class:`RigError` (an
+:class:`~heli_mj.errors.InputError`) naming the key otherwise. Angles are typed in degrees (unit ``"deg"``) and
+held in radians.
+
+Sections:
+
+``[rig]``
+    ``name``, ``description``, ``source`` (strings).
+``[environment]``
+    ``g`` (m/s^2).
+``[geometry]``
+    ``l_boom`` (pitch axis to the roll axis, m), ``l_h`` (roll axis to each rotor, m).
+``[mass]``
+    ``form = "aggregate"``: the report's form, the masses ``m``, ``M``, the pendulum lengths ``l_phi``,
+    ``l_theta``, the rest pitch ``theta_rest`` and the joint inertias ``I_xx``, ``I_yy``, ``I_zz`` at level hover,
+    with the inertias they leave open in ``[mass.chosen]`` (:class:`~heli_mj.plant.inertia.ChosenInertia`).
+    ``form = "parts"``: ``[mass.parts.NAME]`` tables, each with ``body`` (``yoke``, ``boom`` or ``heli``),
+    ``shape`` (``point``; ``box`` with half-sizes ``size``; ``inertia`` with principal ``inertia`` about its own
+    centre, body axes), ``mass`` and ``pos`` (its centre in the body's frame: the boom frame has x along the boom
+    towards the heli and z up at level hover, the heli frame is it moved ``l_boom`` along x); each body's mass,
+    centre of mass and full inertia come from its parts by the parallel-axis theorem, plus ``inertia_floor`` on
+    each principal axis (MuJoCo refuses a moving body without positive inertia).
+``[thrust]``
+    ``model = "lag"``: each rotor ``omega_dot = -pole omega + gain V``, thrust ``K_tau omega``; the report's
+    ``k_cyc`` (mixer) and ``K_v_factor`` (thrust loss with travel rate, eq. 12). ``model = "static"``: thrust
+    ``K_f V`` per rotor, no lag (the MuJoCo actuator has no activation; no K_v loss).
+``[damping]``
+    ``roll``, ``pitch`` (N m s/rad), ``travel`` (N s/rad at ``l_boom``, the report's K_D).
+``[stops]``
+    ``pitch_min``, ``pitch_max``, ``roll_max`` (deg, within +-180).
+``[amplifier]``
+    ``V_max`` (each motor's limit, V), ``V_design`` (design limit, V).
+``[encoders]``
+    ``pitch``, ``roll``, ``travel`` (counts/rev, integers).
+
+:func:`rig_spec` writes every value into the shipped MJCF with MjSpec (no module constant decides the physics);
+:meth:`Rig.params` gives the :class:`~heli_mj.plant.params.Params` the report's tools use (lag rigs);
+:func:`rig_from_params` is the inverse for the report's aggregate form, which
+:func:`heli_mj.plant.model.build_spec` uses, so the report's rig has one builder.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+import tomllib
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any, Literal
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from heli_mj.errors import InputError
+from heli_mj.plant import names
+from heli_mj.plant.inertia import ChosenInertia, mass_properties
+from heli_mj.plant.params import G_RANGE, Params
+
+__all__ = [
+    "DEFAULT_RIG",
+    "PARAM_KEYS",
+    "SCHEMA",
+    "BodyMass",
+    "Rig",
+    "RigError",
+    "Thrust",
+    "dump_rig",
+    "load_rig",
+    "parse_rig",
+    "report_chosen",
+    "rig_document",
+    "rig_from_params",
+    "rig_names",
+    "rig_spec",
+    "rigs_dir",
+    "static_hover_voltage",
+    "with_values",
+]
+
+DEFAULT_RIG = "report"
+
+ThrustModel = Literal["lag", "static"]
+BODIES: tuple[str, ...] = ("yoke", "boom", "heli")
+SHAPES: tuple[str, ...] = ("point", "box", "inertia")
+
+
+class RigError(InputError):
+    """A rig file or rig name is not valid (names the file, the key, the value and what is valid)."""
+
+
+@dataclass(frozen=True)
+class _Spec:
+    unit: str
+    lo: float
+    hi: float
+    lo_open: bool = False
+    integer: bool = False
+
+
+_MASS = 50.0
+_LENGTH = 5.0
+_INERTIA = 50.0
+_POS_LEN = _Spec("m", 0.0, _LENGTH, lo_open=True)
+
+#: Every numeric key of a rig file: unit as typed, valid range (closed unless ``lo_open``), integer or real.
+SCHEMA: dict[str, _Spec] = {
+    "environment.g": _Spec("m/s^2", G_RANGE[0], G_RANGE[1]),
+    "geometry.l_boom": _POS_LEN,
+    "geometry.l_h": _POS_LEN,
+    "mass.m": _Spec("kg", 0.0, _MASS, lo_open=True),
+    "mass.M": _Spec("kg", 0.0, _MASS, lo_open=True),
+    "mass.l_phi": _Spec("m", 0.0, _LENGTH),
+    "mass.l_theta": _Spec("m", 0.0, _LENGTH),
+    "mass.theta_rest": _Spec("deg", -90.0, 0.0),
+    "mass.I_xx": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
+    "mass.I_yy": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
+    "mass.I_zz": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
+    "mass.chosen.heli_iyy": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
+    "mass.chosen.heli_izz": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
+    "mass.chosen.boom_ixx": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
+    "mass.chosen.yoke_mass": _Spec("kg", 0.0, _MASS, lo_open=True),
+    "mass.chosen.yoke_ixx": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
+    "mass.chosen.yoke_izz": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
+    "mass.inertia_floor": _Spec("kg m^2", 0.0, 1.0e-3),
+    "part.mass": _Spec("kg", 0.0, _MASS),
+    "part.pos": _Spec("m", -_LENGTH, _LENGTH),
+    "part.size": _Spec("m", 0.0, _LENGTH, lo_open=True),
+    "part.inertia": _Spec("kg m^2", 0.0, _INERTIA),
+    "thrust.pole": _Spec("1/s", 0.0, 1000.0, lo_open=True),
+    "thrust.gain": _Spec("rad/s^2/V", 0.0, 1.0e5, lo_open=True),
+    "thrust.K_tau": _Spec("N s/rad", 0.0, 1.0, lo_open=True),
+    "thrust.k_cyc": _Spec("rad/s^2/V", 0.0, 1.0e5, lo_open=True),
+    "thrust.K_v_factor": _Spec("1", 0.0, 1.0),
+    "thrust.K_f": _Spec("N/V", 0.0, 100.0, lo_open=True),
+    "damping.roll": _Spec("N m s/rad", 0.0, 10.0),
+    "damping.pitch": _Spec("N m s/rad", 0.0, 10.0),
+    "damping.travel": _Spec("N s/rad", 0.0, 10.0),
+    "stops.pitch_min": _Spec("deg", -180.0, 0.0),
+    "stops.pitch_max": _Spec("deg", 0.0, 180.0, lo_open=True),
+    "stops.roll_max": _Spec("deg", 0.0, 180.0, lo_open=True),
+    "amplifier.V_max": _Spec("V", 0.0, 100.0, lo_open=True),
+    "amplifier.V_design": _Spec("V", 0.0, 100.0, lo_open=True),
+    "encoders.pitch": _Spec("counts/rev", 1.0, float(2**24), integer=True),
+    "encoders.roll": _Spec("counts/rev", 1.0, float(2**24), integer=True),
+    "encoders.travel": _Spec("counts/rev", 1.0, float(2**24), integer=True),
+}
+
+_AGGREGATE_KEYS = ("m", "M", "l_phi", "l_theta", "theta_rest", "I_xx", "I_yy", "I_zz")
+_SECTIONS: dict[str, tuple[str, ...]] = {
+    "rig": ("name", "description", "source"),
+    "environment": ("g",),
+    "geometry": ("l_boom", "l_h"),
+    "mass": ("form", "inertia_floor", "chosen", "parts", *_AGGREGATE_KEYS),
+    "thrust": ("model", "pole", "gain", "K_tau", "k_cyc", "K_v_factor", "K_f"),
+    "damping": ("roll", "pitch", "travel"),
+    "stops": ("pitch_min", "pitch_max", "roll_max"),
+    "amplifier": ("V_max", "V_design"),
+    "encoders": ("pitch", "roll", "travel"),
+}
+_CHOSEN_KEYS = ("heli_iyy", "heli_izz", "boom_ixx", "yoke_mass", "yoke_ixx", "yoke_izz")
+_PART_KEYS = ("body", "shape", "mass", "pos", "size", "inertia", "note")
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """One value of a rig file: SI value (angles in rad), the unit as typed, and its stated source."""
+
+    value: float | tuple[float, ...]
+    unit: str
+    source: str
+
+
+@dataclass(frozen=True)
+class BodyMass:
+    """One MuJoCo body's mass (kg), centre of mass in its frame (m) and full inertia about it (kg m^2).
+
+    ``inertia`` is ``(I_xx, I_yy, I_zz, I_xy, I_xz, I_yz)``, MJCF's ``fullinertia`` order, body axes.
+    """
+
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float, float, float, float]
+
+    def tensor(self) -> NDArray[np.float64]:
+        """The 3 x 3 inertia tensor about the centre of mass, kg m^2."""
+        xx, yy, zz, xy, xz, yz = self.inertia
+        return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+    @property
+    def diagonal(self) -> bool:
+        """Whether the body axes are principal (no products of inertia)."""
+        return all(v == 0.0 for v in self.inertia[3:])
+
+
+@dataclass(frozen=True)
+class Thrust:
+    """The rotors' thrust model.
+
+    ``model="lag"``: ``omega_dot = -pole omega + gain V`` (1/s, rad/s^2/V), thrust ``K_tau omega`` (N s/rad),
+    with the report's ``k_cyc`` (rad/s^2/V) and ``K_v_factor`` (1). ``model="static"``: thrust ``K_f V`` (N/V).
+    Fields a model does not use are ``None``.
+    """
+
+    model: ThrustModel
+    pole: float | None = None
+    gain: float | None = None
+    K_tau: float | None = None
+    k_cyc: float | None = None
+    K_v_factor: float | None = None
+    K_f: float | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Rig:
+    """A 3-DOF helicopter rig (SI units, angles in rad). Build with :func:`load_rig` or :func:`rig_from_params`.
+
+    ``yoke``, ``boom``, ``heli`` are the three moving bodies' mass properties; ``aggregate`` holds the report's
+    aggregate values (``m``, ``M``, ``l_phi``, ``l_theta``, ``theta_rest``, ``I_xx``, ``I_yy``, ``I_zz``) when
+    the file gives them (else they are derived, :meth:`aggregates`); ``quantities`` every value read, by key.
+    """
+
+    name: str
+    description: str
+    source: str
+    g: float
+    l_boom: float
+    l_h: float
+    yoke: BodyMass
+    boom: BodyMass
+    heli: BodyMass
+    thrust: Thrust
+    damping_roll: float
+    damping_pitch: float
+    damping_travel: float
+    pitch_min: float
+    pitch_max: float
+    roll_max: float
+    V_max: float
+    V_design: float
+    counts_pitch: int
+    counts_roll: int
+    counts_travel: int
+    aggregate: dict[str, float] | None = None
+    path: Path | None = None
+    quantities: dict[str, Quantity] = field(default_factory=dict, compare=False, repr=False)
+
+    def aggregates(self) -> dict[str, float]:
+        """The report's aggregate values of this rig (given, or derived from the bodies at level hover).
+
+        ``m`` heli mass, ``M`` pitching mass (boom + heli), kg; ``l_phi`` the heli's centre of mass below the roll
+        axis, ``l_theta`` the pitching centre of mass from the pitch axis, m; ``theta_rest`` the pitch where that
+        centre hangs straight below the axis, rad; ``I_xx``, ``I_yy``, ``I_zz`` about the roll, pitch and travel
+        axes at level hover, kg m^2.
+        """
+        if self.aggregate is not None:
+            return dict(self.aggregate)
+        heli_pos = np.array([self.l_boom, 0.0, 0.0])
+        m, m_boom = self.heli.mass, self.boom.mass
+        M = m + m_boom
+        c = (m_boom * np.array(self.boom.com) + m * (heli_pos + np.array(self.heli.com))) / M
+        ex, ey, ez = np.eye(3)
+        I_xx = _about_axis(self.heli, np.zeros(3), ex)
+        I_yy = _about_axis(self.boom, np.zeros(3), ey) + _about_axis(self.heli, heli_pos, ey)
+        I_zz = sum(_about_axis(b, o, ez) for b, o in ((self.yoke, np.zeros(3)), (self.boom, np.zeros(3)))) + (
+            _about_axis(self.heli, heli_pos, ez)
+        )
+        return {
+            "m": m,
+            "M": M,
+            "l_phi": -float(self.heli.com[2]),
+            "l_theta": float(math.hypot(c[0], c[2])),
+            "theta_rest": float(math.atan2(-c[0], -c[2])),
+            "I_xx": float(I_xx),
+            "I_yy": float(I_yy),
+            "I_zz": float(I_zz),
+        }
+
+    def params(self) -> Params:
+        """The report-model :class:`Params` of a lag rig (the report's tools: trim, mixer, designs).
+
+        Raises
+        ------
+        RigError
+            For a static-thrust rig (the report's 8-state model needs a rotor lag), or when ``Params`` refuses
+            the rig's values (its message is kept).
+        """
+        t = self.thrust
+        if t.model != "lag":
+            raise RigError(
+                f"rig {self.name!r} has thrust model {t.model!r}; the report's Params (and the 8-state model of "
+                "its designs) need thrust model 'lag' with a pole and gain"
+            )
+        a = self.aggregates()
+        lag = (t.K_tau, t.pole, t.k_cyc, t.gain, t.K_v_factor)
+        if any(v is None for v in lag):
+            raise RigError(f"rig {self.name!r}: thrust model 'lag' needs pole, gain, K_tau, k_cyc and K_v_factor")
+        K_tau, pole, k_cyc, gain, K_v_factor = (float(v) for v in lag if v is not None)
+        try:
+            return Params(
+                m=a["m"],
+                M=a["M"],
+                l_boom=self.l_boom,
+                l_phi=a["l_phi"],
+                l_theta=a["l_theta"],
+                l_h=self.l_h,
+                I_xx=a["I_xx"],
+                I_yy=a["I_yy"],
+                I_zz=a["I_zz"],
+                K_tau=K_tau,
+                theta_rest=a["theta_rest"],
+                g=self.g,
+                L_p=self.damping_roll,
+                M_q=self.damping_pitch,
+                K_D=self.damping_travel,
+                motor_pole=pole,
+                k_cyc=k_cyc,
+                k_coll=gain,
+                K_v_factor=K_v_factor,
+                V_amplifier=self.V_max,
+                V_design=self.V_design,
+                pitch_min=self.pitch_min,
+                pitch_max=self.pitch_max,
+                roll_max=self.roll_max,
+                counts_pitch=self.counts_pitch,
+                counts_roll=self.counts_roll,
+                counts_travel=self.counts_travel,
+                allow_out_of_range=True,
+            )
+        except InputError as exc:
+            raise RigError(f"rig {self.name!r}: {exc}") from exc
+
+    def report_params(self) -> Params:
+        """The :class:`Params` whose build is exactly this rig, for the report's tools (designs, runs, sweeps).
+
+        Those tools rebuild the rig from ``Params`` (:func:`heli_mj.plant.model.build_spec`), which derives the
+        bodies the report's way with the report's ``[mass.chosen]``; a rig whose bodies differ from that
+        derivation (its own chosen inertias, or parts) is refused here rather than flown as another rig.
+
+        Raises
+        ------
+        RigError
+            A static-thrust rig, or bodies the report's derivation from ``Params`` does not give (named).
+        """
+        p = self.params()
+        built = rig_from_params(params=p)
+        for body in BODIES:
+            mine, theirs = getattr(self, body), getattr(built, body)
+            same = math.isclose(mine.mass, theirs.mass, rel_tol=1e-12) and np.allclose(
+                np.r_[mine.com, mine.inertia], np.r_[theirs.com, theirs.inertia], rtol=1e-12, atol=1e-15
+            )
+            if not same:
+                raise RigError(
+                    f"rig {self.name!r}: its {body} is not the report's derivation from Params (another "
+                    "[mass.chosen] or a parts form), and the designs, runs and sweeps build the rig from Params; "
+                    "info, trim and linearize take any rig"
+                )
+        return p
+
+
+def _about_axis(body: BodyMass, origin: NDArray[np.float64], axis: NDArray[np.float64]) -> float:
+    """Inertia of ``body`` (its frame at ``origin``) about the line through the pivot along ``axis``, kg m^2."""
+    d = origin + np.array(body.com)
+    perp = d - axis * float(d @ axis)
+    return float(axis @ body.tensor() @ axis + body.mass * (perp @ perp))
+
+
+# ----- reading a file ---------------------------------------------------------------------------------------------
+
+
+def rigs_dir() -> Path:
+    """The folder of the shipped rig files (package data)."""
+    return Path(str(importlib.resources.files("heli_mj.plant") / "rigs"))
+
+
+def rig_names() -> tuple[str, ...]:
+    """Names of the shipped rigs (``report`` first: the default)."""
+    found = sorted(p.stem for p in rigs_dir().glob("*.toml"))
+    return (DEFAULT_RIG, *(n for n in found if n != DEFAULT_RIG))
+
+
+def load_rig(rig: str | Path = DEFAULT_RIG) -> Rig:
+    """Load a shipped rig by name (:func:`rig_names`) or a rig file by path.
+
+    Raises
+    ------
+    RigError
+        Unknown name or missing file, unreadable TOML, or any key, unit or value not valid (named).
+    """
+    text = str(rig)
+    shipped = rigs_dir() / f"{text}.toml"
+    if not text.endswith(".toml") and shipped.is_file():
+        return _load_cached(str(shipped))
+    path = Path(text)
+    if not path.is_file():
+        raise RigError(f"rig {text!r} is neither a shipped rig ({', '.join(rig_names())}) nor a rig file (.toml)")
+    return _load_cached(str(path.resolve()))
+
+
+@cache
+def _load_cached(path: str) -> Rig:
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise RigError(f"rig file {path}: not valid TOML ({exc})") from exc
+    return parse_rig(doc, where=path)
+
+
+class _Reader:
+    """Reads values from a parsed rig file, recording each :class:`Quantity` and naming bad keys."""
+
+    def __init__(self, doc: dict[str, Any], where: str) -> None:
+        self.doc = doc
+        self.where = where
+        self.quantities: dict[str, Quantity] = {}
+
+    def fail(self, key: str, message: str) -> RigError:
+        sep = "" if message.startswith("=") else " "
+        return RigError(f"rig file {self.where}: {key}{sep}{message}")
+
+    def table(self, key: str, *, required: bool = True) -> dict[str, Any]:
+        node: Any = self.doc
+        for part in key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                if not required:
+                    return {}
+                raise self.fail(key, "is missing (a table)")
+            node = node[part]
+        if not isinstance(node, dict):
+            raise self.fail(key, f"must be a table, not {node!r}")
+        return node
+
+    def text(self, section: str, key: str, choices: tuple[str, ...] | None = None) -> str:
+        value = self.table(section).get(key)
+        if not isinstance(value, str) or not value:
+            raise self.fail(f"{section}.{key}", f"must be a non-empty string, not {value!r}")
+        if choices is not None and value not in choices:
+            raise self.fail(f"{section}.{key}", f"={value!r} is not valid; valid: {', '.join(choices)}")
+        return value
+
+    def number(self, section: str, key: str, *, spec_key: str | None = None) -> float:
+        value = self._quantity(section, key, spec_key=spec_key, length=None)
+        assert isinstance(value, float)
+        return value
+
+    def vector(self, section: str, key: str, *, spec_key: str) -> tuple[float, ...]:
+        value = self._quantity(section, key, spec_key=spec_key, length=3)
+        assert isinstance(value, tuple)
+        return value
+
+    def _quantity(self, section: str, key: str, *, spec_key: str | None, length: int | None) -> float | tuple:
+        full = f"{section}.{key}"
+        spec = SCHEMA[spec_key or full]
+        entry = self.table(section).get(key)
+        if entry is None:
+            raise self.fail(full, f'is missing; give {{ value = ..., unit = {spec.unit!r}, source = "..." }}')
+        if not isinstance(entry, dict) or not {"value", "unit", "source"} <= entry.keys():
+            raise self.fail(full, f"={entry!r} must be an inline table with value, unit and source")
+        extra = set(entry) - {"value", "unit", "source", "note"}
+        if extra:
+            raise self.fail(full, f"has unknown fields {sorted(extra)}; valid: value, unit, source, note")
+        if entry["unit"] != spec.unit:
+            raise self.fail(full, f"unit {entry['unit']!r} is not valid; expected {spec.unit!r}")
+        if not isinstance(entry["source"], str) or not entry["source"].strip():
+            raise self.fail(full, "needs a non-empty source (where the value comes from)")
+        raw = entry["value"]
+        items = raw if length is not None else [raw]
+        if length is not None and (not isinstance(raw, list) or len(raw) != length):
+            raise self.fail(full, f"={raw!r} must be a list of {length} numbers ({spec.unit})")
+        values = [self._check(full, spec, v) for v in items]
+        if spec.unit == "deg":
+            values = [math.radians(v) for v in values]
+        out: float | tuple[float, ...] = tuple(values) if length is not None else values[0]
+        self.quantities[full] = Quantity(out, spec.unit, entry["source"])
+        return out
+
+    def _check(self, full: str, spec: _Spec, v: Any) -> float:
+        kind = "an integer" if spec.integer else "a number"
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (spec.integer and not isinstance(v, int)):
+            raise self.fail(full, f"={v!r} is not {kind}; valid: {_range(spec)} {spec.unit}")
+        x = float(v)
+        if not math.isfinite(x):
+            raise self.fail(full, f"={v!r} is not finite; valid: {_range(spec)} {spec.unit}")
+        if x < spec.lo or (spec.lo_open and x == spec.lo) or x > spec.hi:
+            what = " is negative" if x < 0 <= spec.lo else " is outside its valid range"
+            raise self.fail(full, f"={v!r} {spec.unit}{what}; valid: {_range(spec)} {spec.unit}")
+        return x
+
+    def known(self, key: str, table: dict[str, Any], allowed: tuple[str, ...]) -> None:
+        unknown = sorted(set(table) - set(allowed))
+        if unknown:
+            raise self.fail(key, f"has unknown keys {unknown}; valid: {', '.join(allowed)}")
+
+
+def _range(spec: _Spec) -> str:
+    return f"{'(' if spec.lo_open else '['}{spec.lo:.10g}, {spec.hi:.10g}]"
+
+
+def parse_rig(doc: dict[str, Any], *, where: str = "<rig>") -> Rig:
+    """A :class:`Rig` from a parsed rig file (``tomllib`` output); ``where`` names it in errors."""
+    r = _Reader(doc, where)
+    unknown = sorted(set(doc) - set(_SECTIONS))
+    if unknown:
+        raise RigError(f"rig file {where}: unknown sections {unknown}; valid: {', '.join(_SECTIONS)}")
+    for section, keys in _SECTIONS.items():
+        r.known(section, r.table(section), keys)
+    g = r.number("environment", "g")
+    l_boom = r.number("geometry", "l_boom")
+    l_h = r.number("geometry", "l_h")
+    form = r.text("mass", "form", ("aggregate", "parts"))
+    aggregate: dict[str, float] | None = None
+    if form == "aggregate":
+        aggregate = {k: r.number("mass", k) for k in _AGGREGATE_KEYS}
+        chosen_table = r.table("mass.chosen")
+        r.known("mass.chosen", chosen_table, _CHOSEN_KEYS)
+        chosen = ChosenInertia(**{k: r.number("mass.chosen", k) for k in _CHOSEN_KEYS})
+        yoke, boom, heli = _aggregate_bodies(aggregate, chosen=chosen, g=g, l_boom=l_boom, l_h=l_h, where=where)
+    else:
+        yoke, boom, heli = _parts_bodies(r)
+    thrust = _thrust(r)
+    rig = Rig(
+        name=r.text("rig", "name"),
+        description=r.text("rig", "description"),
+        source=r.text("rig", "source"),
+        g=g,
+        l_boom=l_boom,
+        l_h=l_h,
+        yoke=yoke,
+        boom=boom,
+        heli=heli,
+        thrust=thrust,
+        damping_roll=r.number("damping", "roll"),
+        damping_pitch=r.number("damping", "pitch"),
+        damping_travel=r.number("damping", "travel"),
+        pitch_min=r.number("stops", "pitch_min"),
+        pitch_max=r.number("stops", "pitch_max"),
+        roll_max=r.number("stops", "roll_max"),
+        V_max=r.number("amplifier", "V_max"),
+        V_design=r.number("amplifier", "V_design"),
+        counts_pitch=int(r.number("encoders", "pitch")),
+        counts_roll=int(r.number("encoders", "roll")),
+        counts_travel=int(r.number("encoders", "travel")),
+        aggregate=aggregate,
+        path=None if where.startswith("<") else Path(where),
+        quantities=r.quantities,
+    )
+    if rig.pitch_min >= rig.pitch_max:
+        raise RigError(f"rig file {where}: stops.pitch_min must be below stops.pitch_max")
+    if thrust.model == "lag":
+        rig.params()  # the report's model must accept a lag rig (names what it refuses)
+    return rig
+
+
+def _thrust(r: _Reader) -> Thrust:
+    model = r.text("thrust", "model", ("lag", "static"))
+    table = r.table("thrust")
+    keys = ("pole", "gain", "K_tau", "k_cyc", "K_v_factor") if model == "lag" else ("K_f",)
+    stray = sorted(set(table) - {"model", *keys})
+    if stray:
+        raise r.fail("thrust", f"model {model!r} takes {', '.join(keys)}; not {stray}")
+    if model == "lag":
+        return Thrust(model="lag", **{k: r.number("thrust", k) for k in keys})
+    return Thrust(model="static", K_f=r.number("thrust", "K_f"))
+
+
+def _aggregate_bodies(
+    a: dict[str, float], *, chosen: ChosenInertia, g: float, l_boom: float, l_h: float, where: str
+) -> tuple[BodyMass, BodyMass, BodyMass]:
+    """The report's derivation (:func:`heli_mj.plant.inertia.mass_properties`) from aggregate values."""
+    if a["m"] >= a["M"]:
+        raise RigError(f"rig file {where}: mass.m={a['m']!r} kg must be less than mass.M={a['M']!r} kg")
+    try:
+        p = Params(
+            m=a["m"],
+            M=a["M"],
+            l_boom=l_boom,
+            l_phi=a["l_phi"],
+            l_theta=a["l_theta"],
+            l_h=l_h,
+            I_xx=a["I_xx"],
+            I_yy=a["I_yy"],
+            I_zz=a["I_zz"],
+            theta_rest=a["theta_rest"],
+            g=g,
+        )
+        mp = mass_properties(params=p, chosen=chosen)
+    except InputError as exc:
+        raise RigError(f"rig file {where}: [mass] {exc}") from exc
+
+    def body(b: Any) -> BodyMass:
+        return BodyMass(b.mass, b.com, (*b.inertia, 0.0, 0.0, 0.0))
+
+    return body(mp.yoke), body(mp.boom), body(mp.heli)
+
+
+def _parts_bodies(r: _Reader) -> tuple[BodyMass, BodyMass, BodyMass]:
+    parts = r.table("mass.parts")
+    if not parts:
+        raise r.fail("mass.parts", "is empty; form 'parts' needs at least one part per body")
+    floor = r.number("mass", "inertia_floor")
+    collected: dict[str, list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]] = {b: [] for b in BODIES}
+    for part_name in parts:
+        key = f"mass.parts.{part_name}"
+        table = r.table(key)
+        r.known(key, table, _PART_KEYS)
+        body = r.text(key, "body", BODIES)
+        shape = r.text(key, "shape", SHAPES)
+        mass = r.number(key, "mass", spec_key="part.mass")
+        pos = np.array(r.vector(key, "pos", spec_key="part.pos"))
+        if shape == "point":
+            inertia = np.zeros((3, 3))
+        elif shape == "box":
+            a, b, c = r.vector(key, "size", spec_key="part.size")
+            inertia = mass / 3.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
+        else:
+            diag = r.vector(key, "inertia", spec_key="part.inertia")
+            _triangle(f"{key}.inertia", diag, where=r.where)
+            inertia = np.diag(diag)
+        collected[body].append((mass, pos, inertia))
+    out = []
+    for body in BODIES:
+        items = collected[body]
+        total = sum(m for m, _, _ in items)
+        if total <= 0.0:
+            raise r.fail("mass.parts", f"give the {body} no mass; every moving body needs a part with mass > 0")
+        com = np.sum([m * p for m, p, _ in items], axis=0) / total
+        tensor = np.zeros((3, 3))
+        for m, p, inertia in items:
+            d = p - com
+            tensor += inertia + m * (float(d @ d) * np.eye(3) - np.outer(d, d))
+        tensor += floor * np.eye(3)
+        _triangle(f"the {body}'s inertia (from its parts)", tuple(np.linalg.eigvalsh(tensor)), where=r.where)
+        full = (
+            float(tensor[0, 0]),
+            float(tensor[1, 1]),
+            float(tensor[2, 2]),
+            float(tensor[0, 1]),
+            float(tensor[0, 2]),
+            float(tensor[1, 2]),
+        )
+        out.append(BodyMass(float(total), (float(com[0]), float(com[1]), float(com[2])), full))
+    return out[0], out[1], out[2]
+
+
+def _triangle(key: str, principal: tuple[float, ...], *, where: str) -> None:
+    a, b, c = principal
+    tol = 1e-12 * max(1.0, a + b + c)
+    if min(principal) < -tol or a > b + c + tol or b > a + c + tol or c > a + b + tol:
+        raise RigError(
+            f"rig file {where}: {key} {tuple(round(x, 9) for x in principal)} kg m^2 is not physical "
+            "(each principal value must be >= 0 and at most the sum of the other two: the triangle inequality)"
+        )
+
+
+def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name: str = DEFAULT_RIG) -> Rig:
+    """The aggregate-form rig of ``params`` (the report's model), inertias it leaves open from ``chosen``.
+
+    ``chosen`` defaults to the report rig's (``report.toml``); :func:`heli_mj.plant.model.build_spec` builds
+    every ``Params`` variant through this, so the report's rig has one MJCF builder, :func:`rig_spec`.
+    """
+    p = params
+    c = chosen if chosen is not None else report_chosen()
+    mp = mass_properties(params=p, chosen=c)
+
+    def body(b: Any) -> BodyMass:
+        return BodyMass(b.mass, b.com, (*b.inertia, 0.0, 0.0, 0.0))
+
+    return Rig(
+        name=name,
+        description="the report's model (Params)",
+        source="heli_mj.plant.params.Params",
+        g=p.g,
+        l_boom=p.l_boom,
+        l_h=p.l_h,
+        yoke=body(mp.yoke),
+        boom=body(mp.boom),
+        heli=body(mp.heli),
+        thrust=Thrust(
+            model="lag", pole=p.motor_pole, gain=p.k_coll, K_tau=p.K_tau, k_cyc=p.k_cyc, K_v_factor=p.K_v_factor
+        ),
+        damping_roll=p.L_p,
+        damping_pitch=p.M_q,
+        damping_travel=p.K_D,
+        pitch_min=p.pitch_min,
+        pitch_max=p.pitch_max,
+        roll_max=p.roll_max,
+        V_max=p.V_amplifier,
+        V_design=p.V_design,
+        counts_pitch=p.counts_pitch,
+        counts_roll=p.counts_roll,
+        counts_travel=p.counts_travel,
+        aggregate={k: float(getattr(p, k)) for k in _AGGREGATE_KEYS},
+    )
+
+
+@cache
+def report_chosen() -> ChosenInertia:
+    """The inertias the report leaves open, as ``report.toml`` states them (``[mass.chosen]``)."""
+    with open(rigs_dir() / f"{DEFAULT_RIG}.toml", "rb") as fh:
+        doc = tomllib.load(fh)
+    r = _Reader(doc, str(rigs_dir() / f"{DEFAULT_RIG}.toml"))
+    return ChosenInertia(**{k: r.number("mass.chosen", k) for k in _CHOSEN_KEYS})
+
+
+# ----- the MJCF ---------------------------------------------------------------------------------------------------
+
+
+def static_hover_voltage(*, rig: Rig) -> float:
+    """Each motor's voltage holding a static-thrust rig level, V (thrust at ``l_boom``, normal to the boom).
+
+    Pitch balance at level hover: ``2 K_f V l_boom = g sum_i m_i x_i`` over the pitching bodies' centres.
+    """
+    if rig.thrust.K_f is None:
+        raise RigError(f"rig {rig.name!r} has no static thrust constant K_f")
+    moment = rig.boom.mass * rig.boom.com[0] + rig.heli.mass * (rig.l_boom + rig.heli.com[0])
+    return rig.g * moment / (2.0 * rig.thrust.K_f * rig.l_boom)
+
+
+def rig_spec(*, rig: Rig, travel: str = "free", scene: bool = True) -> mujoco.MjSpec:
+    """The shipped MJCF with every value of ``rig`` written into it (MjSpec).
+
+    Parameters
+    ----------
+    rig
+        The rig (:func:`load_rig`).
+    travel
+        ``"free"`` (the real rig) or ``"locked"`` (travel joint removed).
+    scene
+        Include the floor, lights and overview camera.
+    """
+    from heli_mj.plant.model import check_travel, model_path
+
+    check_travel(travel)
+    spec = mujoco.MjSpec.from_file(str(model_path(scene=scene)))
+    spec.option.gravity = [0.0, 0.0, -rig.g]
+    for body_name, props in ((names.BODY_YOKE, rig.yoke), (names.BODY_BOOM, rig.boom), (names.BODY_HELI, rig.heli)):
+        body = spec.body(body_name)
+        body.mass = props.mass
+        body.ipos = list(props.com)
+        if props.diagonal:
+            body.inertia = list(props.inertia[:3])
+        else:
+            body.fullinertia = list(props.inertia)
+        body.explicitinertial = True
+    spec.body(names.BODY_HELI).pos = [rig.l_boom, 0.0, 0.0]
+    for site_name, side in ((names.ROTOR_FRONT, -1.0), (names.ROTOR_BACK, 1.0)):
+        spec.site(site_name).pos = [0.0, side * rig.l_h, 0.0]
+    pitch = spec.joint(names.JOINT_PITCH)
+    pitch.damping = [rig.damping_pitch, 0.0, 0.0]
+    pitch.range = [rig.pitch_min, rig.pitch_max]
+    roll = spec.joint(names.JOINT_ROLL)
+    roll.damping = [rig.damping_roll, 0.0, 0.0]
+    roll.range = [-rig.roll_max, rig.roll_max]
+    spec.joint(names.JOINT_TRAVEL).damping = [rig.damping_travel * rig.l_boom, 0.0, 0.0]
+    t = rig.thrust
+    if t.model == "lag":
+        p = rig.params()
+        v_hover = 0.5 * p.V_coll0
+        for rotor in names.ROTORS:
+            act = spec.actuator(rotor)
+            act.dynprm[0] = 1.0 / p.motor_pole
+            act.gainprm[0] = p.K_tau * p.rotor_speed_per_volt
+            act.ctrlrange = [-rig.V_max, rig.V_max]
+        spec.actuator(names.TRAVEL_RATE_LOSS).gainprm[0] = -p.K_v
+    else:
+        v_hover = static_hover_voltage(rig=rig)
+        for rotor in names.ROTORS:
+            act = spec.actuator(rotor)
+            act.dyntype = mujoco.mjtDyn.mjDYN_NONE
+            act.dynprm[0] = 0.0
+            act.gainprm[0] = float(t.K_f)  # type: ignore[arg-type]
+            act.ctrlrange = [-rig.V_max, rig.V_max]
+        spec.delete(spec.actuator(names.TRAVEL_RATE_LOSS))
+    key = spec.key(names.KEY_HOVER)
+    has_loss = t.model == "lag" and travel == "free"
+    if travel == "locked":
+        spec.delete(spec.sensor(names.JOINT_TRAVEL))
+        if t.model == "lag":
+            spec.delete(spec.actuator(names.TRAVEL_RATE_LOSS))
+        spec.delete(spec.joint(names.JOINT_TRAVEL))
+    nq = 3 if travel == "free" else 2
+    key.qpos = [0.0] * nq
+    key.qvel = [0.0] * nq
+    key.ctrl = [v_hover, v_hover, 0.0] if has_loss else [v_hover, v_hover]
+    key.act = [v_hover, v_hover] if t.model == "lag" else []
+    return spec
+
+
+# ----- any rig's trim and linearisation (MuJoCo-native coordinates) -------------------------------------------------
+
+
+@dataclass(frozen=True)
+class NativeTrim:
+    """A rig held still at ``pitch``, ``roll`` (rad) by ``V_front``, ``V_back`` (V).
+
+    ``residual_qacc``: the largest |qacc| of pitch and roll there, rad/s^2; ``travel_qacc``: travel's (0 locked).
+    """
+
+    pitch: float
+    roll: float
+    V_front: float
+    V_back: float
+    residual_qacc: float
+    travel_qacc: float
+
+
+def native_trim(*, model: mujoco.MjModel, pitch: float = 0.0, roll: float = 0.0) -> tuple[NativeTrim, mujoco.MjData]:
+    """Rotor voltages holding any compiled rig (lag or static thrust) still at ``pitch``, ``roll`` (rad).
+
+    The method of :func:`heli_mj.plant.trim.hover_trim` (``mj_inverse`` for the force needed, each rotor's
+    generalised force per volt, travel free to accelerate), with a static rotor's volt applied as its control
+    rather than as its activation. Returns the trim and an ``MjData`` at it.
+    """
+    from heli_mj.plant.model import indices, mass_matrix
+
+    idx = indices(model)
+    for name, value, joint in (("pitch", pitch, names.JOINT_PITCH), ("roll", roll, names.JOINT_ROLL)):
+        lo, hi = (float(v) for v in model.joint(joint).range)
+        if not (math.isfinite(value) and lo < value < hi):
+            raise RigError(
+                f"{name}_deg={math.degrees(value):.6g} is outside the stops; valid: strictly between "
+                f"{math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg"
+            )
+    static = model.na == 0
+    data = mujoco.MjData(model)
+
+    def at_rest(volts: tuple[float, float]) -> None:
+        mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
+        data.qpos[idx.qpos[names.JOINT_PITCH]] = pitch
+        data.qpos[idx.qpos[names.JOINT_ROLL]] = roll
+        data.qvel[:] = 0.0
+        data.ctrl[:] = 0.0
+        data.act[:] = 0.0
+        for k, v in enumerate(volts):
+            data.ctrl[idx.rotor_ctrl[k]] = v
+            if not static:
+                data.act[idx.rotor_act[k]] = v
+
+    at_rest((0.0, 0.0))
+    data.qacc[:] = 0.0
+    mujoco.mj_inverse(model, data)
+    needed = data.qfrc_inverse.copy()
+    per_volt = np.zeros((model.nv, 2))
+    for k in range(2):
+        at_rest((1.0, 0.0) if k == 0 else (0.0, 1.0))
+        mujoco.mj_forward(model, data)
+        per_volt[:, k] = data.qfrc_actuator
+    rows = [idx.dof[names.JOINT_PITCH], idx.dof[names.JOINT_ROLL]]
+    if idx.travel_free:
+        mass = mass_matrix(model=model, data=data)
+        volts = np.linalg.solve(np.column_stack([per_volt, -mass[:, idx.dof[names.JOINT_TRAVEL]]]), needed)[:2]
+    else:
+        volts = np.linalg.solve(per_volt[rows, :], needed[rows])
+    v_front, v_back = float(volts[0]), float(volts[1])
+    limit = float(model.actuator_ctrlrange[idx.rotor_ctrl[0], 1])
+    if max(abs(v_front), abs(v_back)) > limit:
+        raise RigError(
+            f"no trim at pitch_deg={math.degrees(pitch):.4g}, roll_deg={math.degrees(roll):.4g}: needs "
+            f"V_front={v_front:.4g} V, V_back={v_back:.4g} V, beyond the amplifier's +-{limit:g} V"
+        )
+    at_rest((v_front, v_back))
+    mujoco.mj_forward(model, data)
+    trim = NativeTrim(
+        pitch=pitch,
+        roll=roll,
+        V_front=v_front,
+        V_back=v_back,
+        residual_qacc=float(np.max(np.abs(data.qacc[rows]))),
+        travel_qacc=float(data.qacc[idx.dof[names.JOINT_TRAVEL]]) if idx.travel_free else 0.0,
+    )
+    return trim, data
+
+
+@dataclass(frozen=True)
+class NativeLinearization:
+    """Any rig's continuous linear model at a trim, MuJoCo-native coordinates.
+
+    ``states``: ``dq_<joint>`` (rad), ``qvel_<joint>`` (rad/s) by dof, then ``act_<rotor>`` (V, lag rigs only);
+    ``inputs``: ``V_front``, ``V_back`` (V); ``A`` (n x n), ``B`` (n x 2).
+    """
+
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    trim: NativeTrim
+
+
+def native_linearization(
+    *, rig: Rig, travel: str = "free", pitch: float = 0.0, roll: float = 0.0
+) -> NativeLinearization:
+    """``rig``'s linearisation at its hover trim (:func:`native_trim`; :func:`~heli_mj.linear.linearize.native_transition`)."""
+    from heli_mj.linear.linearize import native_transition
+    from heli_mj.plant.model import build_model, check_travel, indices
+
+    model = build_model(rig=rig, travel=check_travel(travel), scene=False)
+    trim, data = native_trim(model=model, pitch=pitch, roll=roll)
+    A, B = native_transition(model=model, data=data)
+    idx = indices(model)
+    joint_by_dof = {dof: j for j, dof in idx.dof.items()}
+    states = tuple(
+        [f"dq_{joint_by_dof[i]}" for i in range(model.nv)]
+        + [f"qvel_{joint_by_dof[i]}" for i in range(model.nv)]
+        + ([f"act_{r}" for r in names.ROTORS] if model.na else [])
+    )
+    return NativeLinearization(A=A, B=B, states=states, inputs=("V_front", "V_back"), trim=trim)
+
+
+# ----- writing a rig file (identification's result) ------------------------------------------------------------
+
+#: The rig-file key of each :class:`Params` field a fit may change (aggregate-form rigs; angles in deg).
+PARAM_KEYS: dict[str, str] = {
+    "L_p": "damping.roll",
+    "M_q": "damping.pitch",
+    "K_D": "damping.travel",
+    "motor_pole": "thrust.pole",
+    "k_coll": "thrust.gain",
+    "K_tau": "thrust.K_tau",
+    "k_cyc": "thrust.k_cyc",
+    "K_v_factor": "thrust.K_v_factor",
+    "g": "environment.g",
+    "l_boom": "geometry.l_boom",
+    "l_h": "geometry.l_h",
+    **{k: f"mass.{k}" for k in _AGGREGATE_KEYS},
+}
+
+
+def rig_document(rig: str | Path) -> dict[str, Any]:
+    """The parsed TOML of a shipped rig (by name) or a rig file (by path), for editing and :func:`dump_rig`."""
+    loaded = load_rig(rig)
+    path = loaded.path if loaded.path is not None else rigs_dir() / f"{rig}.toml"
+    with open(path, "rb") as fh:
+        return tomllib.load(fh)
+
+
+def with_values(doc: dict[str, Any], *, values: dict[str, float], source: str) -> dict[str, Any]:
+    """A copy of the rig document with ``Params`` fields ``values`` (SI, rad) written, each citing ``source``."""
+    import copy
+
+    out = copy.deepcopy(doc)
+    for field_name, value in values.items():
+        if field_name not in PARAM_KEYS:
+            raise RigError(f"{field_name!r} has no rig-file key; valid: {', '.join(PARAM_KEYS)}")
+        section, _, key = PARAM_KEYS[field_name].rpartition(".")
+        node = out
+        for part in section.split("."):
+            node = node.setdefault(part, {})
+        if key not in node:
+            raise RigError(f"the base rig has no {PARAM_KEYS[field_name]} (its mass form is not 'aggregate'?)")
+        entry = dict(node[key])
+        entry["value"] = math.degrees(value) if entry.get("unit") == "deg" else float(value)
+        entry["source"] = source
+        node[key] = entry
+    return out
+
+
+def dump_rig(doc: dict[str, Any]) -> str:
+    """TOML text of a rig document (tables of strings and ``{ value, unit, source }`` inline tables)."""
+    import json
+
+    def scalar(v: Any) -> str:
+        if isinstance(v, str):
+            return json.dumps(v, ensure_ascii=False)
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, int | float):
+            return repr(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(scalar(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{ " + ", ".join(f"{k} = {scalar(x)}" for k, x in v.items()) + " }"
+        raise TypeError(f"cannot write {v!r} to a rig file")
+
+    lines: list[str] = []
+
+    def table(prefix: str, node: dict[str, Any]) -> None:
+        lines.append(f"[{prefix}]")
+        subtables = []
+        for k, v in node.items():
+            is_table = isinstance(v, dict) and not ({"value", "unit", "source"} <= v.keys())
+            if is_table:
+                subtables.append((k, v))
+            else:
+                lines.append(f"{k} = {scalar(v)}")
+        lines.append("")
+        for k, v in subtables:
+            table(f"{prefix}.{k}", v)
+
+    for k, v in doc.items():
+        table(k, v)
+    return "\n".join(lines)

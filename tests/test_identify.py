@@ -1,0 +1,105 @@
+"""Identification: a 20-s run with unknown damping, encoder quantisation and 0.02 deg noise gives L_p, M_q back."""
+
+import csv
+import json
+import math
+import time
+
+import pytest
+
+from heli_mj.cli import main
+from heli_mj.plant.identify import MIN_SAMPLES, REQUIRED_COLUMNS
+from heli_mj.plant.rig import load_rig
+from heli_mj.sim.cases import CSV_COLUMNS
+
+TRUE_LP, TRUE_MQ = 0.07, 0.3
+
+
+def _cli(capsys, *argv):
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """A closed-loop run of heli-mj's own (the CSV it writes), on a rig whose damping the fit is not told."""
+    out = tmp_path_factory.mktemp("run")
+    argv = ["simulate", "pitch+15-roll20", "--lp", str(TRUE_LP), "--mq", str(TRUE_MQ), "--quantize"]
+    argv += ["--noise-deg", "0.02", "--duration", "20", "--out", str(out)]
+    assert main(argv) in (0, 1)  # the specs may fail on this rig; the run is what matters
+    (path,) = out.glob("*.csv")
+    return path
+
+
+def test_the_run_format_is_what_heli_mj_writes():
+    written = [h for h, _, _ in CSV_COLUMNS]
+    assert set(REQUIRED_COLUMNS) <= set(written)
+
+
+def test_identify_recovers_the_damping_within_5_percent_in_under_60_s(capsys, recorded, tmp_path):
+    fitted = tmp_path / "fitted.toml"
+    start = time.perf_counter()
+    code, out, err = _cli(capsys, "identify", str(recorded), "--fit", "L_p,M_q", "--out", str(fitted), "--json")
+    wall = time.perf_counter() - start
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["estimate"]["L_p"] == pytest.approx(TRUE_LP, rel=0.05)
+    assert doc["estimate"]["M_q"] == pytest.approx(TRUE_MQ, rel=0.05)
+    # the intervals are real: positive, and they cover the truth
+    for name, truth in (("L_p", TRUE_LP), ("M_q", TRUE_MQ)):
+        assert 0.0 < doc["ci95"][name] < 0.05 * truth
+        assert abs(doc["estimate"][name] - truth) <= 3 * doc["ci95"][name], name
+    # the residual is the sensors' (0.02 deg noise, 0.088 deg counts), not a model error
+    assert math.degrees(doc["residual_rms"]) < 0.06
+    assert wall < 60.0
+    rig = load_rig(fitted)
+    assert rig.damping_roll == pytest.approx(doc["estimate"]["L_p"], rel=1e-12)
+    assert rig.damping_pitch == pytest.approx(doc["estimate"]["M_q"], rel=1e-12)
+    assert "heli-mj identify" in rig.quantities["damping.roll"].source
+
+
+def _write(path, header, rows):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+    return path
+
+
+def _rows(n, *, nan_at=None):
+    rows = []
+    for i in range(n):
+        row = [i * 0.01, 0.0, 0.0, 0.41, 0.41]
+        if i == nan_at:
+            row[1] = float("nan")
+        rows.append(row)
+    return rows
+
+
+@pytest.mark.parametrize(
+    ("header", "rows", "match"),
+    [
+        (["time_s", "roll_meas_deg", "V_front", "V_back"], _rows(100), r"missing columns \['pitch_meas_deg'\]"),
+        (list(REQUIRED_COLUMNS), _rows(100, nan_at=7), r"line 9 has NaN or infinite values in \['roll_meas_deg'\]"),
+        (list(REQUIRED_COLUMNS), _rows(MIN_SAMPLES - 1), rf"{MIN_SAMPLES - 1} samples; .* at least {MIN_SAMPLES}"),
+        (list(REQUIRED_COLUMNS), [[0.0, 0, 0, 0, 0], [0.02, 0, 0, 0, 0], *_rows(60)[2:]], "equal steps"),
+    ],
+)
+def test_bad_run_files_are_refused_by_name_with_exit_2(capsys, tmp_path, header, rows, match):
+    import re
+
+    path = _write(tmp_path / "run.csv", header, rows)
+    code, _, err = _cli(capsys, "identify", str(path), "--fit", "L_p")
+    assert code == 2
+    assert re.search(match, err), err
+
+
+def test_unknown_fit_field_is_refused_with_exit_2(capsys, tmp_path):
+    path = _write(tmp_path / "run.csv", list(REQUIRED_COLUMNS), _rows(100))
+    code, _, err = _cli(capsys, "identify", str(path), "--fit", "L_q")
+    assert code == 2
+    assert "L_q" in err
