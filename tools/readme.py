@@ -305,7 +305,8 @@ def run_notes_block() -> str:
         f"ends {tilted.metrics.axes['pitch'].steady_state_error_deg:.1f}° short of its {pitch_ref:g}° reference. "
         "The report's claim that Table 3 \"resulted in optimal\n"
         'performance of the Quanser system in all test conditions" holds on the locked rig only; a\n'
-        "travel controller (outer loop on ψ commanding roll) is what the real rig needs.\n\n"
+        "travel controller is what the real rig needs: the coupled `travel-*` designs (see *Flying the free rig*)\n"
+        "command pitch and travel with roll as the inner variable, and the table marks these cases n/a.\n\n"
         f"The report's LQR figure (`lqr-roll20`, ρ = 0.02): settles in {lqr.axes['roll'].settling_time_s:.2f} s with "
         f"|V_cyc| ≤ {lqr.peak_V_cyc:.2f} V on\n"
         "the locked rig (the report: about 1.5 s within ±5 V). The LQ servo figure (`lqservo-pitch20`):\n"
