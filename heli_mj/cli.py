@@ -418,6 +418,9 @@ def cmd_design(args: argparse.Namespace) -> int:
     p = _params(args)
     if args.export is not None and not args.export.lower().endswith((".mat", ".json")):
         raise CliError(f"--export {args.export!r} must end in .mat or .json")
+    if args.export is None and args.rate_hz is not None:
+        raise CliError(f"--rate-hz {args.rate_hz:g} applies to --export only; add --export FILE.mat|FILE.json")
+    rate_hz = args.rate_hz if args.rate_hz is not None else 1000.0
     tuning = load_tuning(args.tuning).require(controller=args.controller)
     coupled = args.controller.startswith("travel-")
     if coupled and args.model != "mujoco":
@@ -450,11 +453,11 @@ def cmd_design(args: argparse.Namespace) -> int:
             params=p,
             travel=args.travel,
             model=args.model,
-            rate_hz=args.rate_hz,
+            rate_hz=rate_hz,
         )
         # stderr under --json, so stdout stays one JSON document
         print(
-            f"wrote {args.export} (discrete compensator at {args.rate_hz:g} Hz)",
+            f"wrote {args.export} (discrete compensator at {rate_hz:g} Hz)",
             file=sys.stderr if args.json else sys.stdout,
         )
     if args.json:
@@ -1045,7 +1048,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
     fit = tuple(f.strip() for f in args.fit.split(",") if f.strip())
     run = read_run(args.run)
-    result = identify(run=run, base=_params(args), fit=fit)
+    result = identify(run=run, base=_params(args), fit=fit, travel=args.travel)
     out = Path(args.out) if args.out is not None else Path(args.run).with_name(Path(args.run).stem + "-fitted.toml")
     source = f"heli-mj identify {Path(args.run).name} (least squares; rms residual {result.residual_rms:.3g} rad)"
     doc = with_values(rig_document(args.rig), values=result.estimate, source=source)
@@ -1154,8 +1157,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--rate-hz",
         type=_positive("rate_hz", " of samples per second"),
-        default=1000.0,
-        help="the exported compensator's sample rate (default 1000 Hz)",
+        default=None,
+        help="the exported compensator's sample rate (with --export; default 1000 Hz)",
     )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_design)
@@ -1289,6 +1292,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", type=_path_text, help="a run CSV (time_s, roll_meas_deg, pitch_meas_deg, V_front, V_back)")
     p.add_argument("--fit", required=True, help="comma-separated Params fields to fit, e.g. L_p,M_q")
     p.add_argument("--out", type=_path_text, default=None, help="fitted rig file (default RUN-fitted.toml)")
+    p.add_argument(
+        "--travel", choices=("free", "locked"), default="free", help="the rig the run was recorded on (default free)"
+    )
     _add_params(p)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_identify)

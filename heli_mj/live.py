@@ -61,8 +61,14 @@ from numpy.typing import NDArray
 
 from controllers.compensator import Compensator
 from heli_mj.errors import InputError
+from heli_mj.plant.mixer import mix_ratio, unmix_ratio
 from heli_mj.plant.model import Indices, build_model, indices, step
 from heli_mj.plant.params import Params
+from heli_mj.sim.kernel import (  # the kernel's codes: bind as production does
+    CHANNEL_NAMES,
+    MEASURE_NAMES,
+    REFERENCE_NAMES,
+)
 from heli_mj.sim.setup import SAT_TOL, RunOptions, prepare_runs, resolve_options
 
 __all__ = [
@@ -106,26 +112,6 @@ def require_display() -> None:
         )
 
 
-#: What a compensator may read, by name (the compiled kernel's :data:`heli_mj.sim.kernel.MEASURE_NAMES`):
-#: the three encoders as sensed (rad), then the rig's true state as deviations from the design point
-#: (rad, rad/s; ``omega_cyc``, ``omega_coll`` in rad/s less the design point's rotor speeds).
-MEASURE_NAMES = (
-    "phi_meas",
-    "theta_meas",
-    "psi_meas",
-    "phi",
-    "theta",
-    "psi",
-    "phi_dot",
-    "theta_dot",
-    "psi_dot",
-    "omega_cyc",
-    "omega_coll",
-)
-#: The references a compensator may follow, rad (the kernel's ``REFERENCE_NAMES``).
-REFERENCE_NAMES = ("roll", "pitch", "travel")
-#: The input channels a compensator drives, V (the kernel's ``CHANNEL_NAMES``), and the axis of each.
-CHANNEL_NAMES = ("V_cyc", "V_coll")
 _CHANNEL_AXIS = {"V_cyc": "roll", "V_coll": "pitch"}
 
 
@@ -282,10 +268,10 @@ class LiveLoop:
                 u_cmd[name] += float(value)
         v_cyc = self.u_design["roll"] + u_cmd["V_cyc"]
         v_coll = self.u_design["pitch"] + u_cmd["V_coll"]
-        vf = 0.5 * (v_coll + self._ratio * v_cyc)
-        vb = 0.5 * (v_coll - self._ratio * v_cyc)
+        vf, vb = mix_ratio(V_cyc=v_cyc, V_coll=v_coll, ratio=self._ratio)
         vf_a, vb_a = min(max(vf, -self._vmax), self._vmax), min(max(vb, -self._vmax), self._vmax)
-        applied = {"V_cyc": (vf_a - vb_a) / self._ratio, "V_coll": vf_a + vb_a}
+        v_cyc_a, v_coll_a = unmix_ratio(V_front=vf_a, V_back=vb_a, ratio=self._ratio)
+        applied = {"V_cyc": v_cyc_a, "V_coll": v_coll_a}
         saturated = {
             "V_cyc": abs(applied["V_cyc"] - v_cyc) > SAT_TOL,
             "V_coll": abs(applied["V_coll"] - v_coll) > SAT_TOL,
@@ -366,6 +352,12 @@ def live_loop(
         noise_deg=noise_deg,
         seed=seed,
     )
+    sc = opts.scenario
+    if sc.disturbances or sc.faults:
+        raise InputError(
+            f"scenario {sc.name!r} has [[disturbances]] or [[faults]], which the live loop does not inject; "
+            f"fly it with 'heli-mj simulate {sc.name}' (the compiled loop injects them)"
+        )
     dp = design_params if design_params is not None else p
     prep = prepare_runs(opts=opts, params=[p], design_params=dp, seeds=[opts.seed], keep_qpos=False)
     model = build_model(params=p, travel=opts.travel, scene=scene)

@@ -58,7 +58,8 @@ def test_dask_sweep_cli(cluster, capsys):
     ("address", "needle"),
     [
         ("tcp://127.0.0.1:1", "no Dask scheduler answers there"),  # nothing listens on port 1
-        ("not an address", "no Dask scheduler answers there"),
+        ("not an address", "is not a scheduler address"),
+        ("notanaddress", "is not a scheduler address"),  # refused by its form, before a Client can hang
         ("foo://host:8786", "unknown address scheme 'foo'"),
     ],
 )

@@ -228,3 +228,11 @@ def test_design_cli_export_bad_input_exit_2(tmp_path, monkeypatch, capsys, argv,
     assert main(["design", *argv]) == 2
     assert needle in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+def test_rate_without_export_is_refused(capsys):
+    """``--rate-hz`` only means something with ``--export``: alone it is refused, not silently ignored."""
+    from heli_mj import cli
+
+    assert cli.main(["design", "--rate-hz", "500"]) == 2
+    assert "--rate-hz 500 applies to --export only" in capsys.readouterr().err

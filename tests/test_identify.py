@@ -103,3 +103,19 @@ def test_unknown_fit_field_is_refused_with_exit_2(capsys, tmp_path):
     code, _, err = _cli(capsys, "identify", str(path), "--fit", "L_q")
     assert code == 2
     assert "L_q" in err
+
+
+def test_a_locked_rig_run_is_fitted_on_the_locked_rig(tmp_path, capsys):
+    """``identify --travel locked`` replays on the rig the run was recorded on (the free rig fits it wrongly)."""
+    import json
+
+    from heli_mj import cli
+
+    assert cli.main(["simulate", "roll+15", "--travel", "locked", "--duration", "3", "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    run = str(tmp_path / "roll+15-locked.csv")
+    assert cli.main(["identify", run, "--fit", "L_p,M_q", "--travel", "locked", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    est = got["estimate"]
+    assert abs(est["L_p"] - 0.11) < 1e-4
+    assert abs(est["M_q"] - 0.5) < 1e-3

@@ -349,3 +349,14 @@ def test_viewer_perturbation_reaches_the_physics_under_xvfb(tmp_path: Path) -> N
     assert out["before"] == [0.0] * 6
     assert out["after"][2] > 0.1, out  # an upward force on the heli
     assert out["dpitch"] > 1e-3, out  # and the rig went up
+
+
+def test_a_scenario_with_faults_is_refused_live():
+    """The live loop injects no faults: a faulted scenario is refused by name, not flown as if clean."""
+    import pytest
+
+    from heli_mj.errors import InputError
+    from heli_mj.live import live_loop
+
+    with pytest.raises(InputError, match="encoder-frozen-pitch"):
+        live_loop(scenario="encoder-frozen-pitch")

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from heli_mj.errors import InputError
 from heli_mj.plant import names
-from heli_mj.plant.model import build_model, indices, set_travel_rate_loss
+from heli_mj.plant.model import Travel, build_model, indices, set_travel_rate_loss
 from heli_mj.plant.params import Params
 
 __all__ = ["MIN_SAMPLES", "REQUIRED_COLUMNS", "Fit", "Run", "identify", "read_run", "replay"]
@@ -100,9 +100,15 @@ def read_run(path: str | Path) -> Run:
     return Run(time=t, roll=data[:, 1] * deg, pitch=data[:, 2] * deg, V_front=data[:, 3], V_back=data[:, 4])
 
 
-def replay(*, params: Params, run: Run, model: mujoco.MjModel | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The rig's roll and pitch (rad) at the run's sample times, flown open loop with the run's voltages."""
-    m = model if model is not None else build_model(params=params, scene=False)
+def replay(
+    *, params: Params, run: Run, model: mujoco.MjModel | None = None, travel: Travel = "free"
+) -> tuple[np.ndarray, np.ndarray]:
+    """The rig's roll and pitch (rad) at the run's sample times, flown open loop with the run's voltages.
+
+    ``travel`` is the rig the run was recorded on (``"free"`` or ``"locked"``): the travel joint's
+    inertia and coupling change roll and pitch, so a run must be replayed on its own rig.
+    """
+    m = model if model is not None else build_model(params=params, travel=travel, scene=False)
     per_sample = round(run.dt / m.opt.timestep)
     if per_sample < 1 or abs(per_sample * m.opt.timestep - run.dt) > 1e-9:
         raise RunFileError(f"the run's sample time {run.dt:g} s is not a whole number of {m.opt.timestep:g} s steps")
@@ -143,8 +149,11 @@ class Fit:
     params: Params
 
 
-def identify(*, run: Run, base: Params, fit: tuple[str, ...]) -> Fit:
-    """Fit the ``Params`` fields ``fit`` (e.g. ``("L_p", "M_q")``) to ``run``, starting from ``base``."""
+def identify(*, run: Run, base: Params, fit: tuple[str, ...], travel: Travel = "free") -> Fit:
+    """Fit the ``Params`` fields ``fit`` (e.g. ``("L_p", "M_q")``) to ``run``, starting from ``base``.
+
+    ``travel`` is the rig the run was recorded on (see :func:`replay`).
+    """
     fields = base.as_dict()
     unknown = [f for f in fit if f not in fields]
     if not fit or unknown:
@@ -160,7 +169,7 @@ def identify(*, run: Run, base: Params, fit: tuple[str, ...]) -> Fit:
             p = params_at(z)
         except InputError:
             return np.full(2 * len(run.time), 1e3)
-        roll, pitch = replay(params=p, run=run)
+        roll, pitch = replay(params=p, run=run, travel=travel)
         r = np.concatenate([roll - run.roll, pitch - run.pitch])
         return np.where(np.isfinite(r), r, 1e3)
 

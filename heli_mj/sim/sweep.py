@@ -543,6 +543,18 @@ def dask_executor(*, address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> Iter
             f"scheduler={address!r}: Dask distributed is not installed; install it with "
             f"pip install 'heli-mj[distributed]'"
         ) from None
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    try:  # the address's form first: a Client half-built on a malformed one hangs in its finaliser
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls", "ws", "wss"):
+            parse_host_port(location)
+    except ValueError as exc:
+        raise InputError(
+            f"scheduler={address!r} is not a scheduler address ({exc}); give the address `dask scheduler` prints, "
+            f"e.g. tcp://10.0.0.5:8786"
+        ) from None
     try:
         client = Client(address, timeout=float(timeout), set_as_default=False)
     except (OSError, ValueError, TypeError) as exc:  # unreachable (OSError / TimeoutError) or malformed
