@@ -268,9 +268,9 @@ class LiveLoop:
                 u_cmd[name] += float(value)
         v_cyc = self.u_design["roll"] + u_cmd["V_cyc"]
         v_coll = self.u_design["pitch"] + u_cmd["V_coll"]
-        vf, vb = mix_ratio(V_cyc=v_cyc, V_coll=v_coll, ratio=self._ratio)
+        vf, vb = (float(v) for v in mix_ratio(V_cyc=v_cyc, V_coll=v_coll, ratio=self._ratio))
         vf_a, vb_a = min(max(vf, -self._vmax), self._vmax), min(max(vb, -self._vmax), self._vmax)
-        v_cyc_a, v_coll_a = unmix_ratio(V_front=vf_a, V_back=vb_a, ratio=self._ratio)
+        v_cyc_a, v_coll_a = (float(v) for v in unmix_ratio(V_front=vf_a, V_back=vb_a, ratio=self._ratio))
         applied = {"V_cyc": v_cyc_a, "V_coll": v_coll_a}
         saturated = {
             "V_cyc": abs(applied["V_cyc"] - v_cyc) > SAT_TOL,
