@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from heli_mj.errors import InputError
 from heli_mj.plant import names
-from heli_mj.plant.model import Travel, build_model, indices, set_travel_rate_loss
+from heli_mj.plant.model import Travel, build_model, indices, step
 from heli_mj.plant.params import Params
 
 __all__ = ["MIN_SAMPLES", "REQUIRED_COLUMNS", "Fit", "Run", "identify", "read_run", "replay"]
@@ -131,9 +131,7 @@ def replay(
         pitch[i] = data.qpos[qp]
         data.ctrl[cf] = run.V_front[i]
         data.ctrl[cb] = run.V_back[i]
-        for _ in range(per_sample):
-            set_travel_rate_loss(model=m, data=data, idx=idx)
-            mujoco.mj_step(m, data)
+        step(model=m, data=data, idx=idx, nstep=per_sample)
     return roll, pitch
 
 

@@ -36,12 +36,11 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 from scipy.stats import qmc
 
 from controllers.compensator import Compensator
-from controllers.discrete import compensator
+from controllers.discrete import compensator, zoh
 from controllers.errors import DesignInputError
 from controllers.tuning import Tuning
 from heli_mj.errors import InputError
@@ -277,24 +276,16 @@ class Plan:
 def _discrete_plant(lp: float, mq: float, travel: Travel, axis: str, period: float) -> tuple[NDArray, ...]:
     """``(Ad, Bd, C)`` of one axis of the MuJoCo linearisation at ``(lp, mq)``, ZOH at ``period`` s."""
     sub = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model.subsystem(axis)
-    A, B, C = np.asarray(sub.A), np.asarray(sub.B), np.asarray(sub.C)
-    n, m = A.shape[0], B.shape[1]
-    big = np.zeros((n + m, n + m))
-    big[:n, :n], big[:n, n:] = A, B
-    e = scipy.linalg.expm(big * period)
-    return e[:n, :n], e[:n, n:], C
+    Ad, Bd = zoh(a=sub.A, b=sub.B, period=period)
+    return Ad, Bd, np.asarray(sub.C)
 
 
 @functools.lru_cache(maxsize=4096)
 def _discrete_full(lp: float, mq: float, travel: Travel, period: float) -> tuple[Any, ...]:
     """``(Ad, Bd, C, outputs)`` of the whole MuJoCo linearisation at ``(lp, mq)``, ZOH at ``period`` s."""
     lm = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model
-    A, B = np.asarray(lm.A), np.asarray(lm.B)
-    n, m = A.shape[0], B.shape[1]
-    big = np.zeros((n + m, n + m))
-    big[:n, :n], big[:n, n:] = A, B
-    e = scipy.linalg.expm(big * period)
-    return e[:n, :n], e[:n, n:], np.asarray(lm.C), tuple(lm.outputs)
+    Ad, Bd = zoh(a=lm.A, b=lm.B, period=period)
+    return Ad, Bd, np.asarray(lm.C), tuple(lm.outputs)
 
 
 def _measurement_matrix(comp: Compensator, C: NDArray, n: int, outputs: tuple[str, ...] = ()) -> NDArray:
