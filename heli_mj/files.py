@@ -134,6 +134,13 @@ def raise_on_signals() -> Iterator[None]:
     started (``with`` blocks unwinding, worker processes stopping) runs to its end. A signal
     that is ignored when the block starts stays ignored. The previous handlers are put back
     on exit. Outside the main thread this does nothing.
+
+    A handler's exception is lost when the signal lands while Python runs a weak-reference
+    callback, a finaliser or a garbage-collector hook (an import's module-lock callback,
+    say): Python reports such an exception through :data:`sys.unraisablehook` and goes on.
+    While the block runs, that hook has a helper thread deliver a swallowed :class:`Interrupted`
+    again a millisecond later (:func:`_thread.interrupt_main`), once the main thread has left
+    the callback, so the stop still happens.
     """
     import threading
 
@@ -149,13 +156,34 @@ def raise_on_signals() -> Iterator[None]:
         raised = True
         raise Interrupted(signum)
 
+    previous_hook = sys.unraisablehook
+
+    def unraisable(info: Any) -> None:
+        nonlocal raised
+        if isinstance(info.exc_value, Interrupted):
+            raised = False  # it was never delivered: deliver it again, where it can propagate
+            threading.Thread(target=_deliver_later, args=(info.exc_value.signum,), daemon=True).start()
+            return
+        previous_hook(info)
+
     # A signal the process was started ignoring (``nohup``, a shell's background job) stays ignored.
     previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
+    sys.unraisablehook = unraisable
     try:
         yield
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+        sys.unraisablehook = previous_hook
+
+
+def _deliver_later(signum: int) -> None:
+    """Simulate ``signum`` arriving at the main thread again, a millisecond from now."""
+    import _thread
+    import time
+
+    time.sleep(0.001)
+    _thread.interrupt_main(signum)
 
 
 @contextlib.contextmanager

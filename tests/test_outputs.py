@@ -208,6 +208,41 @@ def test_temporary_files_are_removed_on_any_exit(tmp_path, ending):
     assert listing(tmp_path) == []
 
 
+def test_a_stop_signal_swallowed_by_a_callback_is_delivered_again():
+    """A signal landing in a weakref callback (where Python drops the handler's exception) still stops the block."""
+    code = textwrap.dedent(
+        """
+        import os, signal, sys, weakref
+        from heli_mj.files import Interrupted, raise_on_signals
+
+        class Thing:
+            pass
+
+        def callback(ref):
+            os.kill(os.getpid(), signal.SIGTERM)
+            total = 0
+            for i in range(100_000):  # the handler runs in here, inside the callback
+                total += i
+
+        try:
+            with raise_on_signals():
+                thing = Thing()
+                ref = weakref.ref(thing, callback)
+                del thing
+                for i in range(10_000_000):
+                    pass
+                print("finished: the signal was lost")
+        except Interrupted as exc:
+            print("stopped by", exc.signame)
+            sys.exit(exc.exit_code)
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, env=ENV)
+    assert proc.stdout.strip() == "stopped by SIGTERM", proc.stdout + proc.stderr
+    assert proc.returncode == 143
+    assert proc.stderr == ""  # nothing reported as ignored
+
+
 def test_run_renders_one_video_by_default(tmp_path, capsys):
     out = tmp_path / "out"
     argv = ["run", "--out", str(out), "--travel", "locked", "--duration", "2", "--no-rrd", "--fps", "4"]
