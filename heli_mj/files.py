@@ -183,7 +183,7 @@ def _deliver_later(signum: int) -> None:
     import time
 
     time.sleep(0.001)
-    _thread.interrupt_main(signum)
+    _thread.interrupt_main(signal.Signals(signum))
 
 
 @contextlib.contextmanager
