@@ -260,21 +260,35 @@ def _vector(name: str, value: ArrayLike, n: int, *, strict: bool | Sequence[bool
 # --------------------------------------------------------------------------- tuning rules
 
 
-def bryson_weights(tuning: TravelTuning) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def bryson_weights(
+    tuning: TravelTuning, *, states: Sequence[str] = COUPLED_STATES
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Bryson's rule on the ``[travel]`` table: the diagonals of the servo's ``Q`` and ``R``.
 
     .. math:: Q_{ii} = \\frac{1}{s_i^2}, \\qquad R_{jj} = \\frac{1}{s_{u_j}^2}
 
     with the scales converted to SI (deg to rad).
 
+    Parameters
+    ----------
+    tuning
+        The ``[travel]`` table.
+    states
+        The plant's states, in the design's order: :data:`COUPLED_STATES` or a subset of them (a
+        static-thrust rig has no ``omega_cyc``, ``omega_coll``).
+
     Returns
     -------
-    q : (10,) array
-        Weights on ``z = [phi, theta, psi, phi_dot, theta_dot, psi_dot, omega_cyc, omega_coll,
-        xi_theta, xi_psi]``: 1/rad^2 (0-2), 1/(rad/s)^2 (3-7), 1/(rad s)^2 (8, 9).
+    q : (len(states) + 2,) array
+        Weights on ``z = [x, xi_theta, xi_psi]``, for the report's 8 states ``[phi, theta, psi, phi_dot,
+        theta_dot, psi_dot, omega_cyc, omega_coll, xi_theta, xi_psi]``: 1/rad^2 (0-2), 1/(rad/s)^2 (3-7),
+        1/(rad s)^2 (8, 9).
     r : (2,) array
         Weights on ``[V_cyc, V_coll]``, 1/V^2.
     """
+    unknown = [s for s in states if s not in COUPLED_STATES]
+    if unknown:
+        raise DesignInputError(f"states {unknown!r} have no Bryson scale; valid: a subset of {COUPLED_STATES!r}")
     if not isinstance(tuning, TravelTuning):
         raise TypeError(f"tuning must be a TravelTuning (a tuning's [travel] table); got {type(tuning).__name__}")
     t = tuning
@@ -292,7 +306,8 @@ def bryson_weights(tuning: TravelTuning) -> tuple[NDArray[np.float64], NDArray[n
             math.radians(t.xi_psi_max_deg_s),
         ]
     )
-    return frozen(1.0 / scales**2), frozen(1.0 / np.array([t.V_cyc_max, t.V_coll_max]) ** 2)
+    keep = [COUPLED_STATES.index(s) for s in states] + [len(COUPLED_STATES), len(COUPLED_STATES) + 1]
+    return frozen(1.0 / scales[keep] ** 2), frozen(1.0 / np.array([t.V_cyc_max, t.V_coll_max]) ** 2)
 
 
 def encoder_noise_intensity(*, counts: float, noise_std: float, period: float) -> float:
@@ -750,7 +765,7 @@ def coupled_dofb(
         )
     names = {"states": states, "inputs": inputs, "outputs": outputs}
     p = coupled_plant(plant, **names)
-    q, r = bryson_weights(tuning)
+    q, r = bryson_weights(tuning, states=states)
     servo = coupled_lq_servo(plant=plant, q=q, r=r, **names)
     est = coupled_lqe(
         plant=plant,

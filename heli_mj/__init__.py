@@ -11,6 +11,7 @@ name                 from
 ``Params``,          :mod:`heli_mj.plant.params` (Table 1 and eqs. 9-12)
 ``preset``
 ``build_model``      :mod:`heli_mj.plant.model` (the MJCF rig, free or locked)
+``load_rig``         :mod:`heli_mj.plant.rig` (a rig file -> ``Rig``; ``.params()``)
 ``hover_trim``       :mod:`heli_mj.plant.trim`
 ``linearize``        :mod:`heli_mj.linear.linearize` (MuJoCo's FD linearisation)
 ``simulate``         :mod:`heli_mj.sim.simulate` (one closed-loop run -> ``Result``)
@@ -44,6 +45,7 @@ if TYPE_CHECKING:
     from heli_mj.media.video import render_video
     from heli_mj.plant.model import build_model
     from heli_mj.plant.params import Params, preset
+    from heli_mj.plant.rig import load_rig
     from heli_mj.plant.trim import hover_trim
     from heli_mj.sim.batch import simulate_batch
     from heli_mj.sim.cases import Case, fly
@@ -60,6 +62,7 @@ PUBLIC: dict[str, str] = {
     "Params": "heli_mj.plant.params",
     "preset": "heli_mj.plant.params",
     "build_model": "heli_mj.plant.model",
+    "load_rig": "heli_mj.plant.rig",
     "hover_trim": "heli_mj.plant.trim",
     "linearize": "heli_mj.linear.linearize",
     "simulate": "heli_mj.sim.simulate",
@@ -89,6 +92,7 @@ __all__ = [
     "fly",
     "hover_trim",
     "linearize",
+    "load_rig",
     "load_scenario",
     "preset",
     "record",

@@ -40,23 +40,24 @@ def _params(args: argparse.Namespace) -> Any:
         from heli_mj.plant.params import PRESETS
         from heli_mj.plant.rig import load_rig
 
-        return load_rig(rig_name).report_params().replace(**{**PRESETS[args.preset], **overrides})
+        return load_rig(rig_name).params().replace(**{**PRESETS[args.preset], **overrides})
     return preset(args.preset, **overrides)
 
 
 def _any_rig(args: argparse.Namespace) -> Any:
-    """The ``--rig`` when the report's ``Params`` cannot carry it (static thrust, parts), else ``None``."""
-    from heli_mj.plant.rig import DEFAULT_RIG, RigError, load_rig
+    """The ``--rig`` when it is not the report's model (static thrust, or bodies of its own), else ``None``.
+
+    ``info``, ``trim`` and ``linearize`` show such a rig in MuJoCo-native terms (the report's equations, which
+    ``linearize`` compares with, do not describe it); every command designs for and flies any rig.
+    """
+    from heli_mj.plant.rig import DEFAULT_RIG, load_rig
 
     name = getattr(args, "rig", DEFAULT_RIG)
     if name == DEFAULT_RIG:
         return None
     rig = load_rig(name)
-    try:
-        rig.report_params()
-    except RigError:
-        return rig
-    return None
+    p = rig.params()
+    return rig if p.static or p.rig is not None else None
 
 
 def _cmd_any_rig(args: argparse.Namespace, rig: Any) -> int:
@@ -303,10 +304,14 @@ def cmd_info(args: argparse.Namespace) -> int:
     values = p.as_dict()
     for row in describe_fields():
         v = values[row["name"]]
-        shown = f"{math.degrees(v):.4g} deg" if row["unit"] == "rad" else f"{v:.6g} {row['unit']}"
+        if isinstance(v, str):
+            shown = f"{v} ({row['range']})"
+        else:
+            shown = f"{math.degrees(v):.4g} deg" if row["unit"] == "rad" else f"{v:.6g} {row['unit']}"
         print(f"  {row['name']:<13} {shown:<22} {row['description']}  [{row['source']}]")
     print("derived")
     units = {
+        "hover_thrust": "N",
         "omega_coll0": "rad/s",
         "V_coll0": "V",
         "K_v": "N s/rad",
@@ -442,6 +447,7 @@ def cmd_design(args: argparse.Namespace) -> int:
         "preset": args.preset,
         "model": args.model,
         "travel": args.travel,
+        "rig": args.rig,
     }
     if args.export is not None:
         from heli_mj.export import export_compensator
@@ -507,7 +513,8 @@ def _coupled_summary(design: Any) -> dict[str, Any]:
 def _print_coupled(summary: dict[str, Any], *, meta: dict[str, Any]) -> None:
     """The coupled design as a person reads it."""
     print(
-        f"{meta['controller']} (tuning {meta['tuning']}, preset {meta['preset']}, {meta['travel']} rig, MuJoCo model)"
+        f"{meta['controller']} (tuning {meta['tuning']}, preset {meta['preset']}, rig {meta['rig']}, {meta['travel']} "
+        "travel, MuJoCo model)"
     )
     print("  gains u = -K_x x - K_i xi, x = (phi, theta, psi, rates, omega_cyc, omega_coll), xi = (theta, psi) errors")
     for row, name in zip(summary["K_x"], ("V_cyc", "V_coll"), strict=True):
@@ -943,6 +950,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     import sys as _sys
 
     from heli_mj.files import Interrupted
+    from heli_mj.plant.rig import load_rig
     from heli_mj.sim.sweep import MAX_SWEEP_POINTS, parse_range, sweep
 
     grid = args.lp is not None or args.mq is not None
@@ -976,6 +984,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         # the sweep locks `out` (naming this command line) once its arguments are checked
         res = sweep(
             scenario=args.scenario,
+            params=None if args.rig == "report" else load_rig(args.rig).params(),
             travel=args.travel,
             tuning=args.tuning,
             lp=lp,
@@ -1004,7 +1013,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     w = res.as_dict()["worst"]
     value = "never settled / stopped early" if w["value"] is None else f"{w['value']:.4g}"
     print(
-        f"{res.scenario} ({res.travel} travel): {res.n_samples} samples in {res.wall_time_s:.1f} s, "
+        f"{res.scenario} ({res.travel} travel{'' if args.rig == 'report' else ', rig ' + args.rig}): "
+        f"{res.n_samples} samples in {res.wall_time_s:.1f} s, "
         f"pass rate {res.pass_rate:.1%}"
     )
     print(f"worst {w['axis']} {w['metric']}: {value} at L_p={w['params']['L_p']:.4g}, M_q={w['params']['M_q']:.4g}")
@@ -1053,12 +1063,17 @@ def cmd_identify(args: argparse.Namespace) -> int:
     source = f"heli-mj identify {Path(args.run).name} (least squares; rms residual {result.residual_rms:.3g} rad)"
     doc = with_values(rig_document(args.rig), values=result.estimate, source=source)
     doc["rig"]["name"] = f"{doc['rig']['name']}-fitted"
-    out.write_text(dump_rig(doc), encoding="utf-8")
+    from heli_mj.files import atomic_path
+
+    with atomic_path(out) as tmp:
+        tmp.write_text(dump_rig(doc), encoding="utf-8")
     if args.json:
         _print_json({**_fit_json(result), "rig_file": str(out)})
         return 0
     for name, value in result.estimate.items():
         print(f"  {name:<12} {value:.6g} +- {result.ci95[name]:.2g} (95 %)")
+    roll0, pitch0 = (math.degrees(a) for a in result.initial)
+    print(f"  initial roll {roll0:.4f} deg, pitch {pitch0:.4f} deg (estimated with them)")
     print(f"rms residual {math.degrees(result.residual_rms):.4g} deg over {run.time.size} samples")
     print(f"fitted rig file {out}")
     return 0
@@ -1071,6 +1086,7 @@ def _fit_json(result: Any) -> dict[str, Any]:
         "ci95": result.ci95,
         "residual_rms": result.residual_rms,
         "evaluations": result.evaluations,
+        "initial_deg": {"roll": math.degrees(result.initial[0]), "pitch": math.degrees(result.initial[1])},
     }
 
 
@@ -1083,10 +1099,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 # ----- parser ------------------------------------------------------------------------------------
 
 
-def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
-    p.add_argument(
-        "--preset", choices=("nominal", "worst"), default="nominal", help="parameter preset (default nominal)"
-    )
+def _add_rig(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--rig",
         type=_path_text,
@@ -1094,6 +1107,13 @@ def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
         metavar="NAME|FILE",
         help="a shipped rig (report, quanser-standard) or a rig file (.toml); default report",
     )
+
+
+def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
+    p.add_argument(
+        "--preset", choices=("nominal", "worst"), default="nominal", help="parameter preset (default nominal)"
+    )
+    _add_rig(p)
     if damping:
         p.add_argument(
             "--lp", type=_damping("L_p"), default=None, help="roll damping L_p, N m s/rad (report range 0.02..0.2)"
@@ -1210,6 +1230,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("sweep", help="fly a scenario over a grid or random samples of the damping ranges")
     p.add_argument("scenario")
+    _add_rig(p)
     p.add_argument("--travel", choices=("free", "locked"), default=None)
     p.add_argument("--tuning", default=None)
     # --lp/--mq (parse_range) and --samples are checked by cmd_sweep, first thing, before any work.

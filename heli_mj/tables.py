@@ -165,7 +165,7 @@ def design_table(*, designs: dict[str, dict[str, Any]], meta: dict[str, Any]) ->
     lines = [
         (
             f"{meta['controller']} design, tuning {meta['tuning']}, on the {meta['model']} linear model "
-            f"({meta['preset']} parameters)"
+            f"({meta['preset']} parameters, rig {meta['rig']})"
         )
     ]
     for axis, d in designs.items():

@@ -183,6 +183,9 @@ def test_parameter_table_has_every_field_with_its_value():
     assert list(by_name) == [r["name"] for r in fields]
     for r in fields:
         cells = by_name[r["name"]]
+        if isinstance(r["default"], str):  # a name (thrust_model)
+            assert cells[2] == f"`{r['default']!r}`"
+            continue
         assert float(cells[2].split(" ")[0]) == pytest.approx(r["default"], rel=1e-6)
         assert cells[3] == r["unit"]
         assert cells[4] == docs.cell(r["source"])

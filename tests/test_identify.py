@@ -119,3 +119,36 @@ def test_a_locked_rig_run_is_fitted_on_the_locked_rig(tmp_path, capsys):
     est = got["estimate"]
     assert abs(est["L_p"] - 0.11) < 1e-4
     assert abs(est["M_q"] - 0.5) < 1e-3
+
+
+def test_static_rig_thrust_and_pitch_damping_are_identified(tmp_path, capsys):
+    """On Quanser's standard rig (static thrust K_f V) a 20-s run gives K_f and M_q back; L_p is not claimed.
+
+    Its roll has no restoring moment (a double integrator), and with roll held the run barely excites
+    L_p: the open-loop replay fits it poorly (docs/model.md says so), so this test checks what is claimed.
+    """
+    argv = ["simulate", "pitch+15-roll20", "--rig", "quanser-standard", "--travel", "locked", "--lp", "0.05"]
+    argv += ["--mq", "0.2", "--quantize", "--noise-deg", "0.02", "--out", str(tmp_path)]
+    assert main(argv) in (0, 1)
+    capsys.readouterr()
+    run = str(tmp_path / "pitch+15-roll20-locked.csv")
+    argv = ["identify", run, "--rig", "quanser-standard", "--travel", "locked", "--fit", "M_q,K_f", "--json"]
+    code, out, err = _cli(capsys, *argv)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["estimate"]["M_q"] == pytest.approx(0.2, rel=0.02)
+    assert doc["estimate"]["K_f"] == pytest.approx(0.1188, rel=0.005)
+    assert doc["initial_deg"]["roll"] == pytest.approx(20.0, abs=0.05)  # the true start, not the noisy reading
+    fitted = load_rig(doc["rig_file"])
+    assert fitted.thrust.K_f == pytest.approx(doc["estimate"]["K_f"], rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("rig", "field"), [("quanser-standard", "thrust_model"), ("quanser-standard", "m"), ("quanser-standard", "K_tau")]
+)
+def test_fields_a_rig_does_not_fit_are_refused(tmp_path, capsys, rig, field):
+    """A name, a mass the rig file's bodies fix, or a lag field of a static rig cannot be fitted."""
+    path = _write(tmp_path / "run.csv", list(REQUIRED_COLUMNS), _rows(100))
+    code, _, err = _cli(capsys, "identify", str(path), "--rig", rig, "--fit", field)
+    assert code == 2
+    assert f"unknown fields ['{field}']" in err

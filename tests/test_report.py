@@ -248,3 +248,15 @@ def test_report_goes_beyond_the_course_report_on_the_free_rig(quick):
     rows = [line for line in section.splitlines() if line.startswith(("travel+30 ", "travel-circuit "))]
     assert rows
     assert all(line.rstrip().endswith("pass") for line in rows), rows
+
+
+def test_report_states_the_rig_it_was_made_for(quick):
+    """The report names its rig (the report's rig file) in its header and in report.json."""
+    import json
+
+    from heli_mj.plant.rig import load_rig
+
+    md = (quick.out / "report.md").read_text()
+    rig = load_rig("report")
+    assert f"every design and run below is made for rig `{rig.name}`: {rig.description}" in md
+    assert json.loads((quick.out / "report.json").read_text())["rig"] == {"name": "report", "source": rig.source}

@@ -13,7 +13,17 @@ from heli_mj.plant import names
 from heli_mj.plant.inertia import mass_properties
 from heli_mj.plant.model import build_model, indices, model_dir, step
 from heli_mj.plant.params import ParameterError, Params, preset
-from heli_mj.plant.rig import RigError, load_rig, parse_rig, rig_from_params, rig_names, rigs_dir
+from heli_mj.plant.rig import (
+    RigError,
+    dump_rig,
+    load_rig,
+    parse_rig,
+    rig_document,
+    rig_from_params,
+    rig_names,
+    rigs_dir,
+    static_hover_voltage,
+)
 
 
 def _arrays(model):
@@ -210,8 +220,12 @@ def test_static_thrust_rig_builds_without_activations_and_steps():
     assert all(w.number == 0 for w in data.warning)
     # the keyframe's voltages hold the boom level: no pitch drift in 0.2 s
     assert abs(data.qpos[idx.qpos[names.JOINT_PITCH]]) < 1e-9
-    with pytest.raises(RigError, match="thrust model 'static'"):
-        load_rig("quanser-standard").params()
+    p = load_rig("quanser-standard").params()  # the designs' parameters: static thrust, the rig's own bodies
+    assert p.static
+    assert p.K_f == 0.1188
+    assert p.rig_name == "quanser-standard"
+    assert (p.omega_coll0, p.K_v, p.rotor_speed_per_volt, p.cyc_mix) == (0.0, 0.0, 0.0, 1.0)
+    assert p.V_coll0 == pytest.approx(2 * static_hover_voltage(rig=load_rig("quanser-standard")), rel=1e-12)
     locked = build_model(rig=load_rig("quanser-standard"), travel="locked", scene=False)
     assert (locked.nv, locked.na, locked.nu) == (2, 0, 2)
     assert indices(locked).loss_ctrl is None
@@ -235,7 +249,7 @@ def test_native_trim_equals_the_reports_trim_on_the_report_rig():
 def test_native_trim_refuses_an_attitude_past_the_stops():
     from heli_mj.plant.rig import native_trim
 
-    with pytest.raises(RigError, match=r"roll_deg=40 is outside the stops"):
+    with pytest.raises(RigError, match=r"roll_deg=40 is outside the hardware stops"):
         native_trim(model=build_model(rig=load_rig("quanser-standard"), scene=False), roll=math.radians(40.0))
 
 
@@ -285,15 +299,118 @@ def test_cli_static_rig_on_info_trim_linearize(capsys, command):
         assert A[doc["states"].index("qvel_travel"), doc["states"].index("dq_roll")] == pytest.approx(-1.2375, 1e-3)
 
 
-@pytest.mark.parametrize(
-    "argv",
-    [
-        ("design", "--rig", "quanser-standard"),
-        ("simulate", "roll+15", "--rig", "quanser-standard", "--duration", "0.1"),
-        ("trim", "--rig", "no-such-rig"),
-    ],
-)
-def test_cli_refuses_what_a_rig_cannot_do_with_exit_2(capsys, argv):
-    code, _, err = _cli(capsys, *argv)
+def test_cli_refuses_an_unknown_rig_with_exit_2(capsys):
+    code, _, err = _cli(capsys, "trim", "--rig", "no-such-rig")
     assert code == 2
-    assert "rig" in err
+    assert "no-such-rig" in err
+    assert "Traceback" not in err
+
+
+# ----- designed for and flown on any rig ------------------------------------------------------------------------
+
+
+def test_static_rig_designs_on_its_own_linearisation(capsys):
+    """The report's per-axis families design on the static rig's 2-state axes (no rotor speed), on its own model."""
+    import json
+
+    code, out, err = _cli(capsys, "design", "--rig", "quanser-standard", "--travel", "locked", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["rig"] == "quanser-standard"
+    for axis in ("roll", "pitch"):
+        assert len(doc[axis]["K"]) == 3, doc[axis]  # [phi, phi_dot] (or theta's) and the integrator
+    code, _, err = _cli(capsys, "design", "--rig", "quanser-standard", "--model", "analytic")
+    assert code == 2
+    assert "model='analytic' is the report's equations" in err
+
+
+@pytest.mark.parametrize(
+    ("scenario", "travel", "axis"),
+    [("roll+15", "locked", "roll"), ("pitch+15", "locked", "pitch"), ("travel+30", "free", "travel")],
+)
+def test_static_rig_flies_in_the_kernel(scenario, travel, axis):
+    """Quanser's standard rig (static thrust, na = 0) flies the report's DOFB and the coupled travel DOFB."""
+    from heli_mj import simulate
+    from heli_mj.sim.metrics import compute_metrics
+    from heli_mj.sim.scenario import load_scenario
+
+    p = load_rig("quanser-standard").params()
+    r = simulate(scenario=scenario, params=p, travel=travel, seed=1)
+    assert r.status == "ok"
+    assert r.info.params.rig_name == "quanser-standard"
+    axes = compute_metrics(result=r, scenario=load_scenario(scenario)).axes
+    m = axes.travel if axis == "travel" else axes[axis]
+    assert m.steady_state_error_deg is not None, m
+    assert m.steady_state_error_deg < 0.5, m
+    assert np.all(r["omega_cyc"] == 0.0)  # no rotor state: recorded as 0
+    np.testing.assert_allclose(r["thrust_front"], 0.1188 * r["V_front"], rtol=1e-12)  # K_f V, at once
+
+
+def test_parts_rig_with_its_own_bodies_is_flown_as_itself(tmp_path):
+    """A lag rig whose bodies are not the report's derivation is flown with its bodies (Params carries it)."""
+    from heli_mj import simulate
+
+    doc = rig_document("report")
+    doc["mass"]["chosen"]["boom_ixx"]["value"] *= 1.5  # another open inertia: not the report's derivation
+    path = tmp_path / "mine.toml"
+    path.write_text(dump_rig(doc))
+    rig = load_rig(path)
+    p = rig.params()
+    assert p.rig is not None
+    assert p.rig_name == rig.name
+    assert not np.allclose(build_model(params=p).body_inertia, build_model().body_inertia)
+    np.testing.assert_allclose(build_model(params=p).body_inertia, build_model(rig=rig).body_inertia, rtol=1e-12)
+    with pytest.raises(InputError, match=r"m=2\.0 differs from rig"):
+        p.replace(m=2.0)
+    r = simulate(scenario="roll+15", params=p.replace(L_p=0.05), travel="locked", seed=1)
+    assert r.status == "ok"
+    assert r.info.params.L_p == 0.05
+    assert r.info.params.rig == p.rig
+
+
+def test_result_of_a_rig_run_reads_back_with_its_rig(tmp_path):
+    from heli_mj import simulate
+    from heli_mj.sim.result import Result
+
+    p = load_rig("quanser-standard").params()
+    r = simulate(scenario="roll+15", params=p, travel="locked", duration=1.5)
+    r.save_npz(tmp_path / "run.npz")
+    back = Result.load_npz(tmp_path / "run.npz")
+    assert back.info.params == p
+
+
+def test_sweep_on_another_rig_flies_that_rig(capsys):
+    """``sweep --rig``: every sample is the rig with the point's damping, designed for the rig."""
+    from heli_mj.sim.sweep import sweep
+
+    base = load_rig("quanser-standard").params()
+    res = sweep(scenario="roll+15", params=base, travel="locked", lp=(0.02, 0.2, 2), duration=6.0)
+    assert [s["params"]["L_p"] for s in res.samples] == [0.02, 0.2]
+    assert all(s["status"] == "ok" for s in res.samples)
+    # the same point flown alone on that rig gives the same metrics
+    from heli_mj import simulate
+    from heli_mj.sim.metrics import compute_metrics
+    from heli_mj.sim.scenario import load_scenario
+
+    sc = load_scenario("roll+15").with_duration(6.0)
+    one = simulate(scenario=sc, params=base.replace(L_p=0.2), design_params=base, travel="locked", seed=1)
+    m = compute_metrics(result=one, scenario=sc).as_dict()
+    assert res.samples[1]["metrics"]["axes"]["roll"] == m["axes"]["roll"]
+    code, out, err = _cli(
+        capsys,
+        "sweep",
+        "roll+15",
+        "--rig",
+        "quanser-standard",
+        "--travel",
+        "locked",
+        "--lp",
+        "0.02:0.2:2",
+        "--duration",
+        "6",
+    )
+    assert code == 0, err
+    assert "rig quanser-standard" in out
+    code, _, err = _cli(capsys, "sweep", "roll+15", "--rig", "no-such-rig", "--lp", "0.02:0.2:2")
+    assert code == 2
+    assert "no-such-rig" in err

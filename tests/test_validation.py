@@ -253,6 +253,10 @@ def test_every_param_has_a_finite_valid_range_and_its_far_side_is_refused():
     for row in describe_fields():
         assert not row["range"].endswith("inf)"), row
         field = next(f for f in dataclasses.fields(Params) if f.name == row["name"])
+        if "choices" in field.metadata:  # a name (thrust_model): anything but its choices is refused
+            with pytest.raises(InputError, match=rf"{row['name']}='bogus' is not valid; valid: "):
+                Params(**{row["name"]: "bogus"})
+            continue
         hi = field.metadata["hi"]
         too_big = int(hi) * 10 + 10 if field.type == "int" else hi * 10 + 10
         with pytest.raises(InputError, match=rf"{row['name']}="):

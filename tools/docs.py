@@ -109,13 +109,13 @@ def params_block() -> str:
     for r in describe_fields():
         md = meta[r["name"]]
         value = r["default"]
-        shown = f"{value:g}"
+        shown = f"`{value!r}`" if isinstance(value, str) else f"{value:g}"
         rng = r["range"]
         if r["unit"] == "rad":
             shown += f" ({math.degrees(value):.4g}°)"
             ends = [md["lo"], md["hi"]]
             rng += " = " + rng[0] + ", ".join("-inf" if e is None else f"{math.degrees(e):g}°" for e in ends) + rng[-1]
-        if not md["hard"]:
+        if not md.get("hard", True):
             rng += " (the report's band; `allow_out_of_range=True` goes past it)"
         rows.append(
             [f"`{r['name']}`", SYMBOLS.get(r["name"], r["name"]), shown, r["unit"], r["source"], rng, r["description"]]

@@ -36,6 +36,29 @@ def run_table_block() -> str:
     return "```\n" + metrics_table(cases=cases) + "\n```"
 
 
+#: The cases the Other rigs section flies on Quanser's standard rig: the report's DOFB on the locked
+#: rig, the coupled travel DOFB on the free rig (scenario, travel).
+STANDARD_RIG_CASES = (
+    ("roll+15", "locked"),
+    ("pitch+15", "locked"),
+    ("pitch+15-roll20", "locked"),
+    ("travel+30", "free"),
+    ("travel+90-pitch+10", "free"),
+    ("pitch+15-travel-held", "free"),
+)
+
+
+def standard_rig_block() -> str:
+    """Quanser's standard rig designed for and flown (``heli-mj simulate SCENARIO --rig quanser-standard``)."""
+    from heli_mj.plant.rig import load_rig
+    from heli_mj.sim.cases import fly
+    from heli_mj.tables import metrics_table
+
+    p = load_rig("quanser-standard").params()
+    cases = [fly(scenario=n, travel=travel, params=p) for n, travel in STANDARD_RIG_CASES]
+    return "```\n" + metrics_table(cases=cases) + "\n```"
+
+
 def _sci(x: float, sig: int = 5) -> str:
     """``x`` to ``sig`` significant digits, as ``2.5901e-3`` below 0.01."""
     if abs(x) >= 1e-2:
@@ -468,6 +491,7 @@ BLOCKS: dict[str, Callable[[], str]] = {
     "design-table": design_table_block,
     "controller-notes": controller_notes_block,
     "run-table": run_table_block,
+    "standard-rig": standard_rig_block,
     "run-notes": run_notes_block,
     "gallery": gallery_block,
     "robustness": robustness_block,

@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from heli_mj.errors import InputError
 from heli_mj.linear.statespace import LinearModel
 from heli_mj.plant import names
 from heli_mj.plant.params import Params
@@ -57,6 +58,11 @@ def analytic_model(*, params: Params | None = None) -> LinearModel:
         outputs ``phi, theta, psi``.
     """
     p = params if params is not None else Params()
+    if p.static or p.rig is not None:
+        raise InputError(
+            f"model='analytic' is the report's equations of the report's rig; rig {p.rig_name!r} "
+            f"({p.thrust_model} thrust) is designed on its MuJoCo linearisation: use model='mujoco'"
+        )
     s = {n: i for i, n in enumerate(names.STATES)}
     A = np.zeros((8, 8))
     B = np.zeros((8, 2))

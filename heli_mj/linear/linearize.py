@@ -49,6 +49,7 @@ __all__ = [
     "Linearization",
     "continuous_from_discrete",
     "discrete_from_continuous",
+    "discrete_transition",
     "linearize",
     "native_transition",
 ]
@@ -141,15 +142,17 @@ def discrete_from_continuous(
     return np.asarray(sys_d.A, dtype=np.float64), np.asarray(sys_d.B, dtype=np.float64)
 
 
-def native_transition(
+def discrete_transition(
     *, model: mujoco.MjModel, data: mujoco.MjData, eps: float = 1e-6, centered: bool = True
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Continuous ``(A, B)`` of any rig at ``data``'s state, MuJoCo-native coordinates, rotor voltages as inputs.
+    """Discrete ``(A_d, B_d)`` of any rig at ``data``'s state over one timestep, MuJoCo-native coordinates.
 
-    Steps 2-4 of the module doc: ``mjd_transitionFD``, the K_v actuator folded into ``A`` (when the rig has
-    one), the exact inverse of the zero-order hold. State ``[dq (nv), qvel (nv), act (na)]`` (a static-thrust
-    rig has ``na = 0``); inputs ``(V_front, V_back)``, V.
+    Steps 2-3 of the module doc: ``mjd_transitionFD`` and the K_v actuator folded into ``A`` (when the rig has
+    one). State ``[dq (nv), qvel (nv), act (na)]`` (a static-thrust rig has ``na = 0``); inputs
+    ``(V_front, V_back)``, V.
     """
+    if model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+        raise ValueError("mjd_transitionFD does not support the RK4 integrator; use implicitfast or Euler")
     idx = indices(model)
     nv, na, nu = model.nv, model.na, model.nu
     nx = 2 * nv + na
@@ -158,7 +161,16 @@ def native_transition(
     mujoco.mjd_transitionFD(model, data, eps, centered, A, B, None, None)
     if idx.loss_ctrl is not None:
         A[:, nv + idx.dof[names.JOINT_TRAVEL]] += B[:, idx.loss_ctrl]
-    return continuous_from_discrete(A_d=A, B_d=B[:, list(idx.rotor_ctrl)].copy(), dt=float(model.opt.timestep))
+    return A, B[:, list(idx.rotor_ctrl)].copy()
+
+
+def native_transition(
+    *, model: mujoco.MjModel, data: mujoco.MjData, eps: float = 1e-6, centered: bool = True
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Continuous ``(A, B)`` of any rig at ``data``'s state: :func:`discrete_transition` through step 4's
+    exact inverse of the zero-order hold."""
+    A_d, B_d = discrete_transition(model=model, data=data, eps=eps, centered=centered)
+    return continuous_from_discrete(A_d=A_d, B_d=B_d, dt=float(model.opt.timestep))
 
 
 def linearize(
@@ -196,21 +208,12 @@ def linearize(
     p = params if params is not None else Params()
     if model is None:
         model = build_model(params=p, travel=travel, scene=False)
-    if model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
-        raise ValueError("mjd_transitionFD does not support the RK4 integrator; use implicitfast or Euler")
     idx = indices(model)
     trim = hover_trim(pitch=pitch, roll=roll, params=p, model=model)
     data = mujoco.MjData(model)
     apply_trim(model=model, data=data, trim=trim)
-    nv, na, nu = model.nv, model.na, model.nu
-    nx = 2 * nv + na
-    A = np.zeros((nx, nx))
-    B = np.zeros((nx, nu))
-    mujoco.mjd_transitionFD(model, data, eps, centered, A, B, None, None)
-    if idx.loss_ctrl is not None:
-        A[:, nv + idx.dof[names.JOINT_TRAVEL]] += B[:, idx.loss_ctrl]
-    rotor_cols = list(idx.rotor_ctrl)
-    A_d, B_d = A, B[:, rotor_cols].copy()
+    nv = model.nv
+    A_d, B_d = discrete_transition(model=model, data=data, eps=eps, centered=centered)
     dt = float(model.opt.timestep)
     A_c, B_c = continuous_from_discrete(A_d=A_d, B_d=B_d, dt=dt)
 
@@ -218,18 +221,19 @@ def linearize(
     native_states = tuple(
         [f"dq_{joint_by_dof[i]}" for i in range(nv)]
         + [f"qvel_{joint_by_dof[i]}" for i in range(nv)]
-        + [f"act_{r}" for r in names.ROTORS]
+        + ([f"act_{r}" for r in names.ROTORS] if model.na else [])
     )
-    report_states = tuple(s for s in names.STATES if s not in ("psi", "psi_dot") or idx.travel_free)
-    T = np.zeros((len(report_states), nx))
+    report_states = names.states_of(travel_free=idx.travel_free, rotor_lag=model.na > 0)
+    T = np.zeros((len(report_states), len(native_states)))
     for i, s in enumerate(report_states):
         if s in names.STATE_JOINT:
             j = idx.dof[names.STATE_JOINT[s]]
             T[i, j + (nv if s.endswith("_dot") else 0)] = 1.0
-    a_f, a_b = (2 * nv + act for act in idx.rotor_act)
-    W = rotor_speed_matrix(per_volt=p.rotor_speed_per_volt)
-    T[report_states.index("omega_cyc"), [a_f, a_b]] = W[0]
-    T[report_states.index("omega_coll"), [a_f, a_b]] = W[1]
+    if model.na:
+        a_f, a_b = (2 * nv + act for act in idx.rotor_act)
+        W = rotor_speed_matrix(per_volt=p.rotor_speed_per_volt)
+        T[report_states.index("omega_cyc"), [a_f, a_b]] = W[0]
+        T[report_states.index("omega_coll"), [a_f, a_b]] = W[1]
     T_inv = np.linalg.inv(T)
     A_r = T @ A_c @ T_inv
     B_r = T @ B_c @ mix_matrix(params=p)

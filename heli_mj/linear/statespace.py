@@ -90,11 +90,15 @@ class LinearModel:
         Roll: states ``phi, phi_dot, omega_cyc``, input ``V_cyc``, output ``phi``.
         Pitch: ``theta, theta_dot, omega_coll``, ``V_coll``, ``theta``.
         Travel: ``psi, psi_dot``, driven (in the report) by roll, output ``psi``;
-        here its input is ``phi`` (the coupling column of ``A``).
+        here its input is ``phi`` (the coupling column of ``A``). A static-thrust rig's model has no
+        rotor speeds, so its roll and pitch subsystems are ``phi, phi_dot`` and ``theta, theta_dot``.
         """
         if name not in names.SUBSYSTEMS:
             raise KeyError(f"subsystem {name!r} unknown; valid: {', '.join(names.SUBSYSTEMS)}")
         sub: Any = names.SUBSYSTEMS[name]
+        rotor = {"omega_cyc", "omega_coll"}
+        states = tuple(s for s in sub["states"] if s in self.states or s not in rotor)
+        sub = {**sub, "states": states}
         idx = np.array([self.state_index(s) for s in sub["states"]], dtype=np.intp)
         A = self.A[np.ix_(idx, idx)]
         if sub["input"] is None:

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from heli_mj.errors import InputError
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel, build_model, indices, step
-from heli_mj.plant.params import Params
+from heli_mj.plant.params import LAG_FIELDS, RIG_FIELDS, Params
 
 __all__ = ["MIN_SAMPLES", "REQUIRED_COLUMNS", "Fit", "Run", "identify", "read_run", "replay"]
 
@@ -101,12 +101,18 @@ def read_run(path: str | Path) -> Run:
 
 
 def replay(
-    *, params: Params, run: Run, model: mujoco.MjModel | None = None, travel: Travel = "free"
+    *,
+    params: Params,
+    run: Run,
+    model: mujoco.MjModel | None = None,
+    travel: Travel = "free",
+    initial: tuple[float, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The rig's roll and pitch (rad) at the run's sample times, flown open loop with the run's voltages.
 
     ``travel`` is the rig the run was recorded on (``"free"`` or ``"locked"``): the travel joint's
-    inertia and coupling change roll and pitch, so a run must be replayed on its own rig.
+    inertia and coupling change roll and pitch, so a run must be replayed on its own rig. The replay
+    starts at rest at ``initial`` (roll, pitch in rad; default the run's first measured angles).
     """
     m = model if model is not None else build_model(params=params, travel=travel, scene=False)
     per_sample = round(run.dt / m.opt.timestep)
@@ -116,8 +122,9 @@ def replay(
     data = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, data, idx.key_hover)
     data.qpos[:] = 0.0
-    data.qpos[idx.qpos[names.JOINT_ROLL]] = run.roll[0]
-    data.qpos[idx.qpos[names.JOINT_PITCH]] = run.pitch[0]
+    roll0, pitch0 = initial if initial is not None else (run.roll[0], run.pitch[0])
+    data.qpos[idx.qpos[names.JOINT_ROLL]] = roll0
+    data.qpos[idx.qpos[names.JOINT_PITCH]] = pitch0
     data.qvel[:] = 0.0
     for k, v in zip(idx.rotor_act, (run.V_front[0], run.V_back[0]), strict=True):
         if m.na:
@@ -138,50 +145,79 @@ def replay(
 @dataclass(frozen=True)
 class Fit:
     """Least-squares estimates: ``estimate`` and ``ci95`` (half-width) by field (the field's unit), the rms
-    residual (rad), the evaluations used and the fitted ``params``."""
+    residual (rad), the evaluations used, the fitted ``params`` and the initial (roll, pitch) estimated
+    with them (rad)."""
 
     estimate: dict[str, float]
     ci95: dict[str, float]
     residual_rms: float
     evaluations: int
     params: Params
+    initial: tuple[float, float] = (0.0, 0.0)
+
+
+#: The scale of the initial angles in the least-squares vector, rad (about an encoder count or two).
+_ANGLE_SCALE = 0.01
+
+
+def _fittable(base: Params, key: str, value: object) -> bool:
+    """Whether ``identify`` may fit field ``key``: a number the rig's thrust model uses and its bodies do not fix.
+
+    A rig carrying its own bodies (:attr:`Params.rig`) decides its masses and geometry (:data:`RIG_FIELDS`)
+    in its file; static thrust has ``K_f`` and no lag fields (:data:`LAG_FIELDS`), a lag rig the reverse.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    if base.rig is not None and key in RIG_FIELDS:
+        return False
+    return key not in (LAG_FIELDS if base.static else ("K_f",))
 
 
 def identify(*, run: Run, base: Params, fit: tuple[str, ...], travel: Travel = "free") -> Fit:
     """Fit the ``Params`` fields ``fit`` (e.g. ``("L_p", "M_q")``) to ``run``, starting from ``base``.
 
-    ``travel`` is the rig the run was recorded on (see :func:`replay`).
+    ``travel`` is the rig the run was recorded on (see :func:`replay`). Output-error least squares: the
+    replayed angles against the measured ones, with the run's initial roll and pitch estimated alongside
+    the fields (nuisance parameters): the first sample is a noisy, quantised reading, and on a rig with no
+    restoring moment (Quanser's standard rig, whose roll is a double integrator) an offset in it would
+    persist through the whole replay and bias the fit.
     """
-    fields = base.as_dict()
+    fields = {k: v for k, v in base.as_dict().items() if _fittable(base, k, v)}
     unknown = [f for f in fit if f not in fields]
     if not fit or unknown:
         raise InputError(f"--fit {','.join(fit)!r}: unknown fields {unknown}; valid: {', '.join(fields)}")
-    x0 = np.array([float(fields[f]) for f in fit])
+    k = len(fit)
+    # z = [fields / their scale (k), initial roll, pitch / 0.01 rad]
+    x0 = np.array([float(fields[f]) for f in fit] + [run.roll[0], run.pitch[0]])
     scale = np.where(x0 != 0.0, np.abs(x0), 1.0)
+    scale[k:] = _ANGLE_SCALE
 
     def params_at(z: NDArray[np.float64]) -> Params:
-        return base.replace(allow_out_of_range=True, **{f: float(v) for f, v in zip(fit, z * scale, strict=True)})
+        values = z[:k] * scale[:k]
+        return base.replace(allow_out_of_range=True, **{f: float(v) for f, v in zip(fit, values, strict=True)})
 
     def residuals(z: NDArray[np.float64]) -> NDArray[np.float64]:
         try:
             p = params_at(z)
         except InputError:
             return np.full(2 * len(run.time), 1e3)
-        roll, pitch = replay(params=p, run=run, travel=travel)
+        initial = (float(z[k] * scale[k]), float(z[k + 1] * scale[k + 1]))
+        roll, pitch = replay(params=p, run=run, travel=travel, initial=initial)
         r = np.concatenate([roll - run.roll, pitch - run.pitch])
         return np.where(np.isfinite(r), r, 1e3)
 
     sol = scipy.optimize.least_squares(residuals, x0 / scale, x_scale=1.0, diff_step=1e-4, xtol=1e-8, ftol=1e-10)
-    n, k = sol.fun.size, len(fit)
-    sigma2 = float(sol.fun @ sol.fun) / max(n - k, 1)
-    J = sol.jac * (1.0 / scale)  # d residual / d field
+    n, nz = sol.fun.size, k + 2
+    sigma2 = float(sol.fun @ sol.fun) / max(n - nz, 1)
+    J = sol.jac * (1.0 / scale)  # d residual / d parameter, in its own unit
     cov = sigma2 * np.linalg.pinv(J.T @ J)
-    half = scipy.stats.t.ppf(0.975, max(n - k, 1)) * np.sqrt(np.diag(cov))
+    half = scipy.stats.t.ppf(0.975, max(n - nz, 1)) * np.sqrt(np.diag(cov))
     est = sol.x * scale
     return Fit(
-        estimate={f: float(v) for f, v in zip(fit, est, strict=True)},
-        ci95={f: float(h) for f, h in zip(fit, half, strict=True)},
+        estimate={f: float(v) for f, v in zip(fit, est[:k], strict=True)},
+        ci95={f: float(h) for f, h in zip(fit, half[:k], strict=True)},
         residual_rms=float(np.sqrt(np.mean(sol.fun**2))),
         evaluations=int(sol.nfev),
         params=params_at(sol.x),
+        initial=(float(est[k]), float(est[k + 1])),
     )

@@ -67,6 +67,14 @@ STATE_UNITS: Final = ("rad", "rad", "rad", "rad/s", "rad/s", "rad/s", "rad/s", "
 INPUTS: Final = ("V_cyc", "V_coll")
 INPUT_UNITS: Final = ("V", "V")
 
+
+def states_of(*, travel_free: bool = True, rotor_lag: bool = True) -> tuple[str, ...]:
+    """The report's state vector of a rig: :data:`STATES` without travel's (locked rig) or the rotor
+    speeds (static thrust, no rotor state), in :data:`STATES`' order."""
+    drop = (() if travel_free else ("psi", "psi_dot")) + (() if rotor_lag else ("omega_cyc", "omega_coll"))
+    return tuple(s for s in STATES if s not in drop)
+
+
 #: Report state -> joint it measures (angles and rates).
 STATE_JOINT: Final = {
     "phi": JOINT_ROLL,

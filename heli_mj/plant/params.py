@@ -19,24 +19,40 @@ import math
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from heli_mj.errors import InputError
 
+if TYPE_CHECKING:
+    from heli_mj.plant.rig import Rig
+
 __all__ = [
     "G_RANGE",
+    "LAG_FIELDS",
     "L_P_RANGE",
     "M_Q_RANGE",
     "OUT_OF_RANGE_HINT",
     "PRESETS",
+    "RIG_FIELDS",
+    "THRUST_MODELS",
     "ParameterError",
     "Params",
     "PresetName",
+    "ThrustModel",
     "describe_fields",
     "preset",
 ]
 
 PresetName = Literal["nominal", "worst"]
+ThrustModel = Literal["lag", "static"]
+#: The thrust models: the report's rotor lag, or Quanser's static thrust ``F = K_f V``.
+THRUST_MODELS: tuple[str, ...] = ("lag", "static")
+#: The fields a rig's bodies decide (checked against :attr:`Params.rig` when one is carried).
+RIG_FIELDS: tuple[str, ...] = ("m", "M", "l_boom", "l_phi", "l_theta", "l_h", "I_xx", "I_yy", "I_zz", "theta_rest")
+#: The fields of the report's rotor lag (thrust_model 'lag'); static thrust uses ``K_f`` instead.
+LAG_FIELDS: tuple[str, ...] = ("K_tau", "motor_pole", "k_cyc", "k_coll", "K_v_factor")
+#: Fields that are not numbers (checked on their own).
+_NOT_NUMBERS = ("allow_out_of_range", "thrust_model", "rig")
 
 
 class ParameterError(InputError):
@@ -168,7 +184,13 @@ class Params:
     )
     theta_rest: float = field(
         default=math.radians(-25.0),
-        metadata=_p("rad", "Table 1", "pitch at rest with no thrust (heli end down)", lo=-math.pi / 2, hi=0.0),
+        metadata=_p(
+            "rad",
+            "Table 1",
+            "pitch at rest with no thrust (the report's rig: heli end down; a counterweight-heavy rig's is positive)",
+            lo=-math.pi,
+            hi=math.pi,
+        ),
     )
     g: float = field(
         default=9.81, metadata=_p("m/s^2", "Table 1", "gravitational acceleration", lo=G_RANGE[0], hi=G_RANGE[1])
@@ -240,6 +262,31 @@ class Params:
     counts_travel: int = field(
         default=8192, metadata=_p("counts/rev", "Quanser encoder", "travel encoder resolution", lo=1.0, hi=_MAX_COUNTS)
     )
+    thrust_model: ThrustModel = field(
+        default="lag",
+        metadata={
+            "unit": "(name)",
+            "source": "rig file [thrust] model",
+            "description": "'lag' (each rotor omega_dot = -a omega + k V, thrust K_tau omega) or 'static' (K_f V)",
+            "choices": THRUST_MODELS,
+        },
+    )
+    K_f: float = field(
+        default=0.0,
+        metadata=_p(
+            "N/V", "rig file [thrust] K_f", "thrust per volt per rotor ('static' thrust; 0 for 'lag')", lo=0.0, hi=10.0
+        ),
+    )
+    rig: Rig | None = field(
+        default=None,
+        hash=False,
+        repr=False,
+        metadata={
+            "unit": "",
+            "source": "rig file",
+            "description": "the rig whose bodies the build uses, when they are not the report's derivation",
+        },
+    )
     allow_out_of_range: bool = field(
         default=False,
         compare=False,
@@ -248,8 +295,10 @@ class Params:
     )
 
     def __post_init__(self) -> None:
+        if self.thrust_model not in THRUST_MODELS:
+            raise ParameterError(f"thrust_model={self.thrust_model!r} is not valid; valid: {', '.join(THRUST_MODELS)}")
         for f in dataclasses.fields(self):
-            if f.name == "allow_out_of_range":
+            if f.name in _NOT_NUMBERS:
                 continue
             value = getattr(self, f.name)
             md = f.metadata
@@ -283,6 +332,10 @@ class Params:
                 raise ParameterError(
                     f"{f.name}={value!r} {md['unit']} is outside its valid range {_range_text(md)}{hint}"
                 )
+        if self.static and self.K_f <= 0.0:
+            raise ParameterError(f"K_f={self.K_f!r} N/V must be > 0 with thrust_model='static'")
+        if self.rig is not None:
+            self._check_rig()
         if self.m >= self.M:
             raise ParameterError(f"m={self.m!r} kg must be less than M={self.M!r} kg (M is the whole pitching setup)")
         inertia_floor = self.m * self.l_phi**2
@@ -294,34 +347,47 @@ class Params:
     # ----- derived quantities (computed, never typed in) -------------------------
 
     @property
-    def omega_coll0(self) -> float:
-        """Collective rotor speed holding the boom level, rad/s.
+    def static(self) -> bool:
+        """Whether thrust is static (``K_f V``, no rotor state) rather than the report's rotor lag."""
+        return self.thrust_model == "static"
 
-        .. math:: \\omega_{coll,0} = -\\frac{M g l_\\theta \\sin\\theta_{rest}}{K_\\tau l_{boom}}
+    @property
+    def hover_thrust(self) -> float:
+        """Both rotors' thrust holding the boom level, N.
+
+        .. math:: F_0 = -\\frac{M g l_\\theta \\sin\\theta_{rest}}{l_{boom}}
+        """
+        return -self.M * self.g * self.l_theta * math.sin(self.theta_rest) / self.l_boom
+
+    @property
+    def omega_coll0(self) -> float:
+        """Collective rotor speed holding the boom level, rad/s (0 with static thrust: no rotor state).
+
+        .. math:: \\omega_{coll,0} = \\frac{F_0}{K_\\tau} = -\\frac{M g l_\\theta \\sin\\theta_{rest}}{K_\\tau l_{boom}}
 
         (the report's eq. 11 with its sign slip corrected).
         """
-        return -self.M * self.g * self.l_theta * math.sin(self.theta_rest) / (self.K_tau * self.l_boom)
+        return 0.0 if self.static else self.hover_thrust / self.K_tau
 
     @property
     def V_coll0(self) -> float:
-        """Collective voltage holding the boom level, V: ``a omega_coll0 / k_coll``."""
-        return self.motor_pole * self.omega_coll0 / self.k_coll
+        """Collective voltage holding the boom level, V: ``a omega_coll0 / k_coll`` (static: ``F_0 / K_f``)."""
+        return self.hover_thrust / self.K_f if self.static else self.motor_pole * self.omega_coll0 / self.k_coll
 
     @property
     def K_v(self) -> float:
-        """Thrust lost per unit travel rate, N s/rad (eq. 12)."""
-        return self.K_v_factor * self.omega_coll0 * self.K_tau * self.l_boom
+        """Thrust lost per unit travel rate, N s/rad (eq. 12; 0 with static thrust)."""
+        return 0.0 if self.static else self.K_v_factor * self.omega_coll0 * self.K_tau * self.l_boom
 
     @property
     def rotor_speed_per_volt(self) -> float:
-        """Steady-state rotor speed per volt of one rotor, (rad/s)/V: ``k_coll / a``."""
-        return self.k_coll / self.motor_pole
+        """Steady-state rotor speed per volt of one rotor, (rad/s)/V: ``k_coll / a`` (0 with static thrust)."""
+        return 0.0 if self.static else self.k_coll / self.motor_pole
 
     @property
     def cyc_mix(self) -> float:
-        """Mixer ratio ``k_cyc / k_coll`` (dimensionless)."""
-        return self.k_cyc / self.k_coll
+        """Mixer ratio ``r``: ``k_cyc / k_coll``; 1 with static thrust (``V_cyc = V_f - V_b``, ``V_coll = V_f + V_b``)."""
+        return 1.0 if self.static else self.k_cyc / self.k_coll
 
     @property
     def pitch_natural_frequency(self) -> float:
@@ -336,19 +402,45 @@ class Params:
         positive travel) the coupling is ``+K_tau l_boom omega_coll0 / I_zz``,
         the sign for which the report's K_v thrust loss damps travel.
         """
-        return self.K_tau * self.l_boom * self.omega_coll0 / self.I_zz
+        return self.l_boom * self.hover_thrust / self.I_zz
+
+    @property
+    def rig_name(self) -> str:
+        """The rig these parameters describe: its :attr:`rig`'s name, or ``"report"`` (the report's derivation)."""
+        return "report" if self.rig is None else self.rig.name
+
+    def _check_rig(self) -> None:
+        """With a :attr:`rig`, the mass and geometry fields must be its own (the build takes the rig's bodies)."""
+        from heli_mj.plant.rig import Rig
+
+        if not isinstance(self.rig, Rig):
+            raise ParameterError(f"rig={self.rig!r} is not a Rig (heli_mj.plant.rig.load_rig)")
+        mine = {k: getattr(self, k) for k in RIG_FIELDS}
+        theirs = {**self.rig.aggregates(), "l_boom": self.rig.l_boom, "l_h": self.rig.l_h}
+        for k in RIG_FIELDS:
+            if not math.isclose(mine[k], theirs[k], rel_tol=1e-9, abs_tol=1e-12):
+                raise ParameterError(
+                    f"{k}={mine[k]!r} differs from rig {self.rig.name!r}'s {theirs[k]!r}: these parameters carry "
+                    "that rig's bodies, so its masses and geometry come from its file (edit the rig file instead)"
+                )
 
     def replace(self, **changes: Any) -> Params:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
-    def as_dict(self) -> dict[str, float]:
-        """Field values by name (no derived values)."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "allow_out_of_range"}
+    def as_dict(self) -> dict[str, Any]:
+        """Field values by name (no derived values); ``rig`` as the rig file's name or path (``None``: the report's)."""
+        out: dict[str, Any] = {
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "allow_out_of_range"
+        }
+        if self.rig is not None:
+            out["rig"] = str(self.rig.path) if self.rig.path is not None else self.rig.name
+        return out
 
     def derived(self) -> dict[str, float]:
         """Derived values by name."""
         return {
+            "hover_thrust": self.hover_thrust,
             "omega_coll0": self.omega_coll0,
             "V_coll0": self.V_coll0,
             "K_v": self.K_v,
@@ -374,7 +466,7 @@ def describe_fields() -> list[dict[str, Any]]:
     """One row per field: name, default, unit, source, description and valid range."""
     rows = []
     for f in dataclasses.fields(Params):
-        if f.name == "allow_out_of_range":
+        if f.name in ("allow_out_of_range", "rig"):
             continue
         rows.append(
             {
@@ -383,7 +475,9 @@ def describe_fields() -> list[dict[str, Any]]:
                 "unit": f.metadata["unit"],
                 "source": f.metadata["source"],
                 "description": f.metadata["description"],
-                "range": _range_text(f.metadata),
+                "range": " or ".join(repr(c) for c in f.metadata["choices"])
+                if "choices" in f.metadata
+                else _range_text(f.metadata),
             }
         )
     return rows

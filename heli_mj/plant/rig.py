@@ -47,6 +47,7 @@ Sections:
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.resources
 import math
 import tomllib
@@ -284,27 +285,30 @@ class Rig:
         }
 
     def params(self) -> Params:
-        """The report-model :class:`Params` of a lag rig (the report's tools: trim, mixer, designs).
+        """The :class:`Params` of this rig: what the designs, runs and sweeps take.
+
+        Lag rigs give the report's lag fields; static rigs ``thrust_model="static"`` and ``K_f``. When the
+        rig's bodies are not the report's derivation from ``Params`` (another ``[mass.chosen]``, a ``parts``
+        form), the result carries the rig (:attr:`Params.rig`), so every build from it is this rig's.
 
         Raises
         ------
         RigError
-            For a static-thrust rig (the report's 8-state model needs a rotor lag), or when ``Params`` refuses
-            the rig's values (its message is kept).
+            A lag rig missing one of its thrust values, or values ``Params`` refuses (its message is kept).
         """
         t = self.thrust
-        if t.model != "lag":
-            raise RigError(
-                f"rig {self.name!r} has thrust model {t.model!r}; the report's Params (and the 8-state model of "
-                "its designs) need thrust model 'lag' with a pole and gain"
-            )
         a = self.aggregates()
-        lag = (t.K_tau, t.pole, t.k_cyc, t.gain, t.K_v_factor)
-        if any(v is None for v in lag):
-            raise RigError(f"rig {self.name!r}: thrust model 'lag' needs pole, gain, K_tau, k_cyc and K_v_factor")
-        K_tau, pole, k_cyc, gain, K_v_factor = (float(v) for v in lag if v is not None)
+        thrust: dict[str, Any]
+        if t.model == "lag":
+            lag = (t.K_tau, t.pole, t.k_cyc, t.gain, t.K_v_factor)
+            if any(v is None for v in lag):
+                raise RigError(f"rig {self.name!r}: thrust model 'lag' needs pole, gain, K_tau, k_cyc and K_v_factor")
+            K_tau, pole, k_cyc, gain, K_v_factor = (float(v) for v in lag if v is not None)
+            thrust = {"K_tau": K_tau, "motor_pole": pole, "k_cyc": k_cyc, "k_coll": gain, "K_v_factor": K_v_factor}
+        else:
+            thrust = {"thrust_model": "static", "K_f": float(t.K_f) if t.K_f is not None else 0.0}
         try:
-            return Params(
+            p = Params(
                 m=a["m"],
                 M=a["M"],
                 l_boom=self.l_boom,
@@ -314,16 +318,11 @@ class Rig:
                 I_xx=a["I_xx"],
                 I_yy=a["I_yy"],
                 I_zz=a["I_zz"],
-                K_tau=K_tau,
                 theta_rest=a["theta_rest"],
                 g=self.g,
                 L_p=self.damping_roll,
                 M_q=self.damping_pitch,
                 K_D=self.damping_travel,
-                motor_pole=pole,
-                k_cyc=k_cyc,
-                k_coll=gain,
-                K_v_factor=K_v_factor,
                 V_amplifier=self.V_max,
                 V_design=self.V_design,
                 pitch_min=self.pitch_min,
@@ -333,36 +332,26 @@ class Rig:
                 counts_roll=self.counts_roll,
                 counts_travel=self.counts_travel,
                 allow_out_of_range=True,
+                **thrust,
             )
+            return p if self._is_report_derivation(p) else p.replace(rig=self)
         except InputError as exc:
             raise RigError(f"rig {self.name!r}: {exc}") from exc
 
-    def report_params(self) -> Params:
-        """The :class:`Params` whose build is exactly this rig, for the report's tools (designs, runs, sweeps).
-
-        Those tools rebuild the rig from ``Params`` (:func:`heli_mj.plant.model.build_spec`), which derives the
-        bodies the report's way with the report's ``[mass.chosen]``; a rig whose bodies differ from that
-        derivation (its own chosen inertias, or parts) is refused here rather than flown as another rig.
-
-        Raises
-        ------
-        RigError
-            A static-thrust rig, or bodies the report's derivation from ``Params`` does not give (named).
-        """
-        p = self.params()
-        built = rig_from_params(params=p)
+    def _is_report_derivation(self, p: Params) -> bool:
+        """Whether the report's derivation of bodies from ``p`` (:func:`rig_from_params`) gives this rig's bodies."""
+        try:
+            built = rig_from_params(params=p)
+        except InputError:  # the report's derivation gives no physical bodies for these values: not it
+            return False
         for body in BODIES:
             mine, theirs = getattr(self, body), getattr(built, body)
             same = math.isclose(mine.mass, theirs.mass, rel_tol=1e-12) and np.allclose(
                 np.r_[mine.com, mine.inertia], np.r_[theirs.com, theirs.inertia], rtol=1e-12, atol=1e-15
             )
             if not same:
-                raise RigError(
-                    f"rig {self.name!r}: its {body} is not the report's derivation from Params (another "
-                    "[mass.chosen] or a parts form), and the designs, runs and sweeps build the rig from Params; "
-                    "info, trim and linearize take any rig"
-                )
-        return p
+                return False
+        return True
 
 
 def _about_axis(body: BodyMass, origin: NDArray[np.float64], axis: NDArray[np.float64]) -> float:
@@ -554,8 +543,7 @@ def parse_rig(doc: dict[str, Any], *, where: str = "<rig>") -> Rig:
     )
     if rig.pitch_min >= rig.pitch_max:
         raise RigError(f"rig file {where}: stops.pitch_min must be below stops.pitch_max")
-    if thrust.model == "lag":
-        rig.params()  # the report's model must accept a lag rig (names what it refuses)
+    rig.params()  # the designs' Params must accept the rig (names what it refuses)
     return rig
 
 
@@ -667,6 +655,30 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
     every ``Params`` variant through this, so the report's rig has one MJCF builder, :func:`rig_spec`.
     """
     p = params
+    thrust = (
+        Thrust(model="static", K_f=p.K_f)
+        if p.static
+        else Thrust(
+            model="lag", pole=p.motor_pole, gain=p.k_coll, K_tau=p.K_tau, k_cyc=p.k_cyc, K_v_factor=p.K_v_factor
+        )
+    )
+    if p.rig is not None:  # the rig's own bodies; everything else as these parameters say
+        return dataclasses.replace(
+            p.rig,
+            g=p.g,
+            thrust=thrust,
+            damping_roll=p.L_p,
+            damping_pitch=p.M_q,
+            damping_travel=p.K_D,
+            pitch_min=p.pitch_min,
+            pitch_max=p.pitch_max,
+            roll_max=p.roll_max,
+            V_max=p.V_amplifier,
+            V_design=p.V_design,
+            counts_pitch=p.counts_pitch,
+            counts_roll=p.counts_roll,
+            counts_travel=p.counts_travel,
+        )
     c = chosen if chosen is not None else report_chosen()
     mp = mass_properties(params=p, chosen=c)
 
@@ -683,9 +695,7 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
         yoke=body(mp.yoke),
         boom=body(mp.boom),
         heli=body(mp.heli),
-        thrust=Thrust(
-            model="lag", pole=p.motor_pole, gain=p.k_coll, K_tau=p.K_tau, k_cyc=p.k_cyc, K_v_factor=p.K_v_factor
-        ),
+        thrust=thrust,
         damping_roll=p.L_p,
         damping_pitch=p.M_q,
         damping_travel=p.K_D,
@@ -815,66 +825,17 @@ class NativeTrim:
 def native_trim(*, model: mujoco.MjModel, pitch: float = 0.0, roll: float = 0.0) -> tuple[NativeTrim, mujoco.MjData]:
     """Rotor voltages holding any compiled rig (lag or static thrust) still at ``pitch``, ``roll`` (rad).
 
-    The method of :func:`heli_mj.plant.trim.hover_trim` (``mj_inverse`` for the force needed, each rotor's
-    generalised force per volt, travel free to accelerate), with a static rotor's volt applied as its control
-    rather than as its activation. Returns the trim and an ``MjData`` at it.
+    :func:`heli_mj.plant.trim.rest_voltages` (the solve :func:`~heli_mj.plant.trim.hover_trim` uses), in
+    MuJoCo-native terms. Returns the trim and an ``MjData`` at it.
     """
-    from heli_mj.plant.model import indices, mass_matrix
+    from heli_mj.plant.trim import TrimError, rest_voltages
 
-    idx = indices(model)
-    for name, value, joint in (("pitch", pitch, names.JOINT_PITCH), ("roll", roll, names.JOINT_ROLL)):
-        lo, hi = (float(v) for v in model.joint(joint).range)
-        if not (math.isfinite(value) and lo < value < hi):
-            raise RigError(
-                f"{name}_deg={math.degrees(value):.6g} is outside the stops; valid: strictly between "
-                f"{math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg"
-            )
-    static = model.na == 0
-    data = mujoco.MjData(model)
-
-    def at_rest(volts: tuple[float, float]) -> None:
-        mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
-        data.qpos[idx.qpos[names.JOINT_PITCH]] = pitch
-        data.qpos[idx.qpos[names.JOINT_ROLL]] = roll
-        data.qvel[:] = 0.0
-        data.ctrl[:] = 0.0
-        data.act[:] = 0.0
-        for k, v in enumerate(volts):
-            data.ctrl[idx.rotor_ctrl[k]] = v
-            if not static:
-                data.act[idx.rotor_act[k]] = v
-
-    at_rest((0.0, 0.0))
-    data.qacc[:] = 0.0
-    mujoco.mj_inverse(model, data)
-    needed = data.qfrc_inverse.copy()
-    per_volt = np.zeros((model.nv, 2))
-    for k in range(2):
-        at_rest((1.0, 0.0) if k == 0 else (0.0, 1.0))
-        mujoco.mj_forward(model, data)
-        per_volt[:, k] = data.qfrc_actuator
-    rows = [idx.dof[names.JOINT_PITCH], idx.dof[names.JOINT_ROLL]]
-    if idx.travel_free:
-        mass = mass_matrix(model=model, data=data)
-        volts = np.linalg.solve(np.column_stack([per_volt, -mass[:, idx.dof[names.JOINT_TRAVEL]]]), needed)[:2]
-    else:
-        volts = np.linalg.solve(per_volt[rows, :], needed[rows])
-    v_front, v_back = float(volts[0]), float(volts[1])
-    limit = float(model.actuator_ctrlrange[idx.rotor_ctrl[0], 1])
-    if max(abs(v_front), abs(v_back)) > limit:
-        raise RigError(
-            f"no trim at pitch_deg={math.degrees(pitch):.4g}, roll_deg={math.degrees(roll):.4g}: needs "
-            f"V_front={v_front:.4g} V, V_back={v_back:.4g} V, beyond the amplifier's +-{limit:g} V"
-        )
-    at_rest((v_front, v_back))
-    mujoco.mj_forward(model, data)
+    try:
+        v_front, v_back, residual, travel_qacc, data = rest_voltages(model=model, pitch=pitch, roll=roll)
+    except TrimError as exc:
+        raise RigError(str(exc)) from exc
     trim = NativeTrim(
-        pitch=pitch,
-        roll=roll,
-        V_front=v_front,
-        V_back=v_back,
-        residual_qacc=float(np.max(np.abs(data.qacc[rows]))),
-        travel_qacc=float(data.qacc[idx.dof[names.JOINT_TRAVEL]]) if idx.travel_free else 0.0,
+        pitch=pitch, roll=roll, V_front=v_front, V_back=v_back, residual_qacc=residual, travel_qacc=travel_qacc
     )
     return trim, data
 
@@ -926,6 +887,7 @@ PARAM_KEYS: dict[str, str] = {
     "K_tau": "thrust.K_tau",
     "k_cyc": "thrust.k_cyc",
     "K_v_factor": "thrust.K_v_factor",
+    "K_f": "thrust.K_f",
     "g": "environment.g",
     "l_boom": "geometry.l_boom",
     "l_h": "geometry.l_h",

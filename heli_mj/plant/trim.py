@@ -21,10 +21,10 @@ import numpy as np
 from heli_mj.errors import InputError
 from heli_mj.plant import names
 from heli_mj.plant.mixer import unmix
-from heli_mj.plant.model import Travel, build_model, indices, mass_matrix
+from heli_mj.plant.model import Indices, Travel, build_model, indices, mass_matrix
 from heli_mj.plant.params import Params
 
-__all__ = ["TrimError", "TrimPoint", "apply_trim", "hover_trim"]
+__all__ = ["TrimError", "TrimPoint", "apply_trim", "hover_trim", "rest_voltages"]
 
 
 class TrimError(InputError):
@@ -36,7 +36,7 @@ class TrimPoint:
     """A trimmed operating point. Angles in rad, voltages in V, accelerations in rad/s^2.
 
     ``omega_coll`` is the collective rotor speed (rad/s) at the trim (at level hover
-    it is ``Params.omega_coll0``);
+    it is ``Params.omega_coll0``; 0 with static thrust, which has no rotor state);
     ``residual_qacc`` the largest |qacc| of the balanced joints (pitch, roll)
     after applying the trim; ``travel_qacc`` the travel acceleration there.
     """
@@ -74,12 +74,81 @@ def apply_trim(*, model: mujoco.MjModel, data: mujoco.MjData, trim: TrimPoint) -
     data.qpos[idx.qpos[names.JOINT_PITCH]] = trim.pitch
     data.qpos[idx.qpos[names.JOINT_ROLL]] = trim.roll
     data.qvel[:] = 0.0
-    for act, ctrl, v in zip(idx.rotor_act, idx.rotor_ctrl, (trim.V_front, trim.V_back), strict=True):
-        data.act[act] = v
-        data.ctrl[ctrl] = v
+    _set_rotors(model=model, data=data, idx=idx, volts=(trim.V_front, trim.V_back))
     if idx.loss_ctrl is not None:
         data.ctrl[idx.loss_ctrl] = 0.0
     mujoco.mj_forward(model, data)
+
+
+def _set_rotors(*, model: mujoco.MjModel, data: mujoco.MjData, idx: Indices, volts: tuple[float, float]) -> None:
+    """Each rotor at its steady state for ``volts`` (V): the control, and the activation where the rotor lags."""
+    for k, v in enumerate(volts):
+        data.ctrl[idx.rotor_ctrl[k]] = v
+        if model.na:
+            data.act[idx.rotor_act[k]] = v
+
+
+def rest_voltages(
+    *, model: mujoco.MjModel, pitch: float, roll: float
+) -> tuple[float, float, float, float, mujoco.MjData]:
+    """The rotor voltages holding any compiled rig (lag or static thrust) still at ``pitch``, ``roll`` (rad).
+
+    ``mj_inverse`` gives the generalised force needed at rest; each rotor's force per volt at its steady
+    state (a lagging rotor's activation, a static rotor's control) comes from ``mj_forward``; travel is free
+    to accelerate. Returns ``(V_front, V_back, residual_qacc, travel_qacc, data)`` with ``data`` at the trim.
+
+    Raises
+    ------
+    TrimError
+        Attitude outside the stops, or the required voltage beyond the amplifier limit.
+    """
+    idx = indices(model)
+    pitch_lo, pitch_hi = (float(v) for v in model.joint(names.JOINT_PITCH).range)
+    roll_lo, roll_hi = (float(v) for v in model.joint(names.JOINT_ROLL).range)
+    _check_inside(pitch, pitch_lo, pitch_hi, "pitch")
+    _check_inside(roll, roll_lo, roll_hi, "roll")
+    data = mujoco.MjData(model)
+
+    def at_rest(volts: tuple[float, float]) -> None:
+        mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
+        data.qpos[idx.qpos[names.JOINT_PITCH]] = pitch
+        data.qpos[idx.qpos[names.JOINT_ROLL]] = roll
+        data.qvel[:] = 0.0
+        data.act[:] = 0.0
+        data.ctrl[:] = 0.0
+        _set_rotors(model=model, data=data, idx=idx, volts=volts)
+
+    at_rest((0.0, 0.0))
+    data.qacc[:] = 0.0
+    mujoco.mj_inverse(model, data)
+    needed = data.qfrc_inverse.copy()
+    rows = [idx.dof[names.JOINT_PITCH], idx.dof[names.JOINT_ROLL]]
+    # Generalised force per volt of each rotor at its steady state.
+    per_volt = np.zeros((model.nv, 2))
+    for k in range(2):
+        at_rest((1.0, 0.0) if k == 0 else (0.0, 1.0))
+        mujoco.mj_forward(model, data)
+        per_volt[:, k] = data.qfrc_actuator
+    if idx.travel_free:
+        # Unknowns (V_front, V_back, qacc_travel): all joints' equations hold with
+        # pitch and roll at rest and travel free to accelerate.
+        mass = mass_matrix(model=model, data=data)
+        system = np.column_stack([per_volt, -mass[:, idx.dof[names.JOINT_TRAVEL]]])
+        volts = np.linalg.solve(system, needed)[:2]
+    else:
+        volts = np.linalg.solve(per_volt[rows, :], needed[rows])
+    v_front, v_back = (float(v) for v in volts)
+    limit = float(model.actuator_ctrlrange[idx.rotor_ctrl[0], 1])
+    if max(abs(v_front), abs(v_back)) > limit:
+        raise TrimError(
+            f"no trim at pitch_deg={math.degrees(pitch):.4g}, roll_deg={math.degrees(roll):.4g}: "
+            f"needs V_front={v_front:.4g} V, V_back={v_back:.4g} V, beyond the amplifier's +-{limit:g} V"
+        )
+    at_rest((v_front, v_back))
+    mujoco.mj_forward(model, data)
+    residual = float(np.max(np.abs(data.qacc[rows])))
+    travel_qacc = float(data.qacc[idx.dof[names.JOINT_TRAVEL]]) if idx.travel_free else 0.0
+    return v_front, v_back, residual, travel_qacc, data
 
 
 def hover_trim(
@@ -115,50 +184,7 @@ def hover_trim(
     p = params if params is not None else Params()
     if model is None:
         model = build_model(params=p, travel=travel, scene=False)
-    idx = indices(model)
-    pitch_lo, pitch_hi = (float(v) for v in model.joint(names.JOINT_PITCH).range)
-    roll_lo, roll_hi = (float(v) for v in model.joint(names.JOINT_ROLL).range)
-    _check_inside(pitch, pitch_lo, pitch_hi, "pitch")
-    _check_inside(roll, roll_lo, roll_hi, "roll")
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, idx.key_hover)
-    data.qpos[idx.qpos[names.JOINT_PITCH]] = pitch
-    data.qpos[idx.qpos[names.JOINT_ROLL]] = roll
-    data.qvel[:] = 0.0
-    data.act[:] = 0.0
-    data.ctrl[:] = 0.0
-    data.qacc[:] = 0.0
-    mujoco.mj_inverse(model, data)
-    needed = data.qfrc_inverse.copy()
-    rows = [idx.dof[names.JOINT_PITCH], idx.dof[names.JOINT_ROLL]]
-    # Generalised force per volt of each rotor's (steady-state) activation.
-    per_volt = np.zeros((model.nv, 2))
-    for k, act in enumerate(idx.rotor_act):
-        data.act[:] = 0.0
-        data.act[act] = 1.0
-        mujoco.mj_forward(model, data)
-        per_volt[:, k] = data.qfrc_actuator
-    if idx.travel_free:
-        # Unknowns (V_front, V_back, qacc_travel): all joints' equations hold with
-        # pitch and roll at rest and travel free to accelerate.
-        mass = mass_matrix(model=model, data=data)
-        system = np.column_stack([per_volt, -mass[:, idx.dof[names.JOINT_TRAVEL]]])
-        volts = np.linalg.solve(system, needed)[:2]
-    else:
-        volts = np.linalg.solve(per_volt[rows, :], needed[rows])
-    v_front, v_back = (float(v) for v in volts)
-    limit = float(model.actuator_ctrlrange[idx.rotor_ctrl[0], 1])
-    if max(abs(v_front), abs(v_back)) > limit:
-        raise TrimError(
-            f"no trim at pitch_deg={math.degrees(pitch):.4g}, roll_deg={math.degrees(roll):.4g}: "
-            f"needs V_front={v_front:.4g} V, V_back={v_back:.4g} V, beyond the amplifier's +-{limit:g} V"
-        )
-    for act, ctrl, v in zip(idx.rotor_act, idx.rotor_ctrl, (v_front, v_back), strict=True):
-        data.act[act] = v
-        data.ctrl[ctrl] = v
-    mujoco.mj_forward(model, data)
-    residual = float(np.max(np.abs(data.qacc[rows])))
-    travel_qacc = float(data.qacc[idx.dof[names.JOINT_TRAVEL]]) if idx.travel_free else 0.0
+    v_front, v_back, residual, travel_qacc, _ = rest_voltages(model=model, pitch=pitch, roll=roll)
     v_cyc, v_coll = unmix(V_front=v_front, V_back=v_back, params=p)
     return TrimPoint(
         pitch=pitch,

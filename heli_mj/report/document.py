@@ -31,6 +31,7 @@ from typing import Any
 
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path
+from heli_mj.plant.rig import DEFAULT_RIG, load_rig
 from heli_mj.report import experiments as ex
 from heli_mj.report import figures as fg
 from heli_mj.report import sections as md
@@ -164,7 +165,7 @@ def build_report(
         for name, run in travel.items()
     ]
     sections = [
-        md.header_section(quick=quick),
+        md.header_section(quick=quick, rig=load_rig(DEFAULT_RIG)),
         md.lqr_section(exp=lqr, m=meas, figs=figs["lqr"]),
         md.servo_section(runs=servo, m=meas, figs=figs["servo"]),
         md.lqe_section(runs=lqe, m=meas, figs=figs["lqe"]),
@@ -197,6 +198,7 @@ def build_report(
             json.dumps(
                 {
                     "quick": quick,
+                    "rig": {"name": DEFAULT_RIG, "source": load_rig(DEFAULT_RIG).source},
                     "figures": [{"file": f.file, "title": f.title} for f in all_figs],
                     "claims": [c.as_dict() for c in claims],
                     "measurements": meas.as_dict(),

@@ -10,6 +10,7 @@ from typing import Any
 
 from heli_mj import __version__
 from heli_mj.plant.params import L_P_RANGE
+from heli_mj.plant.rig import Rig
 from heli_mj.report import experiments as ex
 from heli_mj.report.claims import Claim, claims_rows
 from heli_mj.report.measurements import Measurements
@@ -454,8 +455,8 @@ def claims_section(*, claims: list[Claim]) -> str:
     )
 
 
-def header_section(*, quick: bool) -> str:
-    """Title and reading guide of ``report.md``."""
+def header_section(*, quick: bool, rig: Rig) -> str:
+    """Title, the rig the report was made for, and reading guide of ``report.md``."""
     import mujoco
 
     return "\n\n".join(
@@ -470,5 +471,12 @@ def header_section(*, quick: bool) -> str:
             "same colour, the reference a black dashed line and the +-5 V design limit red dashed "
             "lines."
             + (" This is a `--quick` run: fewer MuJoCo DOFB runs and a reduced robustness study." if quick else ""),
+            (
+                f"**Rig:** every design and run below is made for rig `{rig.name}`: {rig.description} "
+                f"(rig file `heli_mj/plant/rigs/{rig.name}.toml`; source: {rig.source}), with its damping at the "
+                "middle of the report's ranges unless a section says otherwise. The course report's claims are "
+                "about this rig; any other rig is designed for and flown with `heli-mj design|simulate|run|sweep "
+                "--rig NAME|FILE` (the README's rig section)."
+            ),
         ]
     )

@@ -219,6 +219,11 @@ def run_engine(
             "the NumPy engine (the kernel's oracle) models no disturbances or faults; the compiled kernel "
             "(heli_mj.sim.kernel) flies them, tested against first principles in tests/test_faults.py"
         )
+    if backend.act.shape[-1] == 0:
+        raise InputError(
+            "the NumPy engine (the kernel's oracle) models the report's lagging rotors only; the compiled kernel "
+            "(heli_mj.sim.kernel) flies static-thrust rigs"
+        )
     idx = inp.idx
     nsim = backend.qpos.shape[0]
     n, every = inp.n, inp.every

@@ -981,7 +981,10 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
         adr[_A_SENSOR + j] = idx.sensor.get(joint, -1)
         adr[_A_QPOS + j] = idx.qpos.get(joint, -1)
         adr[_A_DOF + j] = idx.dof.get(joint, -1)
-    adr[_A_ACT : _A_ACT + 2] = idx.rotor_act
+    # A static-thrust rig has no rotor state (na = 0): its rotors act at once on their controls, so the
+    # kernel reads those where a lagging rotor's activations are (thrust = gain * this; omega = w * this, w = 0).
+    static = prep.models[0].na == 0
+    adr[_A_ACT : _A_ACT + 2] = idx.rotor_ctrl if static else idx.rotor_act
     adr[_A_CTRL : _A_CTRL + 2] = idx.rotor_ctrl
     adr[_A_LOSS] = -1 if idx.loss_ctrl is None else idx.loss_ctrl
     par = np.zeros((nsim, _NPAR))
@@ -1028,7 +1031,7 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
             data._address,
             data.qpos,
             data.qvel,
-            data.act,
+            data.ctrl if static else data.act,
             data.ctrl,
             data.sensordata,
             t_view,

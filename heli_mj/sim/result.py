@@ -247,13 +247,21 @@ class RunInfo:
 
 
 def _params_from_dict(d: Mapping[str, Any]) -> Params:
-    """:class:`~heli_mj.plant.params.Params` from its ``as_dict`` (a run outside the report's ranges too)."""
-    from heli_mj.plant.params import ParameterError, Params
+    """:class:`~heli_mj.plant.params.Params` from its ``as_dict`` (a run outside the report's ranges too).
 
+    ``rig`` (a rig file's name or path, when the run's bodies were its own) is loaded again.
+    """
+    from heli_mj.plant.params import ParameterError, Params
+    from heli_mj.plant.rig import load_rig
+
+    fields = dict(d)
+    rig = fields.pop("rig", None)
+    if rig is not None:
+        fields["rig"] = load_rig(rig)
     try:
-        return Params(**d)
+        return Params(**fields)
     except ParameterError:
-        return Params(**d, allow_out_of_range=True)
+        return Params(**fields, allow_out_of_range=True)
 
 
 def _scenario_from_dict(d: Mapping[str, Any]) -> Scenario:

@@ -257,12 +257,13 @@ def design_controllers(
                 f"tuning {tuning.name!r} has no [travel] table; {controller!r} needs one (e.g. tuning 'table3')"
             )
         plant = _linearization(params, travel).model.ss()
+        states = tuple(plant.state_labels)  # the report's 8, or 6 on a static-thrust rig (no rotor speeds)
         coupled: dict[str, CoupledDesign] = {}
         if controller == "travel-dofb":
-            coupled["travel"] = coupled_dofb(plant=plant, tuning=tuning.travel)
+            coupled["travel"] = coupled_dofb(plant=plant, tuning=tuning.travel, states=states)
         else:
-            q, r = bryson_weights(tuning.travel)
-            coupled["travel"] = coupled_lq_servo(plant=plant, q=q, r=r)
+            q, r = bryson_weights(tuning.travel, states=states)
+            coupled["travel"] = coupled_lq_servo(plant=plant, q=q, r=r, states=states)
         return coupled
     if model == "mujoco":
         lm = _linearization(params, travel).model

@@ -136,14 +136,16 @@ def _grid_size(lp: tuple[float, float, int] | None, mq: tuple[float, float, int]
     return total
 
 
-def grid_points(*, lp: tuple[float, float, int] | None, mq: tuple[float, float, int] | None) -> list[dict[str, float]]:
-    """The grid's points (``L_p`` major, ``M_q`` minor); a missing axis stays at its nominal value.
+def grid_points(
+    *, lp: tuple[float, float, int] | None, mq: tuple[float, float, int] | None, base: Params | None = None
+) -> list[dict[str, float]]:
+    """The grid's points (``L_p`` major, ``M_q`` minor); a missing axis stays at ``base``'s value (default nominal).
 
     The axes are checked (:func:`check_range`) and the point count (the product of the axes'
     counts) limited to :data:`MAX_SWEEP_POINTS` before any point is built.
     """
     _grid_size(lp, mq)
-    nominal = Params()
+    nominal = base if base is not None else Params()
     lps = np.linspace(*check_range(value=lp, name="lp")) if lp is not None else np.array([nominal.L_p])
     mqs = np.linspace(*check_range(value=mq, name="mq")) if mq is not None else np.array([nominal.M_q])
     return [{"L_p": float(a), "M_q": float(b)} for a in lps for b in mqs]
@@ -167,8 +169,8 @@ def random_points(*, n: int, seed: int) -> list[dict[str, float]]:
     return [{"L_p": float(rng.uniform(*L_P_RANGE)), "M_q": float(rng.uniform(*M_Q_RANGE))} for _ in range(n)]
 
 
-def _check_points(points: Any) -> list[dict[str, float]]:
-    """Explicit sweep points: a non-empty sequence of ``{"L_p": .., "M_q": ..}``, each a valid plant."""
+def _check_points(points: Any, base: Params) -> list[dict[str, float]]:
+    """Explicit sweep points: a non-empty sequence of ``{"L_p": .., "M_q": ..}``, each a valid plant on ``base``."""
     if isinstance(points, str | bytes | dict) or not isinstance(points, Sequence | np.ndarray | Iterable):
         raise InputError(f"points={points!r} must be a sequence of {{'L_p': .., 'M_q': ..}} mappings")
     pts = list(points)
@@ -181,7 +183,7 @@ def _check_points(points: Any) -> list[dict[str, float]]:
         if not isinstance(p, Mapping) or set(p) != {"L_p", "M_q"}:
             raise InputError(f"points[{i}]={p!r} must be a mapping with exactly the keys 'L_p' and 'M_q'")
         try:
-            Params(**p)
+            base.replace(L_p=p["L_p"], M_q=p["M_q"], allow_out_of_range=False)
         except ParameterError as exc:
             raise InputError(f"points[{i}]={dict(p)}: {exc}") from None
         out.append({"L_p": float(p["L_p"]), "M_q": float(p["M_q"])})
@@ -199,6 +201,8 @@ class ChunkTask:
     seeds: tuple[int, ...]
     duration: float | None = None
     nthread: int = 0
+    #: The plant every point varies (its rig; ``L_p``, ``M_q`` replaced per point), and the design's plant.
+    base: Params = field(default_factory=Params)
 
 
 def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
@@ -206,13 +210,13 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     from heli_mj.sim.batch import simulate_batch
     from heli_mj.sim.metrics import compute_metrics
 
-    params = [Params(L_p=pt["L_p"], M_q=pt["M_q"]) for pt in task.points]
+    params = [task.base.replace(L_p=pt["L_p"], M_q=pt["M_q"]) for pt in task.points]
     results = simulate_batch(
         scenario=task.scenario,
         params=params,
         travel=task.travel,
         tuning=task.tuning,
-        design_params=Params(),
+        design_params=task.base,
         seeds=list(task.seeds),
         duration=task.duration,
         nthread=task.nthread,
@@ -607,6 +611,7 @@ def sweep(
     samples: int | None = None,
     seed: int = 0,
     points: Sequence[dict[str, float]] | None = None,
+    params: Params | None = None,
     executor: concurrent.futures.Executor | None = None,
     scheduler: str | None = None,
     scheduler_timeout: float = SCHEDULER_TIMEOUT_S,
@@ -632,6 +637,10 @@ def sweep(
         noise: sample ``i`` flies with seed ``seed + i``.
     points
         Explicit ``{"L_p": .., "M_q": ..}`` points instead of either.
+    params
+        The plant the points vary (default the report's nominal rig), e.g. another rig's
+        ``load_rig(NAME).params()``: each sample is it with the point's ``L_p`` and ``M_q``,
+        and the controllers are designed for it.
     executor
         Where chunks run (default: here, one after the other, each on all cores).
     scheduler, scheduler_timeout
@@ -685,10 +694,13 @@ def sweep(
     if sum(chosen) != 1:
         raise InputError("give exactly one of a grid (lp and/or mq), samples, or points")
     # Every argument checked, and the size of the work known from the counts, before any point is built.
-    timestep = timestep_of(Params())
+    if params is not None and not isinstance(params, Params):
+        raise InputError(f"params={params!r} must be a Params (e.g. load_rig(NAME).params()) or None")
+    base = params if params is not None else Params()
+    timestep = timestep_of(base)
     opts = resolve_options(scenario=sc, travel=travel, tuning=tun, duration=duration, timestep=timestep)
     if points is not None:
-        pts_checked = _check_points(points)
+        pts_checked = _check_points(points, base)
         n_points = len(pts_checked)
     elif samples is not None:
         n_points = _check_count(samples, "samples", 1, MAX_SWEEP_POINTS)
@@ -707,7 +719,7 @@ def sweep(
     elif samples is not None:
         pts = random_points(n=n_points, seed=seed)
     else:
-        pts = grid_points(lp=lp, mq=mq)
+        pts = grid_points(lp=lp, mq=mq, base=base)
         grid = {"L_p": sorted({p["L_p"] for p in pts}), "M_q": sorted({p["M_q"] for p in pts})}
     seeds = [seed + i for i in range(len(pts))]
     if resume and out is None:
@@ -725,6 +737,7 @@ def sweep(
                 samples=samples,
                 seed=seed,
                 points=points,
+                params=params,
                 executor=on_cluster,
                 chunk_size=chunk_size,
                 duration=duration,
@@ -753,6 +766,7 @@ def sweep(
             tun=tun,
             pts=pts,
             seeds=seeds,
+            base=base,
             done={},
             journal=None,
             executor=executor,
@@ -771,6 +785,8 @@ def sweep(
         "n_points": len(pts),
         "points_sha256": hashlib.sha256(json.dumps([[p["L_p"], p["M_q"]] for p in pts]).encode()).hexdigest(),
     }
+    if base != Params():  # another rig or plant (a default sweep's journal stays as it was)
+        identity["plant"] = base.as_dict()
     command = holder if holder is not None else f"heli_mj.sim.sweep.sweep(scenario={sc.name!r}) in {sys.argv[0]!r}"
     with folder_lock(folder, command=command):
         journal = _Journal(folder=folder, identity=identity, result=result)
@@ -786,6 +802,7 @@ def sweep(
             tun=tun,
             pts=pts,
             seeds=seeds,
+            base=base,
             done=done,
             journal=journal,
             executor=executor,
@@ -806,6 +823,7 @@ def _fly(
     tun: Tuning,
     pts: list[dict[str, float]],
     seeds: list[int],
+    base: Params,
     done: dict[int, dict[str, Any]],
     journal: _Journal | None,
     executor: concurrent.futures.Executor | None,
@@ -828,6 +846,7 @@ def _fly(
             seeds=tuple(seeds[i] for i in batch),
             duration=duration,
             nthread=nthread,
+            base=base,
         )
         for batch in batches
     ]
