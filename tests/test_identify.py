@@ -121,24 +121,27 @@ def test_a_locked_rig_run_is_fitted_on_the_locked_rig(tmp_path, capsys):
     assert abs(est["M_q"] - 0.5) < 1e-3
 
 
-def test_static_rig_thrust_and_pitch_damping_are_identified(tmp_path, capsys):
-    """On Quanser's standard rig (static thrust K_f V) a 20-s run gives K_f and M_q back; L_p is not claimed.
+def test_static_rig_is_identified_from_a_roll_step(tmp_path, capsys):
+    """Quanser's standard rig (static thrust K_f V, no damping in its file): a 20-s roll-step run with
+    quantisation and noise gives L_p, M_q and K_f back, starting from the file's zero damping.
 
-    Its roll has no restoring moment (a double integrator), and with roll held the run barely excites
-    L_p: the open-loop replay fits it poorly (docs/model.md says so), so this test checks what is claimed.
+    Its roll has no restoring moment (a double integrator): without the initial angles estimated and the
+    growing horizon, the replay from L_p = 0 drifts far off and the fit stops in a wrong minimum (13 deg rms).
     """
-    argv = ["simulate", "pitch+15-roll20", "--rig", "quanser-standard", "--travel", "locked", "--lp", "0.05"]
+    argv = ["simulate", "roll+15", "--rig", "quanser-standard", "--travel", "locked", "--lp", "0.05"]
     argv += ["--mq", "0.2", "--quantize", "--noise-deg", "0.02", "--out", str(tmp_path)]
     assert main(argv) in (0, 1)
     capsys.readouterr()
-    run = str(tmp_path / "pitch+15-roll20-locked.csv")
-    argv = ["identify", run, "--rig", "quanser-standard", "--travel", "locked", "--fit", "M_q,K_f", "--json"]
+    run = str(tmp_path / "roll+15-locked.csv")
+    argv = ["identify", run, "--rig", "quanser-standard", "--travel", "locked", "--fit", "L_p,M_q,K_f", "--json"]
     code, out, err = _cli(capsys, *argv)
     assert code == 0, err
     doc = json.loads(out)
-    assert doc["estimate"]["M_q"] == pytest.approx(0.2, rel=0.02)
+    assert doc["estimate"]["L_p"] == pytest.approx(0.05, rel=0.05)
+    assert doc["estimate"]["M_q"] == pytest.approx(0.2, rel=0.05)
     assert doc["estimate"]["K_f"] == pytest.approx(0.1188, rel=0.005)
-    assert doc["initial_deg"]["roll"] == pytest.approx(20.0, abs=0.05)  # the true start, not the noisy reading
+    assert math.degrees(doc["residual_rms"]) < 0.06  # the sensors', not a model error
+    assert doc["initial_deg"]["roll"] == pytest.approx(0.0, abs=0.05)
     fitted = load_rig(doc["rig_file"])
     assert fitted.thrust.K_f == pytest.approx(doc["estimate"]["K_f"], rel=1e-12)
 

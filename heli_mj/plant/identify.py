@@ -156,6 +156,8 @@ class Fit:
     initial: tuple[float, float] = (0.0, 0.0)
 
 
+#: The fit's growing horizons, as fractions of the run (see :func:`identify`).
+HORIZONS: tuple[float, ...] = (0.1, 0.3, 1.0)
 #: The scale of the initial angles in the least-squares vector, rad (about an encoder count or two).
 _ANGLE_SCALE = 0.01
 
@@ -177,10 +179,18 @@ def identify(*, run: Run, base: Params, fit: tuple[str, ...], travel: Travel = "
     """Fit the ``Params`` fields ``fit`` (e.g. ``("L_p", "M_q")``) to ``run``, starting from ``base``.
 
     ``travel`` is the rig the run was recorded on (see :func:`replay`). Output-error least squares: the
-    replayed angles against the measured ones, with the run's initial roll and pitch estimated alongside
-    the fields (nuisance parameters): the first sample is a noisy, quantised reading, and on a rig with no
-    restoring moment (Quanser's standard rig, whose roll is a double integrator) an offset in it would
-    persist through the whole replay and bias the fit.
+    replayed angles against the measured ones,
+
+    .. math:: \\hat p = \\arg\\min_{p,\\ \\phi_0,\\ \\theta_0}
+              \\sum_k (\\phi_k(p) - \\phi^{meas}_k)^2 + (\\theta_k(p) - \\theta^{meas}_k)^2
+
+    with the run's initial roll and pitch estimated alongside the fields (nuisance parameters): the first
+    sample is a noisy, quantised reading, and on a rig with no restoring moment (Quanser's standard rig,
+    whose roll is a double integrator) an offset in it persists through the whole replay. The fit grows
+    its horizon (:data:`HORIZONS`: the first 10 %, 30 %, then all of the run, each stage starting from the
+    last's estimate), so that a replay far from the truth cannot drift off into a wrong minimum before
+    the data has pulled it close; the 95 % intervals are the last stage's (white-noise assumption: an
+    encoder's quantisation of a held angle is not white, so they are optimistic for a poorly excited axis).
     """
     fields = {k: v for k, v in base.as_dict().items() if _fittable(base, k, v)}
     unknown = [f for f in fit if f not in fields]
@@ -188,36 +198,43 @@ def identify(*, run: Run, base: Params, fit: tuple[str, ...], travel: Travel = "
         raise InputError(f"--fit {','.join(fit)!r}: unknown fields {unknown}; valid: {', '.join(fields)}")
     k = len(fit)
     # z = [fields / their scale (k), initial roll, pitch / 0.01 rad]
-    x0 = np.array([float(fields[f]) for f in fit] + [run.roll[0], run.pitch[0]])
-    scale = np.where(x0 != 0.0, np.abs(x0), 1.0)
+    x = np.array([float(fields[f]) for f in fit] + [run.roll[0], run.pitch[0]])
+    scale = np.where(x != 0.0, np.abs(x), 1.0)
     scale[k:] = _ANGLE_SCALE
 
     def params_at(z: NDArray[np.float64]) -> Params:
         values = z[:k] * scale[:k]
         return base.replace(allow_out_of_range=True, **{f: float(v) for f, v in zip(fit, values, strict=True)})
 
-    def residuals(z: NDArray[np.float64]) -> NDArray[np.float64]:
-        try:
-            p = params_at(z)
-        except InputError:
-            return np.full(2 * len(run.time), 1e3)
-        initial = (float(z[k] * scale[k]), float(z[k + 1] * scale[k + 1]))
-        roll, pitch = replay(params=p, run=run, travel=travel, initial=initial)
-        r = np.concatenate([roll - run.roll, pitch - run.pitch])
-        return np.where(np.isfinite(r), r, 1e3)
+    n_all = len(run.time)
+    stages = sorted({min(n_all, max(MIN_SAMPLES, round(h * n_all))) for h in HORIZONS})
+    evaluations = 0
+    for n in stages:
+        part = Run(*(getattr(run, c)[:n] for c in ("time", "roll", "pitch", "V_front", "V_back")))
 
-    sol = scipy.optimize.least_squares(residuals, x0 / scale, x_scale=1.0, diff_step=1e-4, xtol=1e-8, ftol=1e-10)
-    n, nz = sol.fun.size, k + 2
-    sigma2 = float(sol.fun @ sol.fun) / max(n - nz, 1)
+        def residuals(z: NDArray[np.float64], part: Run = part) -> NDArray[np.float64]:
+            try:
+                p = params_at(z)
+            except InputError:
+                return np.full(2 * len(part.time), 1e3)
+            initial = (float(z[k] * scale[k]), float(z[k + 1] * scale[k + 1]))
+            roll, pitch = replay(params=p, run=part, travel=travel, initial=initial)
+            r = np.concatenate([roll - part.roll, pitch - part.pitch])
+            return np.where(np.isfinite(r), r, 1e3)
+
+        sol = scipy.optimize.least_squares(residuals, x / scale, x_scale=1.0, diff_step=1e-4, xtol=1e-8, ftol=1e-10)
+        x = sol.x * scale
+        evaluations += int(sol.nfev)
+    nr, nz = sol.fun.size, k + 2
+    sigma2 = float(sol.fun @ sol.fun) / max(nr - nz, 1)
     J = sol.jac * (1.0 / scale)  # d residual / d parameter, in its own unit
     cov = sigma2 * np.linalg.pinv(J.T @ J)
-    half = scipy.stats.t.ppf(0.975, max(n - nz, 1)) * np.sqrt(np.diag(cov))
-    est = sol.x * scale
+    half = scipy.stats.t.ppf(0.975, max(nr - nz, 1)) * np.sqrt(np.diag(cov))
     return Fit(
-        estimate={f: float(v) for f, v in zip(fit, est[:k], strict=True)},
+        estimate={f: float(v) for f, v in zip(fit, x[:k], strict=True)},
         ci95={f: float(h) for f, h in zip(fit, half[:k], strict=True)},
         residual_rms=float(np.sqrt(np.mean(sol.fun**2))),
-        evaluations=int(sol.nfev),
+        evaluations=evaluations,
         params=params_at(sol.x),
-        initial=(float(est[k]), float(est[k + 1])),
+        initial=(float(x[k]), float(x[k + 1])),
     )
