@@ -21,8 +21,10 @@ SPEC = {"scenario": "roll+15", "travel": "locked", "samples": 4, "seed": 5, "dur
 
 @pytest.fixture(scope="module")
 def cluster():
+    # ":0": the scheduler's HTTP server on a free port (the default tries 8787, which another cluster on the
+    # machine may hold: two test runs at once failed there)
     with distributed.LocalCluster(
-        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None, host="127.0.0.1"
+        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0", host="127.0.0.1"
     ) as c:
         yield c
 

@@ -414,3 +414,27 @@ def test_sweep_on_another_rig_flies_that_rig(capsys):
     code, _, err = _cli(capsys, "sweep", "roll+15", "--rig", "no-such-rig", "--lp", "0.02:0.2:2")
     assert code == 2
     assert "no-such-rig" in err
+
+
+@pytest.mark.parametrize("travel", ["free", "locked"])
+@pytest.mark.parametrize("rig", ["report", "quanser-standard"])
+def test_a_damping_variant_copied_equals_its_compile(rig, travel):
+    """with_damping (a sweep's models: one compile, copies) gives every numeric MjModel field of a fresh compile."""
+    from heli_mj.plant.model import with_damping
+
+    base = load_rig(rig).params()
+    variant = base.replace(L_p=0.031, M_q=0.77, K_D=0.2)
+    copied = with_damping(model=build_model(params=base, travel=travel, scene=False), params=variant)
+    _assert_same_model(copied, build_model(params=variant, travel=travel, scene=False))
+
+
+def test_a_batch_of_damping_variants_flies_as_each_alone():
+    """prepare_runs shares one compile and one trim over damping variants: each run equals its own simulate()."""
+    from heli_mj import simulate, simulate_batch
+
+    plants = [Params(L_p=0.03, M_q=0.2), Params(L_p=0.15, M_q=0.8)]
+    batch = simulate_batch(scenario="pitch+15", params=plants, duration=3.0, design_params=Params())
+    for p, r in zip(plants, batch, strict=True):
+        alone = simulate(scenario="pitch+15", params=p, design_params=Params(), duration=3.0)
+        np.testing.assert_array_equal(r["theta"], alone["theta"])
+        np.testing.assert_array_equal(r["phi"], alone["phi"])

@@ -17,6 +17,7 @@ report's assumption that travel is left out.
 
 from __future__ import annotations
 
+import copy
 import importlib.resources
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,6 +35,7 @@ if TYPE_CHECKING:
     from heli_mj.plant.rig import Rig
 
 __all__ = [
+    "DAMPING_FIELDS",
     "TRAVEL_MODES",
     "Indices",
     "Travel",
@@ -41,11 +43,13 @@ __all__ = [
     "build_spec",
     "check_travel",
     "indices",
+    "joint_damping",
     "mass_matrix",
     "model_dir",
     "model_path",
     "set_travel_rate_loss",
     "step",
+    "with_damping",
 ]
 
 Travel = Literal["free", "locked"]
@@ -113,6 +117,36 @@ def build_model(
 ) -> mujoco.MjModel:
     """Compile :func:`build_spec` (same arguments)."""
     return build_spec(params=params, travel=travel, scene=scene, rig=rig).compile()
+
+
+def joint_damping(*, L_p: float, M_q: float, K_D: float, l_boom: float) -> dict[str, float]:
+    """Each joint's viscous damping as MJCF takes it, N m s/rad, by joint name.
+
+    Roll ``L_p`` and pitch ``M_q`` directly; travel ``K_D l_boom``: the report's drag ``D = K_D psi_dot``
+    (eq. 10) is a force at the boom's end, so its moment about the travel axis is ``K_D l_boom psi_dot``.
+    """
+    return {names.JOINT_ROLL: L_p, names.JOINT_PITCH: M_q, names.JOINT_TRAVEL: K_D * l_boom}
+
+
+#: The :class:`Params` fields that change only the joints' damping in a build (:func:`with_damping`).
+DAMPING_FIELDS: tuple[str, ...] = ("L_p", "M_q", "K_D")
+
+
+def with_damping(*, model: mujoco.MjModel, params: Params) -> mujoco.MjModel:
+    """A copy of a compiled rig with the joints' damping of ``params`` (:func:`joint_damping`).
+
+    Equal, field for field, to ``build_model(params=params, ...)`` when ``model`` was built from parameters
+    that differ from ``params`` only in :data:`DAMPING_FIELDS` (tested): damping is read by the integrator
+    at run time and enters nothing MuJoCo's compiler derives. A batch of damping variants (a sweep) copies
+    one compiled model instead of compiling one per variant.
+    """
+    out = copy.deepcopy(model)
+    damping = joint_damping(L_p=params.L_p, M_q=params.M_q, K_D=params.K_D, l_boom=params.l_boom)
+    for joint, value in damping.items():
+        jnt = named(model.joint, joint)
+        if jnt is not None:
+            out.dof_damping[int(jnt.dofadr[0])] = value
+    return out
 
 
 @dataclass(frozen=True)

@@ -746,7 +746,7 @@ def rig_spec(*, rig: Rig, travel: str = "free", scene: bool = True) -> mujoco.Mj
     scene
         Include the floor, lights and overview camera.
     """
-    from heli_mj.plant.model import check_travel, model_path
+    from heli_mj.plant.model import check_travel, joint_damping, model_path
 
     check_travel(travel)
     spec = mujoco.MjSpec.from_file(str(model_path(scene=scene)))
@@ -763,13 +763,11 @@ def rig_spec(*, rig: Rig, travel: str = "free", scene: bool = True) -> mujoco.Mj
     spec.body(names.BODY_HELI).pos = [rig.l_boom, 0.0, 0.0]
     for site_name, side in ((names.ROTOR_FRONT, -1.0), (names.ROTOR_BACK, 1.0)):
         spec.site(site_name).pos = [0.0, side * rig.l_h, 0.0]
-    pitch = spec.joint(names.JOINT_PITCH)
-    pitch.damping = [rig.damping_pitch, 0.0, 0.0]
-    pitch.range = [rig.pitch_min, rig.pitch_max]
-    roll = spec.joint(names.JOINT_ROLL)
-    roll.damping = [rig.damping_roll, 0.0, 0.0]
-    roll.range = [-rig.roll_max, rig.roll_max]
-    spec.joint(names.JOINT_TRAVEL).damping = [rig.damping_travel * rig.l_boom, 0.0, 0.0]
+    damping = joint_damping(L_p=rig.damping_roll, M_q=rig.damping_pitch, K_D=rig.damping_travel, l_boom=rig.l_boom)
+    for joint, value in damping.items():
+        spec.joint(joint).damping = [value, 0.0, 0.0]
+    spec.joint(names.JOINT_PITCH).range = [rig.pitch_min, rig.pitch_max]
+    spec.joint(names.JOINT_ROLL).range = [-rig.roll_max, rig.roll_max]
     t = rig.thrust
     if t.model == "lag":
         p = rig.params()

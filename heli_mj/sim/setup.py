@@ -39,7 +39,7 @@ from controllers.tuning import Tuning, load_tuning
 from heli_mj.errors import InputError
 from heli_mj.linear.linearize import Linearization, linearize
 from heli_mj.plant import names
-from heli_mj.plant.model import Indices, Travel, build_model, check_travel, indices
+from heli_mj.plant.model import DAMPING_FIELDS, Indices, Travel, build_model, check_travel, indices, with_damping
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
 from heli_mj.sim import faults as flt
@@ -482,10 +482,22 @@ def prepare_runs(
     sc, nsim = opts.scenario, len(params)
     offsets = initial_offsets or [(0.0, 0.0)] * nsim
     models, datas, trims = [], [], []
+    # Damping variants (a sweep's) share one compiled model and one trim: damping acts on the rates only,
+    # so it changes neither what MuJoCo's compiler derives nor the voltages that hold the rig at rest.
+    built: dict[tuple[Any, ...], mujoco.MjModel] = {}
+    trimmed: dict[tuple[Any, ...], TrimPoint] = {}
     for p, (d_roll, d_pitch) in zip(params, offsets, strict=True):
-        model = build_model(params=p, travel=opts.travel, scene=False)
+        key = _undamped_key(p)
+        if key in built:
+            model = with_damping(model=built[key], params=p)
+        else:
+            model = built[key] = build_model(params=p, travel=opts.travel, scene=False)
         data = mujoco.MjData(model)
-        trim = hover_trim(pitch=sc.initial_pitch + d_pitch, roll=sc.initial_roll + d_roll, params=p, model=model)
+        at = (key, d_roll, d_pitch)
+        if at not in trimmed:
+            pitch, roll = sc.initial_pitch + d_pitch, sc.initial_roll + d_roll
+            trimmed[at] = hover_trim(pitch=pitch, roll=roll, params=p, model=model)
+        trim = trimmed[at]
         apply_trim(model=model, data=data, trim=trim)
         models.append(model)
         datas.append(data)
@@ -549,6 +561,11 @@ def prepare_runs(
     return Prepared(
         models=models, datas=datas, trims=trims, inputs=inp, designs=designs, compensators=comps, period=opts.period
     )
+
+
+def _undamped_key(p: Params) -> tuple[Any, ...]:
+    """What of ``p`` a compiled model depends on, damping aside (:data:`~heli_mj.plant.model.DAMPING_FIELDS`)."""
+    return (*((k, v) for k, v in p.as_dict().items() if k not in DAMPING_FIELDS and k != "rig"), id(p.rig))
 
 
 @functools.lru_cache(maxsize=8)
