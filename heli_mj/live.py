@@ -47,6 +47,7 @@ in deg, ``inputs/<V>`` in V, the same blueprint), at :data:`STREAM_HZ`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -61,6 +62,7 @@ from numpy.typing import NDArray
 
 from controllers.compensator import Compensator
 from heli_mj.errors import InputError
+from heli_mj.files import atomic_path
 from heli_mj.plant.mixer import mix_ratio, unmix_ratio
 from heli_mj.plant.model import Indices, build_model, indices, step
 from heli_mj.plant.params import Params
@@ -428,8 +430,8 @@ class _Stream:
         self.rr = rr
         self.model = model
         self.paths = recording.body_paths(model)
-        self.relative_pose = recording._relative_pose
-        blueprint = recording._blueprint(model)
+        self.relative_pose = recording.relative_pose
+        blueprint = recording.rig_blueprint(model)
         self.rec = rr.RecordingStream(recording.APPLICATION_ID, send_properties=False)
         sinks: list[Any] = []
         if rrd is not None:
@@ -446,7 +448,7 @@ class _Stream:
             self.rec.send_blueprint(blueprint, make_active=True, make_default=True)
         self.timeline = recording.TIMELINE
         self.rec.log("rig", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        recording._log_geoms(self.rec, model, self.paths)
+        recording.log_rig_geoms(self.rec, model, self.paths)
         self.moving = [b for b in range(1, model.nbody) if int(model.body_jntnum[b]) > 0]
         for b in range(1, model.nbody):
             if b not in self.moving:
@@ -541,52 +543,56 @@ def fly_live(
 
         launch = mujoco.viewer.launch_passive
     target = Path(rrd) if rrd is not None else None
-    stream = (
-        _Stream(model=loop.model, rrd=target, spawn=spawn, connect=connect) if (target or spawn or connect) else None
-    )
-    others = [a for a in REFERENCE_NAMES if a not in loop.follows]
-    say(
-        f"{loop.opts.scenario.controller} follows the {' and '.join(loop.follows)} references"
-        + (f" ({' and '.join(others)}: shown only)" if others else "")
-        + ". Keys: Up/Down pitch +-5 deg, Right/Left roll +-5 deg, PageUp/PageDown travel +-15 deg, Home resets; "
-        "double-click a body, then Ctrl + right-drag to push it"
-    )
-    h = float(loop.model.opt.timestep)
-    frame = 1.0 / STREAM_HZ
-    frames, max_lag, status = 0, 0.0, "ok"
-    t_start = time.perf_counter()
-    try:
-        with launch(loop.model, loop.data, key_callback=loop.press) as viewer:
-            wall0, sim0 = time.perf_counter(), loop.time  # the clock starts once the window is up
-            while viewer.is_running():
-                target_sim = sim0 + (time.perf_counter() - wall0)
-                if duration is not None:
-                    target_sim = min(target_sim, sim0 + duration)
-                with viewer.lock():
-                    while loop.time + 0.5 * h < target_sim:
-                        loop.step()
-                    ok = loop.finite()
-                lag = (time.perf_counter() - wall0) - (loop.time - sim0)
-                max_lag = max(max_lag, lag)
-                if lag > MAX_LAG_S:  # too slow for real time: let the wall clock go rather than spiral
-                    wall0 += lag
-                if not ok:
-                    status = f"nan: the state became non-finite at t={loop.time:.4f} s"
-                    break
-                viewer.sync()
-                frames += 1
-                if stream is not None:
-                    stream.log(loop)
-                if duration is not None and loop.time + 0.5 * h >= sim0 + duration:
-                    break
-                pause = wall0 + (loop.time - sim0) + frame - time.perf_counter()
-                time.sleep(max(0.0, min(pause, frame)))
-            if screenshot is not None:
-                _screenshot(viewer, Path(screenshot))
-    finally:
-        _join_viewer()
-        if stream is not None:
-            stream.close()
+    # The recording streams into a temporary file beside the target, renamed onto it once the stream has
+    # flushed (the ``finally`` below closes it first): an interrupted or failed flight leaves no half-written
+    # .rrd, and an older file at the target as it was.
+    with atomic_path(target) if target is not None else contextlib.nullcontext(None) as temp:
+        stream = (
+            _Stream(model=loop.model, rrd=temp, spawn=spawn, connect=connect) if (temp or spawn or connect) else None
+        )
+        others = [a for a in REFERENCE_NAMES if a not in loop.follows]
+        say(
+            f"{loop.opts.scenario.controller} follows the {' and '.join(loop.follows)} references"
+            + (f" ({' and '.join(others)}: shown only)" if others else "")
+            + ". Keys: Up/Down pitch +-5 deg, Right/Left roll +-5 deg, PageUp/PageDown travel +-15 deg, Home resets; "
+            "double-click a body, then Ctrl + right-drag to push it"
+        )
+        h = float(loop.model.opt.timestep)
+        frame = 1.0 / STREAM_HZ
+        frames, max_lag, status = 0, 0.0, "ok"
+        t_start = time.perf_counter()
+        try:
+            with launch(loop.model, loop.data, key_callback=loop.press) as viewer:
+                wall0, sim0 = time.perf_counter(), loop.time  # the clock starts once the window is up
+                while viewer.is_running():
+                    target_sim = sim0 + (time.perf_counter() - wall0)
+                    if duration is not None:
+                        target_sim = min(target_sim, sim0 + duration)
+                    with viewer.lock():
+                        while loop.time + 0.5 * h < target_sim:
+                            loop.step()
+                        ok = loop.finite()
+                    lag = (time.perf_counter() - wall0) - (loop.time - sim0)
+                    max_lag = max(max_lag, lag)
+                    if lag > MAX_LAG_S:  # too slow for real time: let the wall clock go rather than spiral
+                        wall0 += lag
+                    if not ok:
+                        status = f"nan: the state became non-finite at t={loop.time:.4f} s"
+                        break
+                    viewer.sync()
+                    frames += 1
+                    if stream is not None:
+                        stream.log(loop)
+                    if duration is not None and loop.time + 0.5 * h >= sim0 + duration:
+                        break
+                    pause = wall0 + (loop.time - sim0) + frame - time.perf_counter()
+                    time.sleep(max(0.0, min(pause, frame)))
+                if screenshot is not None:
+                    _screenshot(viewer, Path(screenshot))
+        finally:
+            _join_viewer()
+            if stream is not None:
+                stream.close()
     wall = time.perf_counter() - t_start
     final = tuple(math.degrees(loop.last.get(k, math.nan)) for k in ("phi_meas", "theta_meas", "psi_meas"))
     return LiveSummary(

@@ -178,6 +178,41 @@ class _StandInViewer:
         self.loop.data.xfrc_applied[self.heli, 2] = self.push_n  # as mjv_applyPerturbForce writes it
 
 
+class _BrokenViewer(_StandInViewer):
+    """A viewer whose window fails after a few frames (a lost display, say)."""
+
+    def sync(self) -> None:
+        super().sync()
+        if self.syncs >= 3:
+            raise RuntimeError("the window went away")
+
+
+def test_live_recording_is_written_whole_or_not_at_all(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """--rrd streams into a temporary file renamed at the end: a failed flight leaves the old file, no temp."""
+    monkeypatch.setenv("DISPLAY", ":fake")
+    target = tmp_path / "live.rrd"
+    target.write_bytes(b"an older recording")
+
+    def broken(model: Any, data: Any, *, key_callback: Any) -> _StandInViewer:
+        return _BrokenViewer(loop, push_n=0.0)
+
+    loop = live_loop(scenario="roll+15", travel="locked")
+    with pytest.raises(RuntimeError, match="the window went away"):
+        fly_live(loop=loop, duration=1.0, launch=broken, say=lambda _: None, rrd=target)
+    assert target.read_bytes() == b"an older recording"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["live.rrd"]  # no temporary file left
+
+    def fine(model: Any, data: Any, *, key_callback: Any) -> _StandInViewer:
+        return _StandInViewer(loop, push_n=0.0)
+
+    loop = live_loop(scenario="roll+15", travel="locked")
+    summary = fly_live(loop=loop, duration=0.5, launch=fine, say=lambda _: None, rrd=target)
+    assert summary.rrd == target
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["live.rrd"]
+    t, _ = read_recording(target).scalars("signals/roll/measured")
+    assert t[-1] == pytest.approx(0.5, abs=0.05)
+
+
 def test_session_is_paced_and_feels_the_push(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("DISPLAY", ":fake")
     calm = live_loop(scenario="roll+15", travel="locked")

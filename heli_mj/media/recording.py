@@ -90,10 +90,13 @@ __all__ = [
     "Recording",
     "View",
     "body_paths",
+    "log_rig_geoms",
     "model_for",
     "nearest_samples",
     "read_recording",
     "record",
+    "relative_pose",
+    "rig_blueprint",
     "to_markdown",
 ]
 
@@ -235,7 +238,7 @@ def record(
     os.environ.setdefault("RERUN_ANALYTICS", "0")
     import rerun as rr
 
-    blueprint = _blueprint(model)
+    blueprint = rig_blueprint(model)
     recording_id = uuid.uuid4().hex
 
     def send(sinks: list[Any], *, live: bool) -> None:
@@ -355,7 +358,8 @@ def _rgba8(rgba: NDArray) -> list[int]:
     return [round(255 * float(np.clip(c, 0.0, 1.0))) for c in rgba]
 
 
-def _log_geoms(rec: Any, model: mujoco.MjModel, paths: Mapping[int, str]) -> None:
+def log_rig_geoms(rec: Any, model: mujoco.MjModel, paths: Mapping[int, str]) -> None:
+    """Log every visual geom of ``model`` once (static), under its body's entity path (``paths``)."""
     import rerun as rr
 
     counts: dict[tuple[int, str], int] = {}
@@ -439,7 +443,7 @@ def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: flo
 
     paths = body_paths(model)
     rec.log("rig", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    _log_geoms(rec, model, paths)
+    log_rig_geoms(rec, model, paths)
 
     frames = _frame_indices(np.asarray(result.time, dtype=np.float64), rate_3d_hz)
     nf = frames.shape[0]
@@ -461,7 +465,7 @@ def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: flo
                 static=True,
             )
             continue
-        trans, quat = _relative_pose(xpos[:, parent], xquat[:, parent], xpos[:, b], xquat[:, b])
+        trans, quat = relative_pose(xpos[:, parent], xquat[:, parent], xpos[:, b], xquat[:, b])
         rec.send_columns(
             paths[b],
             indexes=times,
@@ -489,7 +493,7 @@ def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: flo
         )
 
 
-def _relative_pose(p_pos: NDArray, p_quat: NDArray, c_pos: NDArray, c_quat: NDArray) -> tuple[NDArray, NDArray]:
+def relative_pose(p_pos: NDArray, p_quat: NDArray, c_pos: NDArray, c_quat: NDArray) -> tuple[NDArray, NDArray]:
     """Pose of the child in the parent's frame: translations (n x 3) and quaternions (n x 4, wxyz).
 
     SciPy's :class:`~scipy.spatial.transform.Rotation` does the quaternion algebra (vectorised
@@ -614,7 +618,8 @@ def _fields(value: Any) -> Any:
 # ----- blueprint --------------------------------------------------------------------------
 
 
-def _blueprint(model: mujoco.MjModel) -> Any:
+def rig_blueprint(model: mujoco.MjModel) -> Any:
+    """The viewer layout of a heli-mj recording: the 3-D rig beside the angle, rate and input plots."""
     import rerun.blueprint as rrb
 
     eye = None

@@ -296,6 +296,11 @@ class Rig:
         RigError
             A lag rig missing one of its thrust values, or values ``Params`` refuses (its message is kept).
         """
+        p = self._own_params()
+        return p if self._is_report_derivation(p) else p.replace(rig=self)
+
+    def _own_params(self) -> Params:
+        """:meth:`params` without the rig attached (its derived values: hover, rotor speed per volt, K_v)."""
         t = self.thrust
         a = self.aggregates()
         thrust: dict[str, Any]
@@ -334,9 +339,9 @@ class Rig:
                 allow_out_of_range=True,
                 **thrust,
             )
-            return p if self._is_report_derivation(p) else p.replace(rig=self)
         except InputError as exc:
             raise RigError(f"rig {self.name!r}: {exc}") from exc
+        return p
 
     def _is_report_derivation(self, p: Params) -> bool:
         """Whether the report's derivation of bodies from ``p`` (:func:`rig_from_params`) gives this rig's bodies."""
@@ -770,7 +775,7 @@ def rig_spec(*, rig: Rig, travel: str = "free", scene: bool = True) -> mujoco.Mj
     spec.joint(names.JOINT_ROLL).range = [-rig.roll_max, rig.roll_max]
     t = rig.thrust
     if t.model == "lag":
-        p = rig.params()
+        p = rig._own_params()  # the derived thrust values; the bodies are written above
         v_hover = 0.5 * p.V_coll0
         for rotor in names.ROTORS:
             act = spec.actuator(rotor)
