@@ -667,23 +667,24 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
             model="lag", pole=p.motor_pole, gain=p.k_coll, K_tau=p.K_tau, k_cyc=p.k_cyc, K_v_factor=p.K_v_factor
         )
     )
-    if p.rig is not None:  # the rig's own bodies; everything else as these parameters say
-        return dataclasses.replace(
-            p.rig,
-            g=p.g,
-            thrust=thrust,
-            damping_roll=p.L_p,
-            damping_pitch=p.M_q,
-            damping_travel=p.K_D,
-            pitch_min=p.pitch_min,
-            pitch_max=p.pitch_max,
-            roll_max=p.roll_max,
-            V_max=p.V_amplifier,
-            V_design=p.V_design,
-            counts_pitch=p.counts_pitch,
-            counts_roll=p.counts_roll,
-            counts_travel=p.counts_travel,
-        )
+    # What the parameters decide of any rig (the rest, its bodies, comes from the rig or the derivation).
+    fields: dict[str, Any] = {
+        "g": p.g,
+        "thrust": thrust,
+        "damping_roll": p.L_p,
+        "damping_pitch": p.M_q,
+        "damping_travel": p.K_D,
+        "pitch_min": p.pitch_min,
+        "pitch_max": p.pitch_max,
+        "roll_max": p.roll_max,
+        "V_max": p.V_amplifier,
+        "V_design": p.V_design,
+        "counts_pitch": p.counts_pitch,
+        "counts_roll": p.counts_roll,
+        "counts_travel": p.counts_travel,
+    }
+    if p.rig is not None:  # the rig's own bodies
+        return dataclasses.replace(p.rig, **fields)
     c = chosen if chosen is not None else report_chosen()
     mp = mass_properties(params=p, chosen=c)
 
@@ -694,24 +695,12 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
         name=name,
         description="the report's model (Params)",
         source="heli_mj.plant.params.Params",
-        g=p.g,
         l_boom=p.l_boom,
         l_h=p.l_h,
         yoke=body(mp.yoke),
         boom=body(mp.boom),
         heli=body(mp.heli),
-        thrust=thrust,
-        damping_roll=p.L_p,
-        damping_pitch=p.M_q,
-        damping_travel=p.K_D,
-        pitch_min=p.pitch_min,
-        pitch_max=p.pitch_max,
-        roll_max=p.roll_max,
-        V_max=p.V_amplifier,
-        V_design=p.V_design,
-        counts_pitch=p.counts_pitch,
-        counts_roll=p.counts_roll,
-        counts_travel=p.counts_travel,
+        **fields,
         aggregate={k: float(getattr(p, k)) for k in _AGGREGATE_KEYS},
     )
 
