@@ -27,6 +27,7 @@ import signal
 import socket
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -138,52 +139,65 @@ def raise_on_signals() -> Iterator[None]:
     A handler's exception is lost when the signal lands while Python runs a weak-reference
     callback, a finaliser or a garbage-collector hook (an import's module-lock callback,
     say): Python reports such an exception through :data:`sys.unraisablehook` and goes on.
-    While the block runs, that hook has a helper thread deliver a swallowed :class:`Interrupted`
-    again a millisecond later (:func:`_thread.interrupt_main`), once the main thread has left
-    the callback, so the stop still happens.
+    While the block runs, that hook has a helper thread send the signal to the main thread
+    again a millisecond later (``pthread_kill``, so a blocking wait there is interrupted too),
+    once the callback has returned; the helper sends nothing once another stop got through or
+    the block has ended. A stop still on its way when the block ends without an exception is
+    raised there, so none is lost and none arrives twice.
     """
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    raised = False
+    lock = threading.Lock()
+    state = {"raised": False, "active": True, "pending": 0}
+    main = threading.main_thread().ident
 
     def handler(signum: int, frame: Any) -> None:
-        nonlocal raised
-        if raised:
-            return
-        raised = True
+        with lock:
+            if state["raised"]:
+                return
+            state["raised"], state["pending"] = True, 0
         raise Interrupted(signum)
+
+    def deliver_later(signum: int) -> None:
+        time.sleep(0.001)  # the main thread leaves the callback that swallowed the stop
+        with lock:
+            if state["active"] and not state["raised"] and state["pending"] == signum and main is not None:
+                signal.pthread_kill(main, signum)
 
     previous_hook = sys.unraisablehook
 
     def unraisable(info: Any) -> None:
-        nonlocal raised
         if isinstance(info.exc_value, Interrupted):
-            raised = False  # it was never delivered: deliver it again, where it can propagate
-            threading.Thread(target=_deliver_later, args=(info.exc_value.signum,), daemon=True).start()
+            with lock:  # it was never delivered: deliver it again, where it can propagate
+                state["raised"], state["pending"] = False, info.exc_value.signum
+            threading.Thread(target=deliver_later, args=(info.exc_value.signum,), daemon=True).start()
             return
         previous_hook(info)
+
+    def finish() -> int:
+        """End the block; the signal number of a stop swallowed and not delivered since, else 0."""
+        with lock:
+            state["active"] = False
+            lost = 0 if state["raised"] else int(state["pending"])
+        for s, h in previous.items():
+            signal.signal(s, h)
+        sys.unraisablehook = previous_hook
+        return lost
 
     # A signal the process was started ignoring (``nohup``, a shell's background job) stays ignored.
     previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
     sys.unraisablehook = unraisable
     try:
         yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-        sys.unraisablehook = previous_hook
-
-
-def _deliver_later(signum: int) -> None:
-    """Simulate ``signum`` arriving at the main thread again, a millisecond from now."""
-    import _thread
-    import time
-
-    time.sleep(0.001)
-    _thread.interrupt_main(signal.Signals(signum))
+    except BaseException:
+        finish()
+        raise
+    lost = finish()
+    if lost:
+        raise Interrupted(lost)
 
 
 @contextlib.contextmanager

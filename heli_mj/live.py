@@ -242,7 +242,9 @@ class LiveLoop:
             mv[j] = v
             mv[3 + j] = d.qpos[idx.qpos[joint]]
             mv[6 + j] = d.qvel[idx.dof[joint]]
-        af, ab = float(d.act[idx.rotor_act[0]]), float(d.act[idx.rotor_act[1]])
+        # A static-thrust rig's rotors have no state: their controls stand where the activations are (w = 0).
+        src, adr = (d.ctrl, idx.rotor_ctrl) if self.model.na == 0 else (d.act, idx.rotor_act)
+        af, ab = float(src[adr[0]]), float(src[adr[1]])
         mv[9] = self._w * (af - ab) - self.omega0["roll"]
         mv[10] = self._w * (af + ab) - self.omega0["pitch"]
         return mv

@@ -32,6 +32,7 @@ from heli_mj import live
 from heli_mj.cli import main
 from heli_mj.live import KEYS, LiveLoop, fly_live, live_loop
 from heli_mj.media.recording import read_recording
+from heli_mj.plant.rig import load_rig
 from heli_mj.sim.simulate import simulate
 
 XVFB = shutil.which("xvfb-run")
@@ -55,6 +56,10 @@ def _fly(loop: LiveLoop, seconds: float) -> np.ndarray:
     return np.array(out)
 
 
+#: Quanser's standard rig as the designs' parameters (static thrust, its own bodies).
+STANDARD = load_rig("quanser-standard").params()
+
+
 @pytest.mark.parametrize(
     ("scenario", "kwargs"),
     [
@@ -65,6 +70,10 @@ def _fly(loop: LiveLoop, seconds: float) -> np.ndarray:
         ("lqservo-pitch20", {}),
         ("travel+30", {}),  # the coupled MIMO DOFB: one record on both channels
         ("pitch+15", {"controller": "travel-lqservo"}),
+        # Quanser's static-thrust rig (no rotor state): the live loop is the kernel's independent oracle there
+        ("roll+15", {"travel": "locked", "params": STANDARD}),
+        ("lqservo-pitch20", {"params": STANDARD}),
+        ("travel+30", {"params": STANDARD, "quantize": True, "noise_deg": 0.02, "seed": 2}),
     ],
 )
 def test_the_live_loop_is_the_production_loop(scenario: str, kwargs: dict[str, Any]) -> None:

@@ -243,6 +243,55 @@ def test_a_stop_signal_swallowed_by_a_callback_is_delivered_again():
     assert proc.stderr == ""  # nothing reported as ignored
 
 
+_SWALLOWING = """
+import os, signal, sys, threading, time, weakref
+from heli_mj.files import Interrupted, raise_on_signals
+
+class Thing:
+    pass
+
+def callback(ref):  # the stop lands here, inside a weakref callback, and Python drops the exception
+    os.kill(os.getpid(), signal.{sig})
+    for i in range(100_000):
+        pass
+
+t0 = time.monotonic()
+try:
+    with raise_on_signals():
+        thing = Thing()
+        ref = weakref.ref(thing, callback)
+        del thing
+        {body}
+    print("finished")
+except Interrupted as exc:
+    print("stopped by", exc.signame, round(time.monotonic() - t0, 1))
+try:
+    time.sleep(0.2)
+    print("caller continues")
+except KeyboardInterrupt:
+    print("a late KeyboardInterrupt")
+"""
+
+
+@pytest.mark.parametrize(
+    ("sig", "body", "expect"),
+    [
+        # the block ends within the re-delivery's millisecond: raised at its end, not lost
+        ("SIGTERM", "pass", "stopped by SIGTERM 0.0\ncaller continues"),
+        # a blocking wait: the re-delivered signal interrupts it (a flag alone would wait 3 s)
+        ("SIGTERM", "threading.Event().wait(3)", "stopped by SIGTERM 0.0\ncaller continues"),
+        # a second Ctrl-C got through first: one stop, none after the block
+        ("SIGINT", "os.kill(os.getpid(), signal.SIGINT); time.sleep(0.05)", "stopped by SIGINT 0.0\ncaller continues"),
+    ],
+    ids=["block-ends-at-once", "blocking-wait", "second-signal-first"],
+)
+def test_a_swallowed_stop_is_delivered_once_and_in_time(sig, body, expect):
+    code = _SWALLOWING.replace("{sig}", sig).replace("{body}", body)
+    proc = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, env=ENV)
+    assert proc.stdout.strip() == expect, proc.stdout + proc.stderr
+    assert proc.stderr == ""
+
+
 def test_run_renders_one_video_by_default(tmp_path, capsys):
     out = tmp_path / "out"
     argv = ["run", "--out", str(out), "--travel", "locked", "--duration", "2", "--no-rrd", "--fps", "4"]

@@ -480,6 +480,15 @@ def prepare_runs(
     the scenario's initial angles; its reference still follows the scenario.
     """
     sc, nsim = opts.scenario, len(params)
+    # One thrust model per batch, and the design's: the compiled loop binds the rotors' state once for all
+    # runs (activations, or a static rotor's controls), and a design's rotor-speed states mean nothing to a
+    # rig without them.
+    models_of = {p.thrust_model for p in params} | {design_params.thrust_model}
+    if len(models_of) > 1:
+        raise InputError(
+            f"the plants and the design mix thrust models ({', '.join(sorted(models_of))}): fly a static-thrust "
+            "rig with a design made for one (design_params of the same thrust model), and batch one model at a time"
+        )
     offsets = initial_offsets or [(0.0, 0.0)] * nsim
     models, datas, trims = [], [], []
     # Damping variants (a sweep's) share one compiled model and one trim: damping acts on the rates only,
