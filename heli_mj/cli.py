@@ -55,9 +55,12 @@ def _any_rig(args: argparse.Namespace) -> Any:
     name = getattr(args, "rig", DEFAULT_RIG)
     if name == DEFAULT_RIG:
         return None
-    rig = load_rig(name)
-    p = rig.params()
-    return rig if p.static or p.rig is not None else None
+    p = _params(args)  # the rig's parameters with --preset, --lp and --mq applied
+    if not (p.static or p.rig is not None):
+        return None
+    import dataclasses
+
+    return dataclasses.replace(load_rig(name), damping_roll=p.L_p, damping_pitch=p.M_q)
 
 
 def _cmd_any_rig(args: argparse.Namespace, rig: Any) -> int:
@@ -79,6 +82,7 @@ def _cmd_any_rig(args: argparse.Namespace, rig: Any) -> int:
             "thrust": rig.thrust.model,
             "values": {k: {"value": q.value, "unit": q.unit, "source": q.source} for k, q in rig.quantities.items()},
             "aggregates": rig.aggregates(),
+            "damping_used": {"roll": rig.damping_roll, "pitch": rig.damping_pitch, "travel": rig.damping_travel},
             "model": {"nq": model.nq, "nv": model.nv, "na": model.na, "nu": model.nu},
         }
         if args.json:
@@ -89,6 +93,10 @@ def _cmd_any_rig(args: argparse.Namespace, rig: Any) -> int:
             value = np.degrees(q.value) if q.unit == "deg" else q.value
             print(f"  {k:<36} {np.array2string(np.asarray(value), precision=6)} {q.unit}  [{q.source}]")
         print("aggregates (rad, kg, m, kg m^2): " + ", ".join(f"{k}={v:.6g}" for k, v in out["aggregates"].items()))
+        used = out["damping_used"]
+        print(
+            f"damping used (the file's, or --preset/--lp/--mq): roll {used['roll']:g}, pitch {used['pitch']:g} N m s/rad"
+        )
         print(f"model nq={model.nq} nv={model.nv} na={model.na} nu={model.nu} (thrust {rig.thrust.model})")
         return 0
     pitch, roll = math.radians(getattr(args, "pitch_deg", 0.0)), math.radians(getattr(args, "roll_deg", 0.0))
@@ -828,6 +836,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if filmed:
             _render_videos(args, filmed, outset.staging)
         summary = {
+            "rig": args.rig,
             "cases": [{"scenario": c.scenario.name, "travel": c.travel, **c.metrics.as_dict()} for c in cases],
             "passed": {rig: all(c.metrics.passed for c in cases if c.travel == rig) for rig in args.travel},
             "videos": [f"{c.stem}.mp4" for c in filmed],

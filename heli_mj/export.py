@@ -28,7 +28,7 @@ key                       meaning
 ``rate_hz``               the sample rate [Hz]; ``period_s`` = 1 / rate [s]
 ``V_cyc0``, ``V_coll0``   the design point's inputs the deviation outputs are added to [V]
                           (level hover: 0 and ``Params.V_coll0``)
-``mixer_ratio``           ``r = k_cyc / k_coll`` (780/540); ``mixer`` the 2 x 2 matrix
+``mixer_ratio``           ``r = k_cyc / k_coll`` (780/540; 1 with static thrust); ``mixer`` the 2 x 2 matrix
                           ``[V_front; V_back] = mixer @ [V_cyc; V_coll]``, ``unmixer`` its inverse
 ``V_max``                 the amplifier limit on each rotor voltage [V]
 ``sat_tol_V``             a channel counts as saturated where it changed by more than this [V]
@@ -253,7 +253,11 @@ def _document(
         "V_cyc0": signals["V_cyc"][1],
         "V_coll0": signals["V_coll"][1],
         "mixer_ratio": r,
-        "mixer_ratio_text": f"k_cyc / k_coll = {params.k_cyc:g} / {params.k_coll:g}",
+        "mixer_ratio_text": (
+            "1 (static thrust: V_cyc = V_front - V_back, V_coll = V_front + V_back)"
+            if params.static
+            else f"k_cyc / k_coll = {params.k_cyc:g} / {params.k_coll:g}"
+        ),
         "mixer": mixer.tolist(),
         "mixer_text": "V_front = (V_coll + r V_cyc) / 2, V_back = (V_coll - r V_cyc) / 2",
         "unmixer": np.linalg.inv(mixer).tolist(),

@@ -147,7 +147,15 @@ def test_static_rig_is_identified_from_a_roll_step(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    ("rig", "field"), [("quanser-standard", "thrust_model"), ("quanser-standard", "m"), ("quanser-standard", "K_tau")]
+    ("rig", "field"),
+    [
+        ("quanser-standard", "thrust_model"),
+        ("quanser-standard", "m"),
+        ("quanser-standard", "K_tau"),
+        ("report", "K_f"),
+        ("report", "counts_roll"),
+        ("report", "V_design"),
+    ],
 )
 def test_fields_a_rig_does_not_fit_are_refused(tmp_path, capsys, rig, field):
     """A name, a mass the rig file's bodies fix, or a lag field of a static rig cannot be fitted."""
@@ -155,3 +163,11 @@ def test_fields_a_rig_does_not_fit_are_refused(tmp_path, capsys, rig, field):
     code, _, err = _cli(capsys, "identify", str(path), "--rig", rig, "--fit", field)
     assert code == 2
     assert f"unknown fields ['{field}']" in err
+
+
+@pytest.mark.parametrize(("fit", "match"), [("", "names no field"), (",", "names no field"), ("L_p,L_p", "L_p twice")])
+def test_an_empty_or_repeated_fit_is_refused(tmp_path, capsys, fit, match):
+    path = _write(tmp_path / "run.csv", list(REQUIRED_COLUMNS), _rows(100))
+    code, _, err = _cli(capsys, "identify", str(path), "--fit", fit)
+    assert code == 2
+    assert match in err

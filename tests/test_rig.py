@@ -369,14 +369,20 @@ def test_parts_rig_with_its_own_bodies_is_flown_as_itself(tmp_path):
 
 
 def test_result_of_a_rig_run_reads_back_with_its_rig(tmp_path):
+    """A result keeps its rig's document: it reads back after the rig file changed or is gone."""
     from heli_mj import simulate
     from heli_mj.sim.result import Result
 
-    p = load_rig("quanser-standard").params()
+    path = tmp_path / "mine.toml"
+    path.write_text((rigs_dir() / "quanser-standard.toml").read_text())
+    p = load_rig(path).params()
     r = simulate(scenario="roll+15", params=p, travel="locked", duration=1.5)
     r.save_npz(tmp_path / "run.npz")
+    path.write_text(path.read_text().replace("value = 1.87,", "value = 1.90,"))  # the file changes ...
     back = Result.load_npz(tmp_path / "run.npz")
     assert back.info.params == p
+    path.unlink()  # ... or goes
+    assert Result.load_npz(tmp_path / "run.npz").info.params == p
 
 
 def test_sweep_on_another_rig_flies_that_rig(capsys):

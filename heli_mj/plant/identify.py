@@ -162,13 +162,18 @@ HORIZONS: tuple[float, ...] = (0.1, 0.3, 1.0)
 _ANGLE_SCALE = 0.01
 
 
+#: Fields a replay of recorded voltages cannot tell: the amplifier and design limits and the stops.
+NOT_FITTED: tuple[str, ...] = ("V_amplifier", "V_design", "pitch_min", "pitch_max", "roll_max")
+
+
 def _fittable(base: Params, key: str, value: object) -> bool:
     """Whether ``identify`` may fit field ``key``: a number the rig's thrust model uses and its bodies do not fix.
 
     A rig carrying its own bodies (:attr:`Params.rig`) decides its masses and geometry (:data:`RIG_FIELDS`)
     in its file; static thrust has ``K_f`` and no lag fields (:data:`LAG_FIELDS`), a lag rig the reverse.
+    Whole numbers (encoder counts) and the limits a replay never reaches (:data:`NOT_FITTED`) are not fitted.
     """
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if isinstance(value, bool) or not isinstance(value, float) or key in NOT_FITTED:
         return False
     if base.rig is not None and key in RIG_FIELDS:
         return False
@@ -194,8 +199,13 @@ def identify(*, run: Run, base: Params, fit: tuple[str, ...], travel: Travel = "
     """
     fields = {k: v for k, v in base.as_dict().items() if _fittable(base, k, v)}
     unknown = [f for f in fit if f not in fields]
-    if not fit or unknown:
+    if not fit:
+        raise InputError(f"--fit names no field; valid: a comma-separated list of {', '.join(fields)}")
+    if unknown:
         raise InputError(f"--fit {','.join(fit)!r}: unknown fields {unknown}; valid: {', '.join(fields)}")
+    repeated = sorted({f for f in fit if fit.count(f) > 1})
+    if repeated:
+        raise InputError(f"--fit {','.join(fit)!r} names {', '.join(repeated)} twice; name each field once")
     k = len(fit)
     # z = [fields / their scale (k), initial roll, pitch / 0.01 rad]
     x = np.array([float(fields[f]) for f in fit] + [run.roll[0], run.pitch[0]])

@@ -391,8 +391,12 @@ class Params:
 
     @property
     def pitch_natural_frequency(self) -> float:
-        """Undamped pitch pendulum frequency, rad/s: sqrt(M g l_theta cos(theta_rest) / I_yy)."""
-        return math.sqrt(self.M * self.g * self.l_theta * math.cos(self.theta_rest) / self.I_yy)
+        """Undamped pitch pendulum frequency, rad/s: sqrt(M g l_theta cos(theta_rest) / I_yy).
+
+        0 where gravity gives the boom no restoring moment about level hover (``|theta_rest| >= 90 deg``:
+        the pitching centre of mass level with the axis or above it).
+        """
+        return math.sqrt(max(0.0, self.M * self.g * self.l_theta * math.cos(self.theta_rest) / self.I_yy))
 
     @property
     def travel_coupling(self) -> float:
@@ -429,12 +433,16 @@ class Params:
         return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
-        """Field values by name (no derived values); ``rig`` as the rig file's name or path (``None``: the report's)."""
+        """Field values by name (no derived values); ``rig`` as :meth:`Rig.as_record` (``None``: the report's).
+
+        The record holds the rig file's document, so the parameters rebuild without the file
+        (:func:`heli_mj.plant.rig.rig_from_record`).
+        """
         out: dict[str, Any] = {
             f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "allow_out_of_range"
         }
         if self.rig is not None:
-            out["rig"] = str(self.rig.path) if self.rig.path is not None else self.rig.name
+            out["rig"] = self.rig.as_record()
         return out
 
     def derived(self) -> dict[str, float]:

@@ -47,6 +47,7 @@ Sections:
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import importlib.resources
 import math
@@ -79,6 +80,7 @@ __all__ = [
     "report_chosen",
     "rig_document",
     "rig_from_params",
+    "rig_from_record",
     "rig_names",
     "rig_spec",
     "rigs_dir",
@@ -120,7 +122,7 @@ SCHEMA: dict[str, _Spec] = {
     "mass.M": _Spec("kg", 0.0, _MASS, lo_open=True),
     "mass.l_phi": _Spec("m", 0.0, _LENGTH),
     "mass.l_theta": _Spec("m", 0.0, _LENGTH),
-    "mass.theta_rest": _Spec("deg", -90.0, 0.0),
+    "mass.theta_rest": _Spec("deg", -180.0, 180.0),
     "mass.I_xx": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
     "mass.I_yy": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
     "mass.I_zz": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
@@ -250,8 +252,21 @@ class Rig:
     counts_roll: int
     counts_travel: int
     aggregate: dict[str, float] | None = None
-    path: Path | None = None
+    #: Where it was read from (provenance: two rigs of the same values are equal wherever they came from).
+    path: Path | None = field(default=None, compare=False)
     quantities: dict[str, Quantity] = field(default_factory=dict, compare=False, repr=False)
+    #: The parsed rig file it came from (``None`` for a rig made from ``Params``): what a result stores.
+    document: dict[str, Any] | None = field(default=None, compare=False, repr=False)
+
+    def as_record(self) -> dict[str, Any]:
+        """The rig as JSON-ready data that rebuilds it without its file: ``{"name", "source", "document"}``.
+
+        :func:`rig_from_record` is the inverse. A result keeps its rig this way, so it reads back on
+        another machine, or after the file changed.
+        """
+        if self.document is None:
+            raise RigError(f"rig {self.name!r} was not read from a rig file; it has no document to store")
+        return {"name": self.name, "source": str(self.path) if self.path else "", "document": self.document}
 
     def aggregates(self) -> dict[str, float]:
         """The report's aggregate values of this rig (given, or derived from the bodies at level hover).
@@ -545,6 +560,7 @@ def parse_rig(doc: dict[str, Any], *, where: str = "<rig>") -> Rig:
         aggregate=aggregate,
         path=None if where.startswith("<") else Path(where),
         quantities=r.quantities,
+        document=copy.deepcopy(doc),
     )
     if rig.pitch_min >= rig.pitch_max:
         raise RigError(f"rig file {where}: stops.pitch_min must be below stops.pitch_max")
@@ -885,6 +901,15 @@ PARAM_KEYS: dict[str, str] = {
     "l_h": "geometry.l_h",
     **{k: f"mass.{k}" for k in _AGGREGATE_KEYS},
 }
+
+
+def rig_from_record(record: dict[str, Any] | str) -> Rig:
+    """The rig a result stored (:meth:`Rig.as_record`; an older result's rig name or path is loaded)."""
+    if isinstance(record, str):
+        return load_rig(record)
+    if not isinstance(record, dict) or not isinstance(record.get("document"), dict):
+        raise RigError(f"a stored rig must be a rig name or a record with a 'document'; got {record!r:.80}")
+    return parse_rig(record["document"], where=f"<the rig {record.get('name', '?')!r} a result stored>")
 
 
 def rig_document(rig: str | Path) -> dict[str, Any]:

@@ -249,15 +249,15 @@ class RunInfo:
 def _params_from_dict(d: Mapping[str, Any]) -> Params:
     """:class:`~heli_mj.plant.params.Params` from its ``as_dict`` (a run outside the report's ranges too).
 
-    ``rig`` (a rig file's name or path, when the run's bodies were its own) is loaded again.
+    ``rig`` (the record of a rig whose bodies were the run's own) is rebuilt from the document it holds.
     """
     from heli_mj.plant.params import ParameterError, Params
-    from heli_mj.plant.rig import load_rig
+    from heli_mj.plant.rig import rig_from_record
 
     fields = dict(d)
     rig = fields.pop("rig", None)
     if rig is not None:
-        fields["rig"] = load_rig(rig)
+        fields["rig"] = rig_from_record(rig)
     try:
         return Params(**fields)
     except ParameterError:
