@@ -1,9 +1,11 @@
 """Controller tunings as data: TOML files shipped in ``controllers/tunings/``.
 
-A tuning file holds the four design weights of each axis, and an optional
-``description``::
+A tuning file holds the four design weights of each axis, an optional
+``description`` and an optional ``rig`` (the rig the weights were chosen for, a name or
+rig file as ``--rig`` takes it; default ``"report"``, the course report's)::
 
     description = "what the tuning is and where it comes from"
+    rig = "quanser-standard"
 
     [roll]
     rho = 0.1          # control weight R = rho (1/V^2 relative to Q = C^T C in 1/rad^2)
@@ -99,7 +101,10 @@ TRAVEL_SECTION: Final = "travel"
 #: The top-level key naming the tuning a file starts from (a shipped name or a ``.toml`` path).
 BASE_KEY: Final = "base"
 
-_TOP_LEVEL: Final = ("description", BASE_KEY, *AXES, TRAVEL_SECTION)
+RIG_KEY: Final = "rig"
+#: The rig a tuning is for when its file does not say (the course report's).
+DEFAULT_RIG: Final = "report"
+_TOP_LEVEL: Final = ("description", RIG_KEY, BASE_KEY, *AXES, TRAVEL_SECTION)
 
 #: How many tunings deep a chain of ``base`` keys may go.
 _MAX_BASE_DEPTH: Final = 16
@@ -386,6 +391,9 @@ class Tuning:
     roll, pitch : AxisTuning
     travel : TravelTuning or None
         The ``[travel]`` table of the coupled free-rig design; ``None`` if the file has none.
+    rig : str
+        The rig the weights were chosen for (a rig name or file, as ``--rig`` takes it); ``"report"``
+        unless the file (or its base) says otherwise. Information: any tuning designs for any rig.
     """
 
     name: str
@@ -393,6 +401,7 @@ class Tuning:
     roll: AxisTuning
     pitch: AxisTuning
     travel: TravelTuning | None = None
+    rig: str = DEFAULT_RIG
 
     def axis(self, name: str) -> AxisTuning:
         """The tuning of axis ``"roll"`` or ``"pitch"`` (``ValueError`` otherwise)."""
@@ -428,6 +437,7 @@ class Tuning:
         return {
             "name": self.name,
             "description": self.description,
+            RIG_KEY: self.rig,
             "roll": self.roll.as_dict(),
             "pitch": self.pitch.as_dict(),
             TRAVEL_SECTION: None if self.travel is None else self.travel.as_dict(),
@@ -467,11 +477,15 @@ def _parse(data: Mapping[str, object], *, source: str, name: str | None, chain: 
     if unknown:
         raise TuningError(
             f"{source}: unknown top-level key(s) or section(s) {', '.join(map(repr, unknown))}; "
-            f"valid: 'description', '{BASE_KEY}' and the sections [roll], [pitch], [{TRAVEL_SECTION}] (all optional)"
+            f"valid: 'description', '{RIG_KEY}', '{BASE_KEY}' and the sections [roll], [pitch], [{TRAVEL_SECTION}] "
+            "(all optional)"
         )
     description = data.get("description", "")
     if not isinstance(description, str):
         raise TuningError(f"{source}: description = {description!r} is not valid; valid: a string")
+    rig = data.get(RIG_KEY)
+    if rig is not None and not (isinstance(rig, str) and rig.strip()):
+        raise TuningError(f"{source}: {RIG_KEY} = {rig!r} is not valid; valid: a rig name or rig file (a string)")
     # Every value this document gives is checked before its base is read.
     given: dict[str, dict[str, float]] = {}
     for axis in AXES:
@@ -504,6 +518,7 @@ def _parse(data: Mapping[str, object], *, source: str, name: str | None, chain: 
         roll=axes["roll"],
         pitch=axes["pitch"],
         travel=travel,
+        rig=str(rig) if rig is not None else (base.rig if base is not None else DEFAULT_RIG),
     )
 
 

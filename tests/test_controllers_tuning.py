@@ -44,6 +44,11 @@ SHIPPED = {
         (0.023359100261336, 85.61305652089328, 0.0003276815845330497, 2536.8521996314807),
         (0.030838731318746423, 111.94888447191529, 0.002886583288426859, 6.334791786424312),
     ),
+    # made by `heli-mj tune --rig quanser-standard` for Quanser's standard rig
+    "quanser-robust": (
+        (0.004493277088147308, 43.141601294862966, 0.0018091644207525958, 453.90124599520396),
+        (0.23703794847404827, 34.86428920006842, 0.009028137051480123, 1062.7690992939113),
+    ),
     # `robust`'s axes with a [travel] table searched by `heli-mj tune --controller travel-dofb`
     "robust-travel": (
         (0.023359100261336, 85.61305652089328, 0.0003276815845330497, 2536.8521996314807),
@@ -212,3 +217,13 @@ def test_axis_tuning_validates(field: str, value: object) -> None:
 def test_axis_name_is_checked() -> None:
     with pytest.raises(ValueError, match=r"axis 'travel' is not tuned; valid axes: roll, pitch"):
         load_tuning().axis("travel")
+
+
+def test_a_tuning_names_its_rig_or_inherits_it() -> None:
+    from controllers.tuning import TuningError, parse_tuning
+
+    assert parse_tuning({"base": "table3"}, source="a.toml").rig == "report"
+    assert parse_tuning({"base": "quanser-robust"}, source="b.toml").rig == "quanser-standard"
+    assert parse_tuning({"base": "table3", "rig": "mine.toml"}, source="c.toml").rig == "mine.toml"
+    with pytest.raises(TuningError, match=r"rig = 3 is not valid; valid: a rig name or rig file"):
+        parse_tuning({"base": "table3", "rig": 3}, source="d.toml")

@@ -120,6 +120,22 @@ def test_robust_passes_unseen_points():
     assert check.runs_passed == check.runs, check.failures
 
 
+def test_quanser_robust_passes_unseen_points_where_table3_does_not():
+    """Quanser's rig: the shipped quanser-robust (``tune --rig quanser-standard``) on 12 unseen plants, all six
+    cases; Table 3 fails some of the same runs (the search had something to find)."""
+    from heli_mj.plant.rig import load_rig
+
+    plan = Plan.make(base=load_rig("quanser-standard").params())
+    unseen = random_points(box=plan.box, n=12, seed=VALIDATION_SEED)
+    tuned = check_points(plan=plan, tuning=load_tuning("quanser-robust"), points=unseen)
+    assert tuned.runs == 72
+    assert tuned.runs_passed == tuned.runs, tuned.failures
+    assert check_points(plan=plan, tuning=load_tuning("table3"), points=unseen).runs_passed < tuned.runs
+    assert "--rig quanser-standard" in load_tuning("quanser-robust").description
+    assert load_tuning("quanser-robust").rig == "quanser-standard"
+    assert load_tuning("robust").rig == "report"
+
+
 def test_robust_travel_passes_unseen_points():
     """The coupled design's searched [travel] table: the 30 deg travel step on 12 unseen plants, free rig."""
     plan = Plan.make(controller="travel-dofb")
@@ -204,3 +220,38 @@ def test_interrupted_search_resumes_from_its_log(tmp_path):
     assert f"{kept + 2} candidates (2 flown now)" in done.stdout.decode()
     assert (out / "robust.toml").is_file()
     assert (out / "heatmap.png").is_file()
+
+
+def test_a_plan_for_another_rig_designs_for_it_and_varies_its_damping():
+    """``tune --rig``: the candidates are designed for the rig, and every point is the rig with its damping."""
+    from heli_mj.plant.rig import load_rig
+    from heli_mj.tune.score import fly_points
+
+    base = load_rig("quanser-standard").params()
+    plan = Plan.make(base=base, scenarios=["roll+15"], duration=4.0, samples=0, linear_n=2)
+    assert plan.plant((0.05, 0.3)) == base.replace(L_p=0.05, M_q=0.3)
+    assert not plan.has_nominal  # the rig's own damping (0, 0) lies outside the report's box
+    assert plan.as_dict()["rig"]["rig"]["name"] == "quanser-standard"  # a resumed search must match the rig
+    screen = linear_screen(plan=plan, tuning=load_tuning("table3"))
+    assert screen.n == 4
+    (outcome,) = fly_points(plan=plan, tuning=load_tuning("table3"), points=[(0.05, 0.3)])
+    from heli_mj import fly
+
+    alone = fly(scenario="roll+15", duration=4.0, travel="locked", params=plan.plant((0.05, 0.3)), design_params=base)
+    assert outcome.passed == alone.metrics.passed
+    assert outcome.settling_s["roll"] == alone.metrics.axes["roll"].settling_time_s
+    code = main(["tune", "--rig", "no-such-rig", "--budget", "1"])
+    assert code == 2
+
+
+def test_a_searched_tuning_file_names_its_rig():
+    """``tune --rig`` writes ``rig = ...`` into the tuning file, which reads back with it."""
+    from controllers.tuning import parse_tuning
+    from heli_mj.tune.search import tuning_toml
+
+    t = to_tuning(to_vector(load_tuning("table3")), name="x", description="d", rig="quanser-standard")
+    back = parse_tuning(tomllib.loads(tuning_toml(tuning=t, comments=[])), source="x.toml")
+    assert back.rig == "quanser-standard"
+    assert back.roll == t.roll
+    report = to_tuning(to_vector(load_tuning("table3")), name="y", description="d")
+    assert "rig =" not in tuning_toml(tuning=report, comments=[])

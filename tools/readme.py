@@ -56,7 +56,19 @@ def standard_rig_block() -> str:
 
     p = load_rig("quanser-standard").params()
     cases = [fly(scenario=n, travel=travel, params=p) for n, travel in STANDARD_RIG_CASES]
-    return "```\n" + metrics_table(cases=cases) + "\n```"
+    # The locked cases again with the tuning searched for this rig (heli-mj tune --rig quanser-standard).
+    tuned = [
+        fly(scenario=n, travel=travel, params=p, tuning="quanser-robust")
+        for n, travel in STANDARD_RIG_CASES
+        if travel == "locked"
+    ]
+    return (
+        "Shipped tunings:\n\n```\n"
+        + metrics_table(cases=cases)
+        + "\n```\n\nThe locked cases with `--tuning quanser-robust`:\n\n```\n"
+        + metrics_table(cases=tuned)
+        + "\n```"
+    )
 
 
 def _sci(x: float, sig: int = 5) -> str:
@@ -262,6 +274,8 @@ def controller_notes_block() -> str:
     phase, downward = [], {}
     for name in tuning_names():
         tuning = load_tuning(name)
+        if tuning.rig != "report":  # the report's analytic model describes the report's rig only
+            continue
         for controller in ("lqr", "lqservo"):
             for axis in ("roll", "pitch"):
                 d = design_axis(plant=analytic.subsystem(axis).ss(), controller=controller, tuning=tuning.axis(axis))

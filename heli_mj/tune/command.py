@@ -78,6 +78,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="scenario set (default: the six Table 2 cases; travel-dofb: travel+30)",
     )
     p.add_argument("--travel", choices=("free", "locked"), default=None, help="rig (default locked; travel-dofb: free)")
+    p.add_argument(
+        "--rig",
+        default="report",
+        metavar="NAME|FILE",
+        help="the rig the tuning is for: designed for it, its damping varied over the box (default report)",
+    )
     p.add_argument("--lp", default="0.02:0.2", metavar="LOW:HIGH", help="L_p box, N m s/rad (default 0.02:0.2)")
     p.add_argument("--mq", default="0.1:0.9", metavar="LOW:HIGH", help="M_q box, N m s/rad (default 0.1:0.9)")
     p.add_argument("--baseline", default="table3", help="tuning the bounds are centred on (default table3)")
@@ -108,7 +114,10 @@ def _plan(args: argparse.Namespace) -> Plan:
     box = Box(lp=_range("lp", args.lp), mq=_range("mq", args.mq))
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise InputError(f"--duration {args.duration!r} is not valid; valid: seconds > 0")
+    from heli_mj.plant.rig import load_rig
+
     return Plan.make(
+        base=None if args.rig == "report" else load_rig(args.rig).params(),
         scenarios=args.scenarios,
         travel=args.travel,
         controller=args.controller,
@@ -180,14 +189,20 @@ def run(args: argparse.Namespace) -> int:
         exc.note = f"kept {kept} evaluation(s) in {log} (continue with the same command and --resume)"
         raise
     t_search = time.perf_counter() - t0
+    b = plan.base
+    designed_for = (
+        "the report's rig at nominal damping"
+        if args.rig == "report"
+        else f"rig {args.rig} at its own damping (L_p {b.L_p:g}, M_q {b.M_q:g})"
+    )
     description = (
         f"Robust tuning found by `heli-mj tune` (differential evolution on the log-weights, seed {args.seed}, "
-        f"{res.evaluations} candidates): the {args.controller} design at nominal damping scored by its worst case "
+        f"{res.evaluations} candidates): the {args.controller} design for {designed_for} scored by its worst case "
         f"over L_p {plan.box.lp[0]:g}..{plan.box.lp[1]:g}, M_q {plan.box.mq[0]:g}..{plan.box.mq[1]:g} N m s/rad "
         f"on the {plan.travel} rig, cases {', '.join(s.name for s in plan.scenarios)}. "
         f"Made by: {args.command_line}"
     )
-    winner = to_tuning(res.best_x, name=args.name, description=description, travel=base.travel, like=base)
+    winner = to_tuning(res.best_x, name=args.name, description=description, travel=base.travel, like=base, rig=args.rig)
     grid = grid_points(box=plan.box, n=args.map_grid)
     print(f"heat maps: {args.map_grid}x{args.map_grid} grid, {base.name} and {args.name}", file=sys.stderr)
     before = check_points(plan=plan, tuning=base, points=grid)

@@ -149,9 +149,8 @@ def sample_points(*, box: Box, n: int, seed: int) -> list[Point]:
     return box.scale(sobol.random(n))
 
 
-def _nominal() -> Point:
-    p = Params()
-    return (p.L_p, p.M_q)
+def _nominal(base: Params) -> Point:
+    return (base.L_p, base.M_q)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -172,6 +171,10 @@ class Plan:
         Points per range of the linear screen's grid.
     points : tuple of Point
         The nonlinear runs' plants: the corners, the Sobol sample, and the nominal plant last.
+    base : Params
+        The rig: the candidates are designed for it, and each point is it with that point's damping
+        (default the report's nominal rig; another with ``load_rig(NAME).params()``). Its own damping is
+        the nominal plant when the box holds it.
     """
 
     scenarios: tuple[Scenario, ...]
@@ -180,6 +183,11 @@ class Plan:
     box: Box
     linear_n: int
     points: tuple[Point, ...]
+    base: Params = field(default_factory=Params)
+
+    def plant(self, point: Point) -> Params:
+        """The plant at ``point``: :attr:`base` with its damping ``(L_p, M_q)``."""
+        return self.base.replace(L_p=point[0], M_q=point[1])
 
     @classmethod
     def make(
@@ -193,13 +201,17 @@ class Plan:
         samples: int = SAMPLE_POINTS,
         seed: int = SAMPLE_SEED,
         duration: float | None = None,
+        base: Params | None = None,
     ) -> Plan:
         """Validate and build a plan (``InputError`` naming the bad value).
 
         ``scenarios`` default: the six Table 2 cases (``travel-dofb``: :data:`TRAVEL_CASES`);
         ``travel`` default: ``locked`` (``travel-dofb``: ``free``, the only rig it flies);
-        ``duration`` (s) overrides each scenario's.
+        ``duration`` (s) overrides each scenario's; ``base`` is the rig (see :attr:`base`).
         """
+        if base is not None and not isinstance(base, Params):
+            raise InputError(f"base={base!r} must be a Params (e.g. load_rig(NAME).params()) or None")
+        rig = base if base is not None else Params()
         if controller not in (*AXIS_CONTROLLERS, *COUPLED):
             raise InputError(
                 f"controller={controller!r} is not valid; valid: {', '.join((*AXIS_CONTROLLERS, *COUPLED))}"
@@ -230,7 +242,7 @@ class Plan:
                 scenario=_with_controller(sc, controller),
                 travel=travel,
                 tuning="table3",
-                timestep=timestep_of(Params()),
+                timestep=timestep_of(rig),
             )
         if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
             raise InputError(f"samples={samples!r} is not valid; valid: an integer >= 0")
@@ -239,7 +251,7 @@ class Plan:
         bx = box if box is not None else Box()
         grid_points(box=bx, n=linear_n)  # validates linear_n
         pts = [*bx.corners(), *sample_points(box=bx, n=samples, seed=seed)]
-        nom = _nominal()
+        nom = _nominal(rig)
         if bx.lp[0] <= nom[0] <= bx.lp[1] and bx.mq[0] <= nom[1] <= bx.mq[1]:
             pts.append(nom)
         return cls(
@@ -249,12 +261,13 @@ class Plan:
             box=bx,
             linear_n=linear_n,
             points=tuple(pts),
+            base=rig,
         )
 
     @property
     def has_nominal(self) -> bool:
         """Whether the nominal plant is among :attr:`points` (it is the last one if so)."""
-        return bool(self.points) and self.points[-1] == _nominal()
+        return bool(self.points) and self.points[-1] == _nominal(self.base)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready identity of the plan (what a resumed search must match)."""
@@ -266,6 +279,7 @@ class Plan:
             "box": self.box.as_dict(),
             "linear_n": self.linear_n,
             "points": [list(p) for p in self.points],
+            **({} if self.base == Params() else {"rig": self.base.as_dict()}),
         }
 
 
@@ -273,17 +287,17 @@ class Plan:
 
 
 @functools.lru_cache(maxsize=4096)
-def _discrete_plant(lp: float, mq: float, travel: Travel, axis: str, period: float) -> tuple[NDArray, ...]:
-    """``(Ad, Bd, C)`` of one axis of the MuJoCo linearisation at ``(lp, mq)``, ZOH at ``period`` s."""
-    sub = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model.subsystem(axis)
+def _discrete_plant(plant: Params, travel: Travel, axis: str, period: float) -> tuple[NDArray, ...]:
+    """``(Ad, Bd, C)`` of one axis of ``plant``'s MuJoCo linearisation, ZOH at ``period`` s."""
+    sub = linearize(params=plant, travel=travel).model.subsystem(axis)
     Ad, Bd = zoh(a=sub.A, b=sub.B, period=period)
     return Ad, Bd, np.asarray(sub.C)
 
 
 @functools.lru_cache(maxsize=4096)
-def _discrete_full(lp: float, mq: float, travel: Travel, period: float) -> tuple[Any, ...]:
-    """``(Ad, Bd, C, outputs)`` of the whole MuJoCo linearisation at ``(lp, mq)``, ZOH at ``period`` s."""
-    lm = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model
+def _discrete_full(plant: Params, travel: Travel, period: float) -> tuple[Any, ...]:
+    """``(Ad, Bd, C, outputs)`` of ``plant``'s whole MuJoCo linearisation, ZOH at ``period`` s."""
+    lm = linearize(params=plant, travel=travel).model
     Ad, Bd = zoh(a=lm.A, b=lm.B, period=period)
     return Ad, Bd, np.asarray(lm.C), tuple(lm.outputs)
 
@@ -353,23 +367,23 @@ def _designs(plan: Plan, tuning: Tuning, period: float) -> dict[str, Compensator
     if plan.controller in COUPLED:
         from controllers.coupled import CoupledDofbDesign, CoupledServoDesign, coupled_compensator
 
-        coupled = design_controllers(controller=plan.controller, tuning=tuning, params=Params(), travel=plan.travel)
+        coupled = design_controllers(controller=plan.controller, tuning=tuning, params=plan.base, travel=plan.travel)
         design = coupled["travel"]
         assert isinstance(design, CoupledDofbDesign | CoupledServoDesign), "a coupled controller designs one loop"
         return {"travel": coupled_compensator(design=design, period=period)}
-    designs = design_controllers(controller=plan.controller, tuning=tuning, params=Params(), travel=plan.travel)
+    designs = design_controllers(controller=plan.controller, tuning=tuning, params=plan.base, travel=plan.travel)
     return {axis: compensator(design=designs[axis], period=period) for axis in names.AXES}
 
 
 def _radius(plan: Plan, comps: dict[str, Compensator], lp: float, mq: float, period: float) -> float:
     """Largest closed-loop pole magnitude at ``(lp, mq)``: both axes' loops, or the coupled loop."""
     if "travel" in comps:
-        Ad, Bd, C, outputs = _discrete_full(lp, mq, plan.travel, period)
+        Ad, Bd, C, outputs = _discrete_full(plan.plant((lp, mq)), plan.travel, period)
         return closed_loop_radius(comp=comps["travel"], Ad=Ad, Bd=Bd, C=C, outputs=outputs)
     return max(
         closed_loop_radius(comp=comps[a], Ad=d[0], Bd=d[1], C=d[2])
         for a in names.AXES
-        for d in [_discrete_plant(lp, mq, plan.travel, a, period)]
+        for d in [_discrete_plant(plan.plant((lp, mq)), plan.travel, a, period)]
     )
 
 
@@ -445,13 +459,14 @@ def _outcome(sc: Scenario, point: Point, m: Metrics) -> RunOutcome:
 
 
 def fly_points(*, plan: Plan, tuning: Tuning, points: Sequence[Point], nthread: int = 0) -> list[RunOutcome]:
-    """Every scenario of ``plan`` flown at every point (designed at nominal), scenario major."""
-    params = [Params(L_p=lp, M_q=mq) for lp, mq in points]
+    """Every scenario of ``plan`` flown at every point (designed for :attr:`Plan.base`), scenario major."""
+    params = [plan.plant(p) for p in points]
     out = []
     for sc in plan.scenarios:
         results = simulate_batch(
             scenario=sc if sc.controller == plan.controller else _with_controller(sc, plan.controller),
             params=params,
+            design_params=plan.base,
             travel=plan.travel,
             tuning=tuning,
             nthread=nthread,
@@ -488,7 +503,7 @@ def nominal_targets(
     *, plan: Plan, baseline: Tuning, pitch_overshoot_pct: float = PITCH_OVERSHOOT_PCT, nthread: int = 0
 ) -> NominalTargets:
     """The baseline's settling times at the nominal plant (measured, one batch per scenario) as targets."""
-    runs = fly_points(plan=plan, tuning=baseline, points=[_nominal()], nthread=nthread)
+    runs = fly_points(plan=plan, tuning=baseline, points=[_nominal(plan.base)], nthread=nthread)
     settling, overshoot = {}, {}
     for r in runs:
         for axis, t in r.settling_s.items():

@@ -78,12 +78,19 @@ def to_vector(tuning: Tuning, *, coupled: bool = False) -> NDArray[np.float64]:
 
 
 def to_tuning(
-    x: NDArray[np.float64], *, name: str, description: str = "", travel: Any = None, like: Tuning | None = None
+    x: NDArray[np.float64],
+    *,
+    name: str,
+    description: str = "",
+    travel: Any = None,
+    like: Tuning | None = None,
+    rig: str = "report",
 ) -> Tuning:
     """The tuning whose log10 weights are ``x``; the rest carried over.
 
     ``x`` of 8 values (the module's order): the axes' weights, with ``travel`` as the ``[travel]``
     table. ``x`` of ``len(TRAVEL_KEYS)`` values: the ``[travel]`` table, with ``like``'s axes.
+    ``rig`` is the rig it was searched on (:attr:`controllers.tuning.Tuning.rig`).
     """
     w = [float(10.0**v) for v in np.asarray(x, dtype=float)]
     if len(w) == len(TRAVEL_KEYS):
@@ -95,9 +102,10 @@ def to_tuning(
             roll=like.roll,
             pitch=like.pitch,
             travel=TravelTuning(**dict(zip(TRAVEL_KEYS, w, strict=True))),
+            rig=rig,
         )
     axes = {a: AxisTuning(**dict(zip(KEYS, w[4 * i : 4 * i + 4], strict=True))) for i, a in enumerate(AXES)}
-    return Tuning(name=name, description=description, roll=axes["roll"], pitch=axes["pitch"], travel=travel)
+    return Tuning(name=name, description=description, roll=axes["roll"], pitch=axes["pitch"], travel=travel, rig=rig)
 
 
 def bounds_around(x0: NDArray[np.float64], *, span: float) -> list[tuple[float, float]]:
@@ -118,7 +126,10 @@ def tuning_toml(*, tuning: Tuning, comments: list[str]) -> str:
     """
     lines = [f"# {c}" if c else "#" for c in comments]
     desc = tuning.description.replace("\\", "\\\\").replace('"""', '\\"\\"\\"')
-    lines += [f'description = """\\\n{desc}"""', ""]
+    lines += [f'description = """\\\n{desc}"""']
+    if tuning.rig != "report":
+        lines.append(f"rig = {tuning.rig!r}")
+    lines.append("")
     for axis in AXES:
         lines.append(f"[{axis}]")
         lines += [f"{k} = {getattr(tuning.axis(axis), k)!r}" for k in KEYS]
