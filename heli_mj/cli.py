@@ -780,9 +780,12 @@ def cmd_picture(args: argparse.Namespace) -> int:
 
     from heli_mj.media.picture import render_picture
 
+    from heli_mj.plant.rig import load_rig
+
     target = Path(args.out)
     render_picture(
         path=target,
+        params=None if args.rig == "report" else load_rig(args.rig).params(),
         camera=args.camera,
         width=args.width,
         height=args.height,
@@ -1301,6 +1304,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=_whole("height", 1), default=540)
     p.add_argument("--pitch-deg", type=_finite, default=10.0)
     p.add_argument("--roll-deg", type=_finite, default=15.0)
+    _add_rig(p)
     p.set_defaults(func=cmd_picture)
 
     p = sub.add_parser("report", help="the course report's figures, tables and claims, recomputed (PNG + report.md)")

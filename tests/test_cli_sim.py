@@ -304,3 +304,21 @@ def test_picture_command(tmp_path, capsys):
     out = tmp_path / "p.png"
     assert main(["picture", "--out", str(out), "--width", "320", "--height", "180"]) == 0
     assert out.stat().st_size > 5_000
+
+
+def test_picture_of_another_rig_differs(tmp_path):
+    """``picture --rig``: a rig file with a longer boom renders it longer (the geometry follows the rig)."""
+    import mediapy
+
+    from heli_mj.plant.rig import rigs_dir
+
+    longer = tmp_path / "longer.toml"
+    text = (rigs_dir() / "quanser-standard.toml").read_text()  # parts: the bodies follow the boom
+    assert "l_boom = { value = 0.660," in text
+    longer.write_text(text.replace("l_boom = { value = 0.660,", "l_boom = { value = 0.90,"))
+    report, other = tmp_path / "r.png", tmp_path / "q.png"
+    assert main(["picture", "--out", str(report), "--width", "320", "--height", "180"]) == 0
+    assert main(["picture", "--rig", str(longer), "--out", str(other), "--width", "320", "--height", "180"]) == 0
+    assert (mediapy.read_image(report) != mediapy.read_image(other)).any()
+    assert main(["picture", "--rig", "no-such-rig", "--out", str(tmp_path / "x.png")]) == 2
+    assert not (tmp_path / "x.png").exists()
