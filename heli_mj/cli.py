@@ -779,7 +779,6 @@ def cmd_picture(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from heli_mj.media.picture import render_picture
-
     from heli_mj.plant.rig import load_rig
 
     target = Path(args.out)
