@@ -130,7 +130,7 @@ def metrics_table(*, cases: list[Any]) -> str:
     table = format_table(
         header=[
             "scenario",
-            "rig",
+            "travel",  # the free or locked rig (a rig file is --rig)
             "axis",
             "final deg",
             "sse deg",
