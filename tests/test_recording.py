@@ -210,7 +210,9 @@ def test_streams_to_a_running_server(result: Result) -> None:
     import rerun as rr
 
     server = rr.RecordingStream("heli_mj_test_server")
-    url = server.serve_grpc(grpc_port=_free_port())
+    # rerun-sdk 0.47 renamed serve_grpc to serve_relay (the old name warns, and warnings are errors here).
+    serve = getattr(server, "serve_relay", None) or server.serve_grpc
+    url = serve(grpc_port=_free_port())
     try:
         assert record(result=result, connect=url, rate_3d_hz=10.0) is None
     finally:
