@@ -21,6 +21,7 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import csv
+import functools
 import hashlib
 import json
 import math
@@ -38,7 +39,9 @@ from controllers.tuning import Tuning, load_tuning
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, ensure_folder, folder_lock, signals_deferred
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
+from heli_mj.sim.budget import check_record
 from heli_mj.sim.scenario import Scenario, load_scenario
+from heli_mj.sim.setup import resolve_options, timestep_of
 
 __all__ = [
     "MAX_SWEEP_POINTS",
@@ -676,9 +679,6 @@ def sweep(
         Every sample in point order (those of a resumed sweep read back from its journal);
         ``files`` lists what was written into ``out``; ``wall_time_s`` is this call's flying time.
     """
-    from heli_mj.sim.budget import check_record
-    from heli_mj.sim.setup import resolve_options, timestep_of
-
     if scenario is None or not isinstance(scenario, Scenario | str | Path):
         raise InputError(f"scenario={scenario!r} must be a Scenario, a shipped scenario name or a .toml path")
     sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
@@ -690,13 +690,138 @@ def sweep(
     nthread = _check_count(nthread, "nthread", 0)
     if progress is not None and not callable(progress):
         raise InputError(f"progress={progress!r} must be callable as progress(done, total) or None")
-    chosen = [lp is not None or mq is not None, samples is not None, points is not None]
-    if sum(chosen) != 1:
-        raise InputError("give exactly one of a grid (lp and/or mq), samples, or points")
-    # Every argument checked, and the size of the work known from the counts, before any point is built.
     if params is not None and not isinstance(params, Params):
         raise InputError(f"params={params!r} must be a Params (e.g. load_rig(NAME).params()) or None")
     base = params if params is not None else Params()
+    pts, grid = _sweep_points(
+        sc=sc,
+        travel=travel,
+        tun=tun,
+        lp=lp,
+        mq=mq,
+        samples=samples,
+        seed=seed,
+        points=points,
+        base=base,
+        chunk_size=chunk_size,
+        duration=duration,
+    )
+    if resume and out is None:
+        raise InputError("resume=True needs out= (the folder holding the partial sweep)")
+    if scheduler is not None and executor is not None:
+        raise InputError(f"give executor= or scheduler={scheduler!r}, not both")
+    with contextlib.ExitStack() as stack:
+        if scheduler is not None:  # connect once every argument is checked, before any chunk flies or out is made
+            executor = stack.enter_context(dask_executor(address=scheduler, timeout=scheduler_timeout))
+        return _sweep_flown(
+            sc=sc,
+            travel=travel,
+            tun=tun,
+            pts=pts,
+            grid=grid,
+            seed=seed,
+            base=base,
+            metric=metric,
+            executor=executor,
+            chunk_size=chunk_size,
+            duration=duration,
+            nthread=nthread,
+            progress=progress,
+            out=out,
+            resume=resume,
+            holder=holder,
+        )
+
+
+def _sweep_flown(
+    *,
+    sc: Scenario,
+    travel: str | None,
+    tun: Tuning,
+    pts: list[dict[str, float]],
+    grid: dict[str, list[float]] | None,
+    seed: int,
+    base: Params,
+    metric: str,
+    executor: concurrent.futures.Executor | None,
+    chunk_size: int,
+    duration: float | None,
+    nthread: int,
+    progress: Callable[[int, int], None] | None,
+    out: Path | str | None,
+    resume: bool,
+    holder: str | None,
+) -> SweepResult:
+    """Fly checked points, in ``out``'s journal when given (locked, resumable)."""
+    rig = travel if travel is not None else sc.travel
+    result = SweepResult(
+        scenario=sc.name,
+        travel=rig,
+        samples=[],
+        metric=metric,
+        grid=grid,
+        n_total=len(pts),
+        commanded_axis=sc.commanded_axes[0] if sc.commanded_axes else "roll",
+    )
+    fly = functools.partial(
+        _fly,
+        sc=sc,
+        travel=travel,
+        tun=tun,
+        pts=pts,
+        seeds=[seed + i for i in range(len(pts))],
+        base=base,
+        executor=executor,
+        chunk_size=chunk_size,
+        duration=duration,
+        nthread=nthread,
+        progress=progress,
+    )
+    if out is None:
+        return fly(result=result, done={}, journal=None)
+    flown = sc if duration is None else sc.with_duration(float(duration))
+    identity = {
+        "scenario": flown.as_dict(),
+        "travel": rig,
+        "tuning": tun.as_dict(),
+        "seed": seed,
+        "n_points": len(pts),
+        "points_sha256": hashlib.sha256(json.dumps([[p["L_p"], p["M_q"]] for p in pts]).encode()).hexdigest(),
+    }
+    if base != Params():  # another rig or plant (a default sweep's journal stays as it was)
+        identity["plant"] = base.as_dict()
+    command = holder if holder is not None else f"heli_mj.sim.sweep.sweep(scenario={sc.name!r}) in {sys.argv[0]!r}"
+    folder = ensure_folder(Path(out))
+    with folder_lock(folder, command=command):
+        journal = _Journal(folder=folder, identity=identity, result=result)
+        done: dict[int, dict[str, Any]] = {}
+        if resume and journal.paths["samples"].exists():
+            done = journal.load()
+        else:
+            journal.start()
+        result = fly(result=result, done=done, journal=journal)
+        result.files = journal.finish()
+    return result
+
+
+def _sweep_points(
+    *,
+    sc: Scenario,
+    travel: str | None,
+    tun: Tuning,
+    lp: tuple[float, float, int] | None,
+    mq: tuple[float, float, int] | None,
+    samples: int | None,
+    seed: int,
+    points: Sequence[dict[str, float]] | None,
+    base: Params,
+    chunk_size: int,
+    duration: float | None,
+) -> tuple[list[dict[str, float]], dict[str, list[float]] | None]:
+    """A sweep's points and (for a grid) its axes, the size of the work checked before any point is built."""
+    chosen = [lp is not None or mq is not None, samples is not None, points is not None]
+    if sum(chosen) != 1:
+        raise InputError("give exactly one of a grid (lp and/or mq), samples, or points")
     timestep = timestep_of(base)
     opts = resolve_options(scenario=sc, travel=travel, tuning=tun, duration=duration, timestep=timestep)
     if points is not None:
@@ -713,106 +838,12 @@ def sweep(
         keep_qpos=False,
         what=f"chunk_size={chunk_size} (samples per chunk, of {n_points})",
     )
-    grid = None
     if points is not None:
-        pts = pts_checked
-    elif samples is not None:
-        pts = random_points(n=n_points, seed=seed)
-    else:
-        pts = grid_points(lp=lp, mq=mq, base=base)
-        grid = {"L_p": sorted({p["L_p"] for p in pts}), "M_q": sorted({p["M_q"] for p in pts})}
-    seeds = [seed + i for i in range(len(pts))]
-    if resume and out is None:
-        raise InputError("resume=True needs out= (the folder holding the partial sweep)")
-    if scheduler is not None:
-        if executor is not None:
-            raise InputError(f"give executor= or scheduler={scheduler!r}, not both")
-        with dask_executor(address=scheduler, timeout=scheduler_timeout) as on_cluster:
-            return sweep(
-                scenario=sc,
-                travel=travel,
-                tuning=tun,
-                lp=lp,
-                mq=mq,
-                samples=samples,
-                seed=seed,
-                points=points,
-                params=params,
-                executor=on_cluster,
-                chunk_size=chunk_size,
-                duration=duration,
-                metric=metric,
-                nthread=nthread,
-                progress=progress,
-                out=out,
-                resume=resume,
-                holder=holder,
-            )
-    rig = travel if travel is not None else sc.travel
-    result = SweepResult(
-        scenario=sc.name,
-        travel=rig,
-        samples=[],
-        metric=metric,
-        grid=grid,
-        n_total=len(pts),
-        commanded_axis=sc.commanded_axes[0] if sc.commanded_axes else "roll",
-    )
-    if out is None:
-        return _fly(
-            result=result,
-            sc=sc,
-            travel=travel,
-            tun=tun,
-            pts=pts,
-            seeds=seeds,
-            base=base,
-            done={},
-            journal=None,
-            executor=executor,
-            chunk_size=chunk_size,
-            duration=duration,
-            nthread=nthread,
-            progress=progress,
-        )
-    folder = ensure_folder(Path(out))
-    flown = sc if duration is None else sc.with_duration(float(duration))
-    identity = {
-        "scenario": flown.as_dict(),
-        "travel": rig,
-        "tuning": tun.as_dict(),
-        "seed": seed,
-        "n_points": len(pts),
-        "points_sha256": hashlib.sha256(json.dumps([[p["L_p"], p["M_q"]] for p in pts]).encode()).hexdigest(),
-    }
-    if base != Params():  # another rig or plant (a default sweep's journal stays as it was)
-        identity["plant"] = base.as_dict()
-    command = holder if holder is not None else f"heli_mj.sim.sweep.sweep(scenario={sc.name!r}) in {sys.argv[0]!r}"
-    with folder_lock(folder, command=command):
-        journal = _Journal(folder=folder, identity=identity, result=result)
-        done: dict[int, dict[str, Any]] = {}
-        if resume and journal.paths["samples"].exists():
-            done = journal.load()
-        else:
-            journal.start()
-        result = _fly(
-            result=result,
-            sc=sc,
-            travel=travel,
-            tun=tun,
-            pts=pts,
-            seeds=seeds,
-            base=base,
-            done=done,
-            journal=journal,
-            executor=executor,
-            chunk_size=chunk_size,
-            duration=duration,
-            nthread=nthread,
-            progress=progress,
-        )
-        result.files = journal.finish()
-    return result
+        return pts_checked, None
+    if samples is not None:
+        return random_points(n=n_points, seed=seed), None
+    pts = grid_points(lp=lp, mq=mq, base=base)
+    return pts, {"L_p": sorted({p["L_p"] for p in pts}), "M_q": sorted({p["M_q"] for p in pts})}
 
 
 def _fly(
