@@ -3,9 +3,11 @@
 - :func:`atomic_path`: write beside the target under a temporary name, rename on success.
   Every live temporary file is kept in a process-wide registry and removed when its
   ``with`` block unwinds, and at exit (:func:`remove_live_temps`) whatever is left.
-- :func:`raise_on_signals`: SIGINT and SIGTERM raise :class:`Interrupted`, so ``with``
-  blocks unwind (and remove their temporary files) instead of the process dying where it
-  stands; :func:`signals_deferred` holds both back over a short critical section.
+- :func:`raise_on_signals`: SIGINT and SIGTERM are recorded by the handler and raised as
+  :class:`Interrupted` at the next safe point (:func:`check_stop`; :func:`wait_results` is a
+  blocking wait made of safe points), so ``with`` blocks unwind (and remove their temporary
+  files) instead of the process dying where it stands; :func:`signals_deferred` holds both
+  back over a short critical section.
 - :func:`folder_lock`: one writer per output folder, through a lock file
   (:data:`LOCK_NAME`) that names its holder; a lock whose holder died is taken over.
 - :func:`output_set`: a folder written as one set: files are staged in a hidden
@@ -17,6 +19,7 @@
 from __future__ import annotations
 
 import atexit
+import concurrent.futures
 import contextlib
 import ctypes
 import datetime as _dt
@@ -27,11 +30,11 @@ import signal
 import socket
 import sys
 import tempfile
-import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+import threading
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from heli_mj.errors import InputError
 
@@ -43,6 +46,7 @@ __all__ = [
     "Interrupted",
     "OutputSet",
     "atomic_path",
+    "check_stop",
     "check_writable",
     "ensure_folder",
     "folder_lock",
@@ -52,8 +56,11 @@ __all__ = [
     "remove_live_temps",
     "signals_deferred",
     "stop_processes",
+    "wait_results",
     "worker_job",
 ]
+
+T = TypeVar("T")
 
 #: Name of the lock file a writer holds in its output folder.
 LOCK_NAME = ".heli-mj.lock"
@@ -105,7 +112,7 @@ def ensure_folder(path: Path) -> Path:
 
 
 class Interrupted(KeyboardInterrupt):
-    """A stop signal (SIGINT or SIGTERM) arrived; raised by :func:`raise_on_signals`' handler.
+    """A stop signal (SIGINT or SIGTERM) arrived; raised at the next safe point (:func:`check_stop`).
 
     A ``KeyboardInterrupt``, so code that already treats Ctrl-C as "stop now" does the same for
     SIGTERM. ``note`` may be set on the way out (e.g. what a sweep kept).
@@ -127,94 +134,101 @@ class Interrupted(KeyboardInterrupt):
         return 128 + self.signum
 
 
+@dataclass
+class _Stop:
+    """This process's stop: the first stop signal recorded (0: none), whether it was raised, the deferral depth."""
+
+    signum: int = 0
+    raised: bool = False
+    deferred: int = 0
+    active: bool = False
+
+
+_STOP = _Stop()
+
+#: How long a wait of :func:`wait_results` blocks between two safe points, s.
+POLL_S = 0.05
+
+
+def _record(signum: int, frame: Any) -> None:
+    """The stop signals' handler: record the first one, raise nothing (a handler's exception can be lost)."""
+    if not _STOP.signum:
+        _STOP.signum = int(signum)
+
+
+def check_stop() -> None:
+    """A safe point: raise :class:`Interrupted` if a stop signal was recorded and not raised yet.
+
+    Long work calls this where stopping leaves nothing half-done (between kernel runs, frames,
+    sweep chunks, tune evaluations; :func:`atomic_path` before its rename, :meth:`OutputSet.commit`
+    before its moves). The stop is raised once: the clean-up it starts runs to its end. Does
+    nothing inside :func:`signals_deferred` and outside the main thread (the main thread sees
+    the stop at its next safe point).
+    """
+    stop = _STOP
+    if stop.signum and not stop.raised and not stop.deferred and threading.current_thread() is threading.main_thread():
+        stop.raised = True
+        raise Interrupted(stop.signum)
+
+
+def wait_results(futures: Iterable[concurrent.futures.Future[T]]) -> Iterator[T]:
+    """Yield the futures' results in order, waiting in steps of :data:`POLL_S` that are safe points.
+
+    A blocking wait a stop signal ends (:func:`check_stop`). When the iteration ends early (a
+    stop, a failed future, the caller closing it) the futures not yet started are cancelled.
+    """
+    pending = list(futures)
+    try:
+        for future in pending:
+            check_stop()
+            while concurrent.futures.wait([future], timeout=POLL_S).not_done:
+                check_stop()
+            yield future.result()
+    finally:
+        for future in pending:
+            future.cancel()
+
+
 @contextlib.contextmanager
 def raise_on_signals() -> Iterator[None]:
-    """Turn SIGINT and SIGTERM into :class:`Interrupted` while the block runs (main thread only).
+    """Record SIGINT and SIGTERM while the block runs; raise :class:`Interrupted` at the next safe point.
 
-    Only the first signal raises; later ones are ignored, so the clean-up the first one
-    started (``with`` blocks unwinding, worker processes stopping) runs to its end. A signal
-    that is ignored when the block starts stays ignored. The previous handlers are put back
-    on exit. Outside the main thread this does nothing.
-
-    A handler's exception is lost when the signal lands while Python runs a weak-reference
-    callback, a finaliser or a garbage-collector hook (an import's module-lock callback,
-    say): Python reports such an exception through :data:`sys.unraisablehook` and goes on.
-    While the block runs, that hook has a helper thread send the signal to the main thread
-    again a millisecond later (``pthread_kill``, so a blocking wait there is interrupted too),
-    once the callback has returned; the helper sends nothing once another stop got through or
-    the block has ended. A stop still on its way when the block ends without an exception is
-    raised there, so none is lost and none arrives twice.
+    The handler only records the first stop signal; :func:`check_stop` (the safe points) raises
+    it, and so does the block's end if no safe point came after it, so a stop is never lost and
+    never raised twice; later signals are ignored, so the clean-up the first one started runs to
+    its end. A signal that is ignored when the block starts stays ignored. The previous handlers
+    are put back on exit. Outside the main thread, or inside another such block, this does nothing.
     """
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
+    if threading.current_thread() is not threading.main_thread() or _STOP.active:
         yield
         return
-    lock = threading.Lock()
-    state = {"raised": False, "active": True, "pending": 0}
-    main = threading.main_thread().ident
-
-    def handler(signum: int, frame: Any) -> None:
-        with lock:
-            if state["raised"]:
-                return
-            state["raised"], state["pending"] = True, 0
-        raise Interrupted(signum)
-
-    def deliver_later(signum: int) -> None:
-        time.sleep(0.001)  # the main thread leaves the callback that swallowed the stop
-        with lock:
-            if state["active"] and not state["raised"] and state["pending"] == signum and main is not None:
-                signal.pthread_kill(main, signum)
-
-    previous_hook = sys.unraisablehook
-
-    def unraisable(info: Any) -> None:
-        if isinstance(info.exc_value, Interrupted):
-            with lock:  # it was never delivered: deliver it again, where it can propagate
-                state["raised"], state["pending"] = False, info.exc_value.signum
-            threading.Thread(target=deliver_later, args=(info.exc_value.signum,), daemon=True).start()
-            return
-        previous_hook(info)
-
-    def finish() -> int:
-        """End the block; the signal number of a stop swallowed and not delivered since, else 0."""
-        with lock:
-            state["active"] = False
-            lost = 0 if state["raised"] else int(state["pending"])
-        for s, h in previous.items():
-            signal.signal(s, h)
-        sys.unraisablehook = previous_hook
-        return lost
-
     # A signal the process was started ignoring (``nohup``, a shell's background job) stays ignored.
-    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
-    sys.unraisablehook = unraisable
+    previous = {s: signal.signal(s, _record) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
+    _STOP.signum, _STOP.raised, _STOP.active = 0, False, True
     try:
         yield
-    except BaseException:
-        finish()
-        raise
-    lost = finish()
-    if lost:
-        raise Interrupted(lost)
+        check_stop()
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+        _STOP.signum, _STOP.raised, _STOP.active = 0, False, False
 
 
 @contextlib.contextmanager
 def signals_deferred() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM back over a short critical section; they are delivered at its end.
+    """Hold SIGINT and SIGTERM back over a short critical section; no safe point inside it raises.
 
     Child processes started inside the block inherit the blocked mask (see :func:`init_worker`).
-    A no-op where ``pthread_sigmask`` does not exist.
+    The mask is left alone where ``pthread_sigmask`` does not exist.
     """
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS) if hasattr(signal, "pthread_sigmask") else None
+    _STOP.deferred += 1
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        _STOP.deferred -= 1
+        if old is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 # ----- temporary files -----------------------------------------------------------------------------
@@ -254,8 +268,8 @@ def _discard(path: Path) -> None:
 def atomic_path(path: Path, *, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
 
-    On any exception (a stop signal under :func:`raise_on_signals` included) the
-    temporary file is removed and ``path`` is untouched; a temporary file still alive
+    On any exception (a stop signal under :func:`raise_on_signals` included, also one
+    recorded while the block ran) the temporary file is removed and ``path`` is untouched; a temporary file still alive
     at exit is removed then. ``suffix`` (default: ``path``'s own) lets writers that
     infer the format from the extension (video encoders) see the right one.
     """
@@ -277,6 +291,7 @@ def atomic_path(path: Path, *, suffix: str | None = None) -> Iterator[Path]:
     try:
         tmp.chmod(0o666 & ~umask)  # mkstemp makes owner-only files; give the result ordinary permissions
         yield tmp
+        check_stop()  # a stop while the file was written: the target stays as it was
         with signals_deferred():
             os.replace(tmp, path)
             _LIVE_FILES.pop(tmp, None)
@@ -488,9 +503,11 @@ class OutputSet:
         the files are moved in, the files of the previous set (the old summary's ``files``) that
         this set does not rewrite are removed, and last ``summary_name`` is written as
         ``summary`` plus ``"status": "complete"`` and ``"files"`` (every file of the set,
-        by name). Stop signals are held back until it is done (a few renames). Returns the
+        by name). A stop signal recorded before raises :class:`Interrupted` instead (nothing
+        moved); one arriving later is held back until it is done (a few renames). Returns the
         files, the summary last.
         """
+        check_stop()
         names = sorted(p.name for p in self.staging.iterdir() if not p.name.startswith("."))
         if summary is not None and summary_name in names:
             raise ValueError(f"the staged files already hold a {summary_name!r}")
@@ -565,12 +582,11 @@ def output_set(folder: Path, *, command: str) -> Iterator[OutputSet]:
 
 # ----- worker processes ------------------------------------------------------------------------------
 
-_IN_JOB = False
-
 
 def _worker_sigterm(signum: int, frame: Any) -> None:
-    if _IN_JOB:
-        raise Interrupted(signum)  # unwind the job: its temporary files go with it
+    if _STOP.active:  # in a job: it stops at its next safe point (see worker_job)
+        _record(signum, frame)
+        return
     remove_live_temps()
     os._exit(128 + signum)
 
@@ -582,8 +598,9 @@ def init_worker(*, parent_pid: int) -> None:
       (``prctl(PR_SET_PDEATHSIG)``); if the parent is already gone the worker ends now.
     - SIGINT is ignored: Ctrl-C reaches the whole process group, and the parent stops its
       workers itself (:func:`stop_processes`).
-    - SIGTERM inside :func:`worker_job` unwinds the job (removing its temporary files) and
-      ends the process; outside a job it ends the process at once. Exit code 143.
+    - SIGTERM inside :func:`worker_job` is recorded: the job stops at its next safe point
+      (:func:`check_stop`), unwinds (removing its temporary files) and the process ends;
+      outside a job it ends the process at once. Exit code 143.
 
     Start the workers inside :func:`signals_deferred` so that no signal reaches one before
     this has run (the blocked mask is inherited; it is lifted here).
@@ -608,21 +625,20 @@ def init_worker(*, parent_pid: int) -> None:
 
 @contextlib.contextmanager
 def worker_job() -> Iterator[None]:
-    """Run a worker's job so that SIGTERM unwinds it and then ends the process (exit 143).
+    """Run a worker's job so that SIGTERM stops it at a safe point, unwinds it and ends the process (exit 143).
 
     Use inside the function a worker set up by :func:`init_worker` runs; the job's
-    ``with`` blocks (temporary files, encoders) close on the way out.
+    ``with`` blocks (temporary files, encoders) close on the way out. A SIGTERM recorded
+    after the job's last safe point ends the process when the job returns.
     """
-    global _IN_JOB
-    _IN_JOB = True
+    _STOP.signum, _STOP.raised, _STOP.active = 0, False, True
     try:
         yield
-    except Interrupted as exc:
-        _IN_JOB = False
-        remove_live_temps()
-        os._exit(exc.exit_code)
     finally:
-        _IN_JOB = False
+        _STOP.active = False
+        if _STOP.signum:
+            remove_live_temps()
+            os._exit(128 + _STOP.signum)
 
 
 def stop_processes(processes: Sequence[Any], *, timeout: float = 5.0) -> None:

@@ -62,7 +62,7 @@ from numpy.typing import NDArray
 
 from controllers.compensator import Compensator
 from heli_mj.errors import InputError
-from heli_mj.files import atomic_path
+from heli_mj.files import atomic_path, check_stop
 from heli_mj.plant.mixer import mix_ratio, unmix_ratio
 from heli_mj.plant.model import Indices, build_model, indices, step
 from heli_mj.plant.params import Params
@@ -587,6 +587,7 @@ def fly_live(
                         stream.log(loop)
                     if duration is not None and loop.time + 0.5 * h >= sim0 + duration:
                         break
+                    check_stop()  # a safe point between frames
                     pause = wall0 + (loop.time - sim0) + frame - time.perf_counter()
                     time.sleep(max(0.0, min(pause, frame)))
                 if screenshot is not None:

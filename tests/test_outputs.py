@@ -179,14 +179,14 @@ def test_a_commit_cut_short_leaves_a_summary_marked_incomplete(tmp_path, monkeyp
     assert summary == {"status": "incomplete", "files": ["a.csv", "b.csv"]}
 
 
-@pytest.mark.parametrize("ending", ["sys.exit(0)", "os.kill(os.getpid(), signal.SIGTERM); time.sleep(30)"])
+@pytest.mark.parametrize("ending", ["sys.exit(0)", "os.kill(os.getpid(), signal.SIGTERM); check_stop()"])
 def test_temporary_files_are_removed_on_any_exit(tmp_path, ending):
     """A temporary file from atomic_path is removed at exit and on SIGTERM (under raise_on_signals)."""
     code = textwrap.dedent(
         f"""
-        import os, signal, sys, time
+        import os, signal, sys
         from pathlib import Path
-        from heli_mj.files import Interrupted, atomic_path, raise_on_signals
+        from heli_mj.files import Interrupted, atomic_path, check_stop, raise_on_signals
         try:
             with raise_on_signals():
                 held = atomic_path(Path({str(tmp_path / "x.csv")!r}))
@@ -208,88 +208,70 @@ def test_temporary_files_are_removed_on_any_exit(tmp_path, ending):
     assert listing(tmp_path) == []
 
 
-def test_a_stop_signal_swallowed_by_a_callback_is_delivered_again():
-    """A signal landing in a weakref callback (where Python drops the handler's exception) still stops the block."""
-    code = textwrap.dedent(
-        """
-        import os, signal, sys, weakref
-        from heli_mj.files import Interrupted, raise_on_signals
-
-        class Thing:
-            pass
-
-        def callback(ref):
-            os.kill(os.getpid(), signal.SIGTERM)
-            total = 0
-            for i in range(100_000):  # the handler runs in here, inside the callback
-                total += i
-
-        try:
-            with raise_on_signals():
-                thing = Thing()
-                ref = weakref.ref(thing, callback)
-                del thing
-                for i in range(10_000_000):
-                    pass
-                print("finished: the signal was lost")
-        except Interrupted as exc:
-            print("stopped by", exc.signame)
-            sys.exit(exc.exit_code)
-        """
-    )
-    proc = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, env=ENV)
-    assert proc.stdout.strip() == "stopped by SIGTERM", proc.stdout + proc.stderr
-    assert proc.returncode == 143
-    assert proc.stderr == ""  # nothing reported as ignored
-
-
 _SWALLOWING = """
-import os, signal, sys, threading, time, weakref
-from heli_mj.files import Interrupted, raise_on_signals
+import concurrent.futures, os, signal, sys, weakref
+from heli_mj.files import Interrupted, check_stop, raise_on_signals, signals_deferred, wait_results
 
 class Thing:
     pass
 
-def callback(ref):  # the stop lands here, inside a weakref callback, and Python drops the exception
+def callback(ref):  # the stop lands here, inside a weakref callback, where a raised exception would be lost
     os.kill(os.getpid(), signal.{sig})
     for i in range(100_000):
         pass
 
-t0 = time.monotonic()
 try:
     with raise_on_signals():
         thing = Thing()
         ref = weakref.ref(thing, callback)
         del thing
-        {body}
+{body}
     print("finished")
 except Interrupted as exc:
-    print("stopped by", exc.signame, round(time.monotonic() - t0, 1))
-try:
-    time.sleep(0.2)
-    print("caller continues")
-except KeyboardInterrupt:
-    print("a late KeyboardInterrupt")
+    print("stopped by", exc.signame, exc.exit_code)
+check_stop()  # outside the block: no stop is left over
+print("caller continues")
 """
 
 
 @pytest.mark.parametrize(
     ("sig", "body", "expect"),
     [
-        # the block ends within the re-delivery's millisecond: raised at its end, not lost
-        ("SIGTERM", "pass", "stopped by SIGTERM 0.0\ncaller continues"),
-        # a blocking wait: the re-delivered signal interrupts it (a flag alone would wait 3 s)
-        ("SIGTERM", "threading.Event().wait(3)", "stopped by SIGTERM 0.0\ncaller continues"),
-        # a second Ctrl-C got through first: one stop, none after the block
-        ("SIGINT", "os.kill(os.getpid(), signal.SIGINT); time.sleep(0.05)", "stopped by SIGINT 0.0\ncaller continues"),
+        # a loop of safe points: it would never end if the stop were lost
+        ("SIGTERM", "while True:\n    check_stop()", "stopped by SIGTERM 143"),
+        # no safe point after the stop: the block's end raises it
+        ("SIGTERM", "pass", "stopped by SIGTERM 143"),
+        # a blocking wait on a future that never finishes: its safe points end it
+        ("SIGTERM", "list(wait_results([concurrent.futures.Future()]))", "stopped by SIGTERM 143"),
+        # a second Ctrl-C: still one stop, and none after the block
+        ("SIGINT", "os.kill(os.getpid(), signal.SIGINT)\ncheck_stop()", "stopped by SIGINT 130"),
+        # the clean-up a stop started is not stopped again, by the same stop or a later one
+        (
+            "SIGTERM",
+            (
+                "try:\n    check_stop()\nfinally:\n    os.kill(os.getpid(), signal.SIGTERM)\n    check_stop()\n"
+                "    print('clean-up ran to its end')"
+            ),
+            "clean-up ran to its end\nstopped by SIGTERM 143",
+        ),
+        # no safe point inside a critical section raises: it ends, then the stop is raised
+        (
+            "SIGTERM",
+            "with signals_deferred():\n    check_stop()\n    print('critical section ran to its end')",
+            "critical section ran to its end\nstopped by SIGTERM 143",
+        ),
     ],
-    ids=["block-ends-at-once", "blocking-wait", "second-signal-first"],
+    ids=["safe-point", "block-ends-at-once", "blocking-wait", "second-signal", "clean-up", "deferred"],
 )
-def test_a_swallowed_stop_is_delivered_once_and_in_time(sig, body, expect):
-    code = _SWALLOWING.replace("{sig}", sig).replace("{body}", body)
-    proc = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, env=ENV)
-    assert proc.stdout.strip() == expect, proc.stdout + proc.stderr
-    assert proc.stderr == ""
+def test_a_stop_in_a_weakref_callback_is_raised_once_at_the_next_safe_point(sig, body, expect):
+    """The handler only records the stop, so a weakref callback cannot swallow it; a safe point raises it once."""
+    code = _SWALLOWING.replace("{sig}", sig).replace("{body}", textwrap.indent(body, " " * 8))
+    proc = subprocess.run(
+        [sys.executable, "-c", code], check=False, capture_output=True, text=True, env=ENV, timeout=120
+    )
+    assert proc.stdout.strip() == f"{expect}\ncaller continues", proc.stdout + proc.stderr
+    assert proc.stderr == ""  # nothing reported as ignored
+    assert proc.returncode == 0
 
 
 def test_run_renders_one_video_by_default(tmp_path, capsys):

@@ -79,7 +79,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heli_mj.errors import InputError
-from heli_mj.files import atomic_path, check_writable
+from heli_mj.files import atomic_path, check_stop, check_writable
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel, named
 from heli_mj.sim.result import Result
@@ -451,6 +451,7 @@ def _log_rig(rec: Any, *, result: Result, model: mujoco.MjModel, rate_3d_hz: flo
     xpos = np.empty((nf, model.nbody, 3))
     xquat = np.empty((nf, model.nbody, 4))
     for i, k in enumerate(frames):
+        check_stop()  # a safe point between frames
         data.qpos[:] = result.qpos[k]
         mujoco.mj_kinematics(model, data)
         xpos[i], xquat[i] = data.xpos, data.xquat

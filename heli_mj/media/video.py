@@ -73,7 +73,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heli_mj.errors import InputError
-from heli_mj.files import atomic_path, check_writable
+from heli_mj.files import atomic_path, check_stop, check_writable
 from heli_mj.media import gl
 from heli_mj.media.gl import BACKENDS
 from heli_mj.media.recording import model_for, nearest_samples
@@ -500,6 +500,7 @@ def _frames(
     spent["open"] = clock() - start
     try:
         for k in range(times.shape[0]):
+            check_stop()  # a safe point between frames
             c0 = clock()
             data.qpos[:] = qpos[k]
             mujoco.mj_forward(model, data)

@@ -91,6 +91,7 @@ from numpy.typing import NDArray
 
 from controllers.compensator import Compensator
 from heli_mj.errors import InputError
+from heli_mj.files import check_stop, wait_results
 from heli_mj.sim.faults import MAX_ALARMS, alarms_from_buffer
 from heli_mj.sim.setup import CHECK_EVERY, SAT_TOL, SIGNALS, Prepared
 
@@ -1023,6 +1024,7 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
     ev = np.zeros((nsim, MAX_ALARMS, 4))
 
     def one(i: int) -> tuple[int, int, float, int]:
+        check_stop()  # a safe point before each run flown here (a no-op on the pool's threads)
         model, data = prep.models[i], prep.datas[i]
         t_view, nefc_view = _header_views(data)
         refs = np.ascontiguousarray(np.stack([arr[:, i] for arr in ref_arrays], axis=1), dtype=np.float64)
@@ -1080,7 +1082,7 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
         futures = [executor.submit(one, i) for i in range(nsim)]
 
         def collect() -> list[tuple[int, int, float, int]]:
-            return [f.result() for f in futures]
+            return list(wait_results(futures))  # a stop ends the wait and cancels the runs not started
 
     def finish() -> Outcome:
         outcomes = collect()

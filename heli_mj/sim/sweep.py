@@ -36,7 +36,7 @@ import numpy as np
 
 from controllers.tuning import Tuning, load_tuning
 from heli_mj.errors import InputError
-from heli_mj.files import atomic_path, ensure_folder, folder_lock, signals_deferred
+from heli_mj.files import atomic_path, check_stop, ensure_folder, folder_lock, signals_deferred, wait_results
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
 from heli_mj.sim.scenario import Scenario, load_scenario
 
@@ -855,7 +855,7 @@ def _fly(
     if progress is not None and done:
         progress(len(outcomes), len(pts))
     mapped: Iterable[list[dict[str, Any]]] = (
-        map(run_chunk, tasks) if executor is None else executor.map(run_chunk, tasks)
+        map(run_chunk, tasks) if executor is None else wait_results([executor.submit(run_chunk, t) for t in tasks])
     )
     for batch, chunk in zip(batches, mapped, strict=False):
         indexed = list(zip(batch, chunk, strict=True))
@@ -866,6 +866,7 @@ def _fly(
             journal.append(indexed)
         if progress is not None:
             progress(len(outcomes), len(pts))
+        check_stop()  # a safe point between chunks
     result.samples = [outcomes[i] for i in sorted(outcomes)]
     result.wall_time_s = time.perf_counter() - start
     return result

@@ -42,7 +42,7 @@ from scipy.optimize import differential_evolution
 
 from controllers.tuning import AXES, TRAVEL_KEYS, AxisTuning, TravelTuning, Tuning, load_tuning
 from heli_mj.errors import InputError
-from heli_mj.files import atomic_path
+from heli_mj.files import atomic_path, check_stop
 from heli_mj.tune.defaults import BUDGET, POPSIZE, SEED, SPAN
 from heli_mj.tune.score import COUPLED, NominalTargets, Plan, Score, evaluate, nominal_targets
 
@@ -298,6 +298,7 @@ def search(
     state: dict[str, Any] = {"n": 0, "flown": 0, "best": math.inf, "best_x": x0, "best_score": before}
 
     def objective(x: NDArray[np.float64]) -> float:
+        check_stop()  # a safe point between evaluations
         if state["n"] >= budget:
             raise _BudgetSpent
         state["n"] += 1
