@@ -3,12 +3,14 @@ removed on any exit, a re-run replacing the previous set whole, and ``run``'s on
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
 import os
 import signal
 import subprocess
 import sys
 import textwrap
+import threading
 from pathlib import Path
 
 import pytest
@@ -18,9 +20,12 @@ from heli_mj.files import (
     LOCK_NAME,
     STAGING_PREFIX,
     FolderBusyError,
+    Interrupted,
     atomic_path,
     folder_lock,
     output_set,
+    raise_on_signals,
+    wait_results,
 )
 
 ENV = {**os.environ, "MUJOCO_GL": "egl", "RERUN_ANALYTICS": "0", "OPENBLAS_NUM_THREADS": "1"}
@@ -272,6 +277,26 @@ def test_a_stop_in_a_weakref_callback_is_raised_once_at_the_next_safe_point(sig,
     assert proc.stdout.strip() == f"{expect}\ncaller continues", proc.stdout + proc.stderr
     assert proc.stderr == ""  # nothing reported as ignored
     assert proc.returncode == 0
+
+
+def test_a_stop_ends_a_blocking_wait_and_cancels_what_has_not_started():
+    """wait_results under raise_on_signals: a SIGTERM ends the wait on a running future; the queued one never runs."""
+
+    def stop_and_wait(futures: list[concurrent.futures.Future]) -> list[object]:
+        os.kill(os.getpid(), signal.SIGTERM)
+        return list(wait_results(futures))
+
+    before, gate = signal.getsignal(signal.SIGTERM), threading.Event()
+    with concurrent.futures.ThreadPoolExecutor(max_workers=1) as pool:
+        running, queued = pool.submit(gate.wait, 120), pool.submit(int)
+        try:
+            with pytest.raises(Interrupted) as info, raise_on_signals():
+                stop_and_wait([running, queued])
+        finally:
+            gate.set()
+    assert info.value.exit_code == 143
+    assert queued.cancelled()
+    assert signal.getsignal(signal.SIGTERM) is before
 
 
 def test_run_renders_one_video_by_default(tmp_path, capsys):
