@@ -136,7 +136,8 @@ class Interrupted(KeyboardInterrupt):
 
 @dataclass
 class _Stop:
-    """This process's stop: the first stop signal recorded (0: none), whether it was raised, the deferral depth."""
+    """This process's stop: the first signal recorded (0: none), whether it was raised, the depth of
+    :func:`signals_deferred`, whether a block records stops (:func:`raise_on_signals`, :func:`worker_job`)."""
 
     signum: int = 0
     raised: bool = False
@@ -174,7 +175,7 @@ def check_stop() -> None:
 def wait_results(futures: Iterable[concurrent.futures.Future[T]]) -> Iterator[T]:
     """Yield the futures' results in order, waiting in steps of :data:`POLL_S` that are safe points.
 
-    A blocking wait a stop signal ends (:func:`check_stop`). When the iteration ends early (a
+    A blocking wait that a stop signal ends (see :func:`check_stop`). When the iteration ends early (a
     stop, a failed future, the caller closing it) the futures not yet started are cancelled.
     """
     pending = list(futures)
@@ -269,9 +270,9 @@ def atomic_path(path: Path, *, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
 
     On any exception (a stop signal under :func:`raise_on_signals` included, also one
-    recorded while the block ran) the temporary file is removed and ``path`` is untouched; a temporary file still alive
-    at exit is removed then. ``suffix`` (default: ``path``'s own) lets writers that
-    infer the format from the extension (video encoders) see the right one.
+    recorded while the block ran) the temporary file is removed and ``path`` is untouched;
+    a temporary file still alive at exit is removed then. ``suffix`` (default: ``path``'s
+    own) lets writers that infer the format from the extension (video encoders) see the right one.
     """
     check_writable(path)
     with signals_deferred():  # no signal between creating the file and registering it
