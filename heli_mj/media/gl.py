@@ -178,18 +178,8 @@ def _probe(cls: type) -> None:
             context.free()
 
 
-#: The unraisablehook in place when a probe began (a stack: probes do not nest, but stay correct if they do).
-_PREVIOUS_HOOK: list[Any] = []
-
-
 def _ignore(info: Any) -> None:
-    """An ``unraisablehook`` that drops the report, but hands a swallowed stop signal on.
-
-    A stop signal's :class:`~heli_mj.files.Interrupted` goes to the hook that was in place (the one
-    :func:`heli_mj.files.raise_on_signals` installs delivers it again), so probing cannot lose a Ctrl-C.
-    """
-    if isinstance(info.exc_value, KeyboardInterrupt) and _PREVIOUS_HOOK:
-        _PREVIOUS_HOOK[-1](info)
+    """An ``unraisablehook`` that drops the report (a stop signal is a flag, never an exception here)."""
 
 
 def check_backend() -> type:
@@ -231,7 +221,6 @@ def check_backend() -> type:
             candidates.insert(0, (f"MUJOCO_GL={read!r}", lambda: current))
         tried: set[type] = set()
         hook = sys.unraisablehook
-        _PREVIOUS_HOOK.append(hook)
         sys.unraisablehook = _ignore  # a half-made context's __del__ (OSMesa's) complains otherwise
         try:
             for label, load in candidates:
@@ -250,7 +239,6 @@ def check_backend() -> type:
                 return cls
         finally:
             sys.unraisablehook = hook
-            _PREVIOUS_HOOK.pop()
     raise InputError(
         "could not create an offscreen OpenGL context; tried " + "; ".join(failures) + f". Set {valid} before "
         "mujoco is imported, with Mesa's EGL (libegl1) or OSMesa (libosmesa6) installed"
