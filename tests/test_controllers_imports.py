@@ -10,7 +10,7 @@ from pathlib import Path
 import controllers
 
 PACKAGE = Path(controllers.__file__).parent
-ALLOWED_TOP_LEVEL = {"numpy", "scipy", "control", "controllers"}
+ALLOWED_TOP_LEVEL = {"numpy", "scipy", "control", "controllers", "pydantic", "pydantic_core"}
 
 
 def _imports(tree: ast.AST) -> list[str]:
@@ -23,7 +23,7 @@ def _imports(tree: ast.AST) -> list[str]:
     return names
 
 
-def test_sources_import_only_numpy_scipy_control_and_the_stdlib() -> None:
+def test_sources_import_only_numpy_scipy_control_pydantic_and_the_stdlib() -> None:
     files = sorted(PACKAGE.glob("*.py"))
     assert files
     for path in files:
