@@ -26,6 +26,7 @@ rigs) import it.
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import tomllib
 import types
@@ -44,6 +45,7 @@ __all__ = [
     "Choice",
     "Number",
     "Schema",
+    "Text",
     "Valid",
     "check_field",
     "describe",
@@ -147,9 +149,9 @@ class Number:
     def __call__(self, value: object) -> float:
         """The value checked (``PydanticCustomError`` naming the problem and :attr:`valid`)."""
         unit = f" {self.unit}" if self.unit else ""
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise _problem("not_a_number", "is not a number", self.valid)
-        if self.integer and not isinstance(value, int):
+        if self.integer and not isinstance(value, numbers.Integral):
             raise _problem("not_an_integer", "is not an integer", self.valid)
         x = float(value)
         if not math.isfinite(x):
@@ -160,7 +162,7 @@ class Number:
             lowest = self.gt if self.gt is not None else self.ge
             what = "is negative" if x < 0 and lowest is not None and lowest >= 0 else "is outside its valid range"
             raise _problem("out_of_range", f"{unit} {what}".lstrip(), self.valid)
-        return int(value) if self.integer else x
+        return int(x) if self.integer else x
 
     def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> core_schema.CoreSchema:
         return core_schema.no_info_plain_validator_function(self)
@@ -181,6 +183,28 @@ class Choice:
         """The value checked (``PydanticCustomError`` listing the names)."""
         if not isinstance(value, str) or value not in self.names:
             raise _problem("not_a_choice", "is not valid", self.valid)
+        return value
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> core_schema.CoreSchema:
+        return core_schema.no_info_plain_validator_function(self)
+
+
+@dataclass(frozen=True)
+class Text:
+    """Annotation metadata: a string that is not blank (``Annotated[str, Text("a site name")]``).
+
+    Attributes
+    ----------
+    valid : str
+        What is valid, as messages say it.
+    """
+
+    valid: str = "a non-empty string"
+
+    def __call__(self, value: object) -> str:
+        """The value checked (``PydanticCustomError`` saying :attr:`valid`)."""
+        if not isinstance(value, str) or not value.strip():
+            raise _problem("not_text", "is not valid", self.valid)
         return value
 
     def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> core_schema.CoreSchema:
@@ -238,6 +262,7 @@ def validate(
     source: str,
     error: type[ValueError],
     context: Mapping[str, Any] | None = None,
+    prefix: str = "",
 ) -> M:
     """``data`` (a TOML document, or a table of one) checked against ``model``.
 
@@ -253,6 +278,8 @@ def validate(
         The exception type to raise.
     context
         Passed to the model's validators (pydantic's validation context).
+    prefix
+        Put before every key, for a table checked apart from its document (``"roll"``: ``roll.rho``).
 
     Raises
     ------
@@ -262,7 +289,7 @@ def validate(
     try:
         return model.model_validate(data, context=dict(context) if context is not None else None)
     except ValidationError as exc:
-        raise error(describe(exc, model=model, source=source)) from None
+        raise error(describe(exc, model=model, source=source, prefix=prefix)) from None
 
 
 def check_field(model: type[BaseModel], field: str, value: object, *, error: type[ValueError]) -> Any:
@@ -288,22 +315,23 @@ def check_field(model: type[BaseModel], field: str, value: object, *, error: typ
 # ----- messages --------------------------------------------------------------------------------------------------
 
 
-def describe(exc: ValidationError, *, model: type[BaseModel], source: str) -> str:
+def describe(exc: ValidationError, *, model: type[BaseModel], source: str, prefix: str = "") -> str:
     """The first error of ``exc`` in the project's words: the file, the dotted key, the value, what is valid.
 
     ``"<source>: <key>=<value!r> <problem>; valid: <valid>"`` for a bad value, ``"<source>: <key> is missing;
     valid: <valid>"``, ``"<source>: <key> is not a known key; valid: <keys>"``, or a model check's own
-    words (:func:`field_error`).
+    words (:func:`field_error`). ``prefix`` goes before every key (see :func:`validate`).
     """
     err = exc.errors(include_url=False)[0]
     key, info, owner = _locate(model, err["loc"])
+    key = ".".join(k for k in (prefix, key) if k)
     ctx = err.get("ctx") or {}
     kind = err["type"]
     if kind == "field_error":
         inner = str(ctx["key"])
         key = f"{key}{inner}" if inner.startswith("[") or not key else f"{key}.{inner}"
         text = f"{key}{ctx['text']}"
-    elif not key:
+    elif not err["loc"]:
         text = f"{err['input']!r:.80} is not valid; valid: a table (a TOML document)"
     elif kind == "extra_forbidden":
         known = ", ".join(f.alias or n for n, f in owner.model_fields.items()) if owner else ""
@@ -331,7 +359,7 @@ def _sentence(err: Any, *, key: str, valid: str) -> str:
 def _valid_of(info: FieldInfo | None, err: Any, key: str = "") -> str:
     """What is valid for a field: its :class:`Number`/:class:`Choice`/:class:`Valid` text, else from its type."""
     for meta in info.metadata if info is not None else ():
-        if isinstance(meta, Number | Choice | Valid):
+        if isinstance(meta, Number | Choice | Text | Valid):
             return meta.valid
     if err["type"] in ("model_type", "model_attributes_type", "dict_type"):
         return "a table" if key.endswith("]") else f"a table [{key}]"

@@ -59,19 +59,17 @@ wheel carries them.
 
 from __future__ import annotations
 
-import math
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from importlib import resources
 from importlib.resources.abc import Traversable
-from numbers import Real
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Final
+from typing import Annotated, Any, Final
 
 from controllers.errors import DesignInputError
+from controllers.schema import Number, Schema, Text, read_toml, validate
 
 __all__ = [
     "AXES",
@@ -104,26 +102,109 @@ BASE_KEY: Final = "base"
 RIG_KEY: Final = "rig"
 #: The rig a tuning is for when its file does not say (the course report's).
 DEFAULT_RIG: Final = "report"
-_TOP_LEVEL: Final = ("description", RIG_KEY, BASE_KEY, *AXES, TRAVEL_SECTION)
 
 #: How many tunings deep a chain of ``base`` keys may go.
 _MAX_BASE_DEPTH: Final = 16
 
-#: key -> (lowest valid value, whether the bound itself is valid, text for messages).
-_RULES: Final[dict[str, tuple[float, bool, str]]] = {
-    "rho": (0.0, False, "a finite number > 0 (the control weight R = rho)"),
-    "r_ww": (0.0, True, "a finite number >= 0 (process noise intensity)"),
-    "r_vv": (0.0, False, "a finite number > 0 (measurement noise intensity)"),
-    "int_penalty": (
-        0.0,
-        False,
-        "a finite number > 0 (with 0 the LQ-servo Riccati equation has no stabilising solution)",
-    ),
-}
+
+def _tuning_dir() -> Traversable:
+    return resources.files("controllers").joinpath("tunings")
+
+
+def tuning_names() -> tuple[str, ...]:
+    """The shipped tuning names, sorted (each is ``controllers/tunings/<name>.toml``)."""
+    return tuple(sorted(p.name.removesuffix(".toml") for p in _tuning_dir().iterdir() if p.name.endswith(".toml")))
+
+
+_Weight = Annotated[float, Number(gt=0.0, valid="a finite number > 0 (a Bryson scale or a noise intensity)")]
+
+
+class _AxisFile(Schema):
+    """The ``[roll]`` or ``[pitch]`` table: every key optional (unset: not given)."""
+
+    rho: Annotated[float, Number(gt=0.0, valid="a finite number > 0 (the control weight R = rho)")] | None = None
+    """Control weight ``R = rho``, 1/V^2 (against ``Q = C^T C`` in 1/rad^2)."""
+    r_ww: Annotated[float, Number(ge=0.0, valid="a finite number >= 0 (process noise intensity)")] | None = None
+    """Process noise intensity on the plant input, V^2 s (0: the open-loop estimator, L = 0)."""
+    r_vv: Annotated[float, Number(gt=0.0, valid="a finite number > 0 (measurement noise intensity)")] | None = None
+    """Measurement noise intensity, rad^2 s."""
+    int_penalty: (
+        Annotated[
+            float,
+            Number(
+                gt=0.0,
+                valid="a finite number > 0 (with 0 the LQ-servo Riccati equation has no stabilising solution)",
+            ),
+        ]
+        | None
+    ) = None
+    """Weight on the integrated output error ``xi``, 1/(rad^2 s^2)."""
+
+
+class _TravelFile(Schema):
+    """The ``[travel]`` table (:class:`TravelTuning`); a key left out is taken from the base tuning."""
+
+    phi_max_deg: _Weight | None = None
+    """Bryson scale of roll, deg."""
+    theta_max_deg: _Weight | None = None
+    """Bryson scale of the pitch error, deg."""
+    psi_max_deg: _Weight | None = None
+    """Bryson scale of the travel error, deg."""
+    phi_dot_max_deg_per_s: _Weight | None = None
+    """Bryson scale of the roll rate, deg/s."""
+    theta_dot_max_deg_per_s: _Weight | None = None
+    """Bryson scale of the pitch rate, deg/s."""
+    psi_dot_max_deg_per_s: _Weight | None = None
+    """Bryson scale of the travel rate, deg/s."""
+    omega_cyc_max_rad_s: _Weight | None = None
+    """Bryson scale of the cyclic rotor-speed deviation, rad/s."""
+    omega_coll_max_rad_s: _Weight | None = None
+    """Bryson scale of the collective rotor-speed deviation, rad/s."""
+    xi_theta_max_deg_s: _Weight | None = None
+    """Bryson scale of the integrated pitch error, deg s."""
+    xi_psi_max_deg_s: _Weight | None = None
+    """Bryson scale of the integrated travel error, deg s."""
+    V_cyc_max: _Weight | None = None
+    """Bryson scale of the cyclic voltage, V."""
+    V_coll_max: _Weight | None = None
+    """Bryson scale of the collective voltage's deviation from trim, V."""
+    r_ww_cyc: _Weight | None = None
+    """Process noise intensity on ``V_cyc``, V^2 s."""
+    r_ww_coll: _Weight | None = None
+    """Process noise intensity on ``V_coll``, V^2 s."""
+    r_vv_phi: _Weight | None = None
+    """Measurement noise intensity of the roll encoder, rad^2 s."""
+    r_vv_theta: _Weight | None = None
+    """Measurement noise intensity of the pitch encoder, rad^2 s."""
+    r_vv_psi: _Weight | None = None
+    """Measurement noise intensity of the travel encoder, rad^2 s."""
+
+
+class _TuningFile(Schema):
+    """A tuning file (see :mod:`controllers.tuning`)."""
+
+    description: str = ""
+    """Free text: what the tuning is and where it comes from."""
+    rig: Annotated[str, Text("a rig name or rig file (a string)")] | None = None
+    """The rig the weights were chosen for (a name or rig file, as ``--rig`` takes it); default the base's."""
+    base: (
+        Annotated[
+            str,
+            Text(f"a shipped tuning name ({', '.join(tuning_names())}) or a path to a .toml file"),
+        ]
+        | None
+    ) = None
+    """The tuning this one starts from: a shipped name, or a ``.toml`` path relative to this file's folder."""
+    roll: _AxisFile = _AxisFile()
+    """The roll axis's weights."""
+    pitch: _AxisFile = _AxisFile()
+    """The pitch axis's weights."""
+    travel: _TravelFile | None = None
+    """The coupled free-rig design's weights (all keys, unless a base has the table)."""
 
 
 #: The keys of an axis section, in :class:`AxisTuning`'s order.
-AXIS_KEYS: Final = tuple(_RULES)
+AXIS_KEYS: Final = tuple(_AxisFile.model_fields)
 
 #: The axis keys each per-axis controller design reads (on both axes).
 CONTROLLER_KEYS: Final[Mapping[str, tuple[str, ...]]] = MappingProxyType(
@@ -138,16 +219,6 @@ CONTROLLER_KEYS: Final[Mapping[str, tuple[str, ...]]] = MappingProxyType(
 
 class TuningError(DesignInputError):
     """A tuning is invalid or unreadable (names the key, the value and what is valid)."""
-
-
-def _check(where: str, value: object, key: str) -> float:
-    lo, inclusive, valid = _RULES[key]
-    if isinstance(value, bool) or not isinstance(value, Real):
-        raise TuningError(f"{where} = {value!r} is not a number; valid: {valid}")
-    out = float(value)
-    if not math.isfinite(out) or out < lo or (out == lo and not inclusive):
-        raise TuningError(f"{where} = {value!r} is not valid; valid: {valid}")
-    return out
 
 
 class AxisTuning:
@@ -170,7 +241,7 @@ class AxisTuning:
         Weight on the integrator state :math:`\\xi` in the LQ-servo cost.
 
     Reading a key that is not set raises :class:`TuningError` naming it (and where the
-    tuning came from: :meth:`from_mapping`'s ``where``, e.g. ``"mine.toml: [roll]"``; not
+    tuning came from: :meth:`from_mapping`'s ``where``, e.g. ``"mine.toml: roll"``; not
     part of equality).
 
     Raises
@@ -191,10 +262,12 @@ class AxisTuning:
         r_vv: float | None = None,
         int_penalty: float | None = None,
     ) -> None:
-        self._set({"rho": rho, "r_ww": r_ww, "r_vv": r_vv, "int_penalty": int_penalty}, "AxisTuning")
+        given = {"rho": rho, "r_ww": r_ww, "r_vv": r_vv, "int_penalty": int_penalty}
+        self._set({k: v for k, v in given.items() if v is not None}, "AxisTuning")
 
     def _set(self, given: Mapping[str, object], where: str) -> None:
-        values = {k: _check(f"{where}.{k}", given[k], k) for k in AXIS_KEYS if given.get(k) is not None}
+        checked = validate(_AxisFile, dict(given), source="", error=TuningError, prefix=where)
+        values = {k: v for k, v in checked.model_dump().items() if v is not None}
         object.__setattr__(self, "_values", MappingProxyType(values))
         object.__setattr__(self, "_where", str(where))
 
@@ -202,14 +275,13 @@ class AxisTuning:
     def from_mapping(cls, values: Mapping[str, object], *, where: str) -> AxisTuning:
         """An axis tuning from ``{key: value}`` (keys of :data:`AXIS_KEYS`), its messages naming ``where``.
 
+        ``where`` is put before each key in messages (``"mine.toml: roll"``: ``mine.toml: roll.rho=...``).
+
         Raises
         ------
         TuningError
             An unknown key, or a value outside the valid range (both quoting ``where``).
         """
-        extra = [k for k in values if k not in _RULES]
-        if extra:
-            raise TuningError(f"{where}: unknown key(s) {', '.join(extra)}; valid keys: {', '.join(_RULES)}")
         out = cls.__new__(cls)
         out._set(values, where)
         return out
@@ -331,8 +403,9 @@ class TravelTuning:
     r_vv_psi: float
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            object.__setattr__(self, f.name, _check_travel(f"TravelTuning.{f.name}", getattr(self, f.name)))
+        checked = validate(_TravelFile, self.as_dict(), source="", error=TuningError, prefix="TravelTuning")
+        for key, value in checked.model_dump().items():
+            object.__setattr__(self, key, value)
 
     def as_dict(self) -> dict[str, float]:
         """Every key of :data:`TRAVEL_KEYS` with its value, as typed (the ``[travel]`` table)."""
@@ -342,39 +415,16 @@ class TravelTuning:
 #: The keys of a ``[travel]`` table, in :class:`TravelTuning`'s order (all required).
 TRAVEL_KEYS: Final = tuple(f.name for f in fields(TravelTuning))
 
-_TRAVEL_VALID: Final = "a finite number > 0 (a Bryson scale or a noise intensity)"
 
-
-def _check_travel(where: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, Real):
-        raise TuningError(f"{where} = {value!r} is not a number; valid: {_TRAVEL_VALID}")
-    out = float(value)
-    if not math.isfinite(out) or out <= 0.0:
-        raise TuningError(f"{where} = {value!r} is not valid; valid: {_TRAVEL_VALID}")
-    return out
-
-
-def _parse_travel(section: object, source: str, base: TravelTuning | None = None) -> TravelTuning:
-    """The ``[travel]`` table checked key by key; keys it leaves out are taken from ``base`` (if any)."""
-    if not isinstance(section, Mapping):
-        raise TuningError(f"{source}: {TRAVEL_SECTION} = {section!r} is not valid; valid: a table [{TRAVEL_SECTION}]")
-    extra = [k for k in section if k not in TRAVEL_KEYS]
-    if extra:
+def _travel(given: _TravelFile, *, source: str, base: TravelTuning | None) -> TravelTuning:
+    """The ``[travel]`` table's keys, those it leaves out taken from ``base`` (if any)."""
+    values = {**(base.as_dict() if base is not None else {}), **given.model_dump(exclude_none=True)}
+    missing = [k for k in TRAVEL_KEYS if k not in values]
+    if missing:
         raise TuningError(
-            f"{source}: unknown key(s) {', '.join(f'[{TRAVEL_SECTION}].{k}' for k in extra)}; "
-            f"valid keys: {', '.join(TRAVEL_KEYS)}"
+            f"{source}: {TRAVEL_SECTION}.{missing[0]} is missing; the coupled design uses all of "
+            f"{', '.join(TRAVEL_KEYS)} (give them, or a {BASE_KEY} tuning with a [{TRAVEL_SECTION}] table)"
         )
-    values = {}
-    for key in TRAVEL_KEYS:
-        if key in section:
-            values[key] = _check_travel(f"{source}: [{TRAVEL_SECTION}].{key}", section[key])
-        elif base is not None:
-            values[key] = getattr(base, key)
-        else:
-            raise TuningError(
-                f"{source}: missing key [{TRAVEL_SECTION}].{key}; the coupled design uses all of "
-                f"{', '.join(TRAVEL_KEYS)} (give them, or a {BASE_KEY} tuning with a [{TRAVEL_SECTION}] table)"
-            )
     return TravelTuning(**values)
 
 
@@ -465,68 +515,40 @@ def parse_tuning(data: Mapping[str, object], *, source: str, name: str | None = 
     TuningError
         An unknown section or key, a bad value, a document that sets nothing, or a base
         that cannot be loaded (or names itself through a chain of bases); the message reads
-        ``"<source>: [section].key = value is not valid; valid: ..."``.
+        ``"<source>: section.key=value is not valid; valid: ..."`` (:func:`controllers.schema.describe`).
     """
     return _parse(data, source=source, name=name, chain=())
 
 
 def _parse(data: Mapping[str, object], *, source: str, name: str | None, chain: tuple[str, ...]) -> Tuning:
-    if not isinstance(data, Mapping):
-        raise TuningError(f"{source}: a tuning must be a table (mapping); got {type(data).__name__}")
-    unknown = [k for k in data if k not in _TOP_LEVEL]
-    if unknown:
+    doc = validate(_TuningFile, data, source=source, error=TuningError)  # every value, before the base is read
+    base = _load_base(doc.base, source=source, chain=chain) if doc.base is not None else None
+    given = {axis: getattr(doc, axis).model_dump(exclude_none=True) for axis in AXES}
+    if base is None and not any(given.values()) and doc.travel is None:
         raise TuningError(
-            f"{source}: unknown top-level key(s) or section(s) {', '.join(map(repr, unknown))}; "
-            f"valid: 'description', '{RIG_KEY}', '{BASE_KEY}' and the sections [roll], [pitch], [{TRAVEL_SECTION}] "
-            "(all optional)"
-        )
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise TuningError(f"{source}: description = {description!r} is not valid; valid: a string")
-    rig = data.get(RIG_KEY)
-    if rig is not None and not (isinstance(rig, str) and rig.strip()):
-        raise TuningError(f"{source}: {RIG_KEY} = {rig!r} is not valid; valid: a rig name or rig file (a string)")
-    # Every value this document gives is checked before its base is read.
-    given: dict[str, dict[str, float]] = {}
-    for axis in AXES:
-        section = data.get(axis, {})
-        if not isinstance(section, Mapping):
-            raise TuningError(f"{source}: {axis} = {section!r} is not valid; valid: a table [{axis}]")
-        extra = [k for k in section if k not in _RULES]
-        if extra:
-            raise TuningError(
-                f"{source}: unknown key(s) {', '.join(f'[{axis}].{k}' for k in extra)}; valid keys: {', '.join(_RULES)}"
-            )
-        given[axis] = {k: _check(f"{source}: [{axis}].{k}", section[k], k) for k in _RULES if k in section}
-    base = _load_base(data[BASE_KEY], source=source, chain=chain) if BASE_KEY in data else None
-    if base is None and not any(given.values()) and TRAVEL_SECTION not in data:
-        raise TuningError(
-            f"{source}: the tuning sets no weights; give [roll]/[pitch] keys ({', '.join(_RULES)}) "
+            f"{source}: the tuning sets no weights; give [roll]/[pitch] keys ({', '.join(AXIS_KEYS)}) "
             f'or a {BASE_KEY} = "{DEFAULT_TUNING}" to start from'
         )
     axes = {
         axis: AxisTuning.from_mapping(
-            {**(base.axis(axis).as_dict() if base is not None else {}), **given[axis]}, where=f"{source}: [{axis}]"
+            {**(base.axis(axis).as_dict() if base is not None else {}), **given[axis]}, where=f"{source}: {axis}"
         )
         for axis in AXES
     }
     base_travel = base.travel if base is not None else None
-    travel = _parse_travel(data[TRAVEL_SECTION], source, base_travel) if TRAVEL_SECTION in data else base_travel
+    travel = _travel(doc.travel, source=source, base=base_travel) if doc.travel is not None else base_travel
     return Tuning(
         name=name if name is not None else Path(source).stem,
-        description=description if description or base is None else base.description,
+        description=doc.description if doc.description or base is None else base.description,
         roll=axes["roll"],
         pitch=axes["pitch"],
         travel=travel,
-        rig=str(rig) if rig is not None else (base.rig if base is not None else DEFAULT_RIG),
+        rig=doc.rig if doc.rig is not None else (base.rig if base is not None else DEFAULT_RIG),
     )
 
 
-def _load_base(value: object, *, source: str, chain: tuple[str, ...]) -> Tuning:
+def _load_base(value: str, *, source: str, chain: tuple[str, ...]) -> Tuning:
     """The tuning ``base = value`` in ``source`` names (a path relative to ``source``'s folder)."""
-    valid = f"a shipped tuning name ({', '.join(tuning_names())}) or a path to a .toml file"
-    if not isinstance(value, str) or not value.strip():
-        raise TuningError(f"{source}: {BASE_KEY} = {value!r} is not valid; valid: {valid}")
     target: str | Path = value
     if _is_path(value):
         path = Path(value)
@@ -535,11 +557,11 @@ def _load_base(value: object, *, source: str, chain: tuple[str, ...]) -> Tuning:
         target = path
     here = _identity(source)
     if len(chain) >= _MAX_BASE_DEPTH:
-        raise TuningError(f"{source}: {BASE_KEY} = {value!r}: more than {_MAX_BASE_DEPTH} tunings deep")
+        raise TuningError(f"{source}: {BASE_KEY}={value!r}: more than {_MAX_BASE_DEPTH} tunings deep")
     try:
         return _load(target, chain=(*chain, here))
     except TuningError as exc:
-        raise TuningError(f"{source}: {BASE_KEY} = {value!r}: {exc}") from None
+        raise TuningError(f"{source}: {BASE_KEY}={value!r}: {exc}") from None
 
 
 def _identity(name_or_path: str | os.PathLike[str]) -> str:
@@ -547,15 +569,6 @@ def _identity(name_or_path: str | os.PathLike[str]) -> str:
     if _is_path(name_or_path):
         return str(Path(name_or_path).resolve())
     return str(name_or_path)
-
-
-def _tuning_dir() -> Traversable:
-    return resources.files("controllers").joinpath("tunings")
-
-
-def tuning_names() -> tuple[str, ...]:
-    """The shipped tuning names, sorted (each is ``controllers/tunings/<name>.toml``)."""
-    return tuple(sorted(p.name.removesuffix(".toml") for p in _tuning_dir().iterdir() if p.name.endswith(".toml")))
 
 
 def _is_path(name_or_path: str | os.PathLike[str]) -> bool:
@@ -594,20 +607,11 @@ def _load(name_or_path: str | os.PathLike[str], *, chain: tuple[str, ...]) -> Tu
     if _is_path(name_or_path):
         path = Path(name_or_path)
         source, name = str(path), path.stem
-        try:
-            raw = path.read_bytes()
-        except OSError as exc:
-            raise TuningError(f"{source}: cannot read the tuning file: {exc.strerror or exc}") from exc
+        data = read_toml(path, what="tuning", error=TuningError)
     else:
         names = tuning_names()
         if name_or_path not in names:
             raise TuningError(f"unknown tuning {name_or_path!r}; valid names: {', '.join(names)}")
         source = name = name_or_path
-        raw = _tuning_dir().joinpath(f"{name}.toml").read_bytes()
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise TuningError(f"{source}: the tuning file is not UTF-8 text: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise TuningError(f"{source}: TOML syntax error: {exc}") from exc
+        data = read_toml(_tuning_dir().joinpath(f"{name}.toml"), what="tuning", error=TuningError, label=source)
     return _parse(data, source=source, name=name, chain=chain)

@@ -365,13 +365,16 @@ def test_travel_table_parses(travel: TravelTuning) -> None:
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda s: s.update(psi_gain=1.0), r"unknown key\(s\) \[travel\].psi_gain"),
-        (lambda s: s.pop("r_vv_psi"), r"missing key \[travel\].r_vv_psi"),
-        (lambda s: s.update(phi_max_deg=0.0), r"\[travel\].phi_max_deg = 0.0 is not valid"),
-        (lambda s: s.update(V_cyc_max=-5.0), r"\[travel\].V_cyc_max = -5.0 is not valid"),
-        (lambda s: s.update(r_ww_cyc=math.inf), r"\[travel\].r_ww_cyc = inf is not valid"),
-        (lambda s: s.update(xi_psi_max_deg_s="30"), r"\[travel\].xi_psi_max_deg_s = '30' is not a number"),
-        (lambda s: s.update(theta_max_deg=True), r"\[travel\].theta_max_deg = True is not a number"),
+        (lambda s: s.update(psi_gain=1.0), r"travel\.psi_gain is not a known key; valid: phi_max_deg, "),
+        (lambda s: s.pop("r_vv_psi"), r"travel\.r_vv_psi is missing; the coupled design uses all of "),
+        (
+            lambda s: s.update(phi_max_deg=0.0),
+            r"travel\.phi_max_deg=0.0 is outside its valid range; valid: a finite number > 0",
+        ),
+        (lambda s: s.update(V_cyc_max=-5.0), r"travel\.V_cyc_max=-5.0 is negative; valid: a finite number > 0"),
+        (lambda s: s.update(r_ww_cyc=math.inf), r"travel\.r_ww_cyc=inf is not finite; valid: a finite number > 0"),
+        (lambda s: s.update(xi_psi_max_deg_s="30"), r"travel\.xi_psi_max_deg_s='30' is not a number"),
+        (lambda s: s.update(theta_max_deg=True), r"travel\.theta_max_deg=True is not a number"),
     ],
 )
 def test_bad_travel_keys_are_refused_by_name(edit: Callable[[dict[str, object]], object], message: str) -> None:
@@ -384,7 +387,7 @@ def test_bad_travel_keys_are_refused_by_name(edit: Callable[[dict[str, object]],
 def test_travel_table_must_be_a_table() -> None:
     doc = _doc()
     doc["travel"] = 3
-    with pytest.raises(TuningError, match=r"travel = 3 is not valid; valid: a table \[travel\]"):
+    with pytest.raises(TuningError, match=r"travel=3 is not valid; valid: a table \[travel\]"):
         parse_tuning(doc, source="mine.toml")
 
 

@@ -119,33 +119,41 @@ def test_description_is_optional() -> None:
         (
             "rho = 0.1",
             "rho = 0.0",
-            r"\[roll\]\.rho = 0\.0 is not valid; valid: a finite number > 0",
+            r"roll\.rho=0\.0 is outside its valid range; valid: a finite number > 0",
         ),
-        ("rho = 0.15", "rho = -1", r"\[pitch\]\.rho = -1 is not valid"),
+        ("rho = 0.15", "rho = -1", r"pitch\.rho=-1 is negative; valid: a finite number > 0"),
         (
             "r_ww = 1.0",
             "r_ww = -0.5",
-            r"\[roll\]\.r_ww = -0\.5 is not valid; valid: a finite number >= 0",
+            r"roll\.r_ww=-0\.5 is negative; valid: a finite number >= 0",
         ),
-        ("r_vv = 0.2", "r_vv = 0", r"\[pitch\]\.r_vv = 0 is not valid; valid: a finite number > 0"),
-        ("r_vv = 0.01", "r_vv = nan", r"\[roll\]\.r_vv = nan is not valid"),
-        ("int_penalty = 20", "int_penalty = inf", r"\[pitch\]\.int_penalty = inf is not valid"),
-        ("int_penalty = 100", "int_penalty = 0", r"\[roll\]\.int_penalty = 0 is not valid"),
-        ("rho = 0.1", 'rho = "0.1"', r"\[roll\]\.rho = '0\.1' is not a number"),
-        ("rho = 0.15", "rho = true", r"\[pitch\]\.rho = True is not a number"),
-        ("r_ww = 10.0", "r_ww = [1.0]", r"\[pitch\]\.r_ww = \[1\.0\] is not a number"),
+        ("r_vv = 0.2", "r_vv = 0", r"pitch\.r_vv=0 is outside its valid range; valid: a finite number > 0"),
+        ("r_vv = 0.01", "r_vv = nan", r"roll\.r_vv=nan is not finite; valid: a finite number > 0"),
+        ("int_penalty = 20", "int_penalty = inf", r"pitch\.int_penalty=inf is not finite; valid: a finite number > 0"),
+        (
+            "int_penalty = 100",
+            "int_penalty = 0",
+            r"roll\.int_penalty=0 is outside its valid range; valid: a finite number > 0",
+        ),
+        ("rho = 0.1", 'rho = "0.1"', r"roll\.rho='0\.1' is not a number"),
+        ("rho = 0.15", "rho = true", r"pitch\.rho=True is not a number"),
+        ("r_ww = 10.0", "r_ww = [1.0]", r"pitch\.r_ww=\[1\.0\] is not a number"),
         (
             "rho = 0.15\n",
             "rho = 0.15\ngain = 2\n",
-            r"unknown key\(s\) \[pitch\]\.gain; valid keys: rho",
+            r"pitch\.gain is not a known key; valid: rho, r_ww",
         ),
-        ("[pitch]", "[yaw]\nrho = 1\n[pitch]", r"unknown top-level key\(s\) or section\(s\) 'yaw'"),
+        (
+            "[pitch]",
+            "[yaw]\nrho = 1\n[pitch]",
+            r"yaw is not a known key; valid: description, rig, base, roll, pitch, travel",
+        ),
         (
             'description = "test"',
             "description = 3",
-            r"description = 3 is not valid; valid: a string",
+            r"description=3 is not valid; valid: a string",
         ),
-        ('description = "test"', "travel = 1", r"travel = 1 is not valid; valid: a table \[travel\]"),
+        ('description = "test"', "travel = 1", r"travel=1 is not valid; valid: a table \[travel\]"),
     ],
 )
 def test_bad_files_name_key_and_value(tmp_path: Path, old: str, new: str, expected: str) -> None:
@@ -170,7 +178,7 @@ def test_missing_section_is_refused_where_a_design_needs_it(tmp_path: Path) -> N
 def test_section_must_be_a_table() -> None:
     data = tomllib.loads(GOOD)
     data["roll"] = 3
-    with pytest.raises(TuningError, match=r"roll = 3 is not valid; valid: a table \[roll\]"):
+    with pytest.raises(TuningError, match=r"roll=3 is not valid; valid: a table \[roll\]"):
         parse_tuning(data, source="memory")
 
 
@@ -197,7 +205,7 @@ def test_unreadable_files(tmp_path: Path) -> None:
 def test_toml_syntax_error(tmp_path: Path) -> None:
     path = tmp_path / "broken.toml"
     path.write_text("[roll\nrho = 0.1\n", encoding="utf-8")
-    with pytest.raises(TuningError, match=r"broken\.toml: TOML syntax error"):
+    with pytest.raises(TuningError, match=r"broken\.toml: the tuning file is not valid TOML: "):
         load_tuning(path)
 
 
@@ -210,7 +218,7 @@ def test_axis_tuning_validates(field: str, value: object) -> None:
         "int_penalty": 1.0,
         field: value,
     }
-    with pytest.raises(TuningError, match=rf"AxisTuning\.{field} = "):
+    with pytest.raises(TuningError, match=rf"AxisTuning\.{field}="):
         AxisTuning(**kwargs)  # type: ignore[arg-type]
 
 
@@ -225,5 +233,5 @@ def test_a_tuning_names_its_rig_or_inherits_it() -> None:
     assert parse_tuning({"base": "table3"}, source="a.toml").rig == "report"
     assert parse_tuning({"base": "quanser-robust"}, source="b.toml").rig == "quanser-standard"
     assert parse_tuning({"base": "table3", "rig": "mine.toml"}, source="c.toml").rig == "mine.toml"
-    with pytest.raises(TuningError, match=r"rig = 3 is not valid; valid: a rig name or rig file"):
+    with pytest.raises(TuningError, match=r"rig=3 is not valid; valid: a rig name or rig file"):
         parse_tuning({"base": "table3", "rig": 3}, source="d.toml")

@@ -68,9 +68,9 @@ def test_unset_key_read_directly_names_file_axis_and_key(tmp_path):
     """A design reached without require() still cannot use an unset weight: reading it raises, by name."""
     path = _write(tmp_path, "rho-only.toml", RHO_ONLY)
     t = load_tuning(path)
-    with pytest.raises(TuningError, match=r"rho-only\.toml: \[pitch\]\.r_vv is not set \(this tuning sets rho\)"):
+    with pytest.raises(TuningError, match=r"rho-only\.toml: pitch\.r_vv is not set \(this tuning sets rho\)"):
         _ = t.pitch.r_vv
-    with pytest.raises(TuningError, match=r"\[roll\]\.int_penalty is not set"):
+    with pytest.raises(TuningError, match=r"roll\.int_penalty is not set"):
         design_controllers(controller="lqservo", tuning=t, params=Params(), travel="locked")
 
 
@@ -138,17 +138,26 @@ def test_base_chain_by_relative_path(tmp_path):
 @pytest.mark.parametrize(
     ("text", "expected"),
     [
-        ('base = "tabel3"\n', r"base = 'tabel3': unknown tuning 'tabel3'; valid names: .*table3"),
-        ("base = 3\n", r"base = 3 is not valid; valid: a shipped tuning name"),
-        ('base = ""\n', r"base = '' is not valid"),
-        ('base = "nope.toml"\n', r"base = 'nope\.toml': .*nope\.toml: cannot read the tuning file"),
-        ('base = "table3"\n[roll]\ngain = 1\n', r"unknown key\(s\) \[roll\]\.gain; valid keys: rho"),
-        ('base = "table3"\n[pitch]\nrho = -1\n', r"\[pitch\]\.rho = -1 is not valid; valid: a finite number > 0"),
-        ('base = "table3"\n[travel]\npsi_max_deg = 0\n', r"\[travel\]\.psi_max_deg = 0 is not valid"),
-        ('base = "table3"\n[yaw]\nrho = 1\n', r"unknown top-level key\(s\) or section\(s\) 'yaw'"),
-        ("[roll]\nrho = 0.1\n[travel]\npsi_max_deg = 20.0\n", r"missing key \[travel\]\.phi_max_deg"),
+        ('base = "tabel3"\n', r"base='tabel3': unknown tuning 'tabel3'; valid names: .*table3"),
+        ("base = 3\n", r"base=3 is not valid; valid: a shipped tuning name \(.*table3.*\) or a path"),
+        ('base = ""\n', r"base='' is not valid; valid: a shipped tuning name"),
+        ('base = "nope.toml"\n', r"base='nope\.toml': .*nope\.toml: cannot read the tuning file"),
+        ('base = "table3"\n[roll]\ngain = 1\n', r"roll\.gain is not a known key; valid: rho, r_ww"),
+        ('base = "table3"\n[pitch]\nrho = -1\n', r"pitch\.rho=-1 is negative; valid: a finite number > 0"),
+        (
+            'base = "table3"\n[travel]\npsi_max_deg = 0\n',
+            r"travel\.psi_max_deg=0 is outside its valid range; valid: a finite number > 0",
+        ),
+        (
+            'base = "table3"\n[yaw]\nrho = 1\n',
+            r"yaw is not a known key; valid: description, rig, base, roll, pitch, travel",
+        ),
+        (
+            "[roll]\nrho = 0.1\n[travel]\npsi_max_deg = 20.0\n",
+            r"travel\.phi_max_deg is missing; the coupled design uses all of phi_max_deg, ",
+        ),
         ('description = "nothing"\n', r"the tuning sets no weights"),
-        ("[roll]\nr_vv = 0\n", r"\[roll\]\.r_vv = 0 is not valid"),
+        ("[roll]\nr_vv = 0\n", r"roll\.r_vv=0 is outside its valid range; valid: a finite number > 0"),
     ],
 )
 def test_bad_partial_or_based_files_refused_by_name(tmp_path, text, expected):
@@ -161,7 +170,7 @@ def test_bad_partial_or_based_files_refused_by_name(tmp_path, text, expected):
 def test_bad_value_in_a_base_names_the_base_file(tmp_path):
     base = _write(tmp_path, "base.toml", "[roll]\nrho = nan\n")
     path = _write(tmp_path, "child.toml", 'base = "base.toml"\n')
-    with pytest.raises(TuningError, match=r"child\.toml: base = 'base\.toml': .*base\.toml: \[roll\]\.rho = nan"):
+    with pytest.raises(TuningError, match=r"child\.toml: base='base\.toml': .*base\.toml: roll\.rho=nan is not finite"):
         load_tuning(path)
     assert base.exists()
 
@@ -177,7 +186,7 @@ def test_base_cycle_refused(tmp_path):
 
 def test_axis_tuning_partial_equality_hash_pickle():
     a = AxisTuning(rho=0.1)
-    assert a == AxisTuning.from_mapping({"rho": 0.1}, where="elsewhere.toml: [roll]")
+    assert a == AxisTuning.from_mapping({"rho": 0.1}, where="elsewhere.toml: roll")
     assert a != AxisTuning(rho=0.1, r_ww=1.0)
     assert hash(a) == hash(AxisTuning(rho=0.1))
     assert pickle.loads(pickle.dumps(a)) == a
@@ -185,7 +194,11 @@ def test_axis_tuning_partial_equality_hash_pickle():
         a.rho = 2.0  # type: ignore[misc]
     with pytest.raises(TuningError, match=r"AxisTuning\.r_ww is not set"):
         _ = a.r_ww
-    with pytest.raises(TuningError, match=r"x\.toml: \[roll\]\.r_vv = 0 is not valid"):
-        AxisTuning.from_mapping({"r_vv": 0}, where="x.toml: [roll]")
-    with pytest.raises(TuningError, match=r"x\.toml: \[roll\]: unknown key\(s\) gain"):
-        AxisTuning.from_mapping({"gain": 1.0}, where="x.toml: [roll]")
+    with pytest.raises(
+        TuningError, match=r"x\.toml: roll\.r_vv=0 is outside its valid range; valid: a finite number > 0"
+    ):
+        AxisTuning.from_mapping({"r_vv": 0}, where="x.toml: roll")
+    with pytest.raises(
+        TuningError, match=r"x\.toml: roll\.gain is not a known key; valid: rho, r_ww, r_vv, int_penalty"
+    ):
+        AxisTuning.from_mapping({"gain": 1.0}, where="x.toml: roll")
