@@ -12,11 +12,18 @@ from __future__ import annotations
 
 from controllers.errors import DesignInputError
 
-__all__ = ["INPUT_ERRORS", "InputError"]
+__all__ = ["INPUT_ERRORS", "InputError", "ScenarioError"]
 
 
 class InputError(ValueError):
     """A value given to heli-mj is not valid: the message names it and what is valid."""
+
+
+class ScenarioError(InputError):
+    """A scenario file or name is invalid (names the field, the value and what is valid).
+
+    Also :mod:`heli_mj.sim.scenario`'s (and the faults' and disturbances' of :mod:`heli_mj.sim.faults`).
+    """
 
 
 #: The exception types that mean "bad input" (exit code 2 on the command line).

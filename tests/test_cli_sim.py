@@ -141,8 +141,14 @@ def test_bad_options_exit_2(capsys, argv, needle):
         ("duration_s = 5\ncontroller = 'pid'\n", "controller='pid' is not valid; valid: lqr, lqservo, dofb"),
         ("controller = 'dofb'\n", "duration_s is missing"),
         ("duration_s = 5\ncontroller = 'dofb'\ncolour = 'red'\n", "colour is not a known key"),
-        ("duration_s = 5\ncontroller = 'dofb'\n[specs]\nmax_abs_V_cyc_V = 9.0\n", "loosens the default 5.0"),
-        ("duration_s = 'long'\ncontroller = 'dofb'\n", "duration_s='long' is not a finite number"),
+        (
+            "duration_s = 5\ncontroller = 'dofb'\n[specs]\nmax_abs_V_cyc_V = 9.0\n",
+            "specs.max_abs_V_cyc_V=9.0 V is outside its valid range; valid: [0, 5] V (a scenario can only tighten the default 5.0",
+        ),
+        (
+            "duration_s = 'long'\ncontroller = 'dofb'\n",
+            "duration_s='long' is not a number; valid: a finite number > 0 s",
+        ),
         ("duration_s = 5\ncontroller = 'dofb'\n[initial]\nroll_deg = 40\n", "roll_deg=40"),
         ("this is not toml", "not valid TOML"),
     ],

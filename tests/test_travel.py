@@ -247,7 +247,7 @@ def test_a_users_own_travel_scenario_flies(tmp_path, capsys):
     ("steps", "message"),
     [
         ("size_deg = 800.0\ntime_s = 1.0", "takes the travel reference to 800 deg"),
-        ("size_deg = nan\ntime_s = 1.0", "is not a finite number"),
+        ("size_deg = nan\ntime_s = 1.0", "steps[0].size_deg=nan is not finite; valid: a finite non-zero number, deg"),
         ("size_deg = 500.0\ntime_s = 1.0\n[[steps]]\naxis = 'travel'\nsize_deg = 300.0\ntime_s = 2.0", "to 800 deg"),
         ("size_deg = -721.0\ntime_s = 1.0", "within +-720 deg"),
     ],

@@ -1,7 +1,7 @@
 """Disturbances, faults and the health monitor's alarms: scenario data, the kernel's schedules, typed records.
 
-Scenario schema (SI units; every key checked, a bad one raises
-:class:`~heli_mj.sim.scenario.ScenarioError` naming itself and its valid range)::
+Scenario schema (SI units; every key checked by :class:`Events` through :mod:`controllers.schema`, a bad one
+raises :class:`~heli_mj.errors.ScenarioError` naming itself, its value and its valid range)::
 
     [[disturbances]]
     kind = "torque"            # torque (on a joint's dof, qfrc_applied) | force (at a site, xfrc_applied)
@@ -70,13 +70,16 @@ false alarms are :mod:`heli_mj.sim.metrics`'.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Self
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field, PlainValidator, ValidationInfo, model_validator
 
-from heli_mj.errors import InputError
+from controllers.schema import Choice, Number, Schema, Text, Valid, field_error, validate
+from heli_mj.errors import InputError, ScenarioError
 
 if TYPE_CHECKING:
     import mujoco
@@ -103,8 +106,7 @@ __all__ = [
     "innovation_threshold",
     "pack_disturbances",
     "pack_faults",
-    "parse_disturbances",
-    "parse_faults",
+    "parse_events",
 ]
 
 DISTURBANCE_KINDS = ("torque", "force")
@@ -143,12 +145,6 @@ INNOVATION_TICKS = 5
 MAX_ALARMS = 64
 #: The largest |voltage bias|, V (the amplifier's default limit).
 MAX_BIAS_V = 24.0
-
-
-def _error(msg: str) -> Exception:
-    from heli_mj.sim.scenario import ScenarioError
-
-    return ScenarioError(msg)
 
 
 @dataclass(frozen=True)
@@ -234,119 +230,239 @@ class Alarm:
         return {"time_s": self.time_s, "kind": self.kind, "axis": self.axis, "value": self.value}
 
 
-def _num(d: dict[str, Any], key: str, where: str, valid: str, check: Any, default: float | None = None) -> float:
-    if key not in d:
-        if default is None:
-            raise _error(f"{where}.{key} is missing; valid: {valid}")
-        return default
-    v = d[key]
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not check(v):
-        raise _error(f"{where}.{key}={v!r} is not valid; valid: {valid}")
-    return float(v)
+# ----- the scenario file's [[disturbances]] and [[faults]] (read by controllers.schema) --------------------------
+
+_SECONDS = Number(ge=0.0, unit="s")
+_LENGTH = Number(gt=0.0, unit="s")
+_FREQUENCY = Number(gt=0.0, unit="Hz")
 
 
-def _pick(d: dict[str, Any], key: str, where: str, valid: tuple[str, ...]) -> str:
-    v = d.get(key)
-    if v not in valid:
-        raise _error(f"{where}.{key}={v!r} is not valid; valid: {', '.join(valid)}")
-    return str(v)
+def _unit_vector(value: object) -> tuple[float, float, float]:
+    """A direction: three finite numbers, not all zero, normalised."""
+    items = list(value) if isinstance(value, list | tuple) else []
+    numbers = [float(v) for v in items if isinstance(v, int | float) and not isinstance(v, bool)]
+    norm = math.sqrt(sum(v * v for v in numbers)) if len(items) == len(numbers) == 3 else 0.0
+    if not (math.isfinite(norm) and norm > 0.0):
+        raise ValueError("not a direction")
+    x, y, z = (v / norm for v in numbers)
+    return (x, y, z)
 
 
-def _keys(d: Any, allowed: tuple[str, ...], where: str) -> None:
-    if not isinstance(d, dict):
-        raise _error(f"{where} must be a table")
-    unknown = sorted(set(d) - set(allowed))
-    if unknown:
-        raise _error(f"{where}.{unknown[0]} is not a known key here; valid: {', '.join(allowed)}")
+class _Shaped(Schema):
+    """What every ``[[disturbances]]`` entry has: its kind, its shape in time and its size."""
+
+    kind: str
+    """``torque`` (on a joint's dof) or ``force`` (at a site)."""
+    shape: Annotated[str, Choice(*DISTURBANCE_SHAPES)]
+    """``step`` (to the end of the run), ``pulse`` or ``sinusoid``."""
+    start_s: Annotated[float, _SECONDS]
+    """When it starts, s (before the run's end)."""
+    duration_s: Annotated[float, _LENGTH] | None = None
+    """How long a pulse or sinusoid lasts, s (not for a step)."""
+    amplitude: Annotated[float, Number(check=bool, valid="a finite non-zero number (N m for a torque, N for a force)")]
+    """Its size: N m (torque) or N (force)."""
+    frequency_hz: Annotated[float, _FREQUENCY] | None = None
+    """A sinusoid's frequency, Hz (``amplitude sin(2 pi f (t - start))``; sinusoid only)."""
+
+    @model_validator(mode="after")
+    def _keys_of_the_shape(self) -> Self:
+        needs = {"duration_s": self.shape != "step", "frequency_hz": self.shape == "sinusoid"}
+        known = [k for k in type(self).model_fields if needs.get(k, True)]
+        for (key, needed), rule in zip(needs.items(), (_LENGTH, _FREQUENCY), strict=True):
+            given = key in self.model_fields_set
+            if given and not needed:
+                raise field_error(key, f" is not a known key here; valid: {', '.join(known)}")
+            if needed and not given:
+                raise field_error(key, f" is missing; valid: {rule.valid} for a {self.shape}")
+        return self
 
 
-def parse_disturbances(raw: Any, *, duration: float, source: str) -> tuple[Disturbance, ...]:
-    """``[[disturbances]]`` checked (``ScenarioError`` naming the key and its valid range)."""
-    pre = f"{source}: " if source else ""
-    if not isinstance(raw, list):
-        raise _error(f"{pre}disturbances must be an array of tables ([[disturbances]])")
-    out = []
-    for i, d in enumerate(raw):
-        where = f"{pre}disturbances[{i}]"
-        if not isinstance(d, dict):
-            raise _error(f"{where} must be a table")
-        kind = _pick(d, "kind", where, DISTURBANCE_KINDS)
-        shape = _pick(d, "shape", where, DISTURBANCE_SHAPES)
-        allowed = ["kind", "shape", "start_s", "amplitude"]
-        allowed += ["axis"] if kind == "torque" else ["site", "direction"]
-        if shape != "step":
-            allowed.append("duration_s")
-        if shape == "sinusoid":
-            allowed.append("frequency_hz")
-        _keys(d, tuple(allowed), where)
-        start = _num(d, "start_s", where, f"0 <= start_s < duration_s ({duration:g})", lambda v: 0 <= v < duration)
-        dur = 0.0
-        if shape != "step":
-            dur = _num(d, "duration_s", where, "a number > 0", lambda v: v > 0)
-        amp = _num(d, "amplitude", where, "a finite non-zero number (N m for a torque, N for a force)", bool)
-        freq = 0.0
-        if shape == "sinusoid":
-            freq = _num(d, "frequency_hz", where, "a number > 0 (Hz)", lambda v: v > 0)
-        axis = site = ""
-        direction = (0.0, 0.0, 1.0)
-        if kind == "torque":
-            axis = _pick(d, "axis", where, AXES3)
-        else:
-            raw_site = d.get("site")
-            if not isinstance(raw_site, str) or not raw_site:
-                raise _error(f"{where}.site={raw_site!r} is not valid; valid: the name of a site of the model")
-            site = raw_site
-            vec = d.get("direction", [0.0, 0.0, 1.0])
-            ok = isinstance(vec, list) and len(vec) == 3
-            ok = ok and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in vec)
-            norm = math.sqrt(sum(float(v) ** 2 for v in vec)) if ok else 0.0
-            if not ok or norm == 0.0:
-                raise _error(f"{where}.direction={vec!r} is not valid; valid: three finite numbers, not all zero")
-            direction = (float(vec[0]) / norm, float(vec[1]) / norm, float(vec[2]) / norm)
-        out.append(Disturbance(kind, shape, start, dur, amp, freq, axis, site, direction))
-    return tuple(out)
+class TorqueEntry(_Shaped):
+    """A ``[[disturbances]]`` entry of kind ``torque``: on the joint ``axis`` (``qfrc_applied``)."""
+
+    kind: Literal["torque"]
+    """``torque``."""
+    axis: Annotated[str, Choice(*AXES3)]
+    """The joint it acts on."""
 
 
-_FAULT_KEYS: dict[str, tuple[str, ...]] = {
-    "thrust_loss": ("rotor", "fraction"),
-    "rotor_dead": ("rotor",),
-    "encoder_frozen": ("axis",),
-    "encoder_dropout": ("axis",),
-    "voltage_bias": ("rotor", "bias_V"),
-    "amplifier_limit": ("limit_V",),
+class ForceEntry(_Shaped):
+    """A ``[[disturbances]]`` entry of kind ``force``: at ``site`` along ``direction`` (``xfrc_applied``)."""
+
+    kind: Literal["force"]
+    """``force``."""
+    site: Annotated[str, Text("the name of a site of the model")]
+    """The site it acts at (checked when the run is prepared)."""
+    direction: Annotated[
+        tuple[float, float, float], PlainValidator(_unit_vector), Valid("three finite numbers, not all zero")
+    ] = (0.0, 0.0, 1.0)
+    """Its direction in the world frame (normalised), 1."""
+
+
+class _Timed(Schema):
+    """What every ``[[faults]]`` entry has: its kind and when it acts."""
+
+    kind: str
+    """The fault (:data:`FAULT_KINDS`)."""
+    start_s: Annotated[float, _SECONDS]
+    """When it starts, s (before the run's end)."""
+    end_s: Annotated[float, _SECONDS] | None = None
+    """When it ends, s (after ``start_s``; default: at the end of the run)."""
+
+    @model_validator(mode="after")
+    def _ends_after_it_starts(self) -> Self:
+        if self.end_s is not None and not self.end_s > self.start_s:
+            raise field_error("end_s", f"={self.end_s!r} is not valid; valid: start_s ({self.start_s:g}) < end_s")
+        return self
+
+
+_Rotor = Annotated[str, Choice(*ROTORS)]
+_Axis = Annotated[str, Choice(*AXES3)]
+
+
+class ThrustLoss(_Timed):
+    """``thrust_loss``: the rotor's thrust scaled by ``1 - fraction``."""
+
+    kind: Literal["thrust_loss"]
+    rotor: _Rotor
+    """The rotor that loses thrust."""
+    fraction: Annotated[float, Number(gt=0.0, le=1.0, valid="0 < fraction <= 1")]
+    """The fraction of thrust lost, 1."""
+
+
+class RotorDead(_Timed):
+    """``rotor_dead``: the rotor gives no thrust."""
+
+    kind: Literal["rotor_dead"]
+    rotor: _Rotor
+    """The dead rotor."""
+
+
+class EncoderFrozen(_Timed):
+    """``encoder_frozen``: the axis reads its last value before the fault."""
+
+    kind: Literal["encoder_frozen"]
+    axis: _Axis
+    """The frozen encoder's axis."""
+
+
+class EncoderDropout(_Timed):
+    """``encoder_dropout``: the axis reads 0 rad."""
+
+    kind: Literal["encoder_dropout"]
+    axis: _Axis
+    """The disconnected encoder's axis."""
+
+
+class VoltageBias(_Timed):
+    """``voltage_bias``: ``bias_V`` added to the rotor's voltage after the controller."""
+
+    kind: Literal["voltage_bias"]
+    rotor: _Rotor
+    """The biased rotor."""
+    bias_V: Annotated[float, Number(ge=-MAX_BIAS_V, le=MAX_BIAS_V, unit="V", valid=f"|bias_V| <= {MAX_BIAS_V:g}")]
+    """The bias, V."""
+
+
+class AmplifierLimit(_Timed):
+    """``amplifier_limit``: the amplifier's limit becomes ``min(limit, limit_V)``."""
+
+    kind: Literal["amplifier_limit"]
+    limit_V: Annotated[float, Number(gt=0.0, unit="V", valid="limit_V > 0 (V)")]
+    """The lower limit, V."""
+
+
+DisturbanceEntry = Annotated[TorqueEntry | ForceEntry, Field(discriminator="kind")]
+FaultEntry = Annotated[
+    ThrustLoss | RotorDead | EncoderFrozen | EncoderDropout | VoltageBias | AmplifierLimit, Field(discriminator="kind")
+]
+
+
+class Events(Schema):
+    """A scenario's ``[[disturbances]]`` and ``[[faults]]``, each starting before the run ends.
+
+    The run's length is the document's ``duration_s`` (a scenario file, :class:`~heli_mj.sim.scenario`'s schema
+    derives from this) or the validation context's ``duration_s`` (:func:`parse_events`).
+    """
+
+    disturbances: list[DisturbanceEntry] = Field(default_factory=list)
+    """Torques and forces on the rig."""
+    faults: list[FaultEntry] = Field(default_factory=list)
+    """Rotor, encoder and amplifier faults."""
+
+    @model_validator(mode="after")
+    def _start_before_the_end(self, info: ValidationInfo) -> Self:
+        duration = getattr(self, "duration_s", None) or (info.context or {})["duration_s"]
+        for what, entries in (("disturbances", self.disturbances), ("faults", self.faults)):
+            for i, entry in enumerate(entries):
+                if not entry.start_s < duration:
+                    raise field_error(
+                        f"{what}[{i}].start_s",
+                        f"={entry.start_s!r} is not valid; valid: 0 <= start_s < duration_s ({duration:g})",
+                    )
+        return self
+
+    def records(self) -> tuple[tuple[Disturbance, ...], tuple[Fault, ...]]:
+        """The entries as the kernel's records (:class:`Disturbance`, :class:`Fault`)."""
+        disturbances = tuple(
+            Disturbance(
+                kind=d.kind,
+                shape=d.shape,
+                start=d.start_s,
+                duration=d.duration_s or 0.0,
+                amplitude=d.amplitude,
+                frequency=d.frequency_hz or 0.0,
+                axis=d.axis if isinstance(d, TorqueEntry) else "",
+                site=d.site if isinstance(d, ForceEntry) else "",
+                direction=d.direction if isinstance(d, ForceEntry) else (0.0, 0.0, 1.0),
+            )
+            for d in self.disturbances
+        )
+        faults = tuple(
+            Fault(
+                kind=f.kind,
+                target=getattr(f, "rotor", "") or getattr(f, "axis", ""),
+                start=f.start_s,
+                end=math.inf if f.end_s is None else f.end_s,
+                value=_FAULT_VALUE[f.kind](f),
+            )
+            for f in self.faults
+        )
+        return disturbances, faults
+
+
+_FAULT_VALUE: dict[str, Callable[[Any], float]] = {
+    "thrust_loss": lambda f: f.fraction,
+    "rotor_dead": lambda f: 1.0,
+    "encoder_frozen": lambda f: 0.0,
+    "encoder_dropout": lambda f: 0.0,
+    "voltage_bias": lambda f: f.bias_V,
+    "amplifier_limit": lambda f: f.limit_V,
 }
 
 
-def parse_faults(raw: Any, *, duration: float, source: str) -> tuple[Fault, ...]:
-    """``[[faults]]`` checked (``ScenarioError`` naming the key and its valid range)."""
-    pre = f"{source}: " if source else ""
-    if not isinstance(raw, list):
-        raise _error(f"{pre}faults must be an array of tables ([[faults]])")
-    out = []
-    for i, f in enumerate(raw):
-        where = f"{pre}faults[{i}]"
-        if not isinstance(f, dict):
-            raise _error(f"{where} must be a table")
-        kind = _pick(f, "kind", where, FAULT_KINDS)
-        _keys(f, ("kind", "start_s", "end_s", *_FAULT_KEYS[kind]), where)
-        start = _num(f, "start_s", where, f"0 <= start_s < duration_s ({duration:g})", lambda v: 0 <= v < duration)
-        end = _num(f, "end_s", where, f"start_s ({start:g}) < end_s", lambda v, t0=start: v > t0, default=math.inf)
-        target = ""
-        if "rotor" in _FAULT_KEYS[kind]:
-            target = _pick(f, "rotor", where, ROTORS)
-        if "axis" in _FAULT_KEYS[kind]:
-            target = _pick(f, "axis", where, AXES3)
-        value = 0.0
-        if kind == "thrust_loss":
-            value = _num(f, "fraction", where, "0 < fraction <= 1", lambda v: 0 < v <= 1)
-        elif kind == "rotor_dead":
-            value = 1.0
-        elif kind == "voltage_bias":
-            value = _num(f, "bias_V", where, f"|bias_V| <= {MAX_BIAS_V:g}", lambda v: abs(v) <= MAX_BIAS_V)
-        elif kind == "amplifier_limit":
-            value = _num(f, "limit_V", where, "limit_V > 0 (V)", lambda v: v > 0)
-        out.append(Fault(kind, target, start, end, value))
-    return tuple(out)
+def parse_events(
+    data: Mapping[str, Any], *, duration: float, source: str
+) -> tuple[tuple[Disturbance, ...], tuple[Fault, ...]]:
+    """A mapping's ``disturbances`` and ``faults`` (as a scenario file or :meth:`Disturbance.as_dict` give them).
+
+    Parameters
+    ----------
+    data
+        A mapping with the keys ``disturbances`` and ``faults`` (each optional; other keys ignored).
+    duration
+        The run's length, s: every entry starts before it.
+    source
+        How messages name where the data came from (``""``: nothing).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the entry's key, its value and what is valid.
+    """
+    given = {k: data[k] for k in ("disturbances", "faults") if k in data}
+    events = validate(Events, given, source=source, error=ScenarioError, context={"duration_s": duration})
+    return events.records()
 
 
 def _steps(t: float, h: float, n: int) -> int:

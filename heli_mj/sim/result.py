@@ -52,8 +52,7 @@ from heli_mj.sim.faults import (
     ALARM_KINDS,
     Alarm,
     alarms_from_buffer,
-    parse_disturbances,
-    parse_faults,
+    parse_events,
 )
 
 if TYPE_CHECKING:
@@ -271,6 +270,7 @@ def _scenario_from_dict(d: Mapping[str, Any]) -> Scenario:
 
     meas = d["measurement"]
     period = d["control_period_s"]
+    events = parse_events(d, duration=float(d["duration_s"]), source="")
     return Scenario(
         name=str(d["name"]),
         description=str(d["description"]),
@@ -287,8 +287,8 @@ def _scenario_from_dict(d: Mapping[str, Any]) -> Scenario:
         specs={str(k): float(v) for k, v in d["specs"].items()},
         control_period=None if period is None else float(period),
         group=str(d.get("group", "")),
-        disturbances=parse_disturbances(d.get("disturbances", []), duration=float(d["duration_s"]), source=""),
-        faults=parse_faults(d.get("faults", []), duration=float(d["duration_s"]), source=""),
+        disturbances=events[0],
+        faults=events[1],
         expect_alarms=tuple(str(e) for e in d.get("expect_alarms", [])),
     )
 

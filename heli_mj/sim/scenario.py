@@ -1,7 +1,7 @@
 """Scenarios as data: TOML files shipped in the package, or a user's own file.
 
-Schema (angles in degrees, times in seconds; every key is checked, unknown keys
-are refused)::
+Schema (:class:`ScenarioFile`, read by :mod:`controllers.schema`; angles in degrees, times in seconds; every
+key is checked, unknown keys are refused)::
 
     name = "roll+15"                 # optional; default: the file's stem
     description = "..."              # optional
@@ -40,14 +40,16 @@ from __future__ import annotations
 
 import importlib.resources
 import math
-import tomllib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any, Self
 
-from heli_mj.errors import InputError
+from pydantic import Field, PlainValidator, model_validator
+
+from controllers.schema import Choice, Number, Schema, Text, Valid, field_error, read_toml, validate
+from heli_mj.errors import ScenarioError
 from heli_mj.plant.params import Params
-from heli_mj.sim.faults import ALARM_KINDS, Disturbance, Fault, parse_disturbances, parse_faults
+from heli_mj.sim.faults import ALARM_KINDS, Disturbance, Events, Fault
 
 if TYPE_CHECKING:
     from heli_mj.plant.model import Travel
@@ -63,6 +65,7 @@ __all__ = [
     "Measurement",
     "Scenario",
     "ScenarioError",
+    "ScenarioFile",
     "Step",
     "load_scenario",
     "parse_scenario",
@@ -110,10 +113,6 @@ OPTIONAL_SPECS = (
     "max_detection_delay_s",
 )
 SPEC_NAMES = (*DEFAULT_SPECS, *TRAVEL_DEFAULT_SPECS, *OPTIONAL_SPECS)
-
-
-class ScenarioError(InputError):
-    """A scenario file or name is invalid (names the field, the value and what is valid)."""
 
 
 @dataclass(frozen=True)
@@ -254,49 +253,144 @@ class Scenario:
         }
 
 
-def _where(source: str, key: str) -> str:
-    return f"{source}: {key}" if source else key
+# ----- the file's schema (read by controllers.schema) ------------------------------------------------------------
+
+_DEG = Number(unit="deg")
+_SPEC = Number(ge=0.0)
 
 
-def _number(
-    data: dict[str, Any],
-    key: str,
-    source: str,
-    *,
-    default: float | None = None,
-    positive: bool = False,
-    nonnegative: bool = False,
-    prefix: str = "",
-) -> float:
-    full = f"{prefix}{key}"
-    if key not in data:
-        if default is None:
-            raise ScenarioError(f"{_where(source, full)} is missing; expected a number")
-        return default
-    value = data[key]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ScenarioError(f"{_where(source, full)}={value!r} is not a finite number")
-    if positive and value <= 0:
-        raise ScenarioError(f"{_where(source, full)}={value!r} must be > 0")
-    if nonnegative and value < 0:
-        raise ScenarioError(f"{_where(source, full)}={value!r} must be >= 0")
-    return float(value)
+def _tighter(default: float, unit: str) -> Number:
+    """A default spec's rule: ``0 <= value <= default`` (a scenario can only tighten it)."""
+    valid = f"[0, {default:g}] {unit} (a scenario can only tighten the default {default!r}, not loosen it)"
+    return Number(ge=0.0, le=default, unit=unit, valid=valid)
 
 
-def _choice(data: dict[str, Any], key: str, valid: tuple[str, ...], source: str, default: str | None = None) -> str:
-    value = data.get(key, default)
-    if value not in valid:
-        raise ScenarioError(f"{_where(source, key)}={value!r} is not valid; valid: {', '.join(valid)}")
-    return str(value)
+def _alarms(value: object) -> tuple[str, ...]:
+    """``expect_alarm``: one alarm kind or a list of them."""
+    kinds = [value] if isinstance(value, str) else value
+    if not isinstance(kinds, list) or any(k not in ALARM_KINDS for k in kinds):
+        raise ValueError("not an alarm kind")
+    return tuple(kinds)
 
 
-def _no_unknown(data: dict[str, Any], allowed: tuple[str, ...], source: str, prefix: str = "") -> None:
-    unknown = sorted(set(data) - set(allowed))
-    if unknown:
-        raise ScenarioError(f"{_where(source, prefix + unknown[0])} is not a known key; valid: {', '.join(allowed)}")
+class _Initial(Schema):
+    """``[initial]``: the steady trimmed hover the run starts from."""
+
+    roll_deg: Annotated[float, _DEG] = 0.0
+    """Initial roll, deg (strictly inside the hardware stops)."""
+    pitch_deg: Annotated[float, _DEG] = 0.0
+    """Initial pitch, deg (strictly inside the hardware stops)."""
 
 
-def _check_inside_stops(*, roll0: float, pitch0: float, steps: list[Step], source: str) -> None:
+class _Step(Schema):
+    """One ``[[steps]]`` entry: a reference step."""
+
+    axis: Annotated[str, Choice(*REFERENCE_AXES)]
+    """The stepped axis."""
+    size_deg: Annotated[float, Number(unit="deg", check=bool, valid="a finite non-zero number, deg")]
+    """The step's size, deg (the reference stays inside the stops; travel within +-MAX_TRAVEL_DEG)."""
+    time_s: Annotated[float, Number(ge=0.0, unit="s")]
+    """When it starts, s (before ``duration_s``)."""
+    ramp_s: Annotated[float, Number(ge=0.0, unit="s")] = 0.0
+    """Taken as a ramp over this long, s (0: at once; ends before ``duration_s``)."""
+
+
+class _Measurement(Schema):
+    """``[measurement]``: what the sensors add."""
+
+    quantize: bool = False
+    """Encoder resolution (docs/model.md)."""
+    noise_deg: Annotated[float, Number(ge=0.0, unit="deg")] = 0.0
+    """Gaussian noise's standard deviation, deg."""
+    seed: Annotated[int, Number(ge=0, integer=True)] = 0
+    """The noise's seed."""
+
+
+class _Specs(Schema):
+    """``[specs]``: tighten a default (:data:`DEFAULT_SPECS`, :data:`TRAVEL_DEFAULT_SPECS`) or add a spec."""
+
+    max_abs_V_cyc_V: Annotated[float, _tighter(DEFAULT_SPECS["max_abs_V_cyc_V"], "V")] | None = None
+    """Largest |cyclic voltage|, V."""
+    max_abs_dV_coll_V: Annotated[float, _tighter(DEFAULT_SPECS["max_abs_dV_coll_V"], "V")] | None = None
+    """Largest |collective voltage - trim|, V."""
+    max_steady_state_error_deg: (
+        Annotated[float, _tighter(DEFAULT_SPECS["max_steady_state_error_deg"], "deg")] | None
+    ) = None
+    """Largest steady-state error, deg."""
+    max_travel_error_deg: Annotated[float, _tighter(TRAVEL_DEFAULT_SPECS["max_travel_error_deg"], "deg")] | None = None
+    """Largest final travel error, deg (a stepped travel axis)."""
+    max_settling_time_s: Annotated[float, _SPEC] | None = None
+    """Longest settling time, s."""
+    max_rise_time_s: Annotated[float, _SPEC] | None = None
+    """Longest rise time, s."""
+    max_overshoot_pct: Annotated[float, _SPEC] | None = None
+    """Largest overshoot, %."""
+    max_held_deviation_deg: Annotated[float, _SPEC] | None = None
+    """Largest deviation of a held (unstepped) axis, deg."""
+    max_travel_rate_deg_s: Annotated[float, _SPEC] | None = None
+    """Largest |travel rate|, deg/s."""
+    max_iae_deg_s: Annotated[float, _SPEC] | None = None
+    """Largest integrated absolute error, deg s."""
+    max_roll_deg: Annotated[float, _SPEC] | None = None
+    """Largest |roll|, deg."""
+    max_peak_deviation_deg: Annotated[float, _SPEC] | None = None
+    """Largest deviation after a disturbance or fault, deg."""
+    max_recovery_time_s: Annotated[float, _SPEC] | None = None
+    """Longest recovery after a disturbance or fault, s."""
+    max_detection_delay_s: Annotated[float, _SPEC] | None = None
+    """Longest delay from a fault to its alarm, s."""
+    expect_alarm: Annotated[
+        tuple[str, ...], PlainValidator(_alarms), Valid(f"one of (or a list of) {', '.join(ALARM_KINDS)}")
+    ] = ()
+    """Passes only if the health monitor raised these alarm kinds (:data:`ALARM_KINDS`)."""
+
+
+class ScenarioFile(Events):
+    """A scenario file (the module's schema), with its ``[[disturbances]]`` and ``[[faults]]`` (:class:`Events`)."""
+
+    name: str | None = None
+    """The scenario's name; default the file's stem."""
+    description: str = ""
+    """Free text."""
+    group: str = ""
+    """A label (the shipped groups: table2, figures, travel)."""
+    order: Annotated[int, Number(integer=True)] = 0
+    """Position within the group (Table 2's row)."""
+    duration_s: Annotated[float, Number(gt=0.0, unit="s")]
+    """The run's length, s."""
+    controller: Annotated[str, Choice(*CONTROLLERS)]
+    """The design flown (:data:`CONTROLLERS`)."""
+    tuning: Annotated[str, Text("a tuning name or a file path")] = "table3"
+    """A shipped tuning name or a ``.toml`` path (relative to the file)."""
+    travel: Annotated[str, Choice("free", "locked")] = "free"
+    """The rig: travel free or locked (the CLI's --travel overrides it)."""
+    control_period_s: Annotated[float, Number(gt=0.0, unit="s")] | None = None
+    """The control period, s (a multiple of the model timestep); default the timestep."""
+    initial: _Initial = _Initial()
+    """The initial angles."""
+    steps: list[_Step] = Field(default_factory=list)
+    """Reference steps."""
+    measurement: _Measurement = _Measurement()
+    """Sensor quantisation and noise."""
+    specs: _Specs = _Specs()
+    """Specs beyond (or tighter than) the defaults."""
+
+    @model_validator(mode="after")
+    def _steps_fit(self) -> Self:
+        for i, st in enumerate(self.steps):
+            if st.time_s >= self.duration_s:
+                raise field_error(f"steps[{i}].time_s", f"={st.time_s!r} is not before duration_s={self.duration_s!r}")
+            if st.time_s + st.ramp_s >= self.duration_s:
+                raise field_error(
+                    f"steps[{i}].ramp_s",
+                    f"={st.ramp_s!r}: the ramp from time_s={st.time_s!r} ends at or after "
+                    f"duration_s={self.duration_s!r}; valid: time_s + ramp_s < duration_s",
+                )
+        _inside_stops(self)
+        return self
+
+
+def _inside_stops(doc: ScenarioFile) -> None:
     """Refuse an initial angle or a reference level (after any step) not strictly inside the hardware stops.
 
     The stops are the rig's (:class:`~heli_mj.plant.params.Params` defaults: pitch -27.5..+36 deg,
@@ -305,164 +399,91 @@ def _check_inside_stops(*, roll0: float, pitch0: float, steps: list[Step], sourc
     """
     rig = Params()
     limits = {"roll": (-rig.roll_max, rig.roll_max), "pitch": (rig.pitch_min, rig.pitch_max)}
-    level = {"roll": roll0, "pitch": pitch0}
-    for axis, key in (("roll", "initial.roll_deg"), ("pitch", "initial.pitch_deg")):
+    level = {"roll": math.radians(doc.initial.roll_deg), "pitch": math.radians(doc.initial.pitch_deg)}
+    for axis in ("roll", "pitch"):
         lo, hi = limits[axis]
         if not lo < level[axis] < hi:
-            raise ScenarioError(
-                f"{_where(source, key)}={math.degrees(level[axis]):.6g} is outside the hardware stops; valid: "
-                f"strictly between {math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg"
+            raise field_error(
+                f"initial.{axis}_deg",
+                f"={math.degrees(level[axis]):.6g} is outside the hardware stops; valid: "
+                f"strictly between {math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg",
             )
     travel = 0.0
-    for i, st in sorted(enumerate(steps), key=lambda item: item[1].time):
+    for i, st in sorted(enumerate(doc.steps), key=lambda item: item[1].time_s):
+        size = math.radians(st.size_deg)
         if st.axis == "travel":
-            travel += st.size
+            travel += size
             if abs(math.degrees(travel)) > MAX_TRAVEL_DEG:
-                raise ScenarioError(
-                    f"{_where(source, f'steps[{i}].size_deg')}={math.degrees(st.size):.6g} takes the travel reference "
-                    f"to {math.degrees(travel):.6g} deg at t={st.time:g} s; valid: within +-{MAX_TRAVEL_DEG:g} deg"
+                raise field_error(
+                    f"steps[{i}].size_deg",
+                    f"={math.degrees(size):.6g} takes the travel reference to {math.degrees(travel):.6g} deg at "
+                    f"t={st.time_s:g} s; valid: within +-{MAX_TRAVEL_DEG:g} deg",
                 )
             continue
-        level[st.axis] += st.size
+        level[st.axis] += size
         lo, hi = limits[st.axis]
-        same_time_rest = [s for s in steps if s.axis == st.axis and s.time == st.time]
-        if st is not same_time_rest[-1]:
+        same_time = [s for s in doc.steps if s.axis == st.axis and s.time_s == st.time_s]
+        if st is not same_time[-1]:
             continue  # steps at the same instant: only the level after all of them is ever the reference
         if not lo < level[st.axis] < hi:
-            raise ScenarioError(
-                f"{_where(source, f'steps[{i}].size_deg')}={math.degrees(st.size):.6g} takes the {st.axis} reference "
-                f"to {math.degrees(level[st.axis]):.6g} deg at t={st.time:g} s, beyond the hardware stops; the "
-                f"reference must stay strictly between {math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg"
+            raise field_error(
+                f"steps[{i}].size_deg",
+                f"={math.degrees(size):.6g} takes the {st.axis} reference to {math.degrees(level[st.axis]):.6g} deg "
+                f"at t={st.time_s:g} s, beyond the hardware stops; the reference must stay strictly between "
+                f"{math.degrees(lo):.4g} and {math.degrees(hi):.4g} deg",
             )
 
 
 def parse_scenario(data: dict[str, Any], *, name: str, source: str = "", base_dir: Path | None = None) -> Scenario:
-    """Validate a scenario mapping (as read from TOML) and build a :class:`Scenario`."""
-    top = (
-        "name",
-        "description",
-        "group",
-        "order",
-        "duration_s",
-        "controller",
-        "tuning",
-        "travel",
-        "control_period_s",
-        "initial",
-        "steps",
-        "measurement",
-        "specs",
-        "disturbances",
-        "faults",
-    )
-    _no_unknown(data, top, source)
-    duration = _number(data, "duration_s", source, positive=True)
-    controller = _choice(data, "controller", CONTROLLERS, source)
-    travel: Travel = (
-        "locked" if _choice(data, "travel", ("free", "locked"), source, default="free") == "locked" else "free"
-    )
-    tuning = data.get("tuning", "table3")
-    if not isinstance(tuning, str) or not tuning:
-        raise ScenarioError(f"{_where(source, 'tuning')}={tuning!r} must be a tuning name or a file path")
+    """Validate a scenario mapping (as read from TOML) and build a :class:`Scenario`.
+
+    Parameters
+    ----------
+    data
+        The document (:class:`ScenarioFile`'s keys).
+    name
+        The scenario's name unless the document has one.
+    source
+        How messages name the file (``""``: nothing).
+    base_dir
+        The folder a relative ``tuning = "x.toml"`` is relative to.
+
+    Raises
+    ------
+    ScenarioError
+        The first bad key, naming its value and what is valid (:func:`controllers.schema.describe`).
+    """
+    doc = validate(ScenarioFile, data, source=source, error=ScenarioError)
+    tuning = doc.tuning
     if tuning.endswith(".toml") and base_dir is not None and not Path(tuning).is_absolute():
         tuning = str(base_dir / tuning)
-    period = None
-    if "control_period_s" in data:
-        period = _number(data, "control_period_s", source, positive=True)
-    initial = data.get("initial", {})
-    if not isinstance(initial, dict):
-        raise ScenarioError(f"{_where(source, 'initial')} must be a table with roll_deg and pitch_deg")
-    _no_unknown(initial, ("roll_deg", "pitch_deg"), source, "initial.")
-    roll0 = math.radians(_number(initial, "roll_deg", source, default=0.0, prefix="initial."))
-    pitch0 = math.radians(_number(initial, "pitch_deg", source, default=0.0, prefix="initial."))
-    raw_steps = data.get("steps", [])
-    if not isinstance(raw_steps, list):
-        raise ScenarioError(f"{_where(source, 'steps')} must be an array of tables ([[steps]])")
-    steps = []
-    for i, st in enumerate(raw_steps):
-        prefix = f"steps[{i}]."
-        if not isinstance(st, dict):
-            raise ScenarioError(f"{_where(source, f'steps[{i}]')} must be a table with axis, size_deg, time_s")
-        _no_unknown(st, ("axis", "size_deg", "time_s", "ramp_s"), source, prefix)
-        axis = st.get("axis")
-        if axis not in REFERENCE_AXES:
-            raise ScenarioError(
-                f"{_where(source, prefix + 'axis')}={axis!r} is not valid; valid: {', '.join(REFERENCE_AXES)}"
-            )
-        size = math.radians(_number(st, "size_deg", source, prefix=prefix))
-        if size == 0.0:
-            raise ScenarioError(f"{_where(source, prefix + 'size_deg')}=0 is not a step; give a non-zero size")
-        time = _number(st, "time_s", source, nonnegative=True, prefix=prefix)
-        if time >= duration:
-            raise ScenarioError(f"{_where(source, prefix + 'time_s')}={time!r} is not before duration_s={duration!r}")
-        ramp = _number(st, "ramp_s", source, default=0.0, nonnegative=True, prefix=prefix)
-        if time + ramp >= duration:
-            raise ScenarioError(
-                f"{_where(source, prefix + 'ramp_s')}={ramp!r}: the ramp from time_s={time!r} ends at or after "
-                f"duration_s={duration!r}; valid: time_s + ramp_s < duration_s"
-            )
-        steps.append(Step(axis=str(axis), size=size, time=time, ramp=ramp))
-    _check_inside_stops(roll0=roll0, pitch0=pitch0, steps=steps, source=source)
-    meas = data.get("measurement", {})
-    if not isinstance(meas, dict):
-        raise ScenarioError(f"{_where(source, 'measurement')} must be a table")
-    _no_unknown(meas, ("quantize", "noise_deg", "seed"), source, "measurement.")
-    quantize = meas.get("quantize", False)
-    if not isinstance(quantize, bool):
-        raise ScenarioError(f"{_where(source, 'measurement.quantize')}={quantize!r} must be true or false")
-    noise = math.radians(_number(meas, "noise_deg", source, default=0.0, nonnegative=True, prefix="measurement."))
-    seed = meas.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ScenarioError(f"{_where(source, 'measurement.seed')}={seed!r} must be a non-negative integer")
-    specs_in = data.get("specs", {})
-    if not isinstance(specs_in, dict):
-        raise ScenarioError(f"{_where(source, 'specs')} must be a table")
-    specs_in = dict(specs_in)
-    expect = specs_in.pop("expect_alarm", [])
-    expect_list = [expect] if isinstance(expect, str) else expect
-    if not isinstance(expect_list, list) or any(e not in ALARM_KINDS for e in expect_list):
-        raise ScenarioError(
-            f"{_where(source, 'specs.expect_alarm')}={expect!r} is not valid; valid: one of (or a list of) "
-            f"{', '.join(ALARM_KINDS)}"
-        )
-    _no_unknown(specs_in, (*SPEC_NAMES, "expect_alarm"), source, "specs.")
-    specs = {}
-    for key in specs_in:
-        value = _number(specs_in, key, source, nonnegative=True, prefix="specs.")
-        defaults = {**DEFAULT_SPECS, **TRAVEL_DEFAULT_SPECS}
-        if key in defaults and value > defaults[key]:
-            raise ScenarioError(
-                f"{_where(source, 'specs.' + key)}={value!r} loosens the default {defaults[key]!r}; "
-                "a scenario can only tighten a default spec"
-            )
-        specs[key] = value
-    description = data.get("description", "")
-    group = data.get("group", "")
-    for key, value in (("description", description), ("group", group)):
-        if not isinstance(value, str):
-            raise ScenarioError(f"{_where(source, key)}={value!r} must be a string")
-    order = data.get("order", 0)
-    if isinstance(order, bool) or not isinstance(order, int):
-        raise ScenarioError(f"{_where(source, 'order')}={order!r} must be an integer")
+    disturbances, faults = doc.records()
+    travel: Travel = "locked" if doc.travel == "locked" else "free"
     return Scenario(
-        name=str(data.get("name", name)),
-        description=description,
-        duration=duration,
-        controller=controller,
+        name=doc.name if doc.name is not None else name,
+        description=doc.description,
+        duration=doc.duration_s,
+        controller=doc.controller,
         tuning=tuning,
         travel=travel,
-        initial_roll=roll0,
-        initial_pitch=pitch0,
-        steps=tuple(steps),
-        measurement=Measurement(quantize=quantize, noise=noise, seed=seed),
-        specs=specs,
-        control_period=period,
+        initial_roll=math.radians(doc.initial.roll_deg),
+        initial_pitch=math.radians(doc.initial.pitch_deg),
+        steps=tuple(
+            Step(axis=st.axis, size=math.radians(st.size_deg), time=st.time_s, ramp=st.ramp_s) for st in doc.steps
+        ),
+        measurement=Measurement(
+            quantize=doc.measurement.quantize,
+            noise=math.radians(doc.measurement.noise_deg),
+            seed=doc.measurement.seed,
+        ),
+        specs={k: getattr(doc.specs, k) for k in data.get("specs", {}) if k != "expect_alarm"},  # the file's order
+        control_period=doc.control_period_s,
         source=source,
-        group=group,
-        order=order,
-        disturbances=parse_disturbances(data.get("disturbances", []), duration=duration, source=source),
-        faults=parse_faults(data.get("faults", []), duration=duration, source=source),
-        expect_alarms=tuple(str(e) for e in expect_list),
+        group=doc.group,
+        order=doc.order,
+        disturbances=disturbances,
+        faults=faults,
+        expect_alarms=doc.specs.expect_alarm,
     )
 
 
@@ -501,23 +522,13 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     text_path = str(name_or_path)
     if text_path in scenario_names():
         resource = _scenario_dir() / f"{text_path}.toml"
-        return parse_scenario(tomllib.loads(resource.read_text()), name=text_path, source=f"{text_path}.toml")
+        label = f"{text_path}.toml"
+        data = read_toml(resource, what="scenario", error=ScenarioError, label=label)
+        return parse_scenario(data, name=text_path, source=label)
     path = Path(name_or_path)
     if path.suffix != ".toml" and not path.exists():
         raise ScenarioError(
             f"unknown scenario {text_path!r}; valid names: {', '.join(scenario_names())} (or a .toml file)"
         )
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario file {text_path!r}: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(
-            f"cannot read scenario file {text_path!r}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at "
-            f"offset {exc.start}); a scenario is a TOML text file"
-        ) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{text_path}: not valid TOML: {exc}") from None
+    data = read_toml(path, what="scenario", error=ScenarioError)
     return parse_scenario(data, name=path.stem, source=str(path), base_dir=path.parent)
