@@ -14,8 +14,9 @@ then builds its typed record from the model. Nothing else reads a file or checks
   valid>"`` (:func:`describe`), raised as the caller's ``error`` (a ``ValueError``: exit code 2 on the
   command line).
 * The field types carry what is valid: :class:`Number` (a finite real or integer within bounds, with its
-  unit), :class:`Choice` (one of some names) and :class:`Valid` (the text for any other type), read by
-  :func:`describe`; a model's own cross-field checks raise :func:`field_error`, naming the key.
+  unit), :class:`Choice` (one of some names), :class:`Text` (a non-blank string) and :class:`Valid` (the text
+  for any other type; any annotation with a ``valid`` string serves), read by :func:`describe`; a model's own
+  cross-field checks raise :func:`field_error`, naming the key.
 * :func:`check_field` checks one value against one field of a model: the command line's number checks use the
   same field definitions as the files.
 
@@ -88,7 +89,8 @@ def field_error(key: str, text: str) -> PydanticCustomError:
     Parameters
     ----------
     key
-        The key it concerns, relative to the model (``"time_s"``, ``"steps[0].size_deg"``).
+        The key it concerns, relative to the model (``"time_s"``, ``"steps[0].size_deg"``; ``""``: the
+        validated field itself, for a field's own validator).
     text
         The rest of the message, after the key: ``"=3 is not before duration_s=2"`` or ``" is missing; ..."``.
     """
@@ -329,7 +331,7 @@ def describe(exc: ValidationError, *, model: type[BaseModel], source: str, prefi
     kind = err["type"]
     if kind == "field_error":
         inner = str(ctx["key"])
-        key = f"{key}{inner}" if inner.startswith("[") or not key else f"{key}.{inner}"
+        key = f"{key}{inner}" if inner.startswith("[") or not (key and inner) else f"{key}.{inner}"
         text = f"{key}{ctx['text']}"
     elif not err["loc"]:
         text = f"{err['input']!r:.80} is not valid; valid: a table (a TOML document)"
@@ -359,8 +361,8 @@ def _sentence(err: Any, *, key: str, valid: str) -> str:
 def _valid_of(info: FieldInfo | None, err: Any, key: str = "") -> str:
     """What is valid for a field: its :class:`Number`/:class:`Choice`/:class:`Valid` text, else from its type."""
     for meta in info.metadata if info is not None else ():
-        if isinstance(meta, Number | Choice | Text | Valid):
-            return meta.valid
+        if isinstance(getattr(meta, "valid", None), str):  # Number, Choice, Text, Valid, or a reader's own rule
+            return str(meta.valid)
     if err["type"] in ("model_type", "model_attributes_type", "dict_type"):
         return "a table" if key.endswith("]") else f"a table [{key}]"
     if err["type"] in ("missing", "list_type", "tuple_type") and info is not None:

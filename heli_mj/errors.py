@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from controllers.errors import DesignInputError
 
-__all__ = ["INPUT_ERRORS", "InputError", "ScenarioError"]
+__all__ = ["INPUT_ERRORS", "InputError", "RigError", "ScenarioError"]
 
 
 class InputError(ValueError):
@@ -23,6 +23,13 @@ class ScenarioError(InputError):
     """A scenario file or name is invalid (names the field, the value and what is valid).
 
     Also :mod:`heli_mj.sim.scenario`'s (and the faults' and disturbances' of :mod:`heli_mj.sim.faults`).
+    """
+
+
+class RigError(InputError):
+    """A rig file or rig name is not valid (names the file, the key, the value and what is valid).
+
+    Raised by :mod:`heli_mj.plant.rig_schema`; :mod:`heli_mj.plant.rig` is to import it from here.
     """
 
 

@@ -1,0 +1,184 @@
+"""heli_mj.plant.rig_schema: the rig file's pydantic schema gives what heli_mj.plant.rig.parse_rig builds.
+
+Every shipped rig file, and every bad document of tests/test_rig.py, through both readers: the same values for
+a valid file, a refusal naming the same key for a bad one (so wiring the schema into rig.py is mechanical).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import tomllib
+import typing
+
+import pytest
+
+from controllers.schema import Schema
+from heli_mj.errors import InputError, RigError
+from heli_mj.plant import rig as rig_module
+from heli_mj.plant.rig import BodyMass, Quantity, Rig, Thrust, parse_rig, rig_names, rigs_dir
+from heli_mj.plant.rig_schema import RigFile, RigValues, parse_rig_document
+
+
+def _doc(name: str) -> dict:
+    with open(rigs_dir() / f"{name}.toml", "rb") as fh:
+        return tomllib.load(fh)
+
+
+def _edit(name: str, path: str, value: object) -> dict:
+    doc = copy.deepcopy(_doc(name))
+    node = doc
+    keys = path.split(".")
+    for k in keys[:-1]:
+        node = node[k]
+    node[keys[-1]] = value
+    return doc
+
+
+def _wired(doc: dict, *, where: str = "<rig>") -> Rig:
+    """parse_rig as rig.py is to read once the schema is wired in (the merger's instructions, verbatim)."""
+    v = parse_rig_document(doc, where=where)
+    values = {f.name: getattr(v, f.name) for f in dataclasses.fields(RigValues)}
+    rig = Rig(
+        **{
+            **values,
+            "yoke": BodyMass(*v.yoke),
+            "boom": BodyMass(*v.boom),
+            "heli": BodyMass(*v.heli),
+            "thrust": Thrust(**v.thrust),
+            "quantities": {k: Quantity(*q) for k, q in v.quantities.items()},
+        },
+        path=None if where.startswith("<") else rigs_dir() / where,
+        document=copy.deepcopy(doc),
+    )
+    rig.params()
+    return rig
+
+
+@pytest.mark.parametrize("name", rig_names())
+def test_every_shipped_rig_gives_the_same_values(name: str) -> None:
+    doc = _doc(name)
+    old = parse_rig(doc, where=f"{name}.toml")
+    new = parse_rig_document(doc, where=f"{name}.toml")
+    for f in dataclasses.fields(RigValues):
+        value = getattr(new, f.name)
+        if f.name in ("yoke", "boom", "heli"):
+            assert BodyMass(*value) == getattr(old, f.name), f.name
+        elif f.name == "thrust":
+            assert Thrust(**value) == old.thrust
+        elif f.name == "quantities":
+            assert list(value) == list(old.quantities)  # the same keys in the same order (heli-mj rig lists them)
+            assert {k: Quantity(*q) for k, q in value.items()} == old.quantities
+        else:
+            assert value == getattr(old, f.name), f.name
+            assert type(value) is type(getattr(old, f.name)), f.name
+    wired = _wired(doc)
+    assert wired == old
+    assert wired.params() == old.params()
+    assert wired.aggregates() == old.aggregates()
+
+
+def test_the_schema_documents_every_field() -> None:
+    """Every field of every table has a description (its docstring: what it is and its unit)."""
+    seen = []
+
+    def walk(model: type[Schema]) -> None:
+        for name, info in model.model_fields.items():
+            assert info.description, f"{model.__name__}.{name}"
+            seen.append(name)
+            for sub in typing.get_args(info.annotation) or (info.annotation,):
+                for inner in typing.get_args(sub) or (sub,):
+                    if isinstance(inner, type) and issubclass(inner, Schema):
+                        walk(inner)
+
+    walk(RigFile)
+    assert {"g", "l_boom", "K_tau", "K_f", "inertia_floor", "pos", "heli_iyy", "travel"} <= set(seen)
+
+
+@pytest.mark.parametrize(
+    ("rig", "path", "value", "match"),
+    [
+        (
+            "quanser-standard",
+            "mass.parts.counterweight.mass.value",
+            -1.87,
+            r"mass\.parts\.counterweight\.mass=-1\.87 kg is negative; valid: \[0, 50\] kg",
+        ),
+        ("report", "mass.m.value", -1.0, r"mass\.m=-1\.0 kg is negative; valid: \(0, 50\] kg"),
+        (
+            "report",
+            "stops.pitch_max.value",
+            200.0,
+            r"stops\.pitch_max=200\.0 deg is outside its valid range; valid: \(0, 180\] deg",
+        ),
+        ("report", "stops.pitch_min.value", -181.0, r"stops\.pitch_min=-181\.0 deg"),
+        ("report", "stops.roll_max.value", 190.0, r"stops\.roll_max=190\.0 deg"),
+        ("report", "geometry.l_h.unit", "cm", r"geometry\.l_h unit 'cm' is not valid; expected 'm'"),
+        ("report", "damping.roll.source", "", r"damping\.roll needs a non-empty source"),
+        ("report", "encoders.roll.value", 4096.5, r"encoders\.roll=4096\.5 is not an integer"),
+        ("report", "thrust.model", "quadratic", r"thrust\.model='quadratic' is not valid; valid: lag, static"),
+        (
+            "report",
+            "geometry.l_bom",
+            {"value": 1.0, "unit": "m", "source": "x"},
+            r"geometry\.l_bom is not a known key; valid: l_boom, l_h",  # today: geometry has unknown keys ['l_bom']
+        ),
+        ("report", "environment.g.value", float("nan"), r"environment\.g=nan is not finite"),
+        ("report", "mass.I_xx.value", 0.0451, r"\[mass\] the parameters give the heli a non-physical inertia"),
+    ],
+)
+def test_bad_rig_files_are_refused_by_name(rig: str, path: str, value: object, match: str) -> None:
+    doc = _edit(rig, path, value)
+    with pytest.raises(RigError, match=r"^rig file <rig>: " + match):
+        parse_rig_document(doc)
+    with pytest.raises(rig_module.RigError):  # today's reader refuses it too
+        parse_rig(doc)
+
+
+@pytest.mark.parametrize(
+    ("rig", "path", "value", "match"),
+    [
+        ("report", "damping", None, r"damping is missing; valid: a table \[damping\]"),
+        ("report", "extra", {"a": 1}, r"extra is not a known key; valid: rig, environment, geometry, mass, thrust"),
+        (
+            "report",
+            "mass.M",
+            None,
+            r"mass\.M is missing; valid: \{ value = \.\.\., unit = 'kg', source = \"\.\.\.\" \}",
+        ),
+        ("report", "mass.m.value", 10.0, r"mass\.m=10\.0 kg must be less than mass\.M=\d\.\d+ kg"),
+        ("report", "mass.m.extra", 1, r"mass\.m has unknown fields \['extra'\]; valid: value, unit, source, note"),
+        ("report", "mass.m", 1.0, r"mass\.m=1\.0 must be an inline table with value, unit and source"),
+        ("report", "rig.name", "", r"rig\.name='' is not valid; valid: a non-empty string"),
+        ("report", "thrust.K_f", {"value": 1.0, "unit": "N/V", "source": "x"}, r"thrust\.K_f is not a known key"),
+        ("quanser-standard", "mass.parts", {}, r"mass\.parts is empty; form 'parts' needs at least one part"),
+        ("quanser-standard", "mass.parts.counterweight.shape", "box", r"mass\.parts\.counterweight\.size is missing"),
+        (
+            "quanser-standard",
+            "mass.parts.counterweight.pos.value",
+            [0.0, 1.0],
+            r"mass\.parts\.counterweight\.pos=\[0\.0, 1\.0\] must be a list of 3 numbers \(m\)",
+        ),
+    ],
+)
+def test_more_bad_rig_files_name_the_key(rig: str, path: str, value: object, match: str) -> None:
+    doc = _edit(rig, path, value)
+    if value is None:
+        parent = doc
+        *keys, last = path.split(".")
+        for k in keys:
+            parent = parent[k]
+        del parent[last]
+    with pytest.raises(RigError, match=r"^rig file <rig>: " + match):
+        parse_rig_document(doc)
+    with pytest.raises(rig_module.RigError):
+        parse_rig(doc)
+
+
+def test_non_physical_part_inertia_is_refused_by_name() -> None:
+    doc = _doc("quanser-standard")
+    doc["mass"]["parts"]["counterweight"]["shape"] = "inertia"
+    doc["mass"]["parts"]["counterweight"]["inertia"] = {"value": [1.0, 0.1, 0.1], "unit": "kg m^2", "source": "x"}
+    with pytest.raises(RigError, match=r"mass\.parts\.counterweight\.inertia .* is not physical .*triangle"):
+        parse_rig_document(doc)
+    assert issubclass(RigError, InputError)
