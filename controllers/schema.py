@@ -17,8 +17,8 @@ then builds its typed record from the model. Nothing else reads a file or checks
   unit), :class:`Choice` (one of some names), :class:`Text` (a non-blank string) and :class:`Valid` (the text
   for any other type; any annotation with a ``valid`` string serves), read by :func:`describe`; a model's own
   cross-field checks raise :func:`field_error`, naming the key.
-* :func:`check_field` checks one value against one field of a model: the command line's number checks use the
-  same field definitions as the files.
+* :func:`check_field` checks one value against one field of a model, and :func:`argument_type` makes it an
+  ``argparse`` type: the command line's number checks use the same field definitions as the files.
 
 ``controllers`` imports nothing of heli-mj, so the mechanism lives here and heli-mj's readers (scenarios,
 rigs) import it.
@@ -26,6 +26,7 @@ rigs) import it.
 
 from __future__ import annotations
 
+import argparse
 import math
 import numbers
 import os
@@ -48,6 +49,7 @@ __all__ = [
     "Schema",
     "Text",
     "Valid",
+    "argument_type",
     "check_field",
     "describe",
     "field_error",
@@ -294,24 +296,66 @@ def validate(
         raise error(describe(exc, model=model, source=source, prefix=prefix)) from None
 
 
-def check_field(model: type[BaseModel], field: str, value: object, *, error: type[ValueError]) -> Any:
-    """``value`` checked against ``model``'s ``field`` alone, as the file's key would be (the CLI's checks).
+def check_field(
+    model: type[BaseModel], field: str, value: object, *, error: type[Exception], name: str | None = None
+) -> Any:
+    """``value`` checked against one field of ``model`` alone, as the file's key would be (the CLI's checks).
 
-    Returns the value as the field holds it (a ``float`` for a :class:`Number`).
+    Parameters
+    ----------
+    model
+        The :class:`Schema` holding the field.
+    field
+        The field's dotted path from ``model`` (``"duration_s"``, ``"measurement.noise_deg"``).
+    value
+        The value (a number, as a TOML document would hold it).
+    error
+        The exception type to raise.
+    name
+        How the message names the value; default ``field``.
+
+    Returns
+    -------
+    object
+        The value as the field holds it (a ``float`` for a :class:`Number`).
 
     Raises
     ------
     error
-        ``"<field>=<value> <problem>; valid: ..."`` (:func:`describe`, without a file).
+        ``"<name>=<value> <problem>; valid: ..."`` (:func:`describe`'s words, without a file).
     """
-    info = model.model_fields[field]
+    owner: Any = model
+    *tables, last = field.split(".")
+    for part in tables:
+        owner = _bare(owner.model_fields[part].annotation)
+    info = owner.model_fields[last]
     field_type: Any = typing.Annotated[info.annotation, *info.metadata]
     adapter: TypeAdapter[Any] = TypeAdapter(field_type)
     try:
         return adapter.validate_python(value, strict=True)
     except ValidationError as exc:
-        (first,) = exc.errors(include_url=False)[:1]
-        raise error(_sentence(first, key=field, valid=_valid_of(info, first))) from None
+        first = exc.errors(include_url=False)[0]
+        raise error(_sentence(first, key=name or field, valid=_valid_of(info, first))) from None
+
+
+def argument_type(model: type[BaseModel], field: str, *, name: str | None = None) -> Callable[[str], Any]:
+    """An ``argparse`` ``type=`` that reads a number and checks it as ``model``'s ``field`` (:func:`check_field`).
+
+    The text is read as an integer if it is one, else as a float; a bad value raises
+    ``argparse.ArgumentTypeError`` with :func:`check_field`'s message (argparse prefixes the option).
+    """
+
+    def parse(text: str) -> Any:
+        try:
+            value: float = int(text)
+        except ValueError:
+            try:
+                value = float(text)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"{name or field}={text!r} is not a number") from None
+        return check_field(model, field, value, error=argparse.ArgumentTypeError, name=name)
+
+    return parse
 
 
 # ----- messages --------------------------------------------------------------------------------------------------

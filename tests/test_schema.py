@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 from pathlib import Path
 from typing import Annotated, Literal
@@ -9,7 +10,17 @@ from typing import Annotated, Literal
 import pytest
 from pydantic import Field, model_validator
 
-from controllers.schema import Choice, Number, Schema, Valid, check_field, field_error, read_toml, validate
+from controllers.schema import (
+    Choice,
+    Number,
+    Schema,
+    Valid,
+    argument_type,
+    check_field,
+    field_error,
+    read_toml,
+    validate,
+)
 
 
 class _Bad(ValueError):
@@ -118,6 +129,35 @@ def test_check_field_is_the_files_check_without_a_file() -> None:
         _Bad, match=r"^count=0 counts/rev is outside its valid range; valid: an integer >= 1 counts/rev$"
     ):
         check_field(_Doc, "count", 0, error=_Bad)
+
+
+def test_the_command_line_checks_a_number_as_the_file_key(capsys: pytest.CaptureFixture[str]) -> None:
+    """argument_type: the CLI's option reads a number and checks it with the scenario file's field."""
+    from heli_mj.sim.scenario import ScenarioFile
+
+    parser = argparse.ArgumentParser(prog="p")
+    parser.add_argument("--duration", type=argument_type(ScenarioFile, "duration_s", name="duration"))
+    parser.add_argument("--noise-deg", type=argument_type(ScenarioFile, "measurement.noise_deg"))
+    parser.add_argument("--seed", type=argument_type(ScenarioFile, "measurement.seed", name="seed"))
+    args = parser.parse_args(["--duration", "2", "--noise-deg", "0.5", "--seed", "3"])
+    assert (args.duration, args.noise_deg, args.seed) == (2.0, 0.5, 3)
+    assert isinstance(args.duration, float)
+    for argv, message in (
+        (
+            ["--duration", "0"],
+            "argument --duration: duration=0 s is outside its valid range; valid: a finite number > 0 s",
+        ),
+        (["--duration", "nan"], "argument --duration: duration=nan is not finite"),
+        (["--duration", "soon"], "argument --duration: duration='soon' is not a number"),
+        (
+            ["--noise-deg", "-1"],
+            "argument --noise-deg: measurement.noise_deg=-1 deg is negative; valid: a finite number >= 0 deg",
+        ),
+        (["--seed", "1.5"], "argument --seed: seed=1.5 is not an integer; valid: an integer >= 0"),
+    ):
+        with pytest.raises(SystemExit):
+            parser.parse_args(argv)
+        assert message in capsys.readouterr().err
 
 
 def test_number_ranges_read_as_intervals_or_bounds() -> None:
