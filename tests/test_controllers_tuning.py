@@ -235,3 +235,12 @@ def test_a_tuning_names_its_rig_or_inherits_it() -> None:
     assert parse_tuning({"base": "table3", "rig": "mine.toml"}, source="c.toml").rig == "mine.toml"
     with pytest.raises(TuningError, match=r"rig=3 is not valid; valid: a rig name or rig file"):
         parse_tuning({"base": "table3", "rig": 3}, source="d.toml")
+
+
+def test_the_file_schema_has_the_records_keys() -> None:
+    """The [roll]/[pitch] and [travel] tables of the file schema are AxisTuning's and TravelTuning's keys."""
+    from controllers import tuning
+
+    assert tuple(tuning._AxisFile.model_fields) == tuning.AXIS_KEYS
+    assert tuple(tuning._TravelFile.model_fields) == tuning.TRAVEL_KEYS
+    assert all(f.description for f in tuning._TravelFile.model_fields.values())
