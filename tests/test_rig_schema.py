@@ -10,14 +10,16 @@ import copy
 import dataclasses
 import tomllib
 import typing
+from pathlib import Path
 
 import pytest
 
-from controllers.schema import Schema
+from controllers.schema import Schema, read_toml
 from heli_mj.errors import InputError, RigError
 from heli_mj.plant import rig as rig_module
+from heli_mj.plant.inertia import ChosenInertia
 from heli_mj.plant.rig import BodyMass, Quantity, Rig, Thrust, parse_rig, rig_names, rigs_dir
-from heli_mj.plant.rig_schema import RigFile, RigValues, parse_rig_document
+from heli_mj.plant.rig_schema import CHOSEN_KEYS, RigFile, RigValues, parse_rig_document
 
 
 def _doc(name: str) -> dict:
@@ -48,7 +50,7 @@ def _wired(doc: dict, *, where: str = "<rig>") -> Rig:
             "thrust": Thrust(**v.thrust),
             "quantities": {k: Quantity(*q) for k, q in v.quantities.items()},
         },
-        path=None if where.startswith("<") else rigs_dir() / where,
+        path=None if where.startswith("<") else Path(where),
         document=copy.deepcopy(doc),
     )
     rig.params()
@@ -72,8 +74,9 @@ def test_every_shipped_rig_gives_the_same_values(name: str) -> None:
         else:
             assert value == getattr(old, f.name), f.name
             assert type(value) is type(getattr(old, f.name)), f.name
-    wired = _wired(doc)
+    wired = _wired(doc, where=str(rigs_dir() / f"{name}.toml"))
     assert wired == old
+    assert wired.path == rigs_dir() / f"{name}.toml"
     assert wired.params() == old.params()
     assert wired.aggregates() == old.aggregates()
 
@@ -182,3 +185,17 @@ def test_non_physical_part_inertia_is_refused_by_name() -> None:
     with pytest.raises(RigError, match=r"mass\.parts\.counterweight\.inertia .* is not physical .*triangle"):
         parse_rig_document(doc)
     assert issubclass(RigError, InputError)
+
+
+def test_report_chosen_and_reading_the_file_through_the_schema(tmp_path: Path) -> None:
+    """rig.py's report_chosen() and _load_cached() once wired (the merger's instructions, verbatim)."""
+    path = rigs_dir() / "report.toml"
+    q = parse_rig_document(read_toml(path, what="rig", error=RigError), where=str(path)).quantities
+    assert ChosenInertia(**{k: q[f"mass.chosen.{k}"].scalar() for k in CHOSEN_KEYS}) == rig_module.report_chosen()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[rig\nname = 1\n")
+    with pytest.raises(RigError, match=r"^rig file .*bad\.toml: the rig file is not valid TOML"):
+        read_toml(bad, what="rig", error=RigError, label=f"rig file {bad}")
+    bad.write_bytes(b"\xff\xfe[rig]")
+    with pytest.raises(RigError, match=r"bad\.toml: the rig file is not UTF-8 text"):
+        read_toml(bad, what="rig", error=RigError, label=f"rig file {bad}")

@@ -29,14 +29,27 @@ from heli_mj.errors import InputError, RigError
 from heli_mj.plant.inertia import ChosenInertia, mass_properties
 from heli_mj.plant.params import G_RANGE, Params
 
-__all__ = ["BODIES", "SHAPES", "Body", "Measured", "Quantity", "RigFile", "RigValues", "parse_rig_document"]
+__all__ = [
+    "AGGREGATE_KEYS",
+    "BODIES",
+    "CHOSEN_KEYS",
+    "SHAPES",
+    "Body",
+    "Measured",
+    "Quantity",
+    "RigFile",
+    "RigValues",
+    "parse_rig_document",
+]
 
 #: The moving bodies a part belongs to.
 BODIES: tuple[str, ...] = ("yoke", "boom", "heli")
 #: The shapes of a part.
 SHAPES: tuple[str, ...] = ("point", "box", "inertia")
-_AGGREGATE_KEYS = ("m", "M", "l_phi", "l_theta", "theta_rest", "I_xx", "I_yy", "I_zz")
-_CHOSEN_KEYS = ("heli_iyy", "heli_izz", "boom_ixx", "yoke_mass", "yoke_ixx", "yoke_izz")
+#: The aggregate form's keys of ``[mass]`` (the report's values).
+AGGREGATE_KEYS = ("m", "M", "l_phi", "l_theta", "theta_rest", "I_xx", "I_yy", "I_zz")
+#: The keys of ``[mass.chosen]`` (:class:`~heli_mj.plant.inertia.ChosenInertia`'s fields).
+CHOSEN_KEYS = ("heli_iyy", "heli_izz", "boom_ixx", "yoke_mass", "yoke_ixx", "yoke_izz")
 _LAG_KEYS = ("pole", "gain", "K_tau", "k_cyc", "K_v_factor")
 _MASS, _LENGTH, _INERTIA = 50.0, 5.0, 50.0
 
@@ -257,7 +270,7 @@ class _Mass(Schema):
 
     @model_validator(mode="after")
     def _form_keys(self) -> Self:
-        needs = (*_AGGREGATE_KEYS, "chosen") if self.form == "aggregate" else ("inertia_floor", "parts")
+        needs = (*AGGREGATE_KEYS, "chosen") if self.form == "aggregate" else ("inertia_floor", "parts")
         for key in needs:
             if getattr(self, key) is None:
                 rule = _RULES[key].valid if key in _RULES else f"a table [mass.{key}]"
@@ -416,8 +429,8 @@ def parse_rig_document(doc: dict[str, Any], *, where: str = "<rig>") -> RigValue
 
     aggregate: dict[str, float] | None = None
     if f.mass.form == "aggregate":
-        aggregate = {k: si(f"mass.{k}") for k in _AGGREGATE_KEYS}
-        chosen = ChosenInertia(**{k: si(f"mass.chosen.{k}") for k in _CHOSEN_KEYS})
+        aggregate = {k: si(f"mass.{k}") for k in AGGREGATE_KEYS}
+        chosen = ChosenInertia(**{k: si(f"mass.chosen.{k}") for k in CHOSEN_KEYS})
         yoke, boom, heli = _aggregate_bodies(
             aggregate,
             chosen=chosen,
@@ -463,8 +476,8 @@ def _quantities(f: RigFile) -> dict[str, Quantity]:
     out: dict[str, Quantity] = {"environment.g": f.environment.g}
     out |= {f"geometry.{k}": getattr(f.geometry, k) for k in ("l_boom", "l_h")}
     if f.mass.form == "aggregate":
-        out |= {f"mass.{k}": getattr(f.mass, k) for k in _AGGREGATE_KEYS}
-        out |= {f"mass.chosen.{k}": getattr(f.mass.chosen, k) for k in _CHOSEN_KEYS}
+        out |= {f"mass.{k}": getattr(f.mass, k) for k in AGGREGATE_KEYS}
+        out |= {f"mass.chosen.{k}": getattr(f.mass.chosen, k) for k in CHOSEN_KEYS}
     else:
         assert f.mass.inertia_floor is not None  # _Mass checked the form's keys
         assert f.mass.parts is not None
