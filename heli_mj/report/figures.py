@@ -226,42 +226,14 @@ def fig_lqe_angle(*, run: LqeRun, path: Path, number: int) -> Path:
     fig, ax = _figure()
     a = ax[0, 0]
     g = _GREEK[run.axis]
-    _line(
-        a,
-        run.t,
-        run.x_lin[:, 0] * _DEG,
-        ":",
-        color=COLORS[0],
-        lw=2.2,
-        label=f"measured {g} (linear)",
+    curves = (  # (signal, line style, colour, width, label)
+        (run.x_lin, ":", 0, 2.2, f"measured {g} (linear)"),
+        (run.xhat_lin, ":", 1, 2.2, "LQE estimate (linear)"),
+        (run.x_mj, "-", 0, 1.1, f"measured {g} (MuJoCo, open loop)"),
+        (run.xhat_mj, "-", 1, 1.1, "LQE estimate (MuJoCo run)"),
     )
-    _line(
-        a,
-        run.t,
-        run.xhat_lin[:, 0] * _DEG,
-        ":",
-        color=COLORS[1],
-        lw=2.2,
-        label="LQE estimate (linear)",
-    )
-    _line(
-        a,
-        run.t,
-        run.x_mj[:, 0] * _DEG,
-        "-",
-        color=COLORS[0],
-        lw=1.1,
-        label=f"measured {g} (MuJoCo, open loop)",
-    )
-    _line(
-        a,
-        run.t,
-        run.xhat_mj[:, 0] * _DEG,
-        "-",
-        color=COLORS[1],
-        lw=1.1,
-        label="LQE estimate (MuJoCo run)",
-    )
+    for signal, style, colour, width, label in curves:
+        _line(a, run.t, signal[:, 0] * _DEG, style, color=COLORS[colour], lw=width, label=label)
     if run.axis == "roll":
         a.axhline(
             math.degrees(Params().roll_max),
