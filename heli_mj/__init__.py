@@ -38,6 +38,8 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from heli_mj._version import __version__
+
 if TYPE_CHECKING:
     from heli_mj.errors import InputError
     from heli_mj.linear.linearize import linearize
@@ -54,8 +56,6 @@ if TYPE_CHECKING:
     from heli_mj.sim.scenario import load_scenario
     from heli_mj.sim.simulate import simulate
     from heli_mj.sim.sweep import sweep
-
-__version__ = "0.1.0"
 
 #: Public name -> the module that defines it.
 PUBLIC: dict[str, str] = {

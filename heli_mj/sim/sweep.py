@@ -534,7 +534,7 @@ def dask_executor(*, address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> Iter
         Distributed is not installed, or the address is malformed, unreachable, has no
         workers, or has workers without this heli-mj; the message names the address.
     """
-    from heli_mj import __version__
+    from heli_mj._version import __version__
 
     if not isinstance(address, str) or not address.strip():
         raise InputError(f"scheduler={address!r} is not an address; give the scheduler's, e.g. tcp://10.0.0.5:8786")
