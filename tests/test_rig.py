@@ -15,15 +15,15 @@ from heli_mj.plant.model import build_model, indices, model_dir, step
 from heli_mj.plant.params import ParameterError, Params, preset
 from heli_mj.plant.rig import (
     RigError,
-    dump_rig,
     load_rig,
     parse_rig,
-    rig_document,
+    report_chosen,
     rig_from_params,
     rig_names,
     rigs_dir,
     static_hover_voltage,
 )
+from heli_mj.plant.rig_edit import dump_rig, rig_document
 
 
 def _arrays(model):
@@ -123,7 +123,7 @@ def test_a_legal_inertia_the_old_params_refused_is_accepted():
     # J_p = m_h L_h^2 = 0.0451 kg m^2 (two pods of 0.7117 kg at +-0.178 m): the old fixed heli inertias
     # (0.008, 0.030) made the heli's (I_xx, 0.008, 0.030) break the triangle inequality.
     with pytest.raises(ParameterError, match="non-physical inertia"):
-        mass_properties(params=Params(I_xx=0.0451))
+        mass_properties(params=Params(I_xx=0.0451), chosen=report_chosen())
     doc = _doc("quanser-standard")
     for pod in ("pod_front", "pod_back"):
         doc["mass"]["parts"][pod]["mass"]["value"] = 0.0451 / (2 * 0.178**2)
@@ -235,8 +235,7 @@ def test_static_thrust_rig_builds_without_activations_and_steps():
 
 
 def test_native_trim_equals_the_reports_trim_on_the_report_rig():
-    from heli_mj.plant.rig import native_trim
-    from heli_mj.plant.trim import hover_trim
+    from heli_mj.plant.trim import hover_trim, native_trim
 
     pitch, roll = math.radians(6.0), math.radians(3.0)
     mine, _ = native_trim(model=build_model(scene=False), pitch=pitch, roll=roll)
@@ -247,7 +246,7 @@ def test_native_trim_equals_the_reports_trim_on_the_report_rig():
 
 
 def test_native_trim_refuses_an_attitude_past_the_stops():
-    from heli_mj.plant.rig import native_trim
+    from heli_mj.plant.trim import native_trim
 
     with pytest.raises(RigError, match=r"roll_deg=40 is outside the hardware stops"):
         native_trim(model=build_model(rig=load_rig("quanser-standard"), scene=False), roll=math.radians(40.0))

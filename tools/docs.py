@@ -28,6 +28,7 @@ from heli_mj.linear.linearize import linearize
 from heli_mj.plant import inertia, names
 from heli_mj.plant.model import build_model, indices, mass_matrix
 from heli_mj.plant.params import Params, describe_fields, preset
+from heli_mj.plant.rig import report_chosen
 from heli_mj.sim.setup import design_controllers
 
 DOCS = ROOT / "docs"
@@ -288,7 +289,7 @@ def rollsign_block() -> str:
 
 def inertia_block() -> str:
     """The three bodies' mass properties, and the compiled model's joint-space inertia at hover."""
-    mp = inertia.mass_properties(params=Params())
+    mp = inertia.mass_properties(params=Params(), chosen=report_chosen())
     rows = []
     for name in ("yoke", "boom", "heli"):
         b = getattr(mp, name)

@@ -41,16 +41,19 @@ from heli_mj.linear.analytic import output_matrix
 from heli_mj.linear.statespace import LinearModel
 from heli_mj.plant import names
 from heli_mj.plant.mixer import mix_matrix, rotor_speed_matrix
-from heli_mj.plant.model import Travel, build_model, indices
+from heli_mj.plant.model import Travel, build_model, check_travel, indices
 from heli_mj.plant.params import Params
-from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
+from heli_mj.plant.rig import Rig
+from heli_mj.plant.trim import NativeTrim, TrimPoint, apply_trim, hover_trim, native_trim
 
 __all__ = [
     "Linearization",
+    "NativeLinearization",
     "continuous_from_discrete",
     "discrete_from_continuous",
     "discrete_transition",
     "linearize",
+    "native_linearization",
     "native_transition",
 ]
 
@@ -254,3 +257,35 @@ def linearize(
         travel="free" if idx.travel_free else "locked",
         params=p,
     )
+
+
+@dataclass(frozen=True)
+class NativeLinearization:
+    """Any rig's continuous linear model at a trim, MuJoCo-native coordinates.
+
+    ``states``: ``dq_<joint>`` (rad), ``qvel_<joint>`` (rad/s) by dof, then ``act_<rotor>`` (V, lag rigs only);
+    ``inputs``: ``V_front``, ``V_back`` (V); ``A`` (n x n), ``B`` (n x 2).
+    """
+
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    trim: NativeTrim
+
+
+def native_linearization(
+    *, rig: Rig, travel: str = "free", pitch: float = 0.0, roll: float = 0.0
+) -> NativeLinearization:
+    """``rig``'s linearisation at its hover trim (:func:`~heli_mj.plant.trim.native_trim`; :func:`native_transition`)."""
+    model = build_model(rig=rig, travel=check_travel(travel), scene=False)
+    trim, data = native_trim(model=model, pitch=pitch, roll=roll)
+    A, B = native_transition(model=model, data=data)
+    idx = indices(model)
+    joint_by_dof = {dof: j for j, dof in idx.dof.items()}
+    states = tuple(
+        [f"dq_{joint_by_dof[i]}" for i in range(model.nv)]
+        + [f"qvel_{joint_by_dof[i]}" for i in range(model.nv)]
+        + ([f"act_{r}" for r in names.ROTORS] if model.na else [])
+    )
+    return NativeLinearization(A=A, B=B, states=states, inputs=("V_front", "V_back"), trim=trim)

@@ -90,18 +90,15 @@ def _check_triangle(name: str, inertia: tuple[float, float, float]) -> None:
         )
 
 
-def mass_properties(*, params: Params, chosen: ChosenInertia | None = None) -> MassProperties:
+def mass_properties(*, params: Params, chosen: ChosenInertia) -> MassProperties:
     """Derive every body's mass, centre of mass and inertia from ``params``.
 
-    ``chosen``: the inertias the report leaves open; default the report rig's
-    (``heli_mj/plant/rigs/report.toml``, :func:`heli_mj.plant.rig.report_chosen`).
+    ``chosen``: the inertias the report leaves open; the report rig's are
+    :func:`heli_mj.plant.rig.report_chosen` (``heli_mj/plant/rigs/report.toml``; this module sits below
+    the rig reader, so it takes them rather than reading them).
     The boom frame has x along the boom towards the heli, z up at level hover;
     the heli frame is the boom frame moved ``l_boom`` along x.
     """
-    if chosen is None:
-        from heli_mj.plant.rig import report_chosen
-
-        chosen = report_chosen()
     HELI_IYY, HELI_IZZ, BOOM_IXX = chosen.heli_iyy, chosen.heli_izz, chosen.boom_ixx
     YOKE_MASS, YOKE_IXX, YOKE_IZZ = chosen.yoke_mass, chosen.yoke_ixx, chosen.yoke_izz
     p = params

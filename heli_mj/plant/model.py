@@ -1,14 +1,13 @@
-"""The MJCF model: locating it, building parameter variants with MjSpec, and its indices.
+"""The compiled model: building a rig or a parameter variant, its indices, stepping it.
 
-The shipped files live in ``models/quanser_3dof/`` (in a wheel: ``heli_mj/models/``):
-``quanser_3dof.xml`` is the rig alone, ``scene.xml`` includes it and adds the floor,
-lights and the overview camera. :func:`build_spec` loads the shipped XML and writes
-every value that derives from :class:`~heli_mj.plant.params.Params` into it (masses,
-centres of mass, inertias, damping, stops, motor lag, thrust gain, K_v, gravity
-and the hover keyframe), so a parameter variant is an edited spec, not a string
-template. The shipped XML is exactly the nominal build (``tests/test_model.py``). Every build goes
-through a rig description (:mod:`heli_mj.plant.rig`): ``build_spec(params=...)`` is the report's rig
-with those parameters, ``build_spec(rig=load_rig(NAME|FILE))`` any rig file.
+:func:`build_spec` writes every value that derives from :class:`~heli_mj.plant.params.Params` (masses,
+centres of mass, inertias, damping, stops, motor lag, thrust gain, K_v, gravity and the hover keyframe)
+into the shipped XML, so a parameter variant is an edited spec, not a string template. The shipped XML
+is exactly the nominal build (``tests/test_model.py``). Every build goes through a rig description
+(:mod:`heli_mj.plant.rig`) and its one MJCF builder (:func:`heli_mj.plant.mjcf.rig_spec`):
+``build_spec(params=...)`` is the report's rig with those parameters, ``build_spec(rig=load_rig(NAME|FILE))``
+any rig file. Locating the MJCF (:func:`model_dir`, :func:`model_path`), :data:`Travel` and
+:func:`joint_damping` live in :mod:`heli_mj.plant.mjcf` and are importable from here too.
 
 Rigs: ``travel="free"`` is the real rig; ``travel="locked"`` removes the travel
 joint (and its sensor and the K_v actuator, which only acts with travel rate), the
@@ -18,21 +17,17 @@ report's assumption that travel is left out.
 from __future__ import annotations
 
 import copy
-import importlib.resources
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from heli_mj.errors import InputError
 from heli_mj.plant import names
+from heli_mj.plant.mjcf import TRAVEL_MODES, Travel, check_travel, joint_damping, model_dir, model_path, rig_spec
 from heli_mj.plant.params import Params
-
-if TYPE_CHECKING:
-    from heli_mj.plant.rig import Rig
+from heli_mj.plant.rig import Rig, rig_from_params
 
 __all__ = [
     "DAMPING_FIELDS",
@@ -51,35 +46,6 @@ __all__ = [
     "step",
     "with_damping",
 ]
-
-Travel = Literal["free", "locked"]
-TRAVEL_MODES: tuple[str, ...] = ("free", "locked")
-MODEL_NAME = "quanser_3dof"
-
-
-def model_dir() -> Path:
-    """The folder holding the MJCF files (package data in a wheel, ``models/`` in a checkout)."""
-    packaged = importlib.resources.files("heli_mj") / "models" / MODEL_NAME
-    if packaged.is_dir():
-        return Path(str(packaged))
-    source = Path(__file__).resolve().parents[2] / "models" / MODEL_NAME
-    if source.is_dir():
-        return source
-    raise FileNotFoundError(f"MJCF folder not found at {packaged} nor at {source}; reinstall heli-mj")
-
-
-def model_path(*, scene: bool = True) -> Path:
-    """Path of ``scene.xml`` (default) or of the rig alone, ``quanser_3dof.xml``."""
-    return model_dir() / ("scene.xml" if scene else f"{MODEL_NAME}.xml")
-
-
-def check_travel(travel: str) -> Travel:
-    """``travel`` as the :data:`Travel` literal; :class:`~heli_mj.errors.InputError` naming it unless it is a rig."""
-    if travel == "free":
-        return "free"
-    if travel == "locked":
-        return "locked"
-    raise InputError(f"travel={travel!r} is not a rig; valid: {', '.join(TRAVEL_MODES)}")
 
 
 def build_spec(
@@ -104,8 +70,6 @@ def build_spec(
     mujoco.MjSpec
         The edited spec; compile it with ``spec.compile()`` or use :func:`build_model`.
     """
-    from heli_mj.plant.rig import rig_from_params, rig_spec
-
     check_travel(travel)
     if rig is None:
         rig = rig_from_params(params=params if params is not None else Params())
@@ -117,15 +81,6 @@ def build_model(
 ) -> mujoco.MjModel:
     """Compile :func:`build_spec` (same arguments)."""
     return build_spec(params=params, travel=travel, scene=scene, rig=rig).compile()
-
-
-def joint_damping(*, L_p: float, M_q: float, K_D: float, l_boom: float) -> dict[str, float]:
-    """Each joint's viscous damping as MJCF takes it, N m s/rad, by joint name.
-
-    Roll ``L_p`` and pitch ``M_q`` directly; travel ``K_D l_boom``: the report's drag ``D = K_D psi_dot``
-    (eq. 10) is a force at the boom's end, so its moment about the travel axis is ``K_D l_boom psi_dot``.
-    """
-    return {names.JOINT_ROLL: L_p, names.JOINT_PITCH: M_q, names.JOINT_TRAVEL: K_D * l_boom}
 
 
 #: The :class:`Params` fields that change only the joints' damping in a build (:func:`with_damping`).

@@ -19,12 +19,9 @@ import math
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal, Protocol, runtime_checkable
 
 from heli_mj.errors import InputError
-
-if TYPE_CHECKING:
-    from heli_mj.plant.rig import Rig
 
 __all__ = [
     "G_RANGE",
@@ -35,6 +32,7 @@ __all__ = [
     "PRESETS",
     "RIG_FIELDS",
     "THRUST_MODELS",
+    "CarriedRig",
     "ParameterError",
     "Params",
     "PresetName",
@@ -53,6 +51,38 @@ RIG_FIELDS: tuple[str, ...] = ("m", "M", "l_boom", "l_phi", "l_theta", "l_h", "I
 LAG_FIELDS: tuple[str, ...] = ("K_tau", "motor_pole", "k_cyc", "k_coll", "K_v_factor")
 #: Fields that are not numbers (checked on their own).
 _NOT_NUMBERS = ("allow_out_of_range", "thrust_model", "rig")
+
+
+@runtime_checkable
+class CarriedRig(Protocol):
+    """What :attr:`Params.rig` needs of the rig it carries (:class:`heli_mj.plant.rig.Rig` is one).
+
+    Parameters sit below the rig record (a rig *gives* its parameters, :meth:`heli_mj.plant.rig.Rig.params`),
+    so this module names the record's shape instead of importing it.
+    """
+
+    @property
+    def name(self) -> str:
+        """The rig's name."""
+        ...
+
+    @property
+    def l_boom(self) -> float:
+        """Pitch axis to the roll axis, m."""
+        ...
+
+    @property
+    def l_h(self) -> float:
+        """Roll axis to each rotor, m."""
+        ...
+
+    def aggregates(self) -> dict[str, float]:
+        """The report's aggregate values of the rig (``m``, ``M``, kg; ``l_phi``, ``l_theta``, m; ...)."""
+        ...
+
+    def as_record(self) -> dict[str, Any]:
+        """The rig as JSON-ready data that rebuilds it without its file."""
+        ...
 
 
 class ParameterError(InputError):
@@ -277,7 +307,7 @@ class Params:
             "N/V", "rig file [thrust] K_f", "thrust per volt per rotor ('static' thrust; 0 for 'lag')", lo=0.0, hi=10.0
         ),
     )
-    rig: Rig | None = field(
+    rig: CarriedRig | None = field(
         default=None,
         hash=False,
         repr=False,
@@ -415,9 +445,7 @@ class Params:
 
     def _check_rig(self) -> None:
         """With a :attr:`rig`, the mass and geometry fields must be its own (the build takes the rig's bodies)."""
-        from heli_mj.plant.rig import Rig
-
-        if not isinstance(self.rig, Rig):
+        if not isinstance(self.rig, CarriedRig):
             raise ParameterError(f"rig={self.rig!r} is not a Rig (heli_mj.plant.rig.load_rig)")
         mine = {k: getattr(self, k) for k in RIG_FIELDS}
         theirs = {**self.rig.aggregates(), "l_boom": self.rig.l_boom, "l_h": self.rig.l_h}

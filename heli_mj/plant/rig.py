@@ -39,10 +39,15 @@ Sections:
 ``[encoders]``
     ``pitch``, ``roll``, ``travel`` (counts/rev, integers).
 
-:func:`rig_spec` writes every value into the shipped MJCF with MjSpec (no module constant decides the physics);
 :meth:`Rig.params` gives the :class:`~heli_mj.plant.params.Params` the report's tools use (lag rigs);
 :func:`rig_from_params` is the inverse for the report's aggregate form, which
-:func:`heli_mj.plant.model.build_spec` uses, so the report's rig has one builder.
+:func:`heli_mj.plant.model.build_spec` uses, so the report's rig has one builder,
+:func:`heli_mj.plant.mjcf.rig_spec` (which writes every value into the shipped MJCF with MjSpec; no module
+constant decides the physics). Any rig's trim is :func:`heli_mj.plant.trim.native_trim`, its linearisation
+:func:`heli_mj.linear.linearize.native_linearization`.
+
+Layering: this module imports :mod:`heli_mj.plant.params` and :mod:`heli_mj.plant.inertia` only (no MuJoCo);
+the MJCF build, the trim and the linearisation import it, never the reverse.
 """
 
 from __future__ import annotations
@@ -57,35 +62,28 @@ from functools import cache
 from pathlib import Path
 from typing import Any, Literal
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
 from heli_mj.errors import InputError
-from heli_mj.plant import names
-from heli_mj.plant.inertia import ChosenInertia, mass_properties
+from heli_mj.plant.inertia import BodyInertia, ChosenInertia, mass_properties
 from heli_mj.plant.params import G_RANGE, Params
 
 __all__ = [
     "DEFAULT_RIG",
-    "PARAM_KEYS",
     "SCHEMA",
     "BodyMass",
     "Rig",
     "RigError",
     "Thrust",
-    "dump_rig",
     "load_rig",
     "parse_rig",
     "report_chosen",
-    "rig_document",
     "rig_from_params",
     "rig_from_record",
     "rig_names",
-    "rig_spec",
     "rigs_dir",
     "static_hover_voltage",
-    "with_values",
 ]
 
 DEFAULT_RIG = "report"
@@ -673,7 +671,9 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
     """The aggregate-form rig of ``params`` (the report's model), inertias it leaves open from ``chosen``.
 
     ``chosen`` defaults to the report rig's (``report.toml``); :func:`heli_mj.plant.model.build_spec` builds
-    every ``Params`` variant through this, so the report's rig has one MJCF builder, :func:`rig_spec`.
+    every ``Params`` variant through this, so the report's rig has one MJCF builder,
+    :func:`heli_mj.plant.mjcf.rig_spec`. With :attr:`Params.rig` set, that rig's bodies are kept and the
+    parameters' thrust, damping, stops, amplifier and encoders written over its own.
     """
     p = params
     thrust = (
@@ -700,12 +700,15 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
         "counts_travel": p.counts_travel,
     }
     if p.rig is not None:  # the rig's own bodies
+        if not isinstance(p.rig, Rig):
+            raise RigError(f"rig={p.rig!r} is not a Rig (heli_mj.plant.rig.load_rig)")
         return dataclasses.replace(p.rig, **fields)
     c = chosen if chosen is not None else report_chosen()
     mp = mass_properties(params=p, chosen=c)
 
-    def body(b: Any) -> BodyMass:
-        return BodyMass(b.mass, b.com, (*b.inertia, 0.0, 0.0, 0.0))
+    def body(b: BodyInertia) -> BodyMass:
+        xx, yy, zz = b.inertia
+        return BodyMass(b.mass, b.com, (xx, yy, zz, 0.0, 0.0, 0.0))
 
     return Rig(
         name=name,
@@ -730,7 +733,7 @@ def report_chosen() -> ChosenInertia:
     return ChosenInertia(**{k: r.number("mass.chosen", k) for k in _CHOSEN_KEYS})
 
 
-# ----- the MJCF ---------------------------------------------------------------------------------------------------
+# ----- the static-thrust hover ------------------------------------------------------------------------------------
 
 
 def static_hover_voltage(*, rig: Rig) -> float:
@@ -744,163 +747,7 @@ def static_hover_voltage(*, rig: Rig) -> float:
     return rig.g * moment / (2.0 * rig.thrust.K_f * rig.l_boom)
 
 
-def rig_spec(*, rig: Rig, travel: str = "free", scene: bool = True) -> mujoco.MjSpec:
-    """The shipped MJCF with every value of ``rig`` written into it (MjSpec).
-
-    Parameters
-    ----------
-    rig
-        The rig (:func:`load_rig`).
-    travel
-        ``"free"`` (the real rig) or ``"locked"`` (travel joint removed).
-    scene
-        Include the floor, lights and overview camera.
-    """
-    from heli_mj.plant.model import check_travel, joint_damping, model_path
-
-    check_travel(travel)
-    spec = mujoco.MjSpec.from_file(str(model_path(scene=scene)))
-    spec.option.gravity = [0.0, 0.0, -rig.g]
-    for body_name, props in ((names.BODY_YOKE, rig.yoke), (names.BODY_BOOM, rig.boom), (names.BODY_HELI, rig.heli)):
-        body = spec.body(body_name)
-        body.mass = props.mass
-        body.ipos = list(props.com)
-        if props.diagonal:
-            body.inertia = list(props.inertia[:3])
-        else:
-            body.fullinertia = list(props.inertia)
-        body.explicitinertial = True
-    spec.body(names.BODY_HELI).pos = [rig.l_boom, 0.0, 0.0]
-    for site_name, side in ((names.ROTOR_FRONT, -1.0), (names.ROTOR_BACK, 1.0)):
-        spec.site(site_name).pos = [0.0, side * rig.l_h, 0.0]
-    damping = joint_damping(L_p=rig.damping_roll, M_q=rig.damping_pitch, K_D=rig.damping_travel, l_boom=rig.l_boom)
-    for joint, value in damping.items():
-        spec.joint(joint).damping = [value, 0.0, 0.0]
-    spec.joint(names.JOINT_PITCH).range = [rig.pitch_min, rig.pitch_max]
-    spec.joint(names.JOINT_ROLL).range = [-rig.roll_max, rig.roll_max]
-    t = rig.thrust
-    if t.model == "lag":
-        p = rig._own_params()  # the derived thrust values; the bodies are written above
-        v_hover = 0.5 * p.V_coll0
-        for rotor in names.ROTORS:
-            act = spec.actuator(rotor)
-            act.dynprm[0] = 1.0 / p.motor_pole
-            act.gainprm[0] = p.K_tau * p.rotor_speed_per_volt
-            act.ctrlrange = [-rig.V_max, rig.V_max]
-        spec.actuator(names.TRAVEL_RATE_LOSS).gainprm[0] = -p.K_v
-    else:
-        v_hover = static_hover_voltage(rig=rig)
-        for rotor in names.ROTORS:
-            act = spec.actuator(rotor)
-            act.dyntype = mujoco.mjtDyn.mjDYN_NONE
-            act.dynprm[0] = 0.0
-            act.gainprm[0] = float(t.K_f)  # type: ignore[arg-type]
-            act.ctrlrange = [-rig.V_max, rig.V_max]
-        spec.delete(spec.actuator(names.TRAVEL_RATE_LOSS))
-    key = spec.key(names.KEY_HOVER)
-    has_loss = t.model == "lag" and travel == "free"
-    if travel == "locked":
-        spec.delete(spec.sensor(names.JOINT_TRAVEL))
-        if t.model == "lag":
-            spec.delete(spec.actuator(names.TRAVEL_RATE_LOSS))
-        spec.delete(spec.joint(names.JOINT_TRAVEL))
-    nq = 3 if travel == "free" else 2
-    key.qpos = [0.0] * nq
-    key.qvel = [0.0] * nq
-    key.ctrl = [v_hover, v_hover, 0.0] if has_loss else [v_hover, v_hover]
-    key.act = [v_hover, v_hover] if t.model == "lag" else []
-    return spec
-
-
-# ----- any rig's trim and linearisation (MuJoCo-native coordinates) -------------------------------------------------
-
-
-@dataclass(frozen=True)
-class NativeTrim:
-    """A rig held still at ``pitch``, ``roll`` (rad) by ``V_front``, ``V_back`` (V).
-
-    ``residual_qacc``: the largest |qacc| of pitch and roll there, rad/s^2; ``travel_qacc``: travel's (0 locked).
-    """
-
-    pitch: float
-    roll: float
-    V_front: float
-    V_back: float
-    residual_qacc: float
-    travel_qacc: float
-
-
-def native_trim(*, model: mujoco.MjModel, pitch: float = 0.0, roll: float = 0.0) -> tuple[NativeTrim, mujoco.MjData]:
-    """Rotor voltages holding any compiled rig (lag or static thrust) still at ``pitch``, ``roll`` (rad).
-
-    :func:`heli_mj.plant.trim.rest_voltages` (the solve :func:`~heli_mj.plant.trim.hover_trim` uses), in
-    MuJoCo-native terms. Returns the trim and an ``MjData`` at it.
-    """
-    from heli_mj.plant.trim import TrimError, rest_voltages
-
-    try:
-        v_front, v_back, residual, travel_qacc, data = rest_voltages(model=model, pitch=pitch, roll=roll)
-    except TrimError as exc:
-        raise RigError(str(exc)) from exc
-    trim = NativeTrim(
-        pitch=pitch, roll=roll, V_front=v_front, V_back=v_back, residual_qacc=residual, travel_qacc=travel_qacc
-    )
-    return trim, data
-
-
-@dataclass(frozen=True)
-class NativeLinearization:
-    """Any rig's continuous linear model at a trim, MuJoCo-native coordinates.
-
-    ``states``: ``dq_<joint>`` (rad), ``qvel_<joint>`` (rad/s) by dof, then ``act_<rotor>`` (V, lag rigs only);
-    ``inputs``: ``V_front``, ``V_back`` (V); ``A`` (n x n), ``B`` (n x 2).
-    """
-
-    A: NDArray[np.float64]
-    B: NDArray[np.float64]
-    states: tuple[str, ...]
-    inputs: tuple[str, ...]
-    trim: NativeTrim
-
-
-def native_linearization(
-    *, rig: Rig, travel: str = "free", pitch: float = 0.0, roll: float = 0.0
-) -> NativeLinearization:
-    """``rig``'s linearisation at its hover trim (:func:`native_trim`; :func:`~heli_mj.linear.linearize.native_transition`)."""
-    from heli_mj.linear.linearize import native_transition
-    from heli_mj.plant.model import build_model, check_travel, indices
-
-    model = build_model(rig=rig, travel=check_travel(travel), scene=False)
-    trim, data = native_trim(model=model, pitch=pitch, roll=roll)
-    A, B = native_transition(model=model, data=data)
-    idx = indices(model)
-    joint_by_dof = {dof: j for j, dof in idx.dof.items()}
-    states = tuple(
-        [f"dq_{joint_by_dof[i]}" for i in range(model.nv)]
-        + [f"qvel_{joint_by_dof[i]}" for i in range(model.nv)]
-        + ([f"act_{r}" for r in names.ROTORS] if model.na else [])
-    )
-    return NativeLinearization(A=A, B=B, states=states, inputs=("V_front", "V_back"), trim=trim)
-
-
-# ----- writing a rig file (identification's result) ------------------------------------------------------------
-
-#: The rig-file key of each :class:`Params` field a fit may change (aggregate-form rigs; angles in deg).
-PARAM_KEYS: dict[str, str] = {
-    "L_p": "damping.roll",
-    "M_q": "damping.pitch",
-    "K_D": "damping.travel",
-    "motor_pole": "thrust.pole",
-    "k_coll": "thrust.gain",
-    "K_tau": "thrust.K_tau",
-    "k_cyc": "thrust.k_cyc",
-    "K_v_factor": "thrust.K_v_factor",
-    "K_f": "thrust.K_f",
-    "g": "environment.g",
-    "l_boom": "geometry.l_boom",
-    "l_h": "geometry.l_h",
-    **{k: f"mass.{k}" for k in _AGGREGATE_KEYS},
-}
+# ----- a stored rig ------------------------------------------------------------------------------------------
 
 
 def rig_from_record(record: dict[str, Any] | str) -> Rig:
@@ -912,67 +759,27 @@ def rig_from_record(record: dict[str, Any] | str) -> Rig:
     return parse_rig(record["document"], where=f"<the rig {record.get('name', '?')!r} a result stored>")
 
 
-def rig_document(rig: str | Path) -> dict[str, Any]:
-    """The parsed TOML of a shipped rig (by name) or a rig file (by path), for editing and :func:`dump_rig`."""
-    loaded = load_rig(rig)
-    path = loaded.path if loaded.path is not None else rigs_dir() / f"{rig}.toml"
-    with open(path, "rb") as fh:
-        return tomllib.load(fh)
+#: Names that moved out of this module (the MJCF build, the trim and the linearisation take the rig, so
+#: they import this module, not the reverse) -> their home. Only ``heli_mj/cli.py``'s ``--rig`` path still
+#: reaches them here; once it imports them from their homes this table and :func:`__getattr__` go.
+_MOVED: dict[str, str] = {
+    "rig_spec": "heli_mj.plant.mjcf",
+    "PARAM_KEYS": "heli_mj.plant.rig_edit",
+    "rig_document": "heli_mj.plant.rig_edit",
+    "with_values": "heli_mj.plant.rig_edit",
+    "dump_rig": "heli_mj.plant.rig_edit",
+    "NativeTrim": "heli_mj.plant.trim",
+    "native_trim": "heli_mj.plant.trim",
+    "NativeLinearization": "heli_mj.linear.linearize",
+    "native_linearization": "heli_mj.linear.linearize",
+}
 
 
-def with_values(doc: dict[str, Any], *, values: dict[str, float], source: str) -> dict[str, Any]:
-    """A copy of the rig document with ``Params`` fields ``values`` (SI, rad) written, each citing ``source``."""
-    import copy
+def __getattr__(name: str) -> Any:
+    """A name of :data:`_MOVED` from its home (imported on first use: it sits above this module)."""
+    home = _MOVED.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
 
-    out = copy.deepcopy(doc)
-    for field_name, value in values.items():
-        if field_name not in PARAM_KEYS:
-            raise RigError(f"{field_name!r} has no rig-file key; valid: {', '.join(PARAM_KEYS)}")
-        section, _, key = PARAM_KEYS[field_name].rpartition(".")
-        node = out
-        for part in section.split("."):
-            node = node.setdefault(part, {})
-        if key not in node:
-            raise RigError(f"the base rig has no {PARAM_KEYS[field_name]} (its mass form is not 'aggregate'?)")
-        entry = dict(node[key])
-        entry["value"] = math.degrees(value) if entry.get("unit") == "deg" else float(value)
-        entry["source"] = source
-        node[key] = entry
-    return out
-
-
-def dump_rig(doc: dict[str, Any]) -> str:
-    """TOML text of a rig document (tables of strings and ``{ value, unit, source }`` inline tables)."""
-    import json
-
-    def scalar(v: Any) -> str:
-        if isinstance(v, str):
-            return json.dumps(v, ensure_ascii=False)
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, int | float):
-            return repr(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(scalar(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{ " + ", ".join(f"{k} = {scalar(x)}" for k, x in v.items()) + " }"
-        raise TypeError(f"cannot write {v!r} to a rig file")
-
-    lines: list[str] = []
-
-    def table(prefix: str, node: dict[str, Any]) -> None:
-        lines.append(f"[{prefix}]")
-        subtables = []
-        for k, v in node.items():
-            is_table = isinstance(v, dict) and not ({"value", "unit", "source"} <= v.keys())
-            if is_table:
-                subtables.append((k, v))
-            else:
-                lines.append(f"{k} = {scalar(v)}")
-        lines.append("")
-        for k, v in subtables:
-            table(f"{prefix}.{k}", v)
-
-    for k, v in doc.items():
-        table(k, v)
-    return "\n".join(lines)
+    return getattr(importlib.import_module(home), name)

@@ -23,8 +23,9 @@ from heli_mj.plant import names
 from heli_mj.plant.mixer import unmix
 from heli_mj.plant.model import Indices, Travel, build_model, indices, mass_matrix
 from heli_mj.plant.params import Params
+from heli_mj.plant.rig import RigError
 
-__all__ = ["TrimError", "TrimPoint", "apply_trim", "hover_trim", "rest_voltages"]
+__all__ = ["NativeTrim", "TrimError", "TrimPoint", "apply_trim", "hover_trim", "native_trim", "rest_voltages"]
 
 
 class TrimError(InputError):
@@ -197,3 +198,39 @@ def hover_trim(
         residual_qacc=residual,
         travel_qacc=travel_qacc,
     )
+
+
+@dataclass(frozen=True)
+class NativeTrim:
+    """A rig held still at ``pitch``, ``roll`` (rad) by ``V_front``, ``V_back`` (V).
+
+    ``residual_qacc``: the largest |qacc| of pitch and roll there, rad/s^2; ``travel_qacc``: travel's (0 locked).
+    """
+
+    pitch: float
+    roll: float
+    V_front: float
+    V_back: float
+    residual_qacc: float
+    travel_qacc: float
+
+
+def native_trim(*, model: mujoco.MjModel, pitch: float = 0.0, roll: float = 0.0) -> tuple[NativeTrim, mujoco.MjData]:
+    """Rotor voltages holding any compiled rig (lag or static thrust) still at ``pitch``, ``roll`` (rad).
+
+    :func:`rest_voltages` (the solve :func:`hover_trim` uses), in MuJoCo-native terms. Returns the trim
+    and an ``MjData`` at it.
+
+    Raises
+    ------
+    heli_mj.plant.rig.RigError
+        Attitude outside the stops, or the required voltage beyond the amplifier limit.
+    """
+    try:
+        v_front, v_back, residual, travel_qacc, data = rest_voltages(model=model, pitch=pitch, roll=roll)
+    except TrimError as exc:
+        raise RigError(str(exc)) from exc
+    trim = NativeTrim(
+        pitch=pitch, roll=roll, V_front=v_front, V_back=v_back, residual_qacc=residual, travel_qacc=travel_qacc
+    )
+    return trim, data

@@ -1,0 +1,158 @@
+"""The MJCF of a rig: the shipped XML located, and every value of a :class:`~heli_mj.plant.rig.Rig` written into it.
+
+This is heli-mj's one MJCF builder. :func:`rig_spec` loads the shipped XML and writes the rig's gravity,
+bodies (mass, centre of mass, inertia), geometry, joint damping and stops, thrust model and the hover
+keyframe with MjSpec; :func:`heli_mj.plant.model.build_spec` reaches it for every rig, the report's
+(:func:`heli_mj.plant.rig.rig_from_params`) and any rig file's.
+
+The shipped files live in ``models/quanser_3dof/`` (in a wheel: ``heli_mj/models/``): ``quanser_3dof.xml`` is the
+rig alone, ``scene.xml`` includes it and adds the floor, lights and the overview camera.
+
+``travel="free"`` is the real rig; ``travel="locked"`` removes the travel joint (and its sensor and the K_v
+actuator, which only acts with travel rate), the report's assumption that travel is left out.
+
+Layering: this module imports the rig record (:mod:`heli_mj.plant.rig`) and :mod:`heli_mj.plant.names`; the
+compiled-model tools (:mod:`heli_mj.plant.model`), the trim and the linearisation import it, never the reverse.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+from typing import Literal
+
+import mujoco
+
+from heli_mj.errors import InputError
+from heli_mj.plant import names
+from heli_mj.plant.rig import Rig, static_hover_voltage
+
+__all__ = [
+    "MODEL_NAME",
+    "TRAVEL_MODES",
+    "Travel",
+    "check_travel",
+    "joint_damping",
+    "model_dir",
+    "model_path",
+    "rig_spec",
+]
+
+Travel = Literal["free", "locked"]
+TRAVEL_MODES: tuple[str, ...] = ("free", "locked")
+MODEL_NAME = "quanser_3dof"
+
+
+def model_dir() -> Path:
+    """The folder holding the MJCF files (package data in a wheel, ``models/`` in a checkout)."""
+    packaged = importlib.resources.files("heli_mj") / "models" / MODEL_NAME
+    if packaged.is_dir():
+        return Path(str(packaged))
+    source = Path(__file__).resolve().parents[2] / "models" / MODEL_NAME
+    if source.is_dir():
+        return source
+    raise FileNotFoundError(f"MJCF folder not found at {packaged} nor at {source}; reinstall heli-mj")
+
+
+def model_path(*, scene: bool = True) -> Path:
+    """Path of ``scene.xml`` (default) or of the rig alone, ``quanser_3dof.xml``."""
+    return model_dir() / ("scene.xml" if scene else f"{MODEL_NAME}.xml")
+
+
+def check_travel(travel: str) -> Travel:
+    """``travel`` as the :data:`Travel` literal; :class:`~heli_mj.errors.InputError` naming it unless it is a rig."""
+    if travel == "free":
+        return "free"
+    if travel == "locked":
+        return "locked"
+    raise InputError(f"travel={travel!r} is not a rig; valid: {', '.join(TRAVEL_MODES)}")
+
+
+def joint_damping(*, L_p: float, M_q: float, K_D: float, l_boom: float) -> dict[str, float]:
+    """Each joint's viscous damping as MJCF takes it, N m s/rad, by joint name.
+
+    Roll ``L_p`` and pitch ``M_q`` directly; travel ``K_D l_boom``: the report's drag ``D = K_D psi_dot``
+    (eq. 10) is a force at the boom's end, so its moment about the travel axis is ``K_D l_boom psi_dot``.
+    """
+    return {names.JOINT_ROLL: L_p, names.JOINT_PITCH: M_q, names.JOINT_TRAVEL: K_D * l_boom}
+
+
+def rig_spec(*, rig: Rig, travel: str = "free", scene: bool = True) -> mujoco.MjSpec:
+    """The shipped MJCF with every value of ``rig`` written into it (MjSpec).
+
+    Parameters
+    ----------
+    rig
+        The rig (:func:`heli_mj.plant.rig.load_rig`, or :func:`heli_mj.plant.rig.rig_from_params`).
+    travel
+        ``"free"`` (the real rig) or ``"locked"`` (travel joint removed).
+    scene
+        Include the floor, lights and overview camera.
+
+    Returns
+    -------
+    mujoco.MjSpec
+        The edited spec (compile it with ``spec.compile()``).
+    """
+    check_travel(travel)
+    spec = mujoco.MjSpec.from_file(str(model_path(scene=scene)))
+    spec.option.gravity = [0.0, 0.0, -rig.g]
+    for body_name, props in ((names.BODY_YOKE, rig.yoke), (names.BODY_BOOM, rig.boom), (names.BODY_HELI, rig.heli)):
+        body = spec.body(body_name)
+        body.mass = props.mass
+        body.ipos = list(props.com)
+        if props.diagonal:
+            body.inertia = list(props.inertia[:3])
+        else:
+            body.fullinertia = list(props.inertia)
+        body.explicitinertial = True
+    spec.body(names.BODY_HELI).pos = [rig.l_boom, 0.0, 0.0]
+    for site_name, side in ((names.ROTOR_FRONT, -1.0), (names.ROTOR_BACK, 1.0)):
+        spec.site(site_name).pos = [0.0, side * rig.l_h, 0.0]
+    damping = joint_damping(L_p=rig.damping_roll, M_q=rig.damping_pitch, K_D=rig.damping_travel, l_boom=rig.l_boom)
+    for joint, value in damping.items():
+        spec.joint(joint).damping = [value, 0.0, 0.0]
+    spec.joint(names.JOINT_PITCH).range = [rig.pitch_min, rig.pitch_max]
+    spec.joint(names.JOINT_ROLL).range = [-rig.roll_max, rig.roll_max]
+    v_hover = _write_thrust(spec=spec, rig=rig)
+    lag = rig.thrust.model == "lag"
+    key = spec.key(names.KEY_HOVER)
+    has_loss = lag and travel == "free"
+    if travel == "locked":
+        spec.delete(spec.sensor(names.JOINT_TRAVEL))
+        if lag:
+            spec.delete(spec.actuator(names.TRAVEL_RATE_LOSS))
+        spec.delete(spec.joint(names.JOINT_TRAVEL))
+    nq = 3 if travel == "free" else 2
+    key.qpos = [0.0] * nq
+    key.qvel = [0.0] * nq
+    key.ctrl = [v_hover, v_hover, 0.0] if has_loss else [v_hover, v_hover]
+    key.act = [v_hover, v_hover] if lag else []
+    return spec
+
+
+def _write_thrust(*, spec: mujoco.MjSpec, rig: Rig) -> float:
+    """Write ``rig``'s thrust model into the rotors' actuators (and K_v's); return each rotor's hover voltage, V.
+
+    A lag rig's rotors keep the shipped first-order activation (time constant ``1 / pole``, gain
+    ``K_tau k_coll / pole``) and the K_v actuator its gain ``-K_v``; a static rig's rotors lose their
+    activation (gain ``K_f``) and the K_v actuator is deleted.
+    """
+    t = rig.thrust
+    if t.model == "lag":
+        p = rig._own_params()  # the derived thrust values; the bodies are written by rig_spec
+        for rotor in names.ROTORS:
+            act = spec.actuator(rotor)
+            act.dynprm[0] = 1.0 / p.motor_pole
+            act.gainprm[0] = p.K_tau * p.rotor_speed_per_volt
+            act.ctrlrange = [-rig.V_max, rig.V_max]
+        spec.actuator(names.TRAVEL_RATE_LOSS).gainprm[0] = -p.K_v
+        return 0.5 * p.V_coll0
+    for rotor in names.ROTORS:
+        act = spec.actuator(rotor)
+        act.dyntype = mujoco.mjtDyn.mjDYN_NONE
+        act.dynprm[0] = 0.0
+        act.gainprm[0] = float(t.K_f)  # type: ignore[arg-type]
+        act.ctrlrange = [-rig.V_max, rig.V_max]
+    spec.delete(spec.actuator(names.TRAVEL_RATE_LOSS))
+    return static_hover_voltage(rig=rig)
