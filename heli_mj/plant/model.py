@@ -16,7 +16,10 @@ report's assumption that travel is left out.
 
 from __future__ import annotations
 
+import collections
 import copy
+import dataclasses
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -37,11 +40,13 @@ __all__ = [
     "build_model",
     "build_spec",
     "check_travel",
+    "clear_model_cache",
     "indices",
     "joint_damping",
     "mass_matrix",
     "model_dir",
     "model_path",
+    "rig_key",
     "set_travel_rate_loss",
     "step",
     "with_damping",
@@ -79,8 +84,50 @@ def build_spec(
 def build_model(
     *, params: Params | None = None, travel: Travel = "free", scene: bool = True, rig: Rig | None = None
 ) -> mujoco.MjModel:
-    """Compile :func:`build_spec` (same arguments)."""
-    return build_spec(params=params, travel=travel, scene=scene, rig=rig).compile()
+    """Compile :func:`build_spec` (same arguments), once per plant per process.
+
+    The compile is cached by (:func:`rig_key` of the rig built, ``travel``, ``scene``) (at most
+    :data:`MODEL_CACHE_SIZE` of them, least recently used dropped); each call returns its own copy of it,
+    so a caller may change its model (a damping variant, :func:`with_damping`; a fault) without touching
+    another's. A copy is equal, field for field, to a fresh compile.
+    """
+    built = rig if rig is not None else rig_from_params(params=params if params is not None else Params())
+    key = (rig_key(built), check_travel(travel), bool(scene))
+    with _CACHE_LOCK:
+        model = _COMPILED.get(key)
+        if model is None:
+            model = _COMPILED[key] = rig_spec(rig=built, travel=travel, scene=scene).compile()
+            while len(_COMPILED) > MODEL_CACHE_SIZE:
+                _COMPILED.popitem(last=False)
+        else:
+            _COMPILED.move_to_end(key)
+        return copy.deepcopy(model)
+
+
+#: How many compiled models :func:`build_model` keeps (a model of the rig is some tens of kB).
+MODEL_CACHE_SIZE = 64
+_COMPILED: collections.OrderedDict[tuple[Any, ...], mujoco.MjModel] = collections.OrderedDict()
+_CACHE_LOCK = threading.Lock()
+
+
+def rig_key(rig: Rig) -> tuple[Any, ...]:
+    """What of ``rig`` its MJCF depends on, hashable: every field a rig compares, by name.
+
+    The provenance fields (``path``, ``quantities``, ``document``) are not part of it: two rigs of the same
+    values build the same model wherever they came from (a shipped file, a result's record, ``Params``).
+    """
+    out: list[tuple[str, Any]] = []
+    for f in dataclasses.fields(rig):
+        if f.compare:
+            value = getattr(rig, f.name)
+            out.append((f.name, tuple(sorted(value.items())) if isinstance(value, dict) else value))
+    return tuple(out)
+
+
+def clear_model_cache() -> None:
+    """Forget every compiled model :func:`build_model` kept (the next build of each plant compiles again)."""
+    with _CACHE_LOCK:
+        _COMPILED.clear()
 
 
 #: The :class:`Params` fields that change only the joints' damping in a build (:func:`with_damping`).

@@ -39,7 +39,16 @@ from controllers.tuning import Tuning, load_tuning
 from heli_mj.errors import InputError
 from heli_mj.linear.linearize import Linearization, linearize
 from heli_mj.plant import names
-from heli_mj.plant.model import DAMPING_FIELDS, Indices, Travel, build_model, check_travel, indices, with_damping
+from heli_mj.plant.model import (
+    DAMPING_FIELDS,
+    Indices,
+    Travel,
+    build_model,
+    build_spec,
+    check_travel,
+    indices,
+    with_damping,
+)
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
 from heli_mj.sim import faults as flt
@@ -579,4 +588,5 @@ def _undamped_key(p: Params) -> tuple[Any, ...]:
 
 @functools.lru_cache(maxsize=8)
 def timestep_of(params: Params) -> float:
-    return float(build_model(params=params, scene=False).opt.timestep)
+    """The physics timestep of ``params``' rig, s: the MJCF's ``option/timestep``, read from its spec (no compile)."""
+    return float(build_spec(params=params, scene=False).option.timestep)
