@@ -183,9 +183,9 @@ def test_unstable_run_stops_early_with_a_reason(monkeypatch):
 
 def test_nan_run_stops_early_and_keeps_only_finite_samples(monkeypatch):
     """A sensor that starts reading NaN at t = 0.5 s makes the controller output NaN: the run stops there."""
-    from heli_mj.sim import simulate as simulate_module
+    from heli_mj.sim import batch as batch_module  # simulate flies the batch path's one-plant case
 
-    real_prepare = simulate_module.prepare_runs
+    real_prepare = batch_module.prepare_runs
 
     def failing_sensor(**kw):
         prep = real_prepare(**kw)
@@ -195,7 +195,7 @@ def test_nan_run_stops_early_and_keeps_only_finite_samples(monkeypatch):
         inp.noise = noise
         return prep
 
-    monkeypatch.setattr(simulate_module, "prepare_runs", failing_sensor)
+    monkeypatch.setattr(batch_module, "prepare_runs", failing_sensor)
     r = simulate(scenario="roll+15", travel="locked", duration=2.0)
     # The compensator is strictly proper: y_k reaches u from k + 1 on.
     assert r.status == "nan: the controller's output became non-finite at t=0.5010 s"

@@ -10,6 +10,10 @@ results is bit-identical to the single run with the same inputs (tested).
 The controllers are designed once, for ``design_params`` (default: the nominal
 parameters), and flown on every plant: a robustness run, as the report's
 "worst case" analysis means it.
+
+:func:`simulate_resolved` is the one path of every closed-loop run: :func:`simulate_batch` reaches it after
+resolving its options once, :func:`heli_mj.sim.simulate.simulate` with one plant; :func:`make_result` turns
+the kernel's record into each run's :class:`~heli_mj.sim.result.Result`.
 """
 
 from __future__ import annotations
@@ -20,15 +24,26 @@ import itertools
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
+from controllers.coupled import CoupledDofbDesign, CoupledServoDesign
+from controllers.regulator import LqrDesign, LqServoDesign
 from controllers.tuning import Tuning
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
-from heli_mj.sim.result import Result
+from heli_mj.sim.result import AxisGains, Result, RunInfo
 from heli_mj.sim.scenario import Scenario
-from heli_mj.sim.setup import prepare_runs, resolve_options, timestep_of
-from heli_mj.sim.simulate import make_result
+from heli_mj.sim.setup import (
+    Design,
+    Prepared,
+    RunOptions,
+    prepare_runs,
+    resolve_options,
+    timestep_of,
+    versions,
+)
 
-__all__ = ["simulate_batch"]
+__all__ = ["make_result", "simulate_batch", "simulate_resolved"]
 
 
 def simulate_batch(
@@ -75,8 +90,6 @@ def simulate_batch(
     list of Result
         In the order of ``params``; ``Result.qpos`` is empty unless ``keep_qpos``.
     """
-    from heli_mj.sim import kernel  # imported at the first run: it sets up numba and its cache
-
     plist = list(params)
     if not plist:
         raise InputError("params is empty; give at least one Params")
@@ -94,13 +107,72 @@ def simulate_batch(
         controller=controller,
     )
     seed_list = list(seeds) if seeds is not None else [opts.seed] * len(plist)
-    if len(seed_list) != len(plist):
-        raise InputError(f"seeds has {len(seed_list)} entries; expected one per simulation ({len(plist)})")
     offsets = None
     if initial_offsets_deg is not None:
         if len(initial_offsets_deg) != len(plist):
             raise InputError(f"initial_offsets_deg has {len(initial_offsets_deg)} entries; expected {len(plist)}")
         offsets = [(math.radians(r), math.radians(p)) for r, p in initial_offsets_deg]
+    return simulate_resolved(
+        opts=opts,
+        params=plist,
+        design_params=dp,
+        seeds=seed_list,
+        initial_offsets=offsets,
+        nthread=nthread,
+        keep_qpos=keep_qpos,
+    )
+
+
+def simulate_resolved(
+    *,
+    opts: RunOptions,
+    params: Sequence[Params],
+    design_params: Params,
+    seeds: Sequence[int],
+    initial_offsets: Sequence[tuple[float, float]] | None = None,
+    nthread: int = 0,
+    keep_qpos: bool = False,
+) -> list[Result]:
+    """Fly ``len(params)`` runs of options resolved once (:func:`~heli_mj.sim.setup.resolve_options`).
+
+    The one path every run takes: :func:`simulate_batch` after checking its arguments,
+    :func:`heli_mj.sim.simulate.simulate` with one plant (``nthread=1``, ``keep_qpos=True``), and a caller
+    that resolved a run's options already (the command line, to refuse bad input before any work) without
+    resolving them again.
+
+    Parameters
+    ----------
+    opts
+        The run's options (scenario, travel, tuning, duration, control period, sensors, seed).
+    params
+        One plant per simulation (N >= 1).
+    design_params
+        Parameters the controllers are designed for.
+    seeds
+        One noise seed per simulation (non-negative integers).
+    initial_offsets
+        Per simulation ``(roll, pitch)`` offsets of the initial trimmed attitude, rad; default none.
+    nthread
+        Threads running the simulations (0: every core this process may use).
+    keep_qpos
+        Keep each run's ``(n, nq)`` trajectory.
+
+    Returns
+    -------
+    list of Result
+        In the order of ``params``.
+    """
+    from heli_mj.sim import kernel  # imported at the first run: it sets up numba and its cache (start-up time)
+
+    plist, seed_list = list(params), list(seeds)
+    if not plist:
+        raise InputError("params is empty; give at least one Params")
+    if len(seed_list) != len(plist):
+        raise InputError(f"seeds has {len(seed_list)} entries; expected one per simulation ({len(plist)})")
+    offsets = list(initial_offsets) if initial_offsets is not None else None
+    if offsets is not None and len(offsets) != len(plist):
+        raise InputError(f"initial_offsets has {len(offsets)} entries; expected one per simulation ({len(plist)})")
+    dp = design_params
     workers = min(kernel.threads(nthread), len(plist))
     # In pieces: this thread builds and trims the next piece's plants while the pool flies the
     # previous ones (the kernel holds no GIL). Each run is on its own model and data either way.
@@ -147,3 +219,57 @@ def simulate_batch(
                 for j in range(len(prep.models))
             )
     return results
+
+
+def make_result(
+    *,
+    opts: RunOptions,
+    prep: Prepared,
+    sim: int,
+    sig: dict[str, np.ndarray],
+    qpos: np.ndarray | None,
+    kept: int,
+    status: str,
+    params: Params,
+    design_params: Params,
+    seed: int,
+) -> Result:
+    """Simulation ``sim``'s :class:`~heli_mj.sim.result.Result` out of the engine's ``(nsim, n+1)`` record.
+
+    The signals are views of rows of the record (no copies).
+    """
+    signals = {key: v[sim, :kept] for key, v in sig.items()}
+    q = qpos[sim, :kept] if qpos is not None else np.zeros((kept, 0))
+    info = RunInfo(
+        scenario=opts.scenario,
+        tuning=opts.tuning,
+        controller=opts.scenario.controller,
+        travel=opts.travel,
+        params=params,
+        design_params=design_params,
+        control_period_s=opts.period,
+        timestep_s=float(prep.models[sim].opt.timestep),
+        quantize=opts.quantize,
+        noise_deg=math.degrees(opts.noise),
+        seed=seed,
+        V_coll0=design_params.V_coll0,
+        initial_trim=prep.trims[sim],
+        gains={key: _gains(design) for key, design in prep.designs.items()},
+        versions=dict(versions()),
+    )
+    alarms = prep.alarms[sim] if prep.alarms is not None else ()
+    return Result(signals=signals, qpos=q, info=info, status=status, alarms=alarms)
+
+
+def _gains(design: Design) -> AxisGains:
+    if isinstance(design, CoupledServoDesign):
+        return AxisGains(K=tuple(float(k) for k in np.asarray(design.K).ravel()))
+    if isinstance(design, CoupledDofbDesign):
+        K = tuple(float(k) for k in np.asarray(design.servo.K).ravel())
+        return AxisGains(K=K, L=tuple(float(v) for v in np.asarray(design.L).ravel()))
+    K = tuple(float(k) for k in np.asarray(design.K).ravel())
+    if isinstance(design, LqrDesign):
+        return AxisGains(K=K, Nbar=float(design.Nbar))
+    if isinstance(design, LqServoDesign):
+        return AxisGains(K=K)
+    return AxisGains(K=K, L=tuple(float(v) for v in np.asarray(design.L).ravel()))

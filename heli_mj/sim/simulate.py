@@ -24,6 +24,9 @@ Full-state designs (``lqr``, ``lqservo``) read the true axis state
 ``(angle, rate, omega)`` as a deviation from the design point; ``dofb`` reads
 only the measured angle.
 
+The run is the one-plant case of the batch path (:func:`heli_mj.sim.batch.simulate_resolved`): the
+options resolved once here, then the same preparation, kernel and result as a batch's.
+
 Every run starts in steady trimmed hover at the scenario's initial angles
 (:func:`heli_mj.plant.trim.hover_trim`) with the compensators initialised without a
 bump (the LQ servo and the DOFB; LQR with N-bar has no state, so it starts
@@ -37,28 +40,15 @@ reset, so a diverging state shows as NaN); the
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-
-from controllers.coupled import CoupledDofbDesign, CoupledServoDesign
-from controllers.regulator import LqrDesign, LqServoDesign
 from controllers.tuning import Tuning
 from heli_mj.plant.model import Travel
 from heli_mj.plant.params import Params
-from heli_mj.sim.result import AxisGains, Result, RunInfo
+from heli_mj.sim.batch import simulate_resolved
+from heli_mj.sim.result import Result
 from heli_mj.sim.scenario import Scenario
-from heli_mj.sim.setup import (
-    Design,
-    Prepared,
-    RunOptions,
-    prepare_runs,
-    resolve_options,
-    timestep_of,
-    versions,
-)
+from heli_mj.sim.setup import resolve_options, timestep_of
 
-__all__ = ["make_result", "simulate"]
+__all__ = ["simulate"]
 
 
 def simulate(
@@ -118,73 +108,4 @@ def simulate(
         timestep=timestep_of(p),
         controller=controller,
     )
-    from heli_mj.sim import kernel  # imported at the first run: it sets up numba and its cache
-
-    prep = prepare_runs(opts=opts, params=[p], design_params=dp, seeds=[opts.seed])
-    sig, qpos, kept, status = kernel.run(prep=prep, nthread=1)
-    return make_result(
-        opts=opts,
-        prep=prep,
-        sim=0,
-        sig=sig,
-        qpos=qpos,
-        kept=int(kept[0]),
-        status=status[0],
-        params=p,
-        design_params=dp,
-        seed=opts.seed,
-    )
-
-
-def make_result(
-    *,
-    opts: RunOptions,
-    prep: Prepared,
-    sim: int,
-    sig: dict[str, np.ndarray],
-    qpos: np.ndarray | None,
-    kept: int,
-    status: str,
-    params: Params,
-    design_params: Params,
-    seed: int,
-) -> Result:
-    """Simulation ``sim``'s :class:`~heli_mj.sim.result.Result` out of the engine's ``(nsim, n+1)`` record.
-
-    The signals are views of rows of the record (no copies).
-    """
-    signals = {key: v[sim, :kept] for key, v in sig.items()}
-    q = qpos[sim, :kept] if qpos is not None else np.zeros((kept, 0))
-    info = RunInfo(
-        scenario=opts.scenario,
-        tuning=opts.tuning,
-        controller=opts.scenario.controller,
-        travel=opts.travel,
-        params=params,
-        design_params=design_params,
-        control_period_s=opts.period,
-        timestep_s=float(prep.models[sim].opt.timestep),
-        quantize=opts.quantize,
-        noise_deg=math.degrees(opts.noise),
-        seed=seed,
-        V_coll0=design_params.V_coll0,
-        initial_trim=prep.trims[sim],
-        gains={key: _gains(design) for key, design in prep.designs.items()},
-        versions=dict(versions()),
-    )
-    alarms = prep.alarms[sim] if prep.alarms is not None else ()
-    return Result(signals=signals, qpos=q, info=info, status=status, alarms=alarms)
-
-
-def _gains(design: Design) -> AxisGains:
-    if isinstance(design, CoupledServoDesign):
-        return AxisGains(K=tuple(float(k) for k in np.asarray(design.K).ravel()))
-    if isinstance(design, CoupledDofbDesign):
-        K = tuple(float(k) for k in np.asarray(design.servo.K).ravel())
-        return AxisGains(K=K, L=tuple(float(v) for v in np.asarray(design.L).ravel()))
-    K = tuple(float(k) for k in np.asarray(design.K).ravel())
-    if isinstance(design, LqrDesign):
-        return AxisGains(K=K, Nbar=float(design.Nbar))
-    if isinstance(design, LqServoDesign):
-        return AxisGains(K=K)
-    return AxisGains(K=K, L=tuple(float(v) for v in np.asarray(design.L).ravel()))
+    return simulate_resolved(opts=opts, params=[p], design_params=dp, seeds=[opts.seed], nthread=1, keep_qpos=True)[0]
