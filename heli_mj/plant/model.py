@@ -34,6 +34,7 @@ from heli_mj.plant.rig import Rig, rig_from_params
 
 __all__ = [
     "DAMPING_FIELDS",
+    "DAMPING_RIG_FIELDS",
     "TRAVEL_MODES",
     "Indices",
     "Travel",
@@ -132,6 +133,8 @@ def clear_model_cache() -> None:
 
 #: The :class:`Params` fields that change only the joints' damping in a build (:func:`with_damping`).
 DAMPING_FIELDS: tuple[str, ...] = ("L_p", "M_q", "K_D")
+#: The :class:`~heli_mj.plant.rig.Rig` field each of :data:`DAMPING_FIELDS` becomes (:func:`rig_from_params`).
+DAMPING_RIG_FIELDS: dict[str, str] = {"L_p": "damping_roll", "M_q": "damping_pitch", "K_D": "damping_travel"}
 
 
 def with_damping(*, model: mujoco.MjModel, params: Params) -> mujoco.MjModel:

@@ -37,19 +37,22 @@ from controllers.output_feedback import DofbDesign
 from controllers.regulator import LqrDesign, LqServoDesign
 from controllers.tuning import Tuning, load_tuning
 from heli_mj.errors import InputError
+from heli_mj.linear.analytic import analytic_model
 from heli_mj.linear.linearize import Linearization, linearize
 from heli_mj.plant import names
 from heli_mj.plant.model import (
-    DAMPING_FIELDS,
+    DAMPING_RIG_FIELDS,
     Indices,
     Travel,
     build_model,
     build_spec,
     check_travel,
     indices,
+    rig_key,
     with_damping,
 )
 from heli_mj.plant.params import Params
+from heli_mj.plant.rig import rig_from_params
 from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
 from heli_mj.sim import faults as flt
 from heli_mj.sim.faults import Alarm
@@ -277,8 +280,6 @@ def design_controllers(
     if model == "mujoco":
         lm = _linearization(params, travel).model
     elif model == "analytic":
-        from heli_mj.linear.analytic import analytic_model
-
         lm = analytic_model(params=params)
     else:
         raise InputError(f"model={model!r} is not valid; valid: mujoco, analytic")
@@ -582,8 +583,10 @@ def prepare_runs(
 
 
 def _undamped_key(p: Params) -> tuple[Any, ...]:
-    """What of ``p`` a compiled model depends on, damping aside (:data:`~heli_mj.plant.model.DAMPING_FIELDS`)."""
-    return (*((k, v) for k, v in p.as_dict().items() if k not in DAMPING_FIELDS and k != "rig"), id(p.rig))
+    """What of ``p`` a compiled model depends on, damping aside: its rig's :func:`~heli_mj.plant.model.rig_key`
+    without the joints' damping (:data:`~heli_mj.plant.model.DAMPING_RIG_FIELDS`)."""
+    damping = set(DAMPING_RIG_FIELDS.values())
+    return tuple(kv for kv in rig_key(rig_from_params(params=p)) if kv[0] not in damping)
 
 
 @functools.lru_cache(maxsize=8)
