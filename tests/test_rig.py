@@ -443,3 +443,18 @@ def test_a_batch_of_damping_variants_flies_as_each_alone():
         alone = simulate(scenario="pitch+15", params=p, design_params=Params(), duration=3.0)
         np.testing.assert_array_equal(r["theta"], alone["theta"])
         np.testing.assert_array_equal(r["phi"], alone["phi"])
+
+
+def test_a_rig_knows_whether_its_bodies_are_the_reports_derivation():
+    """From its chosen inertias (read, stored or given), not by rebuilding a rig from its parameters."""
+    from heli_mj.plant.rig import rig_from_record
+
+    report = load_rig("report")
+    assert report.chosen_inertia() == report_chosen()
+    assert rig_from_record(report.as_record()).params().rig is None
+    assert rig_from_params(params=Params()).chosen_inertia() == report_chosen()
+    assert load_rig("quanser-standard").chosen_inertia() is None
+    doc = rig_document("report")
+    doc["mass"]["chosen"]["yoke_izz"]["value"] *= 1.5
+    other = parse_rig(doc)
+    assert other.params().rig == other

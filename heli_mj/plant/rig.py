@@ -255,6 +255,9 @@ class Rig:
     quantities: dict[str, Quantity] = field(default_factory=dict, compare=False, repr=False)
     #: The parsed rig file it came from (``None`` for a rig made from ``Params``): what a result stores.
     document: dict[str, Any] | None = field(default=None, compare=False, repr=False)
+    #: The inertias an aggregate-form rig's bodies were derived with (``[mass.chosen]``; ``None``: read them
+    #: from :attr:`quantities`, or a parts-form rig). Its bodies say the same: this names where they came from.
+    chosen: ChosenInertia | None = field(default=None, compare=False, repr=False)
 
     def as_record(self) -> dict[str, Any]:
         """The rig as JSON-ready data that rebuilds it without its file: ``{"name", "source", "document"}``.
@@ -310,7 +313,7 @@ class Rig:
             A lag rig missing one of its thrust values, or values ``Params`` refuses (its message is kept).
         """
         p = self._own_params()
-        return p if self._is_report_derivation(p) else p.replace(rig=self)
+        return p if self._is_report_derivation() else p.replace(rig=self)
 
     def _own_params(self) -> Params:
         """:meth:`params` without the rig attached (its derived values: hover, rotor speed per volt, K_v)."""
@@ -356,20 +359,29 @@ class Rig:
             raise RigError(f"rig {self.name!r}: {exc}") from exc
         return p
 
-    def _is_report_derivation(self, p: Params) -> bool:
-        """Whether the report's derivation of bodies from ``p`` (:func:`rig_from_params`) gives this rig's bodies."""
-        try:
-            built = rig_from_params(params=p)
-        except InputError:  # the report's derivation gives no physical bodies for these values: not it
+    def chosen_inertia(self) -> ChosenInertia | None:
+        """The ``[mass.chosen]`` inertias an aggregate-form rig's bodies derive from (``None``: a parts-form rig)."""
+        if self.chosen is not None or self.aggregate is None:
+            return self.chosen
+        read = {
+            k: self.quantities[f"mass.chosen.{k}"].value for k in _CHOSEN_KEYS if f"mass.chosen.{k}" in self.quantities
+        }
+        numbers = {k: v for k, v in read.items() if isinstance(v, float)}
+        return ChosenInertia(**numbers) if len(numbers) == len(_CHOSEN_KEYS) else None
+
+    def _is_report_derivation(self) -> bool:
+        """Whether this rig's bodies are the report's derivation (:func:`rig_from_params`) from its aggregates.
+
+        They are when the rig is in aggregate form with the report's chosen inertias (:func:`report_chosen`):
+        its bodies were derived from them (:func:`heli_mj.plant.inertia.mass_properties`), as the report's are.
+        """
+        mine = self.chosen_inertia()
+        if mine is None:
             return False
-        for body in BODIES:
-            mine, theirs = getattr(self, body), getattr(built, body)
-            same = math.isclose(mine.mass, theirs.mass, rel_tol=1e-12) and np.allclose(
-                np.r_[mine.com, mine.inertia], np.r_[theirs.com, theirs.inertia], rtol=1e-12, atol=1e-15
-            )
-            if not same:
-                return False
-        return True
+        report = report_chosen()
+        return all(
+            math.isclose(getattr(mine, k), getattr(report, k), rel_tol=1e-12, abs_tol=1e-15) for k in _CHOSEN_KEYS
+        )
 
 
 def _about_axis(body: BodyMass, origin: NDArray[np.float64], axis: NDArray[np.float64]) -> float:
@@ -721,6 +733,7 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
         heli=body(mp.heli),
         **fields,
         aggregate={k: float(getattr(p, k)) for k in _AGGREGATE_KEYS},
+        chosen=c,
     )
 
 
