@@ -455,6 +455,6 @@ def test_a_rig_knows_whether_its_bodies_are_the_reports_derivation():
     assert rig_from_params(params=Params()).chosen_inertia() == report_chosen()
     assert load_rig("quanser-standard").chosen_inertia() is None
     doc = rig_document("report")
-    doc["mass"]["chosen"]["yoke_izz"]["value"] *= 1.5
+    doc["mass"]["chosen"]["boom_ixx"]["value"] *= 1.5
     other = parse_rig(doc)
     assert other.params().rig == other
