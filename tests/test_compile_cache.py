@@ -77,3 +77,22 @@ def test_the_key_is_the_rigs_values_not_where_it_came_from(compiles):
     build_model(rig=shipped, scene=True)
     assert compiles[0] == 3
     assert rig_key(rig_from_params(params=Params())) != rig_key(rig_from_params(params=preset("worst")))
+
+
+def test_options_resolved_once_fly_as_simulate_does(compiles, monkeypatch):
+    """``simulate_options``: the run of options resolved already, loading nothing again, bit-identical."""
+    from heli_mj.sim.setup import resolve_options, timestep_of
+    from heli_mj.sim.simulate import simulate_options
+
+    p = Params()
+    opts = resolve_options(scenario="roll+15", duration=2.0, timestep=timestep_of(p))
+    loads = []
+    monkeypatch.setattr(setup, "load_scenario", lambda *a, **k: loads.append(a))
+    monkeypatch.setattr(setup, "load_tuning", lambda *a, **k: loads.append(a))
+    mine = simulate_options(options=opts, params=p)
+    assert loads == []
+    monkeypatch.undo()
+    theirs = simulate(scenario="roll+15", duration=2.0)
+    assert compiles[0] == 1
+    for name in ("phi", "theta", "psi", "V_front", "V_back"):
+        np.testing.assert_array_equal(mine[name], theirs[name])

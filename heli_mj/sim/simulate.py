@@ -46,9 +46,9 @@ from heli_mj.plant.params import Params
 from heli_mj.sim.batch import simulate_resolved
 from heli_mj.sim.result import Result
 from heli_mj.sim.scenario import Scenario
-from heli_mj.sim.setup import resolve_options, timestep_of
+from heli_mj.sim.setup import RunOptions, resolve_options, timestep_of
 
-__all__ = ["simulate"]
+__all__ = ["simulate", "simulate_options"]
 
 
 def simulate(
@@ -108,4 +108,34 @@ def simulate(
         timestep=timestep_of(p),
         controller=controller,
     )
-    return simulate_resolved(opts=opts, params=[p], design_params=dp, seeds=[opts.seed], nthread=1, keep_qpos=True)[0]
+    return simulate_options(options=opts, params=p, design_params=dp)
+
+
+def simulate_options(
+    *, options: RunOptions, params: Params | None = None, design_params: Params | None = None
+) -> Result:
+    """Fly one run whose options are resolved already (:func:`~heli_mj.sim.setup.resolve_options`).
+
+    For a caller that resolved them to refuse bad input before any work (the command line): the
+    scenario, tuning and overrides are not loaded or checked again. :func:`simulate` is
+    ``resolve_options`` then this.
+
+    Parameters
+    ----------
+    options
+        The run's options, resolved with ``timestep=timestep_of(params)``.
+    params
+        The plant's physical parameters (default nominal).
+    design_params
+        Parameters the controllers are designed for (default ``params``).
+
+    Returns
+    -------
+    Result
+        See :mod:`heli_mj.sim.result` for the signals.
+    """
+    p = params if params is not None else Params()
+    dp = design_params if design_params is not None else p
+    return simulate_resolved(
+        opts=options, params=[p], design_params=dp, seeds=[options.seed], nthread=1, keep_qpos=True
+    )[0]
