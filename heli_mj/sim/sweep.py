@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from controllers.tuning import Tuning, load_tuning
+from heli_mj._version import __version__
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, ensure_folder, folder_lock, signals_deferred
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
@@ -534,8 +535,6 @@ def dask_executor(*, address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> Iter
         Distributed is not installed, or the address is malformed, unreachable, has no
         workers, or has workers without this heli-mj; the message names the address.
     """
-    from heli_mj._version import __version__
-
     if not isinstance(address, str) or not address.strip():
         raise InputError(f"scheduler={address!r} is not an address; give the scheduler's, e.g. tcp://10.0.0.5:8786")
     if isinstance(timeout, bool) or not isinstance(timeout, numbers.Real) or not 0 < float(timeout) < math.inf:
