@@ -1,14 +1,13 @@
-"""The MJCF model: locating it, building parameter variants with MjSpec, and its indices.
+"""The compiled model: building a rig or a parameter variant, its indices, stepping it.
 
-The shipped files live in ``models/quanser_3dof/`` (in a wheel: ``heli_mj/models/``):
-``quanser_3dof.xml`` is the rig alone, ``scene.xml`` includes it and adds the floor,
-lights and the overview camera. :func:`build_spec` loads the shipped XML and writes
-every value that derives from :class:`~heli_mj.plant.params.Params` into it (masses,
-centres of mass, inertias, damping, stops, motor lag, thrust gain, K_v, gravity
-and the hover keyframe), so a parameter variant is an edited spec, not a string
-template. The shipped XML is exactly the nominal build (``tests/test_model.py``). Every build goes
-through a rig description (:mod:`heli_mj.plant.rig`): ``build_spec(params=...)`` is the report's rig
-with those parameters, ``build_spec(rig=load_rig(NAME|FILE))`` any rig file.
+:func:`build_spec` writes every value that derives from :class:`~heli_mj.plant.params.Params` (masses,
+centres of mass, inertias, damping, stops, motor lag, thrust gain, K_v, gravity and the hover keyframe)
+into the shipped XML, so a parameter variant is an edited spec, not a string template. The shipped XML
+is exactly the nominal build (``tests/test_model.py``). Every build goes through a rig description
+(:mod:`heli_mj.plant.rig`) and its one MJCF builder (:func:`heli_mj.plant.mjcf.rig_spec`):
+``build_spec(params=...)`` is the report's rig with those parameters, ``build_spec(rig=load_rig(NAME|FILE))``
+any rig file. Locating the MJCF (:func:`model_dir`, :func:`model_path`), :data:`Travel` and
+:func:`joint_damping` live in :mod:`heli_mj.plant.mjcf` and are importable from here too.
 
 Rigs: ``travel="free"`` is the real rig; ``travel="locked"`` removes the travel
 joint (and its sensor and the K_v actuator, which only acts with travel rate), the
@@ -17,69 +16,42 @@ report's assumption that travel is left out.
 
 from __future__ import annotations
 
+import collections
 import copy
-import importlib.resources
+import dataclasses
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from heli_mj.errors import InputError
 from heli_mj.plant import names
+from heli_mj.plant.mjcf import TRAVEL_MODES, Travel, check_travel, joint_damping, model_dir, model_path, rig_spec
 from heli_mj.plant.params import Params
-
-if TYPE_CHECKING:
-    from heli_mj.plant.rig import Rig
+from heli_mj.plant.rig import Rig, rig_from_params
 
 __all__ = [
     "DAMPING_FIELDS",
+    "DAMPING_RIG_FIELDS",
     "TRAVEL_MODES",
     "Indices",
     "Travel",
     "build_model",
     "build_spec",
     "check_travel",
+    "clear_model_cache",
     "indices",
     "joint_damping",
     "mass_matrix",
     "model_dir",
     "model_path",
+    "rig_key",
     "set_travel_rate_loss",
     "step",
     "with_damping",
 ]
-
-Travel = Literal["free", "locked"]
-TRAVEL_MODES: tuple[str, ...] = ("free", "locked")
-MODEL_NAME = "quanser_3dof"
-
-
-def model_dir() -> Path:
-    """The folder holding the MJCF files (package data in a wheel, ``models/`` in a checkout)."""
-    packaged = importlib.resources.files("heli_mj") / "models" / MODEL_NAME
-    if packaged.is_dir():
-        return Path(str(packaged))
-    source = Path(__file__).resolve().parents[2] / "models" / MODEL_NAME
-    if source.is_dir():
-        return source
-    raise FileNotFoundError(f"MJCF folder not found at {packaged} nor at {source}; reinstall heli-mj")
-
-
-def model_path(*, scene: bool = True) -> Path:
-    """Path of ``scene.xml`` (default) or of the rig alone, ``quanser_3dof.xml``."""
-    return model_dir() / ("scene.xml" if scene else f"{MODEL_NAME}.xml")
-
-
-def check_travel(travel: str) -> Travel:
-    """``travel`` as the :data:`Travel` literal; :class:`~heli_mj.errors.InputError` naming it unless it is a rig."""
-    if travel == "free":
-        return "free"
-    if travel == "locked":
-        return "locked"
-    raise InputError(f"travel={travel!r} is not a rig; valid: {', '.join(TRAVEL_MODES)}")
 
 
 def build_spec(
@@ -104,8 +76,6 @@ def build_spec(
     mujoco.MjSpec
         The edited spec; compile it with ``spec.compile()`` or use :func:`build_model`.
     """
-    from heli_mj.plant.rig import rig_from_params, rig_spec
-
     check_travel(travel)
     if rig is None:
         rig = rig_from_params(params=params if params is not None else Params())
@@ -115,21 +85,56 @@ def build_spec(
 def build_model(
     *, params: Params | None = None, travel: Travel = "free", scene: bool = True, rig: Rig | None = None
 ) -> mujoco.MjModel:
-    """Compile :func:`build_spec` (same arguments)."""
-    return build_spec(params=params, travel=travel, scene=scene, rig=rig).compile()
+    """Compile :func:`build_spec` (same arguments), once per plant per process.
 
-
-def joint_damping(*, L_p: float, M_q: float, K_D: float, l_boom: float) -> dict[str, float]:
-    """Each joint's viscous damping as MJCF takes it, N m s/rad, by joint name.
-
-    Roll ``L_p`` and pitch ``M_q`` directly; travel ``K_D l_boom``: the report's drag ``D = K_D psi_dot``
-    (eq. 10) is a force at the boom's end, so its moment about the travel axis is ``K_D l_boom psi_dot``.
+    The compile is cached by (:func:`rig_key` of the rig built, ``travel``, ``scene``) (at most
+    :data:`MODEL_CACHE_SIZE` of them, least recently used dropped); each call returns its own copy of it,
+    so a caller may change its model (a damping variant, :func:`with_damping`; a fault) without touching
+    another's. A copy is equal, field for field, to a fresh compile.
     """
-    return {names.JOINT_ROLL: L_p, names.JOINT_PITCH: M_q, names.JOINT_TRAVEL: K_D * l_boom}
+    built = rig if rig is not None else rig_from_params(params=params if params is not None else Params())
+    key = (rig_key(built), check_travel(travel), bool(scene))
+    with _CACHE_LOCK:
+        model = _COMPILED.get(key)
+        if model is None:
+            model = _COMPILED[key] = rig_spec(rig=built, travel=travel, scene=scene).compile()
+            while len(_COMPILED) > MODEL_CACHE_SIZE:
+                _COMPILED.popitem(last=False)
+        else:
+            _COMPILED.move_to_end(key)
+        return copy.deepcopy(model)
+
+
+#: How many compiled models :func:`build_model` keeps (a model of the rig is some tens of kB).
+MODEL_CACHE_SIZE = 64
+_COMPILED: collections.OrderedDict[tuple[Any, ...], mujoco.MjModel] = collections.OrderedDict()
+_CACHE_LOCK = threading.Lock()
+
+
+def rig_key(rig: Rig) -> tuple[Any, ...]:
+    """What of ``rig`` its MJCF depends on, hashable: every field a rig compares, by name.
+
+    The provenance fields (``path``, ``quantities``, ``document``) are not part of it: two rigs of the same
+    values build the same model wherever they came from (a shipped file, a result's record, ``Params``).
+    """
+    out: list[tuple[str, Any]] = []
+    for f in dataclasses.fields(rig):
+        if f.compare:
+            value = getattr(rig, f.name)
+            out.append((f.name, tuple(sorted(value.items())) if isinstance(value, dict) else value))
+    return tuple(out)
+
+
+def clear_model_cache() -> None:
+    """Forget every compiled model :func:`build_model` kept (the next build of each plant compiles again)."""
+    with _CACHE_LOCK:
+        _COMPILED.clear()
 
 
 #: The :class:`Params` fields that change only the joints' damping in a build (:func:`with_damping`).
 DAMPING_FIELDS: tuple[str, ...] = ("L_p", "M_q", "K_D")
+#: The :class:`~heli_mj.plant.rig.Rig` field each of :data:`DAMPING_FIELDS` becomes (:func:`rig_from_params`).
+DAMPING_RIG_FIELDS: dict[str, str] = {"L_p": "damping_roll", "M_q": "damping_pitch", "K_D": "damping_travel"}
 
 
 def with_damping(*, model: mujoco.MjModel, params: Params) -> mujoco.MjModel:
