@@ -169,7 +169,7 @@ def _edit(name, path, value):
             "report",
             "geometry.l_bom",
             {"value": 1.0, "unit": "m", "source": "x"},
-            r"geometry has unknown keys \['l_bom'\]",
+            r"geometry\.l_bom is not a known key; valid: l_boom, l_h",
         ),
         ("report", "environment.g.value", float("nan"), r"environment\.g=nan is not finite"),
         ("report", "mass.I_xx.value", 0.0451, r"heli a non-physical inertia"),

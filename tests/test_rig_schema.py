@@ -1,13 +1,13 @@
-"""heli_mj.plant.rig_schema: the rig file's pydantic schema gives what heli_mj.plant.rig.parse_rig builds.
+"""heli_mj.plant.rig_schema: the rig file's pydantic schema, which heli_mj.plant.rig.parse_rig reads every file with.
 
-Every shipped rig file, and every bad document of tests/test_rig.py, through both readers: the same values for
-a valid file, a refusal naming the same key for a bad one (so wiring the schema into rig.py is mechanical).
+(When it replaced the hand-written reader, every shipped rig gave the same values field by field, and every bad
+document of tests/test_rig.py a refusal naming the same key.) Here: every field documented, bad documents refused
+by name, the physical checks, and report_chosen read through the schema.
 """
 
 from __future__ import annotations
 
 import copy
-import dataclasses
 import tomllib
 import typing
 from pathlib import Path
@@ -18,8 +18,8 @@ from controllers.schema import Schema, read_toml
 from heli_mj.errors import InputError, RigError
 from heli_mj.plant import rig as rig_module
 from heli_mj.plant.inertia import ChosenInertia
-from heli_mj.plant.rig import BodyMass, Quantity, Rig, Thrust, parse_rig, rig_names, rigs_dir
-from heli_mj.plant.rig_schema import CHOSEN_KEYS, RigFile, RigValues, parse_rig_document
+from heli_mj.plant.rig import parse_rig, rigs_dir
+from heli_mj.plant.rig_schema import CHOSEN_KEYS, RigFile, parse_rig_document
 
 
 def _doc(name: str) -> dict:
@@ -35,50 +35,6 @@ def _edit(name: str, path: str, value: object) -> dict:
         node = node[k]
     node[keys[-1]] = value
     return doc
-
-
-def _wired(doc: dict, *, where: str = "<rig>") -> Rig:
-    """parse_rig as rig.py is to read once the schema is wired in (the merger's instructions, verbatim)."""
-    v = parse_rig_document(doc, where=where)
-    values = {f.name: getattr(v, f.name) for f in dataclasses.fields(RigValues)}
-    rig = Rig(
-        **{
-            **values,
-            "yoke": BodyMass(*v.yoke),
-            "boom": BodyMass(*v.boom),
-            "heli": BodyMass(*v.heli),
-            "thrust": Thrust(**v.thrust),
-            "quantities": {k: Quantity(*q) for k, q in v.quantities.items()},
-        },
-        path=None if where.startswith("<") else Path(where),
-        document=copy.deepcopy(doc),
-    )
-    rig.params()
-    return rig
-
-
-@pytest.mark.parametrize("name", rig_names())
-def test_every_shipped_rig_gives_the_same_values(name: str) -> None:
-    doc = _doc(name)
-    old = parse_rig(doc, where=f"{name}.toml")
-    new = parse_rig_document(doc, where=f"{name}.toml")
-    for f in dataclasses.fields(RigValues):
-        value = getattr(new, f.name)
-        if f.name in ("yoke", "boom", "heli"):
-            assert BodyMass(*value) == getattr(old, f.name), f.name
-        elif f.name == "thrust":
-            assert Thrust(**value) == old.thrust
-        elif f.name == "quantities":
-            assert list(value) == list(old.quantities)  # the same keys in the same order (heli-mj rig lists them)
-            assert {k: Quantity(*q) for k, q in value.items()} == old.quantities
-        else:
-            assert value == getattr(old, f.name), f.name
-            assert type(value) is type(getattr(old, f.name)), f.name
-    wired = _wired(doc, where=str(rigs_dir() / f"{name}.toml"))
-    assert wired == old
-    assert wired.path == rigs_dir() / f"{name}.toml"
-    assert wired.params() == old.params()
-    assert wired.aggregates() == old.aggregates()
 
 
 def test_the_schema_documents_every_field() -> None:

@@ -3,8 +3,8 @@
 A rig file (``heli_mj/plant/rigs/*.toml``; ``report.toml`` is heli-mj's default, the course report's rig;
 ``quanser-standard.toml`` is Quanser's standard unit as its manual models it) gives every physical value of one rig
 as an inline table ``{ value = ..., unit = "...", source = "..." }`` (an optional ``note`` says what it is). The
-loader (:func:`load_rig`) checks that each key is known, that its unit is the one listed in :data:`SCHEMA` and that
-its value lies in the valid range listed there, and raises :class:`RigError` (an
+loader (:func:`load_rig`) checks that each key is known, that its unit is the one the rig file's schema
+(:class:`~heli_mj.plant.rig_schema.RigFile`) lists and that its value lies in the valid range listed there, and raises :class:`RigError` (an
 :class:`~heli_mj.errors.InputError`) naming the key otherwise. Angles are typed in degrees (unit ``"deg"``) and
 held in radians.
 
@@ -56,7 +56,6 @@ import copy
 import dataclasses
 import importlib.resources
 import math
-import tomllib
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -65,13 +64,14 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_mj.errors import InputError
+from controllers.schema import read_toml
+from heli_mj.errors import InputError, RigError
 from heli_mj.plant.inertia import BodyInertia, ChosenInertia, mass_properties
-from heli_mj.plant.params import G_RANGE, Params
+from heli_mj.plant.params import Params
+from heli_mj.plant.rig_schema import AGGREGATE_KEYS, CHOSEN_KEYS, parse_rig_document
 
 __all__ = [
     "DEFAULT_RIG",
-    "SCHEMA",
     "BodyMass",
     "Rig",
     "RigError",
@@ -89,85 +89,6 @@ __all__ = [
 DEFAULT_RIG = "report"
 
 ThrustModel = Literal["lag", "static"]
-BODIES: tuple[str, ...] = ("yoke", "boom", "heli")
-SHAPES: tuple[str, ...] = ("point", "box", "inertia")
-
-
-class RigError(InputError):
-    """A rig file or rig name is not valid (names the file, the key, the value and what is valid)."""
-
-
-@dataclass(frozen=True)
-class _Spec:
-    unit: str
-    lo: float
-    hi: float
-    lo_open: bool = False
-    integer: bool = False
-
-
-_MASS = 50.0
-_LENGTH = 5.0
-_INERTIA = 50.0
-_POS_LEN = _Spec("m", 0.0, _LENGTH, lo_open=True)
-
-#: Every numeric key of a rig file: unit as typed, valid range (closed unless ``lo_open``), integer or real.
-SCHEMA: dict[str, _Spec] = {
-    "environment.g": _Spec("m/s^2", G_RANGE[0], G_RANGE[1]),
-    "geometry.l_boom": _POS_LEN,
-    "geometry.l_h": _POS_LEN,
-    "mass.m": _Spec("kg", 0.0, _MASS, lo_open=True),
-    "mass.M": _Spec("kg", 0.0, _MASS, lo_open=True),
-    "mass.l_phi": _Spec("m", 0.0, _LENGTH),
-    "mass.l_theta": _Spec("m", 0.0, _LENGTH),
-    "mass.theta_rest": _Spec("deg", -180.0, 180.0),
-    "mass.I_xx": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
-    "mass.I_yy": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
-    "mass.I_zz": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
-    "mass.chosen.heli_iyy": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
-    "mass.chosen.heli_izz": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
-    "mass.chosen.boom_ixx": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
-    "mass.chosen.yoke_mass": _Spec("kg", 0.0, _MASS, lo_open=True),
-    "mass.chosen.yoke_ixx": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
-    "mass.chosen.yoke_izz": _Spec("kg m^2", 0.0, _INERTIA, lo_open=True),
-    "mass.inertia_floor": _Spec("kg m^2", 0.0, 1.0e-3),
-    "part.mass": _Spec("kg", 0.0, _MASS),
-    "part.pos": _Spec("m", -_LENGTH, _LENGTH),
-    "part.size": _Spec("m", 0.0, _LENGTH, lo_open=True),
-    "part.inertia": _Spec("kg m^2", 0.0, _INERTIA),
-    "thrust.pole": _Spec("1/s", 0.0, 1000.0, lo_open=True),
-    "thrust.gain": _Spec("rad/s^2/V", 0.0, 1.0e5, lo_open=True),
-    "thrust.K_tau": _Spec("N s/rad", 0.0, 1.0, lo_open=True),
-    "thrust.k_cyc": _Spec("rad/s^2/V", 0.0, 1.0e5, lo_open=True),
-    "thrust.K_v_factor": _Spec("1", 0.0, 1.0),
-    "thrust.K_f": _Spec("N/V", 0.0, 100.0, lo_open=True),
-    "damping.roll": _Spec("N m s/rad", 0.0, 10.0),
-    "damping.pitch": _Spec("N m s/rad", 0.0, 10.0),
-    "damping.travel": _Spec("N s/rad", 0.0, 10.0),
-    "stops.pitch_min": _Spec("deg", -180.0, 0.0),
-    "stops.pitch_max": _Spec("deg", 0.0, 180.0, lo_open=True),
-    "stops.roll_max": _Spec("deg", 0.0, 180.0, lo_open=True),
-    "amplifier.V_max": _Spec("V", 0.0, 100.0, lo_open=True),
-    "amplifier.V_design": _Spec("V", 0.0, 100.0, lo_open=True),
-    "encoders.pitch": _Spec("counts/rev", 1.0, float(2**24), integer=True),
-    "encoders.roll": _Spec("counts/rev", 1.0, float(2**24), integer=True),
-    "encoders.travel": _Spec("counts/rev", 1.0, float(2**24), integer=True),
-}
-
-_AGGREGATE_KEYS = ("m", "M", "l_phi", "l_theta", "theta_rest", "I_xx", "I_yy", "I_zz")
-_SECTIONS: dict[str, tuple[str, ...]] = {
-    "rig": ("name", "description", "source"),
-    "environment": ("g",),
-    "geometry": ("l_boom", "l_h"),
-    "mass": ("form", "inertia_floor", "chosen", "parts", *_AGGREGATE_KEYS),
-    "thrust": ("model", "pole", "gain", "K_tau", "k_cyc", "K_v_factor", "K_f"),
-    "damping": ("roll", "pitch", "travel"),
-    "stops": ("pitch_min", "pitch_max", "roll_max"),
-    "amplifier": ("V_max", "V_design"),
-    "encoders": ("pitch", "roll", "travel"),
-}
-_CHOSEN_KEYS = ("heli_iyy", "heli_izz", "boom_ixx", "yoke_mass", "yoke_ixx", "yoke_izz")
-_PART_KEYS = ("body", "shape", "mass", "pos", "size", "inertia", "note")
 
 
 @dataclass(frozen=True)
@@ -364,10 +285,10 @@ class Rig:
         if self.chosen is not None or self.aggregate is None:
             return self.chosen
         read = {
-            k: self.quantities[f"mass.chosen.{k}"].value for k in _CHOSEN_KEYS if f"mass.chosen.{k}" in self.quantities
+            k: self.quantities[f"mass.chosen.{k}"].value for k in CHOSEN_KEYS if f"mass.chosen.{k}" in self.quantities
         }
         numbers = {k: v for k, v in read.items() if isinstance(v, float)}
-        return ChosenInertia(**numbers) if len(numbers) == len(_CHOSEN_KEYS) else None
+        return ChosenInertia(**numbers) if len(numbers) == len(CHOSEN_KEYS) else None
 
     def _is_report_derivation(self) -> bool:
         """Whether this rig's bodies are the report's derivation (:func:`rig_from_params`) from its aggregates.
@@ -380,7 +301,7 @@ class Rig:
             return False
         report = report_chosen()
         return all(
-            math.isclose(getattr(mine, k), getattr(report, k), rel_tol=1e-12, abs_tol=1e-15) for k in _CHOSEN_KEYS
+            math.isclose(getattr(mine, k), getattr(report, k), rel_tol=1e-12, abs_tol=1e-15) for k in CHOSEN_KEYS
         )
 
 
@@ -425,258 +346,32 @@ def load_rig(rig: str | Path = DEFAULT_RIG) -> Rig:
 
 @cache
 def _load_cached(path: str) -> Rig:
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise RigError(f"rig file {path}: not valid TOML ({exc})") from exc
-    return parse_rig(doc, where=path)
-
-
-class _Reader:
-    """Reads values from a parsed rig file, recording each :class:`Quantity` and naming bad keys."""
-
-    def __init__(self, doc: dict[str, Any], where: str) -> None:
-        self.doc = doc
-        self.where = where
-        self.quantities: dict[str, Quantity] = {}
-
-    def fail(self, key: str, message: str) -> RigError:
-        sep = "" if message.startswith("=") else " "
-        return RigError(f"rig file {self.where}: {key}{sep}{message}")
-
-    def table(self, key: str, *, required: bool = True) -> dict[str, Any]:
-        node: Any = self.doc
-        for part in key.split("."):
-            if not isinstance(node, dict) or part not in node:
-                if not required:
-                    return {}
-                raise self.fail(key, "is missing (a table)")
-            node = node[part]
-        if not isinstance(node, dict):
-            raise self.fail(key, f"must be a table, not {node!r}")
-        return node
-
-    def text(self, section: str, key: str, choices: tuple[str, ...] | None = None) -> str:
-        value = self.table(section).get(key)
-        if not isinstance(value, str) or not value:
-            raise self.fail(f"{section}.{key}", f"must be a non-empty string, not {value!r}")
-        if choices is not None and value not in choices:
-            raise self.fail(f"{section}.{key}", f"={value!r} is not valid; valid: {', '.join(choices)}")
-        return value
-
-    def number(self, section: str, key: str, *, spec_key: str | None = None) -> float:
-        value = self._quantity(section, key, spec_key=spec_key, length=None)
-        assert isinstance(value, float)
-        return value
-
-    def vector(self, section: str, key: str, *, spec_key: str) -> tuple[float, ...]:
-        value = self._quantity(section, key, spec_key=spec_key, length=3)
-        assert isinstance(value, tuple)
-        return value
-
-    def _quantity(self, section: str, key: str, *, spec_key: str | None, length: int | None) -> float | tuple:
-        full = f"{section}.{key}"
-        spec = SCHEMA[spec_key or full]
-        entry = self.table(section).get(key)
-        if entry is None:
-            raise self.fail(full, f'is missing; give {{ value = ..., unit = {spec.unit!r}, source = "..." }}')
-        if not isinstance(entry, dict) or not {"value", "unit", "source"} <= entry.keys():
-            raise self.fail(full, f"={entry!r} must be an inline table with value, unit and source")
-        extra = set(entry) - {"value", "unit", "source", "note"}
-        if extra:
-            raise self.fail(full, f"has unknown fields {sorted(extra)}; valid: value, unit, source, note")
-        if entry["unit"] != spec.unit:
-            raise self.fail(full, f"unit {entry['unit']!r} is not valid; expected {spec.unit!r}")
-        if not isinstance(entry["source"], str) or not entry["source"].strip():
-            raise self.fail(full, "needs a non-empty source (where the value comes from)")
-        raw = entry["value"]
-        items = raw if length is not None else [raw]
-        if length is not None and (not isinstance(raw, list) or len(raw) != length):
-            raise self.fail(full, f"={raw!r} must be a list of {length} numbers ({spec.unit})")
-        values = [self._check(full, spec, v) for v in items]
-        if spec.unit == "deg":
-            values = [math.radians(v) for v in values]
-        out: float | tuple[float, ...] = tuple(values) if length is not None else values[0]
-        self.quantities[full] = Quantity(out, spec.unit, entry["source"])
-        return out
-
-    def _check(self, full: str, spec: _Spec, v: Any) -> float:
-        kind = "an integer" if spec.integer else "a number"
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or (spec.integer and not isinstance(v, int)):
-            raise self.fail(full, f"={v!r} is not {kind}; valid: {_range(spec)} {spec.unit}")
-        x = float(v)
-        if not math.isfinite(x):
-            raise self.fail(full, f"={v!r} is not finite; valid: {_range(spec)} {spec.unit}")
-        if x < spec.lo or (spec.lo_open and x == spec.lo) or x > spec.hi:
-            what = " is negative" if x < 0 <= spec.lo else " is outside its valid range"
-            raise self.fail(full, f"={v!r} {spec.unit}{what}; valid: {_range(spec)} {spec.unit}")
-        return x
-
-    def known(self, key: str, table: dict[str, Any], allowed: tuple[str, ...]) -> None:
-        unknown = sorted(set(table) - set(allowed))
-        if unknown:
-            raise self.fail(key, f"has unknown keys {unknown}; valid: {', '.join(allowed)}")
-
-
-def _range(spec: _Spec) -> str:
-    return f"{'(' if spec.lo_open else '['}{spec.lo:.10g}, {spec.hi:.10g}]"
+    return parse_rig(read_toml(path, what="rig", error=RigError, label=f"rig file {path}"), where=path)
 
 
 def parse_rig(doc: dict[str, Any], *, where: str = "<rig>") -> Rig:
-    """A :class:`Rig` from a parsed rig file (``tomllib`` output); ``where`` names it in errors."""
-    r = _Reader(doc, where)
-    unknown = sorted(set(doc) - set(_SECTIONS))
-    if unknown:
-        raise RigError(f"rig file {where}: unknown sections {unknown}; valid: {', '.join(_SECTIONS)}")
-    for section, keys in _SECTIONS.items():
-        r.known(section, r.table(section), keys)
-    g = r.number("environment", "g")
-    l_boom = r.number("geometry", "l_boom")
-    l_h = r.number("geometry", "l_h")
-    form = r.text("mass", "form", ("aggregate", "parts"))
-    aggregate: dict[str, float] | None = None
-    if form == "aggregate":
-        aggregate = {k: r.number("mass", k) for k in _AGGREGATE_KEYS}
-        chosen_table = r.table("mass.chosen")
-        r.known("mass.chosen", chosen_table, _CHOSEN_KEYS)
-        chosen = ChosenInertia(**{k: r.number("mass.chosen", k) for k in _CHOSEN_KEYS})
-        yoke, boom, heli = _aggregate_bodies(aggregate, chosen=chosen, g=g, l_boom=l_boom, l_h=l_h, where=where)
-    else:
-        yoke, boom, heli = _parts_bodies(r)
-    thrust = _thrust(r)
+    """A :class:`Rig` from a parsed rig file (``tomllib`` output); ``where`` names it in errors.
+
+    The document is checked by the rig file's schema (:class:`~heli_mj.plant.rig_schema.RigFile`), which
+    names the key, its value and what is valid; the designs' :class:`~heli_mj.plant.params.Params` must
+    then accept the rig (named otherwise).
+    """
+    v = parse_rig_document(doc, where=where)
+    values = {f.name: getattr(v, f.name) for f in dataclasses.fields(v)}
     rig = Rig(
-        name=r.text("rig", "name"),
-        description=r.text("rig", "description"),
-        source=r.text("rig", "source"),
-        g=g,
-        l_boom=l_boom,
-        l_h=l_h,
-        yoke=yoke,
-        boom=boom,
-        heli=heli,
-        thrust=thrust,
-        damping_roll=r.number("damping", "roll"),
-        damping_pitch=r.number("damping", "pitch"),
-        damping_travel=r.number("damping", "travel"),
-        pitch_min=r.number("stops", "pitch_min"),
-        pitch_max=r.number("stops", "pitch_max"),
-        roll_max=r.number("stops", "roll_max"),
-        V_max=r.number("amplifier", "V_max"),
-        V_design=r.number("amplifier", "V_design"),
-        counts_pitch=int(r.number("encoders", "pitch")),
-        counts_roll=int(r.number("encoders", "roll")),
-        counts_travel=int(r.number("encoders", "travel")),
-        aggregate=aggregate,
+        **{
+            **values,
+            "yoke": BodyMass(*v.yoke),
+            "boom": BodyMass(*v.boom),
+            "heli": BodyMass(*v.heli),
+            "thrust": Thrust(**v.thrust),
+            "quantities": {k: Quantity(*q) for k, q in v.quantities.items()},
+        },
         path=None if where.startswith("<") else Path(where),
-        quantities=r.quantities,
         document=copy.deepcopy(doc),
     )
-    if rig.pitch_min >= rig.pitch_max:
-        raise RigError(f"rig file {where}: stops.pitch_min must be below stops.pitch_max")
     rig.params()  # the designs' Params must accept the rig (names what it refuses)
     return rig
-
-
-def _thrust(r: _Reader) -> Thrust:
-    model = r.text("thrust", "model", ("lag", "static"))
-    table = r.table("thrust")
-    keys = ("pole", "gain", "K_tau", "k_cyc", "K_v_factor") if model == "lag" else ("K_f",)
-    stray = sorted(set(table) - {"model", *keys})
-    if stray:
-        raise r.fail("thrust", f"model {model!r} takes {', '.join(keys)}; not {stray}")
-    if model == "lag":
-        return Thrust(model="lag", **{k: r.number("thrust", k) for k in keys})
-    return Thrust(model="static", K_f=r.number("thrust", "K_f"))
-
-
-def _aggregate_bodies(
-    a: dict[str, float], *, chosen: ChosenInertia, g: float, l_boom: float, l_h: float, where: str
-) -> tuple[BodyMass, BodyMass, BodyMass]:
-    """The report's derivation (:func:`heli_mj.plant.inertia.mass_properties`) from aggregate values."""
-    if a["m"] >= a["M"]:
-        raise RigError(f"rig file {where}: mass.m={a['m']!r} kg must be less than mass.M={a['M']!r} kg")
-    try:
-        p = Params(
-            m=a["m"],
-            M=a["M"],
-            l_boom=l_boom,
-            l_phi=a["l_phi"],
-            l_theta=a["l_theta"],
-            l_h=l_h,
-            I_xx=a["I_xx"],
-            I_yy=a["I_yy"],
-            I_zz=a["I_zz"],
-            theta_rest=a["theta_rest"],
-            g=g,
-        )
-        mp = mass_properties(params=p, chosen=chosen)
-    except InputError as exc:
-        raise RigError(f"rig file {where}: [mass] {exc}") from exc
-
-    def body(b: Any) -> BodyMass:
-        return BodyMass(b.mass, b.com, (*b.inertia, 0.0, 0.0, 0.0))
-
-    return body(mp.yoke), body(mp.boom), body(mp.heli)
-
-
-def _parts_bodies(r: _Reader) -> tuple[BodyMass, BodyMass, BodyMass]:
-    parts = r.table("mass.parts")
-    if not parts:
-        raise r.fail("mass.parts", "is empty; form 'parts' needs at least one part per body")
-    floor = r.number("mass", "inertia_floor")
-    collected: dict[str, list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]] = {b: [] for b in BODIES}
-    for part_name in parts:
-        key = f"mass.parts.{part_name}"
-        table = r.table(key)
-        r.known(key, table, _PART_KEYS)
-        body = r.text(key, "body", BODIES)
-        shape = r.text(key, "shape", SHAPES)
-        mass = r.number(key, "mass", spec_key="part.mass")
-        pos = np.array(r.vector(key, "pos", spec_key="part.pos"))
-        if shape == "point":
-            inertia = np.zeros((3, 3))
-        elif shape == "box":
-            a, b, c = r.vector(key, "size", spec_key="part.size")
-            inertia = mass / 3.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
-        else:
-            diag = r.vector(key, "inertia", spec_key="part.inertia")
-            _triangle(f"{key}.inertia", diag, where=r.where)
-            inertia = np.diag(diag)
-        collected[body].append((mass, pos, inertia))
-    out = []
-    for body in BODIES:
-        items = collected[body]
-        total = sum(m for m, _, _ in items)
-        if total <= 0.0:
-            raise r.fail("mass.parts", f"give the {body} no mass; every moving body needs a part with mass > 0")
-        com = np.sum([m * p for m, p, _ in items], axis=0) / total
-        tensor = np.zeros((3, 3))
-        for m, p, inertia in items:
-            d = p - com
-            tensor += inertia + m * (float(d @ d) * np.eye(3) - np.outer(d, d))
-        tensor += floor * np.eye(3)
-        _triangle(f"the {body}'s inertia (from its parts)", tuple(np.linalg.eigvalsh(tensor)), where=r.where)
-        full = (
-            float(tensor[0, 0]),
-            float(tensor[1, 1]),
-            float(tensor[2, 2]),
-            float(tensor[0, 1]),
-            float(tensor[0, 2]),
-            float(tensor[1, 2]),
-        )
-        out.append(BodyMass(float(total), (float(com[0]), float(com[1]), float(com[2])), full))
-    return out[0], out[1], out[2]
-
-
-def _triangle(key: str, principal: tuple[float, ...], *, where: str) -> None:
-    a, b, c = principal
-    tol = 1e-12 * max(1.0, a + b + c)
-    if min(principal) < -tol or a > b + c + tol or b > a + c + tol or c > a + b + tol:
-        raise RigError(
-            f"rig file {where}: {key} {tuple(round(x, 9) for x in principal)} kg m^2 is not physical "
-            "(each principal value must be >= 0 and at most the sum of the other two: the triangle inequality)"
-        )
 
 
 def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name: str = DEFAULT_RIG) -> Rig:
@@ -732,7 +427,7 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
         boom=body(mp.boom),
         heli=body(mp.heli),
         **fields,
-        aggregate={k: float(getattr(p, k)) for k in _AGGREGATE_KEYS},
+        aggregate={k: float(getattr(p, k)) for k in AGGREGATE_KEYS},
         chosen=c,
     )
 
@@ -740,10 +435,9 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
 @cache
 def report_chosen() -> ChosenInertia:
     """The inertias the report leaves open, as ``report.toml`` states them (``[mass.chosen]``)."""
-    with open(rigs_dir() / f"{DEFAULT_RIG}.toml", "rb") as fh:
-        doc = tomllib.load(fh)
-    r = _Reader(doc, str(rigs_dir() / f"{DEFAULT_RIG}.toml"))
-    return ChosenInertia(**{k: r.number("mass.chosen", k) for k in _CHOSEN_KEYS})
+    path = rigs_dir() / f"{DEFAULT_RIG}.toml"
+    q = parse_rig_document(read_toml(path, what="rig", error=RigError), where=str(path)).quantities
+    return ChosenInertia(**{k: q[f"mass.chosen.{k}"].scalar() for k in CHOSEN_KEYS})
 
 
 # ----- the static-thrust hover ------------------------------------------------------------------------------------

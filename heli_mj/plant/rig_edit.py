@@ -15,7 +15,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from heli_mj.plant.rig import _AGGREGATE_KEYS, RigError, load_rig, rigs_dir
+from heli_mj.plant.rig import RigError, load_rig, rigs_dir
+from heli_mj.plant.rig_schema import AGGREGATE_KEYS
 
 __all__ = ["PARAM_KEYS", "dump_rig", "rig_document", "with_values"]
 
@@ -33,7 +34,7 @@ PARAM_KEYS: dict[str, str] = {
     "g": "environment.g",
     "l_boom": "geometry.l_boom",
     "l_h": "geometry.l_h",
-    **{k: f"mass.{k}" for k in _AGGREGATE_KEYS},
+    **{k: f"mass.{k}" for k in AGGREGATE_KEYS},
 }
 
 
