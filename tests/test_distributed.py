@@ -14,7 +14,8 @@ import pytest
 
 from heli_mj.cli import main
 from heli_mj.errors import InputError
-from heli_mj.sim.sweep import dask_executor, sweep
+from heli_mj.sim.cluster import dask_executor
+from heli_mj.sim.sweep import sweep
 
 SPEC = {"scenario": "roll+15", "travel": "locked", "samples": 4, "seed": 5, "duration": 2.0, "chunk_size": 1}
 

@@ -28,7 +28,7 @@ import math
 import numbers
 import os
 import sys
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,13 +36,14 @@ from typing import Any
 import numpy as np
 
 from controllers.tuning import Tuning, load_tuning
-from heli_mj._version import __version__
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_stop, ensure_folder, folder_lock, signals_deferred, wait_results
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
 from heli_mj.sim.budget import check_record
+from heli_mj.sim.cluster import SCHEDULER_TIMEOUT_S, dask_executor
 from heli_mj.sim.scenario import Scenario, load_scenario
 from heli_mj.sim.setup import resolve_options, timestep_of
+from heli_mj.sim.sweep_result import SweepResult
 
 __all__ = [
     "MAX_SWEEP_POINTS",
@@ -67,9 +68,6 @@ MAX_SWEEP_POINTS = 100_000
 METRICS = ("settling_time_s", "overshoot_pct", "iae_deg_s", "steady_state_error_deg", "rise_time_s")
 
 _RANGES = {"L_p": L_P_RANGE, "M_q": M_Q_RANGE}
-
-#: How long :func:`dask_executor` waits for the scheduler to answer and for a first worker, s.
-SCHEDULER_TIMEOUT_S = 10.0
 
 
 def parse_range(*, text: str, name: str) -> tuple[float, float, int]:
@@ -232,162 +230,6 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     return out
 
 
-@dataclass
-class SweepResult:
-    """Per-sample outcomes and the summary of a sweep."""
-
-    scenario: str
-    travel: str
-    samples: list[dict[str, Any]]
-    metric: str
-    grid: dict[str, list[float]] | None = None
-    wall_time_s: float = 0.0
-    extra: dict[str, Any] = field(default_factory=dict)
-    n_total: int | None = None
-    files: list[Path] = field(default_factory=list)
-    #: The scenario's commanded axis, the one ranked (kept here: a scenario file need not be shipped).
-    commanded_axis: str = "roll"
-
-    @property
-    def n_samples(self) -> int:
-        """Number of samples done."""
-        return len(self.samples)
-
-    @property
-    def partial(self) -> bool:
-        """Whether the sweep stopped before every point was flown (``n_samples < n_total``)."""
-        return self.n_total is not None and self.n_samples < self.n_total
-
-    @property
-    def pass_rate(self) -> float:
-        """Fraction of samples that met every spec."""
-        return sum(s["passed"] for s in self.samples) / max(len(self.samples), 1)
-
-    def axis(self) -> str:
-        """The scenario's commanded axis (the one ranked)."""
-        return self.commanded_axis
-
-    def badness(self, sample: dict[str, Any]) -> float:
-        """The ranking value of a sample: its metric, infinite if unset or the run stopped early."""
-        if sample["status"] != "ok":
-            return math.inf
-        value = sample["metrics"]["axes"][self.axis()][self.metric]
-        return math.inf if value is None else float(value)
-
-    @property
-    def worst(self) -> dict[str, Any] | None:
-        """The worst sample: its parameters, the metric, its value (``inf``: never settled / unstable).
-
-        ``None`` for a sweep with no sample done yet (a partial one).
-        """
-        if not self.samples:
-            return None
-        worst = max(self.samples, key=self.badness)
-        return {
-            "params": worst["params"],
-            "metric": self.metric,
-            "axis": self.axis(),
-            "value": self.badness(worst),
-            "passed": worst["passed"],
-            "status": worst["status"],
-        }
-
-    def as_dict(self) -> dict[str, Any]:
-        """The CLI's JSON: ``n_samples`` (done), ``n_total``, ``partial``, ``pass_rate``, ``worst``, the grid, ``samples``."""
-        worst = None if self.worst is None else dict(self.worst)
-        if worst is not None and math.isinf(worst["value"]):
-            worst["value"] = None
-            worst["note"] = "never settled or stopped early"
-        return {
-            "scenario": self.scenario,
-            "travel": self.travel,
-            "partial": self.partial,
-            "n_samples": self.n_samples,
-            "n_total": self.n_total if self.n_total is not None else self.n_samples,
-            "pass_rate": self.pass_rate,
-            "worst": worst,
-            "grid": self.grid,
-            "wall_time_s": self.wall_time_s,
-            "samples": self.samples,
-        }
-
-    def rows(self) -> list[dict[str, Any]]:
-        """Flat per-sample rows (for CSV / Parquet)."""
-        out = []
-        for s in self.samples:
-            m = s["metrics"]
-            row: dict[str, Any] = {
-                "L_p": s["params"]["L_p"],
-                "M_q": s["params"]["M_q"],
-                "seed": s["seed"],
-                "passed": s["passed"],
-                "status": s["status"],
-            }
-            for axis in ("roll", "pitch"):
-                for k, v in m["axes"][axis].items():
-                    row[f"{axis}_{k}"] = v
-            row["travel_max_rate_deg_s"] = m["axes"]["travel"]["max_rate_deg_s"]
-            for k in ("peak_V_cyc", "peak_dV_coll", "peak_V_front", "peak_V_back", "stop_contact"):
-                row[k] = m[k]
-            out.append(row)
-        return out
-
-    def write_csv(self, path: Path) -> None:
-        """Per-sample metrics as CSV (atomically)."""
-        rows = self.rows()
-        with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-
-    def write_parquet(self, path: Path) -> bool:
-        """Per-sample metrics as Parquet if pyarrow is installed; returns whether it was written."""
-        try:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-        except ImportError:
-            return False
-        with atomic_path(path) as tmp:
-            pq.write_table(pa.Table.from_pylist(self.rows()), tmp)
-        return True
-
-    def write_heatmap(self, path: Path) -> bool:
-        """For a 2-D grid: a heat map of the metric over (L_p, M_q), failures hatched. Returns whether written."""
-        if not self.grid or len(self.grid["L_p"]) < 2 or len(self.grid["M_q"]) < 2:
-            return False
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        lps, mqs = self.grid["L_p"], self.grid["M_q"]
-        values = np.full((len(mqs), len(lps)), np.nan)
-        failed = np.zeros_like(values, dtype=bool)
-        for s in self.samples:
-            i, j = mqs.index(s["params"]["M_q"]), lps.index(s["params"]["L_p"])
-            b = self.badness(s)
-            values[i, j] = b if math.isfinite(b) else np.nan
-            failed[i, j] = not s["passed"]
-        fig, ax = plt.subplots(figsize=(6.4, 4.8))
-        mesh = ax.pcolormesh(lps, mqs, values, shading="nearest", cmap="viridis")
-        fig.colorbar(mesh, ax=ax, label=f"{self.axis()} {self.metric}")
-        for i, mq in enumerate(mqs):
-            for j, lp in enumerate(lps):
-                if failed[i, j]:
-                    ax.plot(lp, mq, "rx", markersize=10)
-                if np.isnan(values[i, j]):
-                    ax.text(lp, mq, "not settled", ha="center", va="bottom", color="red", fontsize=7)
-        ax.set_xlabel("roll damping L_p [N m s/rad]")
-        ax.set_ylabel("pitch damping M_q [N m s/rad]")
-        ax.set_title(
-            f"{self.scenario} ({self.travel}): {self.metric}; x: spec failed, blank: never settled", fontsize=9
-        )
-        with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, dpi=100, format="png")
-        plt.close(fig)
-        return True
-
-
 def sweep_files(*, folder: Path, scenario: str, travel: str) -> dict[str, Path]:
     """The files a sweep of ``scenario`` on the ``travel`` rig writes into ``folder``, by kind.
 
@@ -513,78 +355,6 @@ class _Journal:
         summary = {k: v for k, v in self.result.as_dict().items() if k != "samples"}
         summary["files"] = {k: p.name for k, p in self.paths.items()}
         write_json(obj=summary, path=self.paths["json"])
-
-
-@contextlib.contextmanager
-def dask_executor(*, address: str, timeout: float = SCHEDULER_TIMEOUT_S) -> Iterator[concurrent.futures.Executor]:
-    """An ``Executor`` on the Dask distributed cluster at ``address``, checked before any chunk is sent.
-
-    Connects a ``distributed.Client`` to the scheduler, waits for at least one worker and
-    asks every worker which heli-mj is installed there (each must have this process's
-    version: the chunks are :func:`run_chunk` calls, pickled by reference). Yields
-    ``client.get_executor()``; the client is closed on leaving the block.
-
-    Parameters
-    ----------
-    address
-        The scheduler, as ``dask scheduler`` prints it (``tcp://HOST:8786``; ``HOST:PORT``
-        means tcp).
-    timeout
-        Seconds to wait for the scheduler to answer and for a first worker (> 0).
-
-    Raises
-    ------
-    InputError
-        Distributed is not installed, or the address is malformed, unreachable, has no
-        workers, or has workers without this heli-mj; the message names the address.
-    """
-    if not isinstance(address, str) or not address.strip():
-        raise InputError(f"scheduler={address!r} is not an address; give the scheduler's, e.g. tcp://10.0.0.5:8786")
-    if isinstance(timeout, bool) or not isinstance(timeout, numbers.Real) or not 0 < float(timeout) < math.inf:
-        raise InputError(f"scheduler timeout={timeout!r} must be a finite number of seconds > 0")
-    try:
-        from distributed import Client
-    except ImportError:
-        raise InputError(
-            f"scheduler={address!r}: Dask distributed is not installed; install it with "
-            f"pip install 'heli-mj[distributed]'"
-        ) from None
-    from distributed.comm import parse_address
-    from distributed.comm.addressing import parse_host_port
-
-    try:  # the address's form first: a Client half-built on a malformed one hangs in its finaliser
-        scheme, location = parse_address(address)
-        if scheme in ("tcp", "tls", "ws", "wss"):
-            parse_host_port(location)
-    except ValueError as exc:
-        raise InputError(
-            f"scheduler={address!r} is not a scheduler address ({exc}); give the address `dask scheduler` prints, "
-            f"e.g. tcp://10.0.0.5:8786"
-        ) from None
-    try:
-        client = Client(address, timeout=float(timeout), set_as_default=False)
-    except (OSError, ValueError, TypeError) as exc:  # unreachable (OSError / TimeoutError) or malformed
-        raise InputError(
-            f"scheduler={address!r}: no Dask scheduler answers there ({exc}); give the address "
-            f"`dask scheduler` prints, e.g. tcp://10.0.0.5:8786"
-        ) from None
-    with client:
-        try:
-            client.wait_for_workers(1, timeout=float(timeout))
-        except TimeoutError:
-            raise InputError(
-                f"scheduler={address!r} has no workers after {float(timeout):g} s; start one with `dask worker {address}`"
-            ) from None
-        from importlib.metadata import version
-
-        found = client.run(version, "heli-mj", on_error="return")
-        wrong = {w: v for w, v in found.items() if v != __version__}
-        if wrong:
-            shown = "; ".join(f"{w}: {v if isinstance(v, str) else 'none'}" for w, v in sorted(wrong.items()))
-            raise InputError(
-                f"scheduler={address!r}: workers must import heli-mj {__version__} (install it where they run); {shown}"
-            )
-        yield client.get_executor()
 
 
 def _what_differs(key: str, old: Any, new: Any) -> str:
