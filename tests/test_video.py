@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from _synthetic import synthetic_result
 
-from heli_mj import cli
+from heli_mj.cli import flight
 from heli_mj.errors import InputError
 from heli_mj.media import gl, video
 from heli_mj.media.picture import render_picture
@@ -208,13 +208,13 @@ def test_cli_refuses_video_options_before_simulating(tmp_path: Path, over: dict,
     """``_check_media_args`` (run before any simulation) refuses each bound with an InputError."""
     args = _args(video=str(tmp_path / "run.mp4"), **over)
     with pytest.raises(InputError, match=match):
-        cli._check_media_args(args)
+        flight._check_media_args(args)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_cli_accepts_the_defaults(tmp_path: Path) -> None:
-    cli._check_media_args(_args(video=str(tmp_path / "run.mp4")))
-    cli._check_media_args(_args(command="run", scenario=None, videos=True))
+    flight._check_media_args(_args(video=str(tmp_path / "run.mp4")))
+    flight._check_media_args(_args(command="run", scenario=None, videos=True))
 
 
 def test_frame_budget() -> None:
