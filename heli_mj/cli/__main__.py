@@ -4,4 +4,5 @@ import sys
 
 from heli_mj.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":
+    sys.exit(main())

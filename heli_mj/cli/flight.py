@@ -13,11 +13,14 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from heli_mj.cli.common import CliError, holder, note_takeover, out_folder, params_of, print_json
 from heli_mj.files import check_writable, output_set
 from heli_mj.sim.scenario import CONTROLLER_HELP, load_scenario, scenario_names, table2_names
+
+if TYPE_CHECKING:
+    from heli_mj.sim.cases import Case
 
 __all__ = ["cmd_fly", "cmd_run", "cmd_scenarios", "cmd_simulate", "cmd_view", "controllers_epilog"]
 
@@ -98,7 +101,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if outset is not None:
             note_takeover(args, outset.lock)
         case = fly(scenario=args.scenario, travel=args.travel, **kwargs)
-        written = []
+        written: list[Path] = []
         if outset is not None:
             write_outputs(case=case, out_dir=outset.staging)
             written = outset.commit()
@@ -143,7 +146,7 @@ def _check_media_args(args: argparse.Namespace) -> None:
             print(f"heli-mj {args.command}: note: {fallback_note()}", file=sys.stderr)
 
 
-def _write_media(args: argparse.Namespace, case: Any) -> list[Path]:
+def _write_media(args: argparse.Namespace, case: Case) -> list[Path]:
     """Write ``simulate``'s recording (``--rrd``, ``--spawn``, ``--connect``) and video (``--video``)."""
     from heli_mj.plant.model import build_model  # deferred (start-up): MuJoCo, the renderer
 
@@ -151,7 +154,7 @@ def _write_media(args: argparse.Namespace, case: Any) -> list[Path]:
     stream = args.rrd or args.spawn or args.connect
     if not (stream or args.video):
         return written
-    scene = build_model(params=case.result.info.params, travel=case.travel)
+    scene = build_model(params=case.info.params, travel=case.travel)
     if stream:
         from heli_mj.media.recording import record
 
@@ -174,12 +177,11 @@ def _write_media(args: argparse.Namespace, case: Any) -> list[Path]:
 
 def cmd_fly(args: argparse.Namespace) -> int:
     """``fly SCENARIO --live``: the closed loop in MuJoCo's viewer, in real time (:mod:`heli_mj.live`)."""
-    from heli_mj.live import require_display  # deferred (start-up): MuJoCo, the simulator
+    from heli_mj.live import fly_live, live_loop, require_display  # deferred (start-up): MuJoCo, the simulator
 
     if not args.live:
         raise CliError("fly needs --live (MuJoCo's viewer, in real time); to fly a scenario offline use 'simulate'")
     require_display()  # before any work: one line naming DISPLAY, exit 2
-    from heli_mj.live import fly_live, live_loop
 
     for flag, value, suffix in (("--rrd", args.rrd, ".rrd"), ("--screenshot", args.screenshot, ".png")):
         if value is not None:

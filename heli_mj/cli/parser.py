@@ -50,6 +50,7 @@ _NEGATIVE_NUMBER = re.compile(r"^-((\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|inf|infinity
 
 
 def _finite(text: str) -> float:
+    """A finite number."""
     try:
         value = float(text)
     except ValueError:
@@ -348,11 +349,6 @@ def _report_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _tune_options(p: argparse.ArgumentParser) -> None:
-    """``tune``'s arguments."""
-    add_tune_arguments(p)
-
-
 def _identify_options(p: argparse.ArgumentParser) -> None:
     """``identify``'s arguments."""
     p.add_argument("run", type=_path_text, help="a run CSV (time_s, roll_meas_deg, pitch_meas_deg, V_front, V_back)")
@@ -389,7 +385,7 @@ _COMMANDS: tuple[
     (
         "tune",
         "search tuning weights that pass every spec over the damping box (or --validate)",
-        _tune_options,
+        add_tune_arguments,  # heli_mj.tune.command: its options beside what it runs
         cmd_tune,
     ),
     (
@@ -405,6 +401,7 @@ _COMMANDS: tuple[
 
 
 def _add_rig(p: argparse.ArgumentParser) -> None:
+    """``--rig NAME|FILE``."""
     p.add_argument(
         "--rig",
         type=_path_text,
@@ -415,6 +412,7 @@ def _add_rig(p: argparse.ArgumentParser) -> None:
 
 
 def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
+    """``--preset`` and ``--rig`` (with ``damping``: ``--lp``, ``--mq``), read by :func:`~heli_mj.cli.common.params_of`."""
     p.add_argument(
         "--preset", choices=("nominal", "worst"), default="nominal", help="parameter preset (default nominal)"
     )
@@ -429,6 +427,7 @@ def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
 
 
 def _add_sim_options(p: argparse.ArgumentParser) -> None:
+    """A closed-loop run's options (``simulate``, ``fly``, ``run``): tuning, duration, period, sensors, parameters."""
     p.add_argument("--tuning", default=None, help="a shipped tuning name or a TOML file (default: the scenario's)")
     p.add_argument("--duration", type=_seconds("duration"), default=None, help="seconds (default: the scenario's)")
     p.add_argument(
@@ -446,6 +445,7 @@ def _add_sim_options(p: argparse.ArgumentParser) -> None:
 
 
 def _add_video_options(p: argparse.ArgumentParser) -> None:
+    """A video's options (``simulate --video``, ``run``)."""
     p.add_argument(
         "--fps",
         type=_positive("fps", " of frames per second"),

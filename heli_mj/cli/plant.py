@@ -55,17 +55,18 @@ def cmd_info(args: argparse.Namespace) -> int:
     if _native(p):
         return _info_native(args, p, model)
     if args.json:
-        names = {
-            kind: [getattr(model, kind)(i).name for i in range(n)]
-            for kind, n in (
-                ("joint", model.njnt),
-                ("actuator", model.nu),
-                ("sensor", model.nsensor),
-                ("camera", model.ncam),
-            )
+        summary = {
+            "path": str(model_path()),
+            "nq": model.nq,
+            "nv": model.nv,
+            "na": model.na,
+            "nu": model.nu,
+            "timestep": model.opt.timestep,
+            "joints": [model.joint(i).name for i in range(model.njnt)],
+            "actuators": [model.actuator(i).name for i in range(model.nu)],
+            "sensors": [model.sensor(i).name for i in range(model.nsensor)],
+            "cameras": [model.camera(i).name for i in range(model.ncam)],
         }
-        summary = {"path": str(model_path()), "nq": model.nq, "nv": model.nv, "na": model.na, "nu": model.nu}
-        summary.update(timestep=model.opt.timestep, **{f"{kind}s": v for kind, v in names.items()})
         print_json({"params": p.as_dict(), "derived": p.derived(), "model": summary})
         return 0
     print(f"heli-mj parameters (preset {args.preset})")
