@@ -1,0 +1,8 @@
+"""``python -m heli_mj.cli``: the ``heli-mj`` command."""
+
+import sys
+
+from heli_mj.cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())
