@@ -116,7 +116,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 def cmd_identify(args: argparse.Namespace) -> int:
     """``identify``: fit rig parameters to a recorded run and write the fitted rig file."""
     from heli_mj.plant.identify import identify, read_run  # deferred (start-up): MuJoCo, SciPy
-    from heli_mj.plant.rig import dump_rig, rig_document, with_values
+    from heli_mj.plant.rig_edit import dump_rig, rig_document, with_values
 
     fit = tuple(f.strip() for f in args.fit.split(",") if f.strip())
     run = read_run(args.run)

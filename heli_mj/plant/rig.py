@@ -464,29 +464,3 @@ def rig_from_record(record: dict[str, Any] | str) -> Rig:
     if not isinstance(record, dict) or not isinstance(record.get("document"), dict):
         raise RigError(f"a stored rig must be a rig name or a record with a 'document'; got {record!r:.80}")
     return parse_rig(record["document"], where=f"<the rig {record.get('name', '?')!r} a result stored>")
-
-
-#: Names that moved out of this module (the MJCF build, the trim and the linearisation take the rig, so
-#: they import this module, not the reverse) -> their home. Only ``heli_mj/cli.py``'s ``--rig`` path still
-#: reaches them here; once it imports them from their homes this table and :func:`__getattr__` go.
-_MOVED: dict[str, str] = {
-    "rig_spec": "heli_mj.plant.mjcf",
-    "PARAM_KEYS": "heli_mj.plant.rig_edit",
-    "rig_document": "heli_mj.plant.rig_edit",
-    "with_values": "heli_mj.plant.rig_edit",
-    "dump_rig": "heli_mj.plant.rig_edit",
-    "NativeTrim": "heli_mj.plant.trim",
-    "native_trim": "heli_mj.plant.trim",
-    "NativeLinearization": "heli_mj.linear.linearize",
-    "native_linearization": "heli_mj.linear.linearize",
-}
-
-
-def __getattr__(name: str) -> Any:
-    """A name of :data:`_MOVED` from its home (imported on first use: it sits above this module)."""
-    home = _MOVED.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    return getattr(importlib.import_module(home), name)
