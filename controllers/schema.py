@@ -329,7 +329,8 @@ def check_field(
     for part in tables:
         owner = _bare(owner.model_fields[part].annotation)
     info = owner.model_fields[last]
-    field_type: Any = typing.Annotated[info.annotation, *info.metadata]
+    # An optional field keeps its checks inside its annotation (``Annotated[...] | None``): no metadata of its own.
+    field_type: Any = typing.Annotated[info.annotation, *info.metadata] if info.metadata else info.annotation
     adapter: TypeAdapter[Any] = TypeAdapter(field_type)
     try:
         return adapter.validate_python(value, strict=True)

@@ -116,11 +116,11 @@ def test_strict_exit_code_1_when_a_spec_fails(capsys):
     [
         (["simulate", "roll+16"], "unknown scenario 'roll+16'; valid names: amp-clip-3v"),
         (["simulate", "roll+15", "--travel", "spin"], "invalid choice: 'spin'"),
-        (["simulate", "roll+15", "--duration", "-1"], "duration=-1.0 must be a positive"),
+        (["simulate", "roll+15", "--duration", "-1"], "duration=-1 s is negative; valid: a finite number > 0 s"),
         (["simulate", "roll+15", "--duration", "0.5"], "ends before the step at t=1 s"),
         (["simulate", "roll+15", "--control-period", "0.0015"], "control_period=0.0015 s must be a positive multiple"),
         (["simulate", "roll+15", "--tuning", "nope"], "nope"),
-        (["simulate", "roll+15", "--noise-deg", "-1"], "noise_deg=-1.0"),
+        (["simulate", "roll+15", "--noise-deg", "-1"], "noise_deg=-1 deg is negative"),
         (["simulate", "roll+15", "--seed", "-3"], "seed=-3"),
         (["design", "--controller", "pid"], "invalid choice: 'pid'"),
         (["design", "--tuning", "missing.toml"], "missing.toml"),

@@ -12,13 +12,14 @@ import re
 from collections.abc import Callable
 from urllib.parse import urlsplit
 
+from controllers.schema import argument_type
 from heli_mj import __version__
 from heli_mj.cli.design import cmd_design
 from heli_mj.cli.flight import cmd_fly, cmd_run, cmd_scenarios, cmd_simulate, cmd_view, controllers_epilog
 from heli_mj.cli.plant import cmd_info, cmd_linearize, cmd_picture, cmd_trim
 from heli_mj.cli.study import cmd_identify, cmd_report, cmd_sweep, cmd_tune
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE
-from heli_mj.sim.scenario import CONTROLLER_HELP
+from heli_mj.sim.scenario import CONTROLLER_HELP, ScenarioFile
 from heli_mj.tune.command import add_arguments as add_tune_arguments
 
 __all__ = ["build_parser"]
@@ -83,25 +84,14 @@ def _positive(name: str, unit: str = "") -> Callable[[str], float]:
     return parse
 
 
-def _nonnegative(name: str) -> Callable[[str], float]:
-    """A finite number >= 0."""
-
-    def parse(text: str) -> float:
-        value = _named_number(name, text)
-        if value < 0:
-            raise argparse.ArgumentTypeError(f"{name}={value!r} must be a non-negative number (>= 0)")
-        return value
-
-    return parse
-
-
-def _seconds(name: str) -> Callable[[str], float]:
-    """A run length or period, s: > 0 and at most the longest run (time and memory scale with it)."""
+def _seconds(name: str, field: str) -> Callable[[str], float]:
+    """A run length or period, s: the scenario file's ``field`` (one definition) and at most the longest run."""
+    check = argument_type(ScenarioFile, field, name=name)
 
     def parse(text: str) -> float:
         from heli_mj.sim.setup import MAX_DURATION  # deferred (start-up): python-control, only for a --duration
 
-        value = _positive(name, " of seconds")(text)
+        value = float(check(text))
         if value > MAX_DURATION:
             raise argparse.ArgumentTypeError(f"{name}={value!r} s is longer than the {MAX_DURATION:g} s a run may last")
         return value
@@ -280,7 +270,9 @@ def _sweep_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mq", default=None, metavar="A:B:N", help="grid over M_q (report range 0.1:0.9)")
     p.add_argument("--samples", type=int, default=None, help="random samples over both ranges instead of a grid")
     p.add_argument("--seed", type=_whole("seed", 0), default=0, help="sampling and noise seed (default 0)")
-    p.add_argument("--duration", type=_seconds("duration"), default=None, help="seconds (default: the scenario's)")
+    p.add_argument(
+        "--duration", type=_seconds("duration", "duration_s"), default=None, help="seconds (default: the scenario's)"
+    )
     p.add_argument("--metric", default="settling_time_s", help="ranking metric of the commanded axis")
     p.add_argument(
         "--chunk-size",
@@ -429,18 +421,25 @@ def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
 def _add_sim_options(p: argparse.ArgumentParser) -> None:
     """A closed-loop run's options (``simulate``, ``fly``, ``run``): tuning, duration, period, sensors, parameters."""
     p.add_argument("--tuning", default=None, help="a shipped tuning name or a TOML file (default: the scenario's)")
-    p.add_argument("--duration", type=_seconds("duration"), default=None, help="seconds (default: the scenario's)")
     p.add_argument(
-        "--control-period", type=_seconds("control_period"), default=None, help="controller period, s (default 0.001)"
+        "--duration", type=_seconds("duration", "duration_s"), default=None, help="seconds (default: the scenario's)"
+    )
+    p.add_argument(
+        "--control-period",
+        type=_seconds("control_period", "control_period_s"),
+        default=None,
+        help="controller period, s (default 0.001)",
     )
     p.add_argument("--quantize", action="store_true", help="quantise the sensors to the encoders' resolution")
     p.add_argument(
         "--noise-deg",
-        type=_nonnegative("noise_deg"),
+        type=argument_type(ScenarioFile, "measurement.noise_deg", name="noise_deg"),
         default=None,
         help="Gaussian sensor noise, standard deviation, deg",
     )
-    p.add_argument("--seed", type=_whole("seed", 0), default=None, help="noise seed")
+    p.add_argument(
+        "--seed", type=argument_type(ScenarioFile, "measurement.seed", name="seed"), default=None, help="noise seed"
+    )
     _add_params(p, damping=True)
 
 
