@@ -139,13 +139,22 @@ def test_connect_refuses_other_urls(url, capsys):
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
-        (["simulate", "roll+15", "--duration", "0"], "argument --duration: duration=0 s is outside its valid range; valid: a finite number > 0 s"),
+        (
+            ["simulate", "roll+15", "--duration", "0"],
+            "argument --duration: duration=0 s is outside its valid range; valid: a finite number > 0 s",
+        ),
         (["simulate", "roll+15", "--duration", "1e9"], "longer than the 3600 s"),
         (["simulate", "roll+15", "--control-period", "-0.01"], "argument --control-period: control_period=-0.01"),
-        (["simulate", "roll+15", "--noise-deg", "-1"], "argument --noise-deg: noise_deg=-1 deg is negative; valid: a finite number >= 0 deg"),
+        (
+            ["simulate", "roll+15", "--noise-deg", "-1"],
+            "argument --noise-deg: noise_deg=-1 deg is negative; valid: a finite number >= 0 deg",
+        ),
         (["simulate", "roll+15", "--noise-deg", "abc"], "argument --noise-deg: noise_deg='abc' is not a number"),
         (["simulate", "roll+15", "--seed", "-3"], "argument --seed: seed=-3 is negative; valid: an integer >= 0"),
-        (["simulate", "roll+15", "--seed", "1.5"], "argument --seed: seed=1.5 is not an integer; valid: an integer >= 0"),
+        (
+            ["simulate", "roll+15", "--seed", "1.5"],
+            "argument --seed: seed=1.5 is not an integer; valid: an integer >= 0",
+        ),
         (["simulate", "roll+15", "--lp", "nan"], "argument --lp: 'nan' is not a finite number"),
         (["simulate", "roll+15", "--video", "v.mp4", "--fps", "0"], "argument --fps: fps=0.0 must be a positive"),
         (["simulate", "roll+15", "--video", "v.mp4", "--width", "-640"], "argument --width: width=-640"),
@@ -155,7 +164,10 @@ def test_connect_refuses_other_urls(url, capsys):
         (["sweep", "roll+15", "--samples", "1.5"], "argument --samples: invalid int value: '1.5'"),
         (["sweep", "roll+15", "--samples", "4", "--chunk-size", "0"], "argument --chunk-size: chunk_size=0 must be"),
         (["sweep", "roll+15", "--samples", "4", "--seed", "-1"], "argument --seed: seed=-1"),
-        (["sweep", "roll+15", "--samples", "4", "--duration", "inf"], "argument --duration: duration=inf is not finite; valid: a finite number > 0 s"),
+        (
+            ["sweep", "roll+15", "--samples", "4", "--duration", "inf"],
+            "argument --duration: duration=inf is not finite; valid: a finite number > 0 s",
+        ),
         (["sweep", "roll+15", "--lp", "0.2:0.02:3"], "lp='0.2:0.02:3': A=0.2 is greater than B=0.02"),
         (["picture", "--width", "0"], "argument --width: width=0 must be at least 1"),
         # Negative numbers argparse took for options ("expected one argument", the value unnamed):
