@@ -13,6 +13,7 @@ from heli_mj.plant.model import build_model, build_spec, clear_model_cache, rig_
 from heli_mj.plant.params import Params, preset
 from heli_mj.plant.rig import load_rig, rig_from_params
 from heli_mj.sim import setup
+from heli_mj.sim import simulate as simulate_module
 from heli_mj.sim.simulate import simulate
 
 
@@ -45,6 +46,23 @@ def test_the_cli_simulate_compiles_once(compiles, capsys):
     assert main(["simulate", "roll+15", "--duration", "2"]) == 0
     assert "roll+15" in capsys.readouterr().out
     assert compiles[0] == 1
+
+
+def test_the_cli_simulate_resolves_its_run_once(compiles, capsys, monkeypatch):
+    """One ``heli-mj simulate``: its options resolved, its scenario and tuning loaded, once each."""
+    calls = {"resolve_options": 0, "load_scenario": 0, "load_tuning": 0}
+    for name in calls:
+        real = getattr(setup, name)
+
+        def counted(*args, _real=real, _name=name, **kwargs):
+            calls[_name] += 1
+            return _real(*args, **kwargs)
+
+        monkeypatch.setattr(setup, name, counted)
+        if name == "resolve_options":  # simulate() took its own name for it at import
+            monkeypatch.setattr(simulate_module, name, counted)
+    assert main(["simulate", "roll+15", "--duration", "2"]) == 0
+    assert calls == {"resolve_options": 1, "load_scenario": 1, "load_tuning": 1}
 
 
 def test_a_second_run_of_the_same_plant_compiles_nothing(compiles):

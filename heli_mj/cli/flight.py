@@ -21,6 +21,7 @@ from heli_mj.sim.scenario import CONTROLLER_HELP, load_scenario, scenario_names,
 
 if TYPE_CHECKING:
     from heli_mj.sim.cases import Case
+    from heli_mj.sim.setup import RunOptions
 
 __all__ = ["cmd_fly", "cmd_run", "cmd_scenarios", "cmd_simulate", "cmd_view", "controllers_epilog"]
 
@@ -77,30 +78,30 @@ def _sim_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     return kw
 
 
-def _check_run(*, scenario: str, travel: str | None, kwargs: dict[str, Any]) -> None:
+def _check_run(*, scenario: str, travel: str | None, kwargs: dict[str, Any]) -> RunOptions:
     """Resolve a run's options (scenario, rig, tuning, duration, period, sensors) now, before any work."""
     from heli_mj.sim.setup import resolve_options, timestep_of  # deferred (start-up): python-control
 
     options = {k: v for k, v in kwargs.items() if k != "params"}
-    resolve_options(scenario=scenario, travel=travel, timestep=timestep_of(kwargs["params"]), **options)
+    return resolve_options(scenario=scenario, travel=travel, timestep=timestep_of(kwargs["params"]), **options)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     """``simulate``: one closed-loop run, its metrics, and the files, recording and video asked for."""
-    from heli_mj.sim.cases import fly, write_outputs  # deferred (start-up): the simulator, python-control
+    from heli_mj.sim.cases import fly_options, write_outputs  # deferred (start-up): the simulator, python-control
     from heli_mj.tables import metrics_table
 
     kwargs = _sim_kwargs(args)
     if args.controller is not None:
         kwargs["controller"] = args.controller
-    _check_run(scenario=args.scenario, travel=args.travel, kwargs=kwargs)
+    options = _check_run(scenario=args.scenario, travel=args.travel, kwargs=kwargs)  # resolved once
     _check_media_args(args)
     out_dir = out_folder(args.out) if args.out is not None else None
     with contextlib.ExitStack() as stack:  # --out: locked before flying; its three files moved in together
         outset = stack.enter_context(output_set(out_dir, command=holder(args))) if out_dir is not None else None
         if outset is not None:
             note_takeover(args, outset.lock)
-        case = fly(scenario=args.scenario, travel=args.travel, **kwargs)
+        case = fly_options(options=options, params=kwargs["params"])
         written: list[Path] = []
         if outset is not None:
             write_outputs(case=case, out_dir=outset.staging)

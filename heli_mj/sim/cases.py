@@ -21,10 +21,12 @@ import numpy as np
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path
 from heli_mj.plant.model import Travel, check_travel
+from heli_mj.plant.params import Params
 from heli_mj.sim.metrics import Metrics, compute_metrics
 from heli_mj.sim.result import Result, RunInfo
 from heli_mj.sim.scenario import Scenario, load_scenario
-from heli_mj.sim.simulate import simulate
+from heli_mj.sim.setup import RunOptions
+from heli_mj.sim.simulate import simulate, simulate_options
 
 __all__ = ["CSV_COLUMNS", "Case", "fly", "json_default", "write_csv", "write_json", "write_outputs"]
 
@@ -90,6 +92,16 @@ def fly(*, scenario: Scenario | str, travel: str | None = None, **kwargs: Any) -
     result = simulate(scenario=sc, travel=None if travel is None else check_travel(travel), **kwargs)
     metrics = compute_metrics(result=result, scenario=sc)
     return Case(scenario=sc, travel=metrics.travel, result=result, metrics=metrics)
+
+
+def fly_options(*, options: RunOptions, params: Params | None = None) -> Case:
+    """:func:`fly` of a run whose options are resolved already (nothing loaded or checked again).
+
+    The case's scenario is the one flown (``options.scenario``: its duration and controller as resolved).
+    """
+    result = simulate_options(options=options, params=params)
+    metrics = compute_metrics(result=result, scenario=options.scenario)
+    return Case(scenario=options.scenario, travel=metrics.travel, result=result, metrics=metrics)
 
 
 def write_csv(*, result: Result, path: Path) -> None:
