@@ -32,11 +32,6 @@ _DERIVED_UNITS = {
 }
 
 
-def _native(p: Params) -> bool:
-    """Whether the report's equations do not describe the rig of ``p`` (static thrust, or bodies of its own)."""
-    return p.static or p.rig is not None
-
-
 def _rig_name(args: argparse.Namespace) -> str:
     """The ``--rig``'s own name (its file's ``[rig] name``)."""
     from heli_mj.plant.rig import load_rig  # deferred (start-up): MuJoCo
@@ -51,8 +46,8 @@ def cmd_info(args: argparse.Namespace) -> int:
     from heli_mj.plant.model import build_model, model_path
 
     p = params_of(args)
-    model = build_model(params=p, scene=not _native(p))
-    if _native(p):
+    model = build_model(params=p, scene=p.report_equations)
+    if not p.report_equations:
         return _info_native(args, p, model)
     if args.json:
         summary = {
@@ -126,7 +121,7 @@ def cmd_trim(args: argparse.Namespace) -> int:
     p = params_of(args)
     pitch, roll = math.radians(args.pitch_deg), math.radians(args.roll_deg)
     t = hover_trim(pitch=pitch, roll=roll, params=p, travel=args.travel)
-    if _native(p):
+    if not p.report_equations:
         name = _rig_name(args)
         keys = ("pitch", "roll", "V_front", "V_back", "residual_qacc", "travel_qacc")
         if args.json:
@@ -163,7 +158,7 @@ def cmd_linearize(args: argparse.Namespace) -> int:
 
     p = params_of(args)
     lin = linearize(params=p, travel=args.travel)
-    if _native(p):
+    if not p.report_equations:
         return _linearize_native(args, lin)
     an = analytic_model(params=p)
     keep = [an.state_index(s) for s in lin.model.states]

@@ -58,7 +58,7 @@ def analytic_model(*, params: Params | None = None) -> LinearModel:
         outputs ``phi, theta, psi``.
     """
     p = params if params is not None else Params()
-    if p.static or p.rig is not None:
+    if not p.report_equations:
         raise InputError(
             f"model='analytic' is the report's equations of the report's rig; rig {p.rig_name!r} "
             f"({p.thrust_model} thrust) is designed on its MuJoCo linearisation: use model='mujoco'"

@@ -382,6 +382,14 @@ class Params:
         return self.thrust_model == "static"
 
     @property
+    def report_equations(self) -> bool:
+        """Whether the report's equations describe this plant: rotor-lag thrust and the report's derived bodies.
+
+        A static-thrust rig or one with bodies of its own is analysed on its MuJoCo model only.
+        """
+        return not self.static and self.rig is None
+
+    @property
     def hover_thrust(self) -> float:
         """Both rotors' thrust holding the boom level, N.
 
