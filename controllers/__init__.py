@@ -5,6 +5,9 @@ time, as the report's q4.m-q9.m do), using NumPy, SciPy and python-control only.
 
 Modules
 -------
+:mod:`controllers.lq`
+    The one layer every design is made on (:class:`~controllers.lq.Design`, the protocol every
+    design satisfies; the MIMO LQ servo, Kalman filter, DOFB and discretisation).
 :mod:`controllers.regulator`
     :func:`lqr` (q4.m) and :func:`lq_servo` (q5.m).
 :mod:`controllers.estimator`
@@ -48,7 +51,6 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from controllers._checks import SisoPlant
     from controllers.analysis import (
         CONTROLLERS,
         DEFAULT_STEP_SIZE,
@@ -85,6 +87,7 @@ if TYPE_CHECKING:
         zoh,
     )
     from controllers.estimator import LqeDesign, lqe
+    from controllers.lq import Design, Gains, Plant, SisoPlant
     from controllers.output_feedback import DofbDesign, dofb
     from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
     from controllers.tuning import (
@@ -101,7 +104,10 @@ if TYPE_CHECKING:
 #: Public name -> the module that defines it. Each is imported on first use (module ``__getattr__``), so
 #: ``import controllers.errors`` (what heli-mj's error types need) loads neither python-control nor SciPy.
 _PUBLIC: dict[str, str] = {
-    "SisoPlant": "controllers._checks",
+    "Design": "controllers.lq",
+    "Gains": "controllers.lq",
+    "Plant": "controllers.lq",
+    "SisoPlant": "controllers.lq",
     "CONTROLLERS": "controllers.analysis",
     "DEFAULT_STEP_SIZE": "controllers.analysis",
     "AxisDesign": "controllers.analysis",
@@ -160,16 +166,19 @@ __all__ = [
     "CoupledDofbDesign",
     "CoupledLqeDesign",
     "CoupledServoDesign",
+    "Design",
     "DiscreteController",
     "DiscreteDofb",
     "DiscreteEstimator",
     "DiscreteLqServo",
     "DiscreteLqr",
     "DofbDesign",
+    "Gains",
     "LqServoDesign",
     "LqeDesign",
     "LqrDesign",
     "Margins",
+    "Plant",
     "SisoPlant",
     "StepMetrics",
     "TravelStepMetrics",

@@ -26,9 +26,10 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers._checks import frozen, siso_plant
+from controllers._checks import frozen
 from controllers.errors import DesignInputError
 from controllers.estimator import LqeDesign, lqe
+from controllers.lq import Margins, loop_margins, one_channel_plant
 from controllers.output_feedback import DofbDesign, dofb
 from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
 from controllers.tuning import AxisTuning
@@ -89,30 +90,6 @@ class StepMetrics:
     overshoot_pct: float
     peak_input_V: float
     step_size: float
-
-
-@dataclass(frozen=True)
-class Margins:
-    """Classical margins of a loop transfer function :math:`L(s)` (negative feedback).
-
-    Attributes
-    ----------
-    gain_margin : float
-        Factor by which the loop gain may change at the phase crossover (``inf``
-        if the phase never crosses -180 deg; ``< 1`` is a gain-reduction margin).
-    gain_margin_db : float
-        ``20 log10(gain_margin)``, dB (``inf`` when ``gain_margin`` is).
-    phase_margin_deg : float
-        Phase margin, deg (``inf`` if ``|L|`` never crosses 1).
-    phase_crossover_rad_s, gain_crossover_rad_s : float
-        Frequencies of the two crossovers, rad/s (``nan`` where there is none).
-    """
-
-    gain_margin: float
-    gain_margin_db: float
-    phase_margin_deg: float
-    phase_crossover_rad_s: float
-    gain_crossover_rad_s: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -317,24 +294,6 @@ def step_metrics(
     )
 
 
-def loop_margins(*, loop: control.StateSpace) -> Margins:
-    """Gain and phase margins of a SISO loop transfer function (``control.stability_margins``).
-
-    .. math:: GM = \\frac{1}{|L(j\\omega_{pc})|},\\ \\angle L(j\\omega_{pc}) = -180^\\circ;
-              \\qquad PM = 180^\\circ + \\angle L(j\\omega_{gc}),\\ |L(j\\omega_{gc})| = 1
-    """
-    gm, pm, _sm, wpc, wgc, _wms = control.stability_margins(loop)
-    gm = float(gm)
-    gm_db = 20.0 * math.log10(gm) if math.isfinite(gm) and gm > 0.0 else math.inf
-    return Margins(
-        gain_margin=gm,
-        gain_margin_db=gm_db,
-        phase_margin_deg=float(pm),
-        phase_crossover_rad_s=float(wpc),
-        gain_crossover_rad_s=float(wgc),
-    )
-
-
 def bode_data(*, system: control.StateSpace, omega: ArrayLike | None = None) -> BodeData:
     """Magnitude (dB) and unwrapped phase (deg) of a SISO system on a frequency grid.
 
@@ -415,7 +374,7 @@ def design_axis(
         raise DesignInputError(f"controller={controller!r} is unknown; valid: {', '.join(CONTROLLERS)}")
     if not isinstance(tuning, AxisTuning):
         raise TypeError(f"tuning must be an AxisTuning; got {type(tuning).__name__}")
-    siso_plant(plant)
+    one_channel_plant(plant)
     empty = np.zeros(0, dtype=np.complex128)
     if controller == "lqe":
         est = lqe(plant=plant, r_ww=tuning.r_ww, r_vv=tuning.r_vv)
@@ -434,24 +393,18 @@ def design_axis(
             bode=None,
         )
     design = design_loop(controller=controller, plant=plant, tuning=tuning)
-    if isinstance(design, LqrDesign):
-        K, Nbar, L, reg, est_poles, cl = design.K, design.Nbar, None, design.poles, empty, design.poles
-    elif isinstance(design, LqServoDesign):
-        K, Nbar, L, reg, est_poles, cl = design.K, None, None, design.poles, empty, design.poles
-    else:
-        K, Nbar, L = design.K, None, design.L
-        reg, est_poles, cl = design.regulator_poles, design.estimator_poles, design.poles
+    g = design.gains
     return AxisDesign(
         controller=controller,
         tuning=tuning,
         design=design,
-        K=K,
-        Nbar=Nbar,
-        L=L,
-        regulator_poles=reg,
-        estimator_poles=est_poles,
-        closed_loop_poles=cl,
-        margins=loop_margins(loop=design.loop),
+        K=g.K[0],
+        Nbar=None if g.Nbar is None else float(g.Nbar[0, 0]),
+        L=None if g.L is None else g.L[:, 0],
+        regulator_poles=design.regulator_poles,
+        estimator_poles=design.estimator_poles,
+        closed_loop_poles=design.poles,
+        margins=design.margins()[0],
         step=step_metrics(closed_loop=design.closed_loop, step_size=step_size),
         bode=bode_data(system=design.loop),
     )

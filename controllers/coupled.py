@@ -70,9 +70,25 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from controllers._checks import frozen, positive, sorted_poles
-from controllers.analysis import Margins, loop_margins, settling_time
+from controllers.analysis import settling_time
 from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
+from controllers.lq import (
+    Gains,
+    Margins,
+    Plant,
+    Signals,
+    compensator_loop,
+    discretise,
+    dofb_system,
+    error_dynamics,
+    input_loop,
+    kalman,
+    loop_margins,
+    named_plant,
+    servo,
+    servo_closed_loop,
+)
 from controllers.tuning import TravelTuning
 
 __all__ = [
@@ -116,69 +132,18 @@ INTEGRATORS: Final = ("xi_theta", "xi_psi")
 DEFAULT_TRAVEL_STEP: Final = math.radians(30.0)
 
 _REFERENCES: Final = tuple(f"r_{o}" for o in TRACKED)
+#: The coupled records' reference names (``r_theta``, ``r_psi``: the pitch and travel references, rad).
+COMPENSATOR_REFERENCES: Final = ("pitch", "travel")
+#: The coupled DOFB record's measurement names: the three encoders as sensed (rad).
+COMPENSATOR_SENSED: Final = ("phi_meas", "theta_meas", "psi_meas")
 _CL_OUTPUTS: Final = (*COUPLED_OUTPUTS, *COUPLED_INPUTS)
 
 
 # --------------------------------------------------------------------------- plant
 
 
-@dataclass(frozen=True, eq=False)
-class CoupledPlant:
-    """The matrices of the continuous MIMO plant ``x' = A x + B u``, ``y = C x``, in the named order.
-
-    Attributes
-    ----------
-    A : (8, 8) array
-    B : (8, 2) array
-    C : (3, 8) array
-    states, inputs, outputs : tuple of str
-        :data:`COUPLED_STATES`, :data:`COUPLED_INPUTS`, :data:`COUPLED_OUTPUTS` (or the names
-        given to :func:`coupled_plant`), the order of the rows and columns.
-    tracked : (2,) int array
-        Rows of ``C`` (indices into :attr:`outputs`) of the tracked outputs ``theta, psi``.
-    """
-
-    A: NDArray[np.float64]
-    B: NDArray[np.float64]
-    C: NDArray[np.float64]
-    states: tuple[str, ...]
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-    tracked: NDArray[np.int64]
-
-    @property
-    def n(self) -> int:
-        """Number of plant states (8)."""
-        return self.A.shape[0]
-
-    @property
-    def C_tracked(self) -> NDArray[np.float64]:
-        """``(2, n)`` rows of ``C`` giving ``y_tr = [theta, psi]``."""
-        return self.C[self.tracked, :]
-
-    def ss(self) -> control.StateSpace:
-        """The plant as a named ``control.StateSpace``."""
-        return control.ss(
-            self.A,
-            self.B,
-            self.C,
-            np.zeros((self.C.shape[0], self.B.shape[1])),
-            states=list(self.states),
-            inputs=list(self.inputs),
-            outputs=list(self.outputs),
-        )
-
-
-def _order(kind: str, labels: Sequence[str], names: Sequence[str]) -> list[int]:
-    names = tuple(names)
-    if len(set(names)) != len(names):
-        raise DesignInputError(f"{kind} names {names!r} repeat a name; give each {kind[:-1]} once")
-    if len(names) != len(labels) or set(names) != set(labels):
-        raise DesignInputError(
-            f"the plant's {kind} {tuple(labels)!r} are not the named {kind} {names!r}: the coupled design needs "
-            f"exactly these (e.g. linearize(travel='free').model.ss())"
-        )
-    return [list(labels).index(nm) for nm in names]
+#: The coupled designs' plant: a :class:`controllers.lq.Plant` in the named order, tracking ``theta, psi``.
+CoupledPlant = Plant
 
 
 def coupled_plant(
@@ -187,12 +152,12 @@ def coupled_plant(
     states: Sequence[str] = COUPLED_STATES,
     inputs: Sequence[str] = COUPLED_INPUTS,
     outputs: Sequence[str] = COUPLED_OUTPUTS,
-) -> CoupledPlant:
-    """Check a continuous MIMO ``StateSpace`` and take its matrices in the named order.
+) -> Plant:
+    """Check a continuous MIMO ``StateSpace`` and take its matrices in the named order, tracking :data:`TRACKED`.
 
     The plant's state, input and output labels must be exactly ``states``, ``inputs`` and
     ``outputs`` (in any order; rows and columns are permuted into the order given), and
-    ``outputs`` must include the tracked ``theta`` and ``psi``.
+    ``outputs`` must include the tracked ``theta`` and ``psi`` (:func:`controllers.lq.named_plant`).
 
     Parameters
     ----------
@@ -211,32 +176,7 @@ def coupled_plant(
         Discrete time, ``D != 0``, non-finite entries, labels that are not the names given,
         or no ``theta``/``psi`` output.
     """
-    if not isinstance(plant, control.StateSpace):
-        raise TypeError(f"plant must be a control.StateSpace (e.g. model.ss()); got {type(plant).__name__}")
-    if not control.isctime(plant, strict=True):
-        raise DesignInputError(f"plant must be continuous-time (dt=0); got dt={plant.dt!r}")
-    A, B, C, D = (np.array(m, dtype=np.float64) for m in (plant.A, plant.B, plant.C, plant.D))
-    if np.any(D != 0.0):
-        raise DesignInputError(f"plant must be strictly proper (D = 0); got D={D.tolist()!r}")
-    for label, mat in (("A", A), ("B", B), ("C", C)):
-        if not np.all(np.isfinite(mat)):
-            raise DesignInputError(f"plant.{label} has non-finite entries: {mat.tolist()!r}")
-    ix = _order("states", plant.state_labels, states)
-    iu = _order("inputs", plant.input_labels, inputs)
-    iy = _order("outputs", plant.output_labels, outputs)
-    outputs = tuple(outputs)
-    missing = [o for o in TRACKED if o not in outputs]
-    if missing:
-        raise DesignInputError(f"outputs {outputs!r} lack the tracked output(s) {missing!r}; valid: include theta, psi")
-    return CoupledPlant(
-        A=frozen(A[np.ix_(ix, ix)]),
-        B=frozen(B[np.ix_(ix, iu)]),
-        C=frozen(C[np.ix_(iy, ix)]),
-        states=tuple(states),
-        inputs=tuple(inputs),
-        outputs=outputs,
-        tracked=frozen([outputs.index(o) for o in TRACKED], dtype=np.int64),
-    )
+    return named_plant(plant, states=states, inputs=inputs, outputs=outputs, tracked=TRACKED)
 
 
 def _vector(name: str, value: ArrayLike, n: int, *, strict: bool | Sequence[bool]) -> NDArray[np.float64]:
@@ -388,7 +328,7 @@ class CoupledServoDesign:
         How ``r`` enters ``z'`` (``[0; I]``).
     poles : (10,) complex array
         ``eig(A_aug - B_aug K)``, rad/s, sorted by real then imaginary part.
-    plant : CoupledPlant
+    plant : Plant
     closed_loop : control.StateSpace
         States ``z`` (the plant's names, ``xi_theta``, ``xi_psi``), inputs ``[r_theta, r_psi]``
         (rad), outputs ``[phi, theta, psi, V_cyc, V_coll]`` (rad, V).
@@ -404,7 +344,7 @@ class CoupledServoDesign:
     B_aug: NDArray[np.float64]
     B_ref: NDArray[np.float64]
     poles: NDArray[np.complex128]
-    plant: CoupledPlant
+    plant: Plant
     closed_loop: control.StateSpace
 
     def loop(self, channel: int) -> control.StateSpace:
@@ -412,27 +352,55 @@ class CoupledServoDesign:
 
         .. math:: L_i(s) = K_i \\left(sI - A_{aug} + B_{aug,j} K_j\\right)^{-1} B_{aug,i}
 
-        (row ``i`` of ``K``, column ``i`` of ``B_aug``; negative-feedback convention).
+        (row ``i`` of ``K``, column ``i`` of ``B_aug``; negative-feedback convention;
+        :func:`controllers.lq.input_loop`).
         """
-        i, j = _channels(channel)
-        Aj = self.A_aug - self.B_aug[:, [j]] @ self.K[[j], :]
-        return control.ss(
-            Aj, self.B_aug[:, [i]], self.K[[i], :], np.zeros((1, 1)), inputs=[self.plant.inputs[i]], outputs=["Kz"]
+        i = _channels(channel)
+        return input_loop(A=self.A_aug, B=self.B_aug, K=self.K, channel=i, name=self.plant.inputs[i])
+
+    @property
+    def regulator_poles(self) -> NDArray[np.complex128]:
+        """:attr:`poles` (full state)."""
+        return self.poles
+
+    @property
+    def estimator_poles(self) -> NDArray[np.complex128]:
+        """Empty (full state: no estimator)."""
+        return np.zeros(0, dtype=np.complex128)
+
+    @property
+    def gains(self) -> Gains:
+        """``K`` ``(2, 10)``."""
+        return Gains(K=self.K)
+
+    def margins(self) -> tuple[Margins, ...]:
+        """Loop-at-a-time margins at ``V_cyc`` and ``V_coll`` (:meth:`loop`)."""
+        return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
+
+    def discretise(self, *, period: float) -> Compensator:
+        """At period ``T`` (see :func:`coupled_compensator`): measures the true states, state ``xi_theta, xi_psi``."""
+        return discretise(
+            plant=self.plant, K=self.K, period=period, signals=_signals(self.plant), integrate_sensed=False
         )
 
 
-def _channels(channel: int) -> tuple[int, int]:
+def _channels(channel: int) -> int:
     if isinstance(channel, bool) or channel not in (0, 1):
         raise DesignInputError(f"channel={channel!r} is not valid; valid: 0 (V_cyc) or 1 (V_coll)")
-    return int(channel), 1 - int(channel)
+    return int(channel)
 
 
-def _augment(p: CoupledPlant) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    n, m = p.n, len(TRACKED)
-    A_aug = np.block([[p.A, np.zeros((n, m))], [-p.C_tracked, np.zeros((m, m))]])
-    B_aug = np.vstack([p.B, np.zeros((m, p.B.shape[1]))])
-    B_ref = np.vstack([np.zeros((n, m)), np.eye(m)])
-    return A_aug, B_aug, B_ref
+def _signals(p: Plant) -> Signals:
+    """The coupled records' names, for the rig from the start (see :func:`coupled_compensator`)."""
+    return Signals(
+        references=COMPENSATOR_REFERENCES,
+        sensed=tuple(COMPENSATOR_SENSED[COUPLED_OUTPUTS.index(o)] for o in p.outputs),
+        states=tuple(p.states),
+        estimate=tuple(f"{s}_hat" for s in p.states),
+        integrators=INTEGRATORS,
+        outputs=tuple(p.inputs),
+        estimates=tuple(p.states),
+    )
 
 
 def coupled_lq_servo(
@@ -476,39 +444,21 @@ def coupled_lq_servo(
     nz = p.n + len(TRACKED)
     qv = _vector("q", q, nz, strict=[False] * p.n + [True] * len(TRACKED))
     rv = _vector("r", r, p.B.shape[1], strict=True)
-    A_aug, B_aug, B_ref = _augment(p)
     Q, R = np.diag(qv), np.diag(rv)
-    try:
-        K, P, poles = control.lqr(A_aug, B_aug, Q, R)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignInputError(
-            f"coupled_lq_servo(q={qv.tolist()!r}, r={rv.tolist()!r}): the Riccati equation has no stabilising "
-            f"solution ({exc})"
-        ) from exc
-    K = np.asarray(K, dtype=np.float64)
-    z_names = [*p.states, *INTEGRATORS]
-    closed_loop = control.ss(
-        A_aug - B_aug @ K,
-        B_ref,
-        np.vstack([np.hstack([p.C, np.zeros((p.C.shape[0], len(TRACKED)))]), -K]),
-        np.zeros((p.C.shape[0] + K.shape[0], len(TRACKED))),
-        states=z_names,
-        inputs=list(_REFERENCES),
-        outputs=[*p.outputs, *p.inputs],
-    )
+    sv = servo(plant=p, Q=Q, R=R, what=f"coupled_lq_servo(q={qv.tolist()!r}, r={rv.tolist()!r})")
     return CoupledServoDesign(
-        K=frozen(K),
-        K_x=frozen(K[:, : p.n]),
-        K_i=frozen(K[:, p.n :]),
-        P=frozen(P),
+        K=sv.K,
+        K_x=frozen(sv.K[:, : p.n]),
+        K_i=frozen(sv.K[:, p.n :]),
+        P=sv.P,
         Q=frozen(Q),
         R=frozen(R),
-        A_aug=frozen(A_aug),
-        B_aug=frozen(B_aug),
-        B_ref=frozen(B_ref),
-        poles=sorted_poles(poles),
+        A_aug=sv.A_aug,
+        B_aug=sv.B_aug,
+        B_ref=sv.B_ref,
+        poles=sv.poles,
         plant=p,
-        closed_loop=closed_loop,
+        closed_loop=servo_closed_loop(plant=p, servo=sv, references=_REFERENCES, integrators=INTEGRATORS),
     )
 
 
@@ -549,7 +499,7 @@ class CoupledLqeDesign:
         rad^2 s on ``phi``, ``theta``, ``psi``.
     poles : (8,) complex array
         ``eig(A - L C)``, rad/s, sorted.
-    plant : CoupledPlant
+    plant : Plant
     error_dynamics : control.StateSpace
         ``e' = (A - L C) e``, output ``C e`` (no input; for initial-condition responses).
     """
@@ -561,7 +511,7 @@ class CoupledLqeDesign:
     r_ww: NDArray[np.float64]
     r_vv: NDArray[np.float64]
     poles: NDArray[np.complex128]
-    plant: CoupledPlant
+    plant: Plant
     error_dynamics: control.StateSpace
 
 
@@ -603,36 +553,17 @@ def coupled_lqe(
     p = coupled_plant(plant, states=states, inputs=inputs, outputs=outputs)
     ww = _vector("r_ww", r_ww, p.B.shape[1], strict=True)
     vv = _vector("r_vv", r_vv, p.C.shape[0], strict=True)
-    qn = p.B @ np.diag(ww) @ p.B.T
-    qn = (qn + qn.T) / 2.0
-    rn = np.diag(vv)
-    try:
-        L, P, poles = control.lqe(p.A, np.eye(p.n), p.C, qn, rn)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignInputError(
-            f"coupled_lqe(r_ww={ww.tolist()!r}, r_vv={vv.tolist()!r}): the filter Riccati equation has no "
-            f"stabilising solution ({exc})"
-        ) from exc
-    L = np.asarray(L, dtype=np.float64)
-    error_dynamics = control.ss(
-        p.A - L @ p.C,
-        np.zeros((p.n, 1)),
-        p.C,
-        np.zeros((p.C.shape[0], 1)),
-        states=[f"e_{s}" for s in p.states],
-        inputs=["none"],
-        outputs=[f"e_{o}" for o in p.outputs],
-    )
+    L, P, qn, poles = kalman(plant=p, r_ww=ww, r_vv=vv, what=f"coupled_lqe(r_ww={ww.tolist()!r}, r_vv={vv.tolist()!r})")
     return CoupledLqeDesign(
-        L=frozen(L),
-        P=frozen(P),
-        QN=frozen(qn),
-        RN=frozen(rn),
+        L=L,
+        P=P,
+        QN=qn,
+        RN=frozen(np.diag(vv)),
         r_ww=ww,
         r_vv=vv,
-        poles=sorted_poles(poles),
+        poles=poles,
         plant=p,
-        error_dynamics=error_dynamics,
+        error_dynamics=error_dynamics(plant=p, L=L),
     )
 
 
@@ -678,7 +609,7 @@ class CoupledDofbDesign:
         psi, V_cyc, V_coll]``.
     poles : (18,) complex array
         Closed-loop poles, rad/s, sorted.
-    plant : CoupledPlant
+    plant : Plant
     """
 
     servo: CoupledServoDesign
@@ -687,7 +618,7 @@ class CoupledDofbDesign:
     compensator: control.StateSpace
     closed_loop: control.StateSpace
     poles: NDArray[np.complex128]
-    plant: CoupledPlant
+    plant: Plant
 
     @property
     def K_x(self) -> NDArray[np.float64]:
@@ -711,17 +642,32 @@ class CoupledDofbDesign:
         as the compensator computes it, so closing ``v = u_channel`` is negative feedback on
         :math:`L_i(s)`: the plant's other input is the compensator's own.
         """
-        i, j = _channels(channel)
-        p = self.plant
-        Ac, Bc, Cc = (
-            np.asarray(m, dtype=np.float64) for m in (self.compensator.A, self.compensator.B, self.compensator.C)
-        )
-        Bcy = Bc[:, len(TRACKED) :]
-        nc = Ac.shape[0]
-        A = np.block([[p.A, p.B[:, [j]] @ Cc[[j], :]], [Bcy @ p.C, Ac]])
-        B = np.vstack([p.B[:, [i]], np.zeros((nc, 1))])
-        C = np.hstack([np.zeros((1, p.n)), -Cc[[i], :]])
-        return control.ss(A, B, C, np.zeros((1, 1)), inputs=[p.inputs[i]], outputs=[f"-{p.inputs[i]}"])
+        i = _channels(channel)
+        name = f"-{self.plant.inputs[i]}"
+        return compensator_loop(plant=self.plant, compensator=self.compensator, channel=i, name=name)
+
+    @property
+    def regulator_poles(self) -> NDArray[np.complex128]:
+        """The servo's ``eig(A_aug - B_aug K)``."""
+        return self.servo.poles
+
+    @property
+    def estimator_poles(self) -> NDArray[np.complex128]:
+        """The filter's ``eig(A - L C)``."""
+        return self.estimator.poles
+
+    @property
+    def gains(self) -> Gains:
+        """``K`` ``(2, 10)``, ``L`` ``(8, 3)``."""
+        return Gains(K=self.servo.K, L=self.L)
+
+    def margins(self) -> tuple[Margins, ...]:
+        """Loop-at-a-time margins at ``V_cyc`` and ``V_coll`` (:meth:`loop`)."""
+        return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
+
+    def discretise(self, *, period: float) -> Compensator:
+        """At period ``T`` (see :func:`coupled_compensator`): measures the encoders, state ``[x_hat, xi]``."""
+        return discretise(plant=self.plant, K=self.servo.K, L=self.L, period=period, signals=_signals(self.plant))
 
 
 def coupled_dofb(
@@ -773,43 +719,13 @@ def coupled_dofb(
         r_vv=[tuning.r_vv_phi, tuning.r_vv_theta, tuning.r_vv_psi],
         **names,
     )
-    n, m, ny = p.n, len(TRACKED), p.C.shape[0]
-    A, B, C = p.A, p.B, p.C
-    Kx, Ki, L = servo.K_x, servo.K_i, est.L
-    S = np.zeros((m, ny))
-    S[np.arange(m), p.tracked] = 1.0
-
-    Ac = np.block([[A - B @ Kx - L @ C, -B @ Ki], [np.zeros((m, n)), np.zeros((m, m))]])
-    Bc = np.block([[np.zeros((n, m)), L], [np.eye(m), -S]])
-    Cc = np.hstack([-Kx, -Ki])
-    comp_states = [*(f"{s}_hat" for s in p.states), *INTEGRATORS]
-    compensator = control.ss(
-        Ac,
-        Bc,
-        Cc,
-        np.zeros((B.shape[1], m + ny)),
-        states=comp_states,
-        inputs=[*_REFERENCES, *(f"y_{o}" for o in p.outputs)],
-        outputs=list(p.inputs),
-    )
-
-    Acl = np.block(
-        [
-            [A, -B @ Kx, -B @ Ki],
-            [L @ C, A - B @ Kx - L @ C, -B @ Ki],
-            [-p.C_tracked, np.zeros((m, n)), np.zeros((m, m))],
-        ]
-    )
-    Bcl = np.vstack([np.zeros((2 * n, m)), np.eye(m)])
-    Ccl = np.vstack([np.hstack([C, np.zeros((ny, n + m))]), np.hstack([np.zeros((B.shape[1], n)), Cc])])
-    closed_loop = control.ss(
-        Acl,
-        Bcl,
-        Ccl,
-        np.zeros((ny + B.shape[1], m)),
-        states=[*p.states, *comp_states],
-        inputs=list(_REFERENCES),
-        outputs=[*p.outputs, *p.inputs],
+    compensator, closed_loop = dofb_system(
+        plant=p,
+        K=servo.K,
+        L=est.L,
+        references=_REFERENCES,
+        integrators=INTEGRATORS,
+        measured=[f"y_{o}" for o in p.outputs],
     )
     return CoupledDofbDesign(
         servo=servo,
@@ -817,7 +733,7 @@ def coupled_dofb(
         tuning=tuning,
         compensator=compensator,
         closed_loop=closed_loop,
-        poles=sorted_poles(np.linalg.eigvals(Acl)),
+        poles=sorted_poles(np.linalg.eigvals(np.asarray(closed_loop.A))),
         plant=p,
     )
 
@@ -1036,11 +952,6 @@ def analyse_coupled(
 
 # --------------------------------------------------------------------------- discrete compensator
 
-#: The coupled records' reference names (``r_theta``, ``r_psi``: the pitch and travel references, rad).
-COMPENSATOR_REFERENCES: Final = ("pitch", "travel")
-#: The coupled DOFB record's measurement names: the three encoders as sensed (rad).
-COMPENSATOR_SENSED: Final = ("phi_meas", "theta_meas", "psi_meas")
-
 
 def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, period: float) -> Compensator:
     """A coupled design at period ``T`` as one MIMO :class:`~controllers.compensator.Compensator` on both channels.
@@ -1077,74 +988,6 @@ def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, perio
     period
         ``T`` in seconds, > 0.
     """
-    from controllers.discrete import zoh
-
-    T = positive("period", period)
-    servo = design.servo if isinstance(design, CoupledDofbDesign) else design
-    if not isinstance(servo, CoupledServoDesign):
+    if not isinstance(design, CoupledServoDesign | CoupledDofbDesign):
         raise TypeError(f"design must be a CoupledServoDesign or CoupledDofbDesign; got {type(design).__name__}")
-    p = servo.plant
-    n, m, nu = p.n, len(TRACKED), p.B.shape[1]
-    Kx, Ki = np.asarray(servo.K_x), np.asarray(servo.K_i)
-    Ki_inv = np.linalg.inv(Ki)
-    refs, outs = COMPENSATOR_REFERENCES, tuple(p.inputs)
-    tr = [p.states.index(o) for o in TRACKED]
-    if isinstance(design, CoupledServoDesign):
-        ny = n
-        G = np.zeros((m, m + ny + nu))
-        for j in range(m):
-            G[j, j] = T
-            G[j, m + tr[j]] = -T
-        Z0 = np.zeros((m, m + ny + nu))
-        Z0[:, m : m + ny] = -Ki_inv @ Kx
-        Z0[:, m + ny :] = -Ki_inv
-        return Compensator(
-            period=T,
-            measures=tuple(p.states),
-            Phi=np.eye(m),
-            G=G,
-            H=-Ki,
-            D=np.hstack([np.zeros((nu, m)), -Kx]),
-            freeze=np.ones((m, nu), dtype=bool),
-            Z0=Z0,
-            states=INTEGRATORS,
-            references=refs,
-            outputs=outs,
-        )
-    A, B, C, L = p.A, p.B, p.C, np.asarray(design.L)
-    ny = C.shape[0]
-    Ae = A - L @ C
-    Phi_e, Gam = zoh(a=Ae, b=np.hstack([B, L]), period=T)
-    Gu, Gy = Gam[:, :nu], Gam[:, nu:]
-    Phi = np.eye(n + m)
-    Phi[:n, :n] = Phi_e
-    G = np.zeros((n + m, m + ny + nu))
-    G[:n, m : m + ny] = Gy
-    G[:n, m + ny :] = Gu
-    for j in range(m):
-        G[n + j, j] = T
-        G[n + j, m + int(p.tracked[j])] = -T
-    eq_y = -np.linalg.solve(Ae, L)  # x_hat0 per y0
-    eq_u = -np.linalg.solve(Ae, B)  # x_hat0 per u0
-    Z0 = np.zeros((n + m, m + ny + nu))
-    Z0[:n, m : m + ny] = eq_y
-    Z0[:n, m + ny :] = eq_u
-    Z0[n:, m : m + ny] = -Ki_inv @ Kx @ eq_y
-    Z0[n:, m + ny :] = -Ki_inv @ (np.eye(nu) + Kx @ eq_u)
-    freeze = np.zeros((n + m, nu), dtype=bool)
-    freeze[n:, :] = True
-    return Compensator(
-        period=T,
-        measures=tuple(COMPENSATOR_SENSED[COUPLED_OUTPUTS.index(o)] for o in p.outputs),
-        Phi=Phi,
-        G=G,
-        H=np.hstack([-Kx, -Ki]),
-        D=np.zeros((nu, m + ny)),
-        freeze=freeze,
-        Z0=Z0,
-        states=(*(f"{s}_hat" for s in p.states), *INTEGRATORS),
-        estimate=tuple(range(n)),
-        references=refs,
-        outputs=outs,
-        estimates=tuple(p.states),
-    )
+    return design.discretise(period=period)

@@ -55,7 +55,6 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -63,6 +62,7 @@ from controllers._checks import positive
 from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
 from controllers.estimator import LqeDesign
+from controllers.lq import Design, zoh
 from controllers.output_feedback import DofbDesign
 from controllers.regulator import LqrDesign, LqServoDesign
 
@@ -76,31 +76,6 @@ __all__ = [
     "discrete_controller",
     "zoh",
 ]
-
-
-def zoh(*, a: ArrayLike, b: ArrayLike, period: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Exact zero-order-hold discretisation of ``z' = a z + b w`` over ``period``.
-
-    .. math:: \\Phi = e^{a T}, \\qquad \\Gamma = \\int_0^T e^{a s} ds\\, b
-
-    Parameters
-    ----------
-    a : (n, n) array_like
-    b : (n, m) array_like
-    period
-        ``T`` in seconds, finite and ``> 0``.
-
-    Returns
-    -------
-    Phi : (n, n) array
-    Gamma : (n, m) array
-    """
-    T = positive("period", period)
-    a = np.atleast_2d(np.asarray(a, dtype=np.float64))
-    b = np.atleast_2d(np.asarray(b, dtype=np.float64))
-    n, m = a.shape[0], b.shape[1]
-    sys_d = control.c2d(control.ss(a, b, np.eye(n), np.zeros((n, m))), T, method="zoh")
-    return np.asarray(sys_d.A, dtype=np.float64), np.asarray(sys_d.B, dtype=np.float64)
 
 
 def _batch_shape(batch_shape: tuple[int, ...]) -> tuple[int, ...]:
@@ -476,96 +451,10 @@ def discrete_controller(
     raise TypeError(f"design must be an LqrDesign, LqServoDesign or DofbDesign; got {type(design).__name__}")
 
 
-def compensator(*, design: LqrDesign | LqServoDesign | DofbDesign, period: float) -> Compensator:
-    """The design at period ``T`` as a generic :class:`~controllers.compensator.Compensator` record.
+def compensator(*, design: Design, period: float) -> Compensator:
+    """``design.discretise(period=period)``: any design at period ``T`` as the record the kernel flies.
 
-    The same discretisation as :func:`discrete_controller` (the record's output and update
-    equal the class's, to rounding), laid out as ``u = H z + D [r; y]``,
-    ``z+ = Phi z + G [r; y; u_applied]`` with the states in ``freeze`` held while saturated.
-    With ``n`` the plant's order (3 on the report's axes) and ``T`` the period:
-
-    ==========  ======================  ===============================  ===============================
-    design      measures ``y``          state ``z`` (unit)               freeze
-    ==========  ======================  ===============================  ===============================
-    LQR, N-bar  ``x0 .. x{n-1}``        none                             none
-    LQ servo    ``y, x0 .. x{n-1}``     ``xi`` (output unit x s)         ``xi``
-    DOFB        ``y``                   ``x_hat[0..n-1]`` (state units), ``xi``
-                                        ``xi`` (output unit x s)
-    ==========  ======================  ===============================  ===============================
-
-    * LQR: :math:`u = \\bar N r - K x`, so ``D = [N-bar, -K]``; it has no bumpless start
-      (see :class:`DiscreteLqr`).
-    * LQ servo: :math:`u = -K_x x - k_I \\xi`, :math:`\\xi^+ = \\xi + T (r - y)`;
-      :math:`\\xi_0 = -(u_0 + K_x x_0) / k_I`.
-    * DOFB: :math:`u = -K_x \\hat x - k_I \\xi`,
-      :math:`\\hat x^+ = \\Phi_e \\hat x + \\Gamma_y y + \\Gamma_u u^{applied}`,
-      :math:`\\xi^+ = \\xi + T (r - y)`; :math:`\\hat x_0 = -(A - LC)^{-1}(B u_0 + L y_0)`,
-      :math:`\\xi_0 = -(u_0 + K_x \\hat x_0) / k_I` (:meth:`DiscreteDofb.initialize`).
-
-    Parameters
-    ----------
-    design
-        From :func:`controllers.regulator.lqr`, :func:`~controllers.regulator.lq_servo` or
-        :func:`controllers.output_feedback.dofb`.
-    period
-        ``T`` in seconds, > 0.
+    Kept for the callers of the per-axis records; see :func:`controllers.lq.discretise` for
+    the equations and each design's ``discretise`` for its record's names.
     """
-    ctrl = discrete_controller(design=design, period=period)
-    T = ctrl.period
-    if isinstance(ctrl, DiscreteLqr):
-        n = ctrl._K.size
-        return Compensator(
-            period=T,
-            measures=tuple(f"x{i}" for i in range(n)),
-            Phi=np.zeros((0, 0)),
-            G=np.zeros((0, n + 2)),
-            H=np.zeros(0),
-            D=np.concatenate([[ctrl._Nbar], -ctrl._K]),
-            freeze=np.zeros(0, dtype=bool),
-            Z0=np.zeros((0, n + 2)),
-            states=(),
-        )
-    if isinstance(ctrl, DiscreteLqServo):
-        Kx, kI = ctrl._Kx, float(ctrl._kI)
-        n = Kx.size
-        # [r, y, x0 .. x{n-1}, u_applied]
-        G = np.zeros((1, n + 3))
-        G[0, 0], G[0, 1] = T, -T
-        Z0 = np.concatenate([[0.0, 0.0], -Kx / kI, [-1.0 / kI]])[None, :]
-        return Compensator(
-            period=T,
-            measures=("y", *(f"x{i}" for i in range(n))),
-            Phi=np.ones((1, 1)),
-            G=G,
-            H=np.array([-kI]),
-            D=np.concatenate([[0.0, 0.0], -Kx]),
-            freeze=np.array([True]),
-            Z0=Z0,
-            states=("xi",),
-        )
-    est = ctrl.estimator
-    Kx, kI = ctrl._Kx, float(ctrl._kI)
-    n = Kx.size
-    Phi = np.zeros((n + 1, n + 1))
-    Phi[:n, :n] = est.Phi
-    Phi[n, n] = 1.0
-    # [r, y, u_applied]
-    G = np.zeros((n + 1, 3))
-    G[:n, 1], G[:n, 2] = est.Gamma_y, est.Gamma_u
-    G[n, 0], G[n, 1] = T, -T
-    Z0 = np.zeros((n + 1, 3))
-    Z0[:n, 1], Z0[:n, 2] = est._eq_y, est._eq_u
-    Z0[n, 1] = -(Kx @ est._eq_y) / kI
-    Z0[n, 2] = -(1.0 + Kx @ est._eq_u) / kI
-    return Compensator(
-        period=T,
-        measures=("y",),
-        Phi=Phi,
-        G=G,
-        H=np.concatenate([-Kx, [-kI]]),
-        D=np.zeros(2),
-        freeze=np.array([False] * n + [True]),
-        Z0=Z0,
-        states=(*(f"x_hat[{i}]" for i in range(n)), "xi"),
-        estimate=tuple(range(n)),
-    )
+    return design.discretise(period=period)

@@ -2,7 +2,8 @@
 
 The report computes the gain by duality, ``L = lqr(A', C', B Rww B', Rvv)'``;
 here :func:`control.lqe` solves the same filter Riccati equation with the
-process noise entering through the plant's input matrix ``B``.
+process noise entering through the plant's input matrix ``B``: the one-channel case of
+:func:`controllers.lq.kalman`.
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers._checks import SisoPlant, frozen, nonnegative, positive, siso_plant, sorted_poles
-from controllers.errors import DesignInputError
+from controllers._checks import frozen, nonnegative, positive
+from controllers.lq import Plant, error_dynamics, kalman, one_channel_plant
 
 __all__ = ["LqeDesign", "lqe"]
 
@@ -45,7 +46,7 @@ class LqeDesign:
         Process and measurement noise intensities used.
     poles : (n,) complex array
         Estimator (error dynamics) poles ``eig(A - L C)``, sorted.
-    plant : SisoPlant
+    plant : Plant
     error_dynamics : control.StateSpace
         ``e' = (A - L C) e`` with output ``C e`` (no input; for initial-condition responses).
     """
@@ -55,7 +56,7 @@ class LqeDesign:
     r_ww: float
     r_vv: float
     poles: NDArray[np.complex128]
-    plant: SisoPlant
+    plant: Plant
     error_dynamics: control.StateSpace
 
 
@@ -83,37 +84,16 @@ def lqe(*, plant: control.StateSpace, r_ww: float, r_vv: float) -> LqeDesign:
     ValueError
         Bad intensities or plant, or no stabilising Riccati solution.
     """
-    p: SisoPlant = siso_plant(plant)
+    p = one_channel_plant(plant)
     r_ww = nonnegative("r_ww", r_ww)
     r_vv = positive("r_vv", r_vv)
-    A, B, C = p.A, p.B, p.C
-    try:
-        # B R_ww B^T as an outer product, so it is symmetric to the last bit by construction
-        # (python-control forms G QN G^T with two matrix products, which may round the two
-        # triangles differently and then refuses the result as asymmetric). G = I keeps it exact.
-        b = B[:, 0]
-        qn = r_ww * np.outer(b, b)
-        L, P, poles = control.lqe(A, np.eye(p.n), C, qn, np.array([[r_vv]]))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignInputError(
-            f"lqe(r_ww={r_ww!r}, r_vv={r_vv!r}): the filter Riccati equation has no stabilising solution ({exc})"
-        ) from exc
-    L = np.asarray(L, dtype=np.float64).reshape(-1)
-    error_dynamics = control.ss(
-        A - np.outer(L, C[0]),
-        np.zeros((p.n, 1)),
-        C,
-        np.zeros((1, 1)),
-        states=[f"e_{s}" for s in p.states],
-        inputs=["none"],
-        outputs=[f"e_{p.output}"],
-    )
+    L, P, _qn, poles = kalman(plant=p, r_ww=[r_ww], r_vv=[r_vv], what=f"lqe(r_ww={r_ww!r}, r_vv={r_vv!r})")
     return LqeDesign(
-        L=frozen(L),
-        P=frozen(P),
+        L=frozen(L.reshape(-1)),
+        P=P,
         r_ww=r_ww,
         r_vv=r_vv,
-        poles=sorted_poles(poles),
+        poles=poles,
         plant=p,
-        error_dynamics=error_dynamics,
+        error_dynamics=error_dynamics(plant=p, L=L),
     )

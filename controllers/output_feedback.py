@@ -4,7 +4,8 @@ The regulator and the estimator are designed separately
 (:func:`controllers.regulator.lq_servo`, :func:`controllers.estimator.lqe`)
 and combined; by the separation principle the closed loop's poles are the
 union of the regulator poles ``eig(A_aug - B_aug K)`` and the estimator poles
-``eig(A - L C)``.
+``eig(A - L C)``. The compensator and closed loop are the one-channel case of
+:func:`controllers.lq.dofb_system`.
 """
 
 from __future__ import annotations
@@ -15,9 +16,20 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers._checks import SisoPlant, siso_plant, sorted_poles
+from controllers._checks import sorted_poles
+from controllers.compensator import Compensator
 from controllers.estimator import LqeDesign, lqe
-from controllers.regulator import LqServoDesign, lq_servo
+from controllers.lq import (
+    Gains,
+    Margins,
+    Plant,
+    compensator_loop,
+    discretise,
+    dofb_system,
+    loop_margins,
+    one_channel_plant,
+)
+from controllers.regulator import LqServoDesign, _signals, lq_servo
 from controllers.tuning import AxisTuning
 
 __all__ = ["DofbDesign", "dofb"]
@@ -67,7 +79,7 @@ class DofbDesign:
         compensator from ``y`` to ``u`` (negative-feedback convention).
     poles : (2n + 1,) complex array
         Closed-loop poles ``eig`` of the matrix above, sorted.
-    plant : SisoPlant
+    plant : Plant
     """
 
     servo: LqServoDesign
@@ -77,7 +89,7 @@ class DofbDesign:
     closed_loop: control.StateSpace
     loop: control.StateSpace
     poles: NDArray[np.complex128]
-    plant: SisoPlant
+    plant: Plant
 
     @property
     def K(self) -> NDArray[np.float64]:
@@ -98,6 +110,20 @@ class DofbDesign:
     def estimator_poles(self) -> NDArray[np.complex128]:
         """``(n,)`` ``eig(A - L C)``."""
         return self.estimator.poles
+
+    @property
+    def gains(self) -> Gains:
+        """``K`` as ``(1, n + 1)``, ``L`` as ``(n, 1)``."""
+        return Gains(K=self.K[None, :], L=self.L[:, None])
+
+    def margins(self) -> tuple[Margins, ...]:
+        """The margins of :attr:`loop` (one input)."""
+        return (loop_margins(loop=self.loop),)
+
+    def discretise(self, *, period: float) -> Compensator:
+        """The DOFB at period ``T`` (:func:`controllers.lq.discretise`): measures ``y``, state ``[x_hat[0..n-1], xi]``."""
+        p = self.plant
+        return discretise(plant=p, K=self.K[None, :], L=self.L[:, None], period=period, signals=_signals(p))
 
 
 def dofb(*, plant: control.StateSpace, tuning: AxisTuning) -> DofbDesign:
@@ -128,60 +154,19 @@ def dofb(*, plant: control.StateSpace, tuning: AxisTuning) -> DofbDesign:
     """
     if not isinstance(tuning, AxisTuning):
         raise TypeError(f"tuning must be an AxisTuning; got {type(tuning).__name__}")
-    p = siso_plant(plant)
+    p = one_channel_plant(plant)
     servo = lq_servo(plant=plant, rho=tuning.rho, int_penalty=tuning.int_penalty)
     est = lqe(plant=plant, r_ww=tuning.r_ww, r_vv=tuning.r_vv)
-    n = p.n
-    A, B, C = p.A, p.B, p.C
-    Kx = servo.K_x[None, :]
-    kI = servo.k_I
-    L = est.L[:, None]
-    zeros_n1 = np.zeros((n, 1))
-
-    # Compensator: z = [x_hat, xi], inputs [r, y].
-    Ac = np.block([[A - B @ Kx - L @ C, -B * kI], [np.zeros((1, n)), np.zeros((1, 1))]])
-    Bc = np.block([[zeros_n1, L], [np.ones((1, 1)), -np.ones((1, 1))]])
-    Cc = np.hstack([-Kx, [[-kI]]])
-    comp_states = [*(f"{s}_hat" for s in p.states), "xi"]
-    compensator = control.ss(
-        Ac, Bc, Cc, np.zeros((1, 2)), states=comp_states, inputs=["r", p.output], outputs=[p.input]
+    compensator, closed_loop = dofb_system(
+        plant=p, K=servo.K[None, :], L=est.L[:, None], references=["r"], integrators=["xi"], measured=[p.output]
     )
-
-    # Closed loop: [x, x_hat, xi], input r, outputs [y, u].
-    Acl = np.block(
-        [
-            [A, -B @ Kx, -B * kI],
-            [L @ C, A - B @ Kx - L @ C, -B * kI],
-            [-C, np.zeros((1, n)), np.zeros((1, 1))],
-        ]
-    )
-    Bcl = np.zeros((2 * n + 1, 1))
-    Bcl[-1, 0] = 1.0
-    Ccl = np.vstack([np.hstack([C, np.zeros((1, n + 1))]), np.hstack([np.zeros((1, n)), Cc])])
-    closed_loop = control.ss(
-        Acl,
-        Bcl,
-        Ccl,
-        np.zeros((2, 1)),
-        states=[*p.states, *comp_states],
-        inputs=["r"],
-        outputs=[p.output, p.input],
-    )
-
-    # Loop broken at the plant input: v -> plant -> y -> compensator (r = 0) -> -u.
-    Bcy = Bc[:, 1:2]
-    Aloop = np.block([[A, np.zeros((n, n + 1))], [Bcy @ C, Ac]])
-    Bloop = np.vstack([B, np.zeros((n + 1, 1))])
-    Cloop = np.hstack([np.zeros((1, n)), -Cc])
-    loop = control.ss(Aloop, Bloop, Cloop, np.zeros((1, 1)), inputs=[p.input], outputs=["-u"])
-
     return DofbDesign(
         servo=servo,
         estimator=est,
         tuning=tuning,
         compensator=compensator,
         closed_loop=closed_loop,
-        loop=loop,
-        poles=sorted_poles(np.linalg.eigvals(Acl)),
+        loop=compensator_loop(plant=p, compensator=compensator, channel=0, name="-u"),
+        poles=sorted_poles(np.linalg.eigvals(np.asarray(closed_loop.A))),
         plant=p,
     )

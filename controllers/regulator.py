@@ -8,7 +8,8 @@ The plant is a continuous, strictly proper SISO ``control.StateSpace``
 
 .. math:: J = \\int_0^\\infty \\left(x^T Q x + u^T R u\\right) dt = x_0^T P x_0
 
-(no factor 1/2).
+(no factor 1/2). Both are the one-channel case of :func:`controllers.lq.servo` (the LQR without
+integrators); each satisfies :class:`controllers.lq.Design`.
 """
 
 from __future__ import annotations
@@ -19,29 +20,23 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers._checks import SisoPlant, frozen, positive, siso_plant, sorted_poles
+from controllers._checks import frozen, positive
+from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
+from controllers.lq import (
+    Gains,
+    Margins,
+    Plant,
+    Signals,
+    discretise,
+    input_loop,
+    loop_margins,
+    one_channel_plant,
+    servo,
+    servo_closed_loop,
+)
 
 __all__ = ["LqServoDesign", "LqrDesign", "lq_servo", "lqr"]
-
-
-def _solve_lqr(
-    *, A: NDArray[np.float64], B: NDArray[np.float64], Q: NDArray[np.float64], R: float, what: str
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.complex128]]:
-    """``control.lqr`` for a single input, returning ``K`` as a 1-D ``(n,)`` array, ``P`` and poles.
-
-    ``what`` names the design in the error raised when the Riccati equation has no
-    stabilising solution.
-    """
-    try:
-        K, P, poles = control.lqr(A, B, Q, np.array([[R]]))
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignInputError(f"{what}: the Riccati equation has no stabilising solution ({exc})") from exc
-    return (
-        np.asarray(K, dtype=np.float64).reshape(-1),
-        np.asarray(P, dtype=np.float64),
-        np.asarray(poles),
-    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,7 +71,7 @@ class LqrDesign:
         Control weight ``R``.
     poles : (n,) complex array
         Closed-loop poles ``eig(A - B K)`` in rad/s, sorted by real then imaginary part.
-    plant : SisoPlant
+    plant : Plant
         The plant's matrices and names.
     closed_loop : control.StateSpace
         State ``x`` (the plant's), input ``r``, outputs ``[y, u]`` (named as the
@@ -92,9 +87,45 @@ class LqrDesign:
     Q: NDArray[np.float64]
     rho: float
     poles: NDArray[np.complex128]
-    plant: SisoPlant
+    plant: Plant
     closed_loop: control.StateSpace
     loop: control.StateSpace
+
+    @property
+    def regulator_poles(self) -> NDArray[np.complex128]:
+        """:attr:`poles` (full state: the closed loop is the state feedback's)."""
+        return self.poles
+
+    @property
+    def estimator_poles(self) -> NDArray[np.complex128]:
+        """Empty (full state: no estimator)."""
+        return np.zeros(0, dtype=np.complex128)
+
+    @property
+    def gains(self) -> Gains:
+        """``K`` as ``(1, n)`` and ``Nbar`` as ``(1, 1)``."""
+        return Gains(K=self.K[None, :], Nbar=np.array([[self.Nbar]]))
+
+    def margins(self) -> tuple[Margins, ...]:
+        """The margins of :attr:`loop` (one input)."""
+        return (loop_margins(loop=self.loop),)
+
+    def discretise(self, *, period: float) -> Compensator:
+        """:math:`u = \\bar N r - K x`: measures ``x0 .. x{n-1}``, no state, no bumpless start."""
+        p = self.plant
+        return discretise(plant=p, K=self.K[None, :], Nbar=[[self.Nbar]], period=period, signals=_signals(p))
+
+
+def _signals(p: Plant) -> Signals:
+    """A per-axis record's local names: ``r``, ``y``, ``x<i>``, ``x_hat[i]``, ``xi``, ``u``."""
+    return Signals(
+        references=("r",),
+        sensed=("y",),
+        states=tuple(f"x{i}" for i in range(p.n)),
+        estimate=tuple(f"x_hat[{i}]" for i in range(p.n)),
+        integrators=("xi",),
+        outputs=("u",),
+    )
 
 
 def lqr(*, plant: control.StateSpace, rho: float) -> LqrDesign:
@@ -120,11 +151,12 @@ def lqr(*, plant: control.StateSpace, rho: float) -> LqrDesign:
         Bad ``rho`` or plant, no stabilising Riccati solution, or a closed loop
         with a zero at ``s = 0`` (no finite :math:`\\bar N`).
     """
-    p = siso_plant(plant)
+    p = one_channel_plant(plant)
     rho = positive("rho", rho)
     A, B, C = p.A, p.B, p.C
     Q = C.T @ C
-    K, P, poles = _solve_lqr(A=A, B=B, Q=Q, R=rho, what=f"lqr(rho={rho!r})")
+    sv = servo(plant=p, Q=Q, R=rho, integral=False, what=f"lqr(rho={rho!r})")
+    K, P, poles = sv.K.reshape(-1), sv.P, sv.poles
     Acl = A - B @ K[None, :]
     # Hand-written on purpose, for teaching (the report's q4.m): N-bar scales the reference so the
     # closed loop's DC gain r -> y is one, Nbar = -1 / (C (A - B K)^-1 B); python-control has no N-bar.
@@ -148,22 +180,11 @@ def lqr(*, plant: control.StateSpace, rho: float) -> LqrDesign:
         P=frozen(P),
         Q=frozen(Q),
         rho=rho,
-        poles=sorted_poles(poles),
+        poles=poles,
         plant=p,
         closed_loop=closed_loop,
         loop=loop,
     )
-
-
-def _augment(p: SisoPlant) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The LQ-servo augmented plant: ``A_aug = [[A, 0], [-C, 0]]``, ``B_aug = [B; 0]``."""
-    # Hand-written on purpose, for teaching (the report's q5.m): the integrator state xi' = r - y
-    # appended to the plant is the LQ servo's idea; control.lqr then solves the augmented problem
-    # (python-control's create_statefbk_iosystem(integral_action=...) would hide the augmentation).
-    n = p.n
-    A_aug = np.block([[p.A, np.zeros((n, 1))], [-p.C, np.zeros((1, 1))]])
-    B_aug = np.vstack([p.B, np.zeros((1, 1))])
-    return A_aug, B_aug
 
 
 @dataclass(frozen=True, eq=False)
@@ -202,7 +223,7 @@ class LqServoDesign:
     B_aug : (n + 1, 1) array
     poles : (n + 1,) complex array
         ``eig(A_aug - B_aug K)``, sorted.
-    plant : SisoPlant
+    plant : Plant
     closed_loop : control.StateSpace
         State ``[x, xi]``, input ``r``, outputs ``[y, u]``.
     loop : control.StateSpace
@@ -217,7 +238,7 @@ class LqServoDesign:
     A_aug: NDArray[np.float64]
     B_aug: NDArray[np.float64]
     poles: NDArray[np.complex128]
-    plant: SisoPlant
+    plant: Plant
     closed_loop: control.StateSpace
     loop: control.StateSpace
 
@@ -230,6 +251,29 @@ class LqServoDesign:
     def k_I(self) -> float:
         """Integrator gain, the last entry of :attr:`K`."""
         return float(self.K[-1])
+
+    @property
+    def regulator_poles(self) -> NDArray[np.complex128]:
+        """:attr:`poles` (full state: the closed loop is the state feedback's)."""
+        return self.poles
+
+    @property
+    def estimator_poles(self) -> NDArray[np.complex128]:
+        """Empty (full state: no estimator)."""
+        return np.zeros(0, dtype=np.complex128)
+
+    @property
+    def gains(self) -> Gains:
+        """``K`` as ``(1, n + 1)``."""
+        return Gains(K=self.K[None, :])
+
+    def margins(self) -> tuple[Margins, ...]:
+        """The margins of :attr:`loop` (one input)."""
+        return (loop_margins(loop=self.loop),)
+
+    def discretise(self, *, period: float) -> Compensator:
+        """:math:`u = -K_x x - k_I \\xi`, :math:`\\xi^+ = \\xi + T (r - y)`: measures ``y, x0 .. x{n-1}``, state ``xi``."""
+        return discretise(plant=self.plant, K=self.K[None, :], period=period, signals=_signals(self.plant))
 
 
 def lq_servo(*, plant: control.StateSpace, rho: float, int_penalty: float) -> LqServoDesign:
@@ -258,38 +302,25 @@ def lq_servo(*, plant: control.StateSpace, rho: float, int_penalty: float) -> Lq
     ValueError
         Bad weights or plant, or no stabilising Riccati solution.
     """
-    p = siso_plant(plant)
+    p = one_channel_plant(plant)
     rho = positive("rho", rho)
     int_penalty = positive("int_penalty", int_penalty)
     n = p.n
-    A_aug, B_aug = _augment(p)
     Q = np.zeros((n + 1, n + 1))
     Q[:n, :n] = p.C.T @ p.C
     Q[n, n] = int_penalty
-    K, P, poles = _solve_lqr(A=A_aug, B=B_aug, Q=Q, R=rho, what=f"lq_servo(rho={rho!r}, int_penalty={int_penalty!r})")
-    states = [*p.states, "xi"]
-    r_in = np.zeros((n + 1, 1))
-    r_in[n, 0] = 1.0
-    closed_loop = control.ss(
-        A_aug - B_aug @ K[None, :],
-        r_in,
-        np.vstack([np.hstack([p.C, np.zeros((1, 1))]), -K[None, :]]),
-        np.zeros((2, 1)),
-        states=states,
-        inputs=["r"],
-        outputs=[p.output, p.input],
-    )
-    loop = control.ss(A_aug, B_aug, K[None, :], np.zeros((1, 1)), states=states, inputs=[p.input], outputs=["Kz"])
+    sv = servo(plant=p, Q=Q, R=rho, what=f"lq_servo(rho={rho!r}, int_penalty={int_penalty!r})")
+    K = sv.K.reshape(-1)
     return LqServoDesign(
         K=frozen(K),
-        P=frozen(P),
+        P=sv.P,
         Q=frozen(Q),
         rho=rho,
         int_penalty=int_penalty,
-        A_aug=frozen(A_aug),
-        B_aug=frozen(B_aug),
-        poles=sorted_poles(poles),
+        A_aug=sv.A_aug,
+        B_aug=sv.B_aug,
+        poles=sv.poles,
         plant=p,
-        closed_loop=closed_loop,
-        loop=loop,
+        closed_loop=servo_closed_loop(plant=p, servo=sv, references=["r"], integrators=["xi"]),
+        loop=input_loop(A=sv.A_aug, B=sv.B_aug, K=sv.K, channel=0, name=p.input),
     )

@@ -1,0 +1,760 @@
+"""The one controller layer: LQ servo, Kalman filter, DOFB and their discretisation on a MIMO plant.
+
+Every design in :mod:`controllers` is made here. The report's per-axis designs
+(:mod:`controllers.regulator`, :mod:`controllers.estimator`, :mod:`controllers.output_feedback`)
+are the one-channel case (one input, one measured output, one tracked output); the free
+rig's coupled designs (:mod:`controllers.coupled`) the two-channel case on the 8-state model.
+The family modules only check their arguments and name their signals.
+
+Vectors
+-------
+On a :class:`Plant` with ``n`` states, ``nu`` inputs, ``ny`` measured outputs of which ``m`` are
+tracked (:attr:`Plant.tracked`):
+
+================  ==========  ==============================================================
+vector            length      entries (unit)
+================  ==========  ==============================================================
+``x``             n           the plant's states, :attr:`Plant.states` (rad, rad/s)
+``u``             nu          the plant's inputs, :attr:`Plant.inputs` (V, deviations)
+``y``             ny          the measured outputs, :attr:`Plant.outputs` (rad)
+``r``             m           one reference per tracked output (rad)
+``xi``            m           the integrated errors, :math:`\\dot\\xi = r - C_{tr} x` (rad s)
+``z``             n + m       the servo's augmented state ``[x, xi]``
+``[x_hat, xi]``   n + m       the DOFB compensator's state (state units, rad s)
+================  ==========  ==============================================================
+
+python-control does the numerical work: :func:`control.lqr` with ``integral_action`` (the
+augmentation), :func:`control.lqe` (the filter Riccati equation), :func:`control.c2d` (the
+zero-order hold). What is hand-written is the block algebra of the DOFB compensator and
+closed loop (the report's q7.m), written out because it is what the report teaches.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import control
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers._checks import frozen, positive, sorted_poles
+from controllers.compensator import Compensator
+from controllers.errors import DesignInputError
+
+__all__ = [
+    "Design",
+    "Gains",
+    "Margins",
+    "Plant",
+    "Servo",
+    "Signals",
+    "SisoPlant",
+    "compensator_loop",
+    "discretise",
+    "dofb_system",
+    "error_dynamics",
+    "estimator_zoh",
+    "input_loop",
+    "kalman",
+    "loop_margins",
+    "named_plant",
+    "one_channel_plant",
+    "servo",
+    "servo_closed_loop",
+    "zoh",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """A continuous, strictly proper plant ``x' = A x + B u``, ``y = C x``, with named signals.
+
+    Attributes
+    ----------
+    A : (n, n) array
+    B : (n, nu) array
+    C : (ny, n) array
+    states, inputs, outputs : tuple of str
+        The names of the entries of ``x``, ``u``, ``y``, in order.
+    tracked : (m,) int array
+        Rows of ``C`` (indices into :attr:`outputs`) with a reference and integral action.
+    """
+
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    C: NDArray[np.float64]
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    tracked: NDArray[np.int64]
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return self.A.shape[0]
+
+    @property
+    def C_tracked(self) -> NDArray[np.float64]:
+        """``(m, n)`` rows of ``C`` giving the tracked outputs."""
+        return self.C[self.tracked, :]
+
+    @property
+    def input(self) -> str:
+        """The one input's name (a one-channel plant)."""
+        return self.inputs[0]
+
+    @property
+    def output(self) -> str:
+        """The one measured output's name (a one-channel plant)."""
+        return self.outputs[0]
+
+    def ss(self) -> control.StateSpace:
+        """The plant as a named ``control.StateSpace``."""
+        return control.ss(
+            self.A,
+            self.B,
+            self.C,
+            np.zeros((self.C.shape[0], self.B.shape[1])),
+            states=list(self.states),
+            inputs=list(self.inputs),
+            outputs=list(self.outputs),
+        )
+
+
+#: Kept for the per-axis designs' annotations: a one-channel :class:`Plant` is what they were made on.
+SisoPlant = Plant
+
+
+def _matrices(plant: object) -> tuple[NDArray[np.float64], ...]:
+    """``A, B, C`` of a continuous, strictly proper, finite ``control.StateSpace`` (else a named error)."""
+    if not isinstance(plant, control.StateSpace):
+        raise TypeError(f"plant must be a control.StateSpace (e.g. control.ss(A, B, C, 0)); got {type(plant).__name__}")
+    if not control.isctime(plant, strict=True):
+        raise DesignInputError(f"plant must be continuous-time (dt=0); got dt={plant.dt!r}")
+    A, B, C, D = (np.array(m, dtype=np.float64) for m in (plant.A, plant.B, plant.C, plant.D))
+    if np.any(D != 0.0):
+        raise DesignInputError(f"plant must be strictly proper (D = 0); got D={D.tolist()!r}")
+    for label, mat in (("A", A), ("B", B), ("C", C)):
+        if not np.all(np.isfinite(mat)):
+            raise DesignInputError(f"plant.{label} has non-finite entries: {mat.tolist()!r}")
+    return A, B, C
+
+
+def one_channel_plant(plant: object) -> Plant:
+    """A SISO ``control.StateSpace`` as the one-channel :class:`Plant` (its output tracked).
+
+    Raises
+    ------
+    TypeError
+        ``plant`` is not a ``control.StateSpace``.
+    DesignInputError
+        It is discrete-time, has more than one input or output, no states, a non-zero ``D`` or
+        non-finite entries.
+    """
+    A, B, C = _matrices(plant)
+    assert isinstance(plant, control.StateSpace)
+    if (plant.ninputs, plant.noutputs) != (1, 1):
+        raise DesignInputError(
+            f"plant must be SISO (1 input, 1 output); got {plant.ninputs} inputs and "
+            f"{plant.noutputs} outputs: take one axis, e.g. model.subsystem('roll').ss()"
+        )
+    if plant.nstates < 1:
+        raise DesignInputError(f"plant must have at least one state; got nstates={plant.nstates}")
+    return Plant(
+        A=frozen(A),
+        B=frozen(B),
+        C=frozen(C),
+        states=tuple(plant.state_labels),
+        inputs=(plant.input_labels[0],),
+        outputs=(plant.output_labels[0],),
+        tracked=frozen([0], dtype=np.int64),
+    )
+
+
+def _order(kind: str, labels: Sequence[str], names: Sequence[str]) -> list[int]:
+    names = tuple(names)
+    if len(set(names)) != len(names):
+        raise DesignInputError(f"{kind} names {names!r} repeat a name; give each {kind[:-1]} once")
+    if len(names) != len(labels) or set(names) != set(labels):
+        raise DesignInputError(
+            f"the plant's {kind} {tuple(labels)!r} are not the named {kind} {names!r}: the coupled design needs "
+            f"exactly these (e.g. linearize(travel='free').model.ss())"
+        )
+    return [list(labels).index(nm) for nm in names]
+
+
+def named_plant(
+    plant: object, *, states: Sequence[str], inputs: Sequence[str], outputs: Sequence[str], tracked: Sequence[str]
+) -> Plant:
+    """A MIMO ``control.StateSpace`` as a :class:`Plant`, rows and columns permuted into the named order.
+
+    The plant's state, input and output labels must be exactly ``states``, ``inputs`` and
+    ``outputs`` (in any order), and ``outputs`` must include every name in ``tracked``.
+    """
+    A, B, C = _matrices(plant)
+    assert isinstance(plant, control.StateSpace)
+    ix = _order("states", plant.state_labels, states)
+    iu = _order("inputs", plant.input_labels, inputs)
+    iy = _order("outputs", plant.output_labels, outputs)
+    outputs = tuple(outputs)
+    missing = [o for o in tracked if o not in outputs]
+    if missing:
+        raise DesignInputError(
+            f"outputs {outputs!r} lack the tracked output(s) {missing!r}; valid: include {', '.join(tracked)}"
+        )
+    return Plant(
+        A=frozen(A[np.ix_(ix, ix)]),
+        B=frozen(B[np.ix_(ix, iu)]),
+        C=frozen(C[np.ix_(iy, ix)]),
+        states=tuple(states),
+        inputs=tuple(inputs),
+        outputs=outputs,
+        tracked=frozen([outputs.index(o) for o in tracked], dtype=np.int64),
+    )
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Classical margins of a loop transfer function :math:`L(s)` (negative feedback).
+
+    Attributes
+    ----------
+    gain_margin : float
+        Factor by which the loop gain may change at the phase crossover (``inf``
+        if the phase never crosses -180 deg; ``< 1`` is a gain-reduction margin).
+    gain_margin_db : float
+        ``20 log10(gain_margin)``, dB (``inf`` when ``gain_margin`` is).
+    phase_margin_deg : float
+        Phase margin, deg (``inf`` if ``|L|`` never crosses 1).
+    phase_crossover_rad_s, gain_crossover_rad_s : float
+        Frequencies of the two crossovers, rad/s (``nan`` where there is none).
+    """
+
+    gain_margin: float
+    gain_margin_db: float
+    phase_margin_deg: float
+    phase_crossover_rad_s: float
+    gain_crossover_rad_s: float
+
+
+def loop_margins(*, loop: control.StateSpace) -> Margins:
+    """Gain and phase margins of a SISO loop transfer function (``control.stability_margins``).
+
+    .. math:: GM = \\frac{1}{|L(j\\omega_{pc})|},\\ \\angle L(j\\omega_{pc}) = -180^\\circ;
+              \\qquad PM = 180^\\circ + \\angle L(j\\omega_{gc}),\\ |L(j\\omega_{gc})| = 1
+    """
+    gm, pm, _sm, wpc, wgc, _wms = control.stability_margins(loop)
+    gm = float(gm)
+    gm_db = 20.0 * math.log10(gm) if math.isfinite(gm) and gm > 0.0 else math.inf
+    return Margins(
+        gain_margin=gm,
+        gain_margin_db=gm_db,
+        phase_margin_deg=float(pm),
+        phase_crossover_rad_s=float(wpc),
+        gain_crossover_rad_s=float(wgc),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Gains:
+    """A design's gains, whatever its family (what a run's metadata records).
+
+    Attributes
+    ----------
+    K : (nu, n + m) array
+        State feedback on ``[x, xi]`` (``m = 0`` without integral action).
+    L : (n, ny) array or None
+        Estimator gain (output feedback only).
+    Nbar : (nu, m) array or None
+        Reference gain (the LQR with N-bar only).
+    """
+
+    K: NDArray[np.float64]
+    L: NDArray[np.float64] | None = None
+    Nbar: NDArray[np.float64] | None = None
+
+
+@runtime_checkable
+class Design(Protocol):
+    """What every controller design is (per-axis and coupled): ask it, never switch on its type.
+
+    ``plant`` is the plant it was made on; ``gains`` its :class:`Gains`; ``poles`` the closed
+    loop's (rad/s, sorted), the union of ``regulator_poles`` and ``estimator_poles``; :meth:`margins` the loop-at-a-time margins at each plant input;
+    :meth:`discretise` its discrete compensator at a period, the record the kernel flies.
+    """
+
+    @property
+    def plant(self) -> Plant: ...
+
+    @property
+    def poles(self) -> NDArray[np.complex128]: ...
+
+    @property
+    def regulator_poles(self) -> NDArray[np.complex128]:
+        """The state feedback's ``eig(A_aug - B_aug K)`` (rad/s, sorted)."""
+        ...
+
+    @property
+    def estimator_poles(self) -> NDArray[np.complex128]:
+        """The estimator's ``eig(A - L C)`` (empty for a full-state law)."""
+        ...
+
+    @property
+    def gains(self) -> Gains: ...
+
+    def margins(self) -> tuple[Margins, ...]:
+        """One :class:`Margins` per plant input, the loop broken there and the others closed."""
+        ...
+
+    def discretise(self, *, period: float) -> Compensator:
+        """The design at period ``period`` (s) as a :class:`~controllers.compensator.Compensator`."""
+        ...
+
+
+# --------------------------------------------------------------------------- LQ servo
+
+
+@dataclass(frozen=True, eq=False)
+class Servo:
+    """The LQ servo's solution on the augmented plant (see :func:`servo`).
+
+    Attributes
+    ----------
+    K : (nu, n + m) array
+        ``[K_x, K_i]``; row ``i`` is plant input ``i``.
+    P : (n + m, n + m) array
+        Riccati solution.
+    poles : (n + m,) complex array
+        ``eig(A_aug - B_aug K)``, rad/s, sorted.
+    A_aug : (n + m, n + m) array
+    B_aug : (n + m, nu) array
+    B_ref : (n + m, m) array
+        How ``r`` enters ``z'`` (``[0; I]``).
+    """
+
+    K: NDArray[np.float64]
+    P: NDArray[np.float64]
+    poles: NDArray[np.complex128]
+    A_aug: NDArray[np.float64]
+    B_aug: NDArray[np.float64]
+    B_ref: NDArray[np.float64]
+
+
+def servo(*, plant: Plant, Q: ArrayLike, R: ArrayLike, integral: bool = True, what: str) -> Servo:
+    """The LQ servo: ``control.lqr(A, B, Q, R, integral_action=-C_tr)`` on ``z = [x, xi]``.
+
+    .. math::
+
+        \\dot\\xi = r - C_{tr} x, \\qquad
+        \\dot z = \\underbrace{\\begin{bmatrix} A & 0 \\\\ -C_{tr} & 0 \\end{bmatrix}}_{A_{aug}} z
+          + \\underbrace{\\begin{bmatrix} B \\\\ 0 \\end{bmatrix}}_{B_{aug}} u
+          + \\underbrace{\\begin{bmatrix} 0 \\\\ I_m \\end{bmatrix}}_{B_r} r,
+
+        u = -K z = -K_x x - K_i \\xi, \\qquad K = R^{-1} B_{aug}^T P, \\qquad
+        A_{aug}^T P + P A_{aug} - P B_{aug} R^{-1} B_{aug}^T P + Q = 0
+
+    minimising :math:`J = \\int (z^T Q z + u^T R u)\\,dt` (python-control's convention, no 1/2).
+    The integrators give zero steady-state error to constant references on any plant the loop
+    still stabilises. With ``integral=False`` there is no ``xi`` (``m = 0``): the plain LQR.
+
+    Parameters
+    ----------
+    plant
+        The plant (its :attr:`Plant.tracked` rows are integrated).
+    Q
+        ``(n + m, n + m)`` weight on ``z`` (``(n, n)`` without integral action).
+    R
+        ``(nu, nu)`` weight on ``u``.
+    integral
+        Augment with the integrators (the LQ servo) or not (the LQR).
+    what
+        Names the design in the error raised when the Riccati equation has no stabilising solution.
+    """
+    n, m, nu = plant.n, plant.tracked.size if integral else 0, plant.B.shape[1]
+    Qm, Rm = np.atleast_2d(np.asarray(Q, dtype=np.float64)), np.atleast_2d(np.asarray(R, dtype=np.float64))
+    kwargs = {"integral_action": -np.asarray(plant.C_tracked)} if m else {}
+    try:
+        K, P, poles = control.lqr(plant.A, plant.B, Qm, Rm, **kwargs)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignInputError(f"{what}: the Riccati equation has no stabilising solution ({exc})") from exc
+    A_aug = np.block([[plant.A, np.zeros((n, m))], [-plant.C_tracked[:m], np.zeros((m, m))]])
+    B_aug = np.vstack([plant.B, np.zeros((m, nu))])
+    B_ref = np.vstack([np.zeros((n, m)), np.eye(m)])
+    return Servo(
+        K=frozen(np.asarray(K, dtype=np.float64)),
+        P=frozen(P),
+        poles=sorted_poles(poles),
+        A_aug=frozen(A_aug),
+        B_aug=frozen(B_aug),
+        B_ref=frozen(B_ref),
+    )
+
+
+def servo_closed_loop(
+    *, plant: Plant, servo: Servo, references: Sequence[str], integrators: Sequence[str]
+) -> control.StateSpace:
+    """The full-state servo's closed loop: state ``z = [x, xi]``, inputs ``r``, outputs ``[y, u]``.
+
+    .. math:: \\dot z = (A_{aug} - B_{aug} K) z + B_r r, \\qquad
+              \begin{bmatrix} y \\ u \\end{bmatrix} = \begin{bmatrix} C & 0 \\ -K_x & -K_i \\end{bmatrix} z
+    """
+    p, K = plant, servo.K
+    m = servo.B_ref.shape[1]
+    ny = p.C.shape[0]
+    return control.ss(
+        servo.A_aug - servo.B_aug @ K,
+        servo.B_ref,
+        np.vstack([np.hstack([p.C, np.zeros((ny, m))]), -K]),
+        np.zeros((ny + K.shape[0], m)),
+        states=[*p.states, *integrators],
+        inputs=list(references),
+        outputs=[*p.outputs, *p.inputs],
+    )
+
+
+def input_loop(*, A: ArrayLike, B: ArrayLike, K: ArrayLike, channel: int, name: str) -> control.StateSpace:
+    """State feedback ``u = -K z`` on ``z' = A z + B u`` broken at input ``channel``, the others closed.
+
+    .. math:: L_i(s) = K_i \\left(sI - A + \\textstyle\\sum_{j \\ne i} B_j K_j\\right)^{-1} B_i
+
+    (row ``i`` of ``K``, column ``i`` of ``B``; negative-feedback convention). With one input
+    it is the classical :math:`L(s) = K (sI - A)^{-1} B`.
+    """
+    A, B, K = (np.atleast_2d(np.asarray(v, dtype=np.float64)) for v in (A, B, K))
+    others = [j for j in range(B.shape[1]) if j != channel]
+    Aj = A - B[:, others] @ K[others, :]
+    return control.ss(Aj, B[:, [channel]], K[[channel], :], np.zeros((1, 1)), inputs=[name], outputs=["Kz"])
+
+
+# --------------------------------------------------------------------------- Kalman filter
+
+
+def kalman(
+    *, plant: Plant, r_ww: ArrayLike, r_vv: ArrayLike, what: str
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.complex128]]:
+    """The steady-state Kalman filter (LQE): ``control.lqe(A, I, C, Q_N, R_vv)``.
+
+    .. math::
+
+        \\dot x = A x + B (u + w), \\quad y = C x + v, \\qquad
+        \\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x), \\quad L = P C^T R_{vv}^{-1},
+
+        A P + P A^T - P C^T R_{vv}^{-1} C P + Q_N = 0, \\qquad
+        Q_N = \\tfrac12\\left(B R_{ww} B^T + (B R_{ww} B^T)^T\\right)
+
+    with :math:`R_{ww} = \\mathrm{diag}(r_{ww})` on the inputs and
+    :math:`R_{vv} = \\mathrm{diag}(r_{vv})` on the measured outputs; the error
+    :math:`e = x - \\hat x` obeys :math:`\\dot e = (A - LC) e`. :math:`Q_N` is passed with the
+    noise input matrix ``G = I`` and symmetrised exactly (python-control refuses a covariance
+    that is not exactly symmetric).
+
+    Returns
+    -------
+    L : (n, ny) array
+    P : (n, n) array
+        Steady-state error covariance.
+    QN : (n, n) array
+    poles : (n,) complex array
+        ``eig(A - L C)``, sorted.
+    """
+    ww, vv = np.asarray(r_ww, dtype=np.float64).reshape(-1), np.asarray(r_vv, dtype=np.float64).reshape(-1)
+    qn = plant.B @ np.diag(ww) @ plant.B.T
+    qn = (qn + qn.T) / 2.0
+    try:
+        L, P, poles = control.lqe(plant.A, np.eye(plant.n), plant.C, qn, np.diag(vv))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise DesignInputError(f"{what}: the filter Riccati equation has no stabilising solution ({exc})") from exc
+    return frozen(np.asarray(L, dtype=np.float64)), frozen(P), frozen(qn), sorted_poles(poles)
+
+
+def error_dynamics(*, plant: Plant, L: ArrayLike) -> control.StateSpace:
+    """``e' = (A - L C) e`` with output ``C e`` (no input; for initial-condition responses)."""
+    ny = plant.C.shape[0]
+    return control.ss(
+        plant.A - np.asarray(L) @ plant.C,
+        np.zeros((plant.n, 1)),
+        plant.C,
+        np.zeros((ny, 1)),
+        states=[f"e_{s}" for s in plant.states],
+        inputs=["none"],
+        outputs=[f"e_{o}" for o in plant.outputs],
+    )
+
+
+# --------------------------------------------------------------------------- DOFB
+
+
+def dofb_system(
+    *,
+    plant: Plant,
+    K: ArrayLike,
+    L: ArrayLike,
+    references: Sequence[str],
+    integrators: Sequence[str],
+    measured: Sequence[str],
+) -> tuple[control.StateSpace, control.StateSpace]:
+    """The DOFB compensator and its closed loop with the plant (block algebra written out, q7.m).
+
+    Compensator, state :math:`[\\hat x, \\xi]`, inputs :math:`[r, y]`, output :math:`u`:
+
+    .. math::
+
+        \\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y, \\qquad
+        \\dot\\xi = r - S y, \\qquad u = -K_x \\hat x - K_i \\xi
+
+    (``S`` selects the tracked outputs from ``y``, :math:`S C = C_{tr}`). Closed loop, state
+    :math:`[x, \\hat x, \\xi]`, whose poles are the servo's and the filter's (separation):
+
+    .. math::
+
+        \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} =
+        \\begin{bmatrix} A & -B K_x & -B K_i \\\\
+                         L C & A - B K_x - L C & -B K_i \\\\
+                         -C_{tr} & 0 & 0 \\end{bmatrix}
+        \\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} +
+        \\begin{bmatrix} 0 \\\\ 0 \\\\ I_m \\end{bmatrix} r
+
+    Returns
+    -------
+    compensator : control.StateSpace
+        States ``[<state>_hat, *integrators]``, inputs ``[*references, *measured]``, outputs
+        the plant's inputs.
+    closed_loop : control.StateSpace
+        States ``[x, x_hat, xi]``, inputs ``references``, outputs ``[*plant.outputs, *plant.inputs]``.
+    """
+    p = plant
+    n, m, ny, nu = p.n, p.tracked.size, p.C.shape[0], p.B.shape[1]
+    A, B, C = p.A, p.B, p.C
+    K, L = np.asarray(K, dtype=np.float64), np.asarray(L, dtype=np.float64)
+    Kx, Ki = K[:, :n], K[:, n:]
+    S = np.zeros((m, ny))
+    S[np.arange(m), p.tracked] = 1.0
+    Ac = np.block([[A - B @ Kx - L @ C, -B @ Ki], [np.zeros((m, n)), np.zeros((m, m))]])
+    Bc = np.block([[np.zeros((n, m)), L], [np.eye(m), -S]])
+    Cc = np.hstack([-Kx, -Ki])
+    comp_states = [*(f"{s}_hat" for s in p.states), *integrators]
+    compensator = control.ss(
+        Ac, Bc, Cc, np.zeros((nu, m + ny)), states=comp_states, inputs=[*references, *measured], outputs=list(p.inputs)
+    )
+    Acl = np.block(
+        [
+            [A, -B @ Kx, -B @ Ki],
+            [L @ C, A - B @ Kx - L @ C, -B @ Ki],
+            [-p.C_tracked, np.zeros((m, n)), np.zeros((m, m))],
+        ]
+    )
+    Bcl = np.vstack([np.zeros((2 * n, m)), np.eye(m)])
+    Ccl = np.vstack([np.hstack([C, np.zeros((ny, n + m))]), np.hstack([np.zeros((nu, n)), Cc])])
+    closed_loop = control.ss(
+        Acl,
+        Bcl,
+        Ccl,
+        np.zeros((ny + nu, m)),
+        states=[*p.states, *comp_states],
+        inputs=list(references),
+        outputs=[*p.outputs, *p.inputs],
+    )
+    return compensator, closed_loop
+
+
+def compensator_loop(*, plant: Plant, compensator: control.StateSpace, channel: int, name: str) -> control.StateSpace:
+    """A strictly proper compensator around ``plant``, broken at plant input ``channel`` (``r = 0``).
+
+    State ``[x, z]``; input ``v`` into plant input ``channel``; output ``-u_channel`` as the
+    compensator computes it, so closing ``v = u_channel`` is negative feedback on
+    :math:`L_i(s)`; the plant's other inputs are the compensator's own.
+    """
+    p = plant
+    Ac, Bc, Cc = (np.asarray(mat, dtype=np.float64) for mat in (compensator.A, compensator.B, compensator.C))
+    Bcy = Bc[:, p.tracked.size :]
+    others = [j for j in range(p.B.shape[1]) if j != channel]
+    A = np.block([[p.A, p.B[:, others] @ Cc[others, :]], [Bcy @ p.C, Ac]])
+    B = np.vstack([p.B[:, [channel]], np.zeros((Ac.shape[0], 1))])
+    C = np.hstack([np.zeros((1, p.n)), -Cc[[channel], :]])
+    return control.ss(A, B, C, np.zeros((1, 1)), inputs=[p.inputs[channel]], outputs=[name])
+
+
+# --------------------------------------------------------------------------- discretisation
+
+
+def zoh(*, a: ArrayLike, b: ArrayLike, period: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Exact zero-order-hold discretisation of ``z' = a z + b w`` over ``period`` (:func:`control.c2d`).
+
+    .. math:: \\Phi = e^{a T}, \\qquad \\Gamma = \\int_0^T e^{a s} ds\\, b
+
+    Returns ``Phi`` ``(n, n)`` and ``Gamma`` ``(n, m)``.
+    """
+    T = positive("period", period)
+    a = np.atleast_2d(np.asarray(a, dtype=np.float64))
+    b = np.atleast_2d(np.asarray(b, dtype=np.float64))
+    n, m = a.shape[0], b.shape[1]
+    sys_d = control.c2d(control.ss(a, b, np.eye(n), np.zeros((n, m))), T, method="zoh")
+    return np.asarray(sys_d.A, dtype=np.float64), np.asarray(sys_d.B, dtype=np.float64)
+
+
+def estimator_zoh(*, plant: Plant, L: ArrayLike, period: float) -> tuple[NDArray[np.float64], ...]:
+    """The estimator at period ``T``, exact for held ``u`` and ``y``, and its equilibrium.
+
+    .. math::
+
+        \\hat x_{k+1} = \\Phi_e \\hat x_k + \\Gamma_u u_k + \\Gamma_y y_k, \\qquad
+        \\Phi_e = e^{(A - L C) T}, \\quad
+        [\\Gamma_u\\ \\Gamma_y] = \\int_0^T e^{(A - L C)s} ds\\, [B\\ L],
+
+        \\hat x_{eq} = -(A - L C)^{-1} (B u + L y) = E_u u + E_y y
+
+    Returns
+    -------
+    Phi_e : (n, n); Gamma_u : (n, nu); Gamma_y : (n, ny); E_u : (n, nu); E_y : (n, ny)
+    """
+    L = np.atleast_2d(np.asarray(L, dtype=np.float64))
+    nu = plant.B.shape[1]
+    F = plant.A - L @ plant.C
+    BL = np.hstack([plant.B, L])
+    Phi, Gam = zoh(a=F, b=BL, period=period)
+    eq = -np.linalg.solve(F, BL)
+    return Phi, Gam[:, :nu].copy(), Gam[:, nu:].copy(), eq[:, :nu].copy(), eq[:, nu:].copy()
+
+
+@dataclass(frozen=True)
+class Signals:
+    """The names a discrete record gives its signals (:class:`~controllers.compensator.Compensator`).
+
+    Attributes
+    ----------
+    references : tuple of str
+        One per tracked output.
+    sensed : tuple of str
+        One per plant output, as the compensator measures it.
+    states : tuple of str
+        One per plant state, as a full-state law measures it.
+    estimate : tuple of str
+        The state entries of the estimate ``x_hat``.
+    integrators : tuple of str
+        The state entries of ``xi``.
+    outputs : tuple of str
+        One per plant input.
+    estimates : tuple of str
+        The plant states the estimate holds (empty: the record's default ``x0, x1, ...``).
+    """
+
+    references: tuple[str, ...]
+    sensed: tuple[str, ...]
+    states: tuple[str, ...]
+    estimate: tuple[str, ...]
+    integrators: tuple[str, ...]
+    outputs: tuple[str, ...]
+    estimates: tuple[str, ...] = ()
+
+
+def discretise(
+    *,
+    plant: Plant,
+    K: ArrayLike,
+    period: float,
+    signals: Signals,
+    L: ArrayLike | None = None,
+    Nbar: ArrayLike | None = None,
+    integrate_sensed: bool = True,
+) -> Compensator:
+    """Any design at period ``T`` as one :class:`~controllers.compensator.Compensator`.
+
+    Integrators by forward Euler (exact for held ``r``, ``y``), the estimator exact for
+    zero-order-held inputs and driven by the *applied* inputs (:func:`estimator_zoh`), every
+    integrator held while any channel saturates (through ``K_i`` each drives every channel):
+
+    =============  ===========================  ================================================
+    law            measures (record ``y``)      ``u``; ``z+``; bumpless ``z0``
+    =============  ===========================  ================================================
+    LQR, N-bar     ``x``                        :math:`\\bar N r - K x`; none; none
+    (no ``K_i``)
+    LQ servo       ``[S y, x]`` (or ``x``       :math:`-K_x x - K_i \\xi`;
+    (full state)   with ``integrate_sensed``    :math:`\\xi + T (r - S y)` (or :math:`r - C_{tr} x`);
+                   false)                       :math:`\\xi_0 = -K_i^{-1} (u_0 + K_x x_0)`
+    DOFB           ``y``                        :math:`-K_x \\hat x - K_i \\xi`;
+    (``L`` given)                               :math:`[\\Phi_e \\hat x + \\Gamma_u u + \\Gamma_y y,\\ \\xi + T (r - S y)]`;
+                                                :math:`\\hat x_0 = E_u u_0 + E_y y_0`,
+                                                :math:`\\xi_0 = -K_i^{-1} (u_0 + K_x \\hat x_0)`
+    =============  ===========================  ================================================
+
+    Parameters
+    ----------
+    plant
+        The plant the design was made on.
+    K
+        ``(nu, n)`` (LQR, with ``Nbar``) or ``(nu, n + m)`` ``[K_x, K_i]``.
+    period
+        ``T`` in seconds, > 0.
+    signals
+        The record's names.
+    L
+        ``(n, ny)`` estimator gain: output feedback.
+    Nbar
+        ``(nu, m)`` reference gain: the LQR (``K`` has no integrator columns).
+    integrate_sensed
+        Full state: integrate the sensed tracked outputs (measured as well) or ``C_tr x``.
+    """
+    T = positive("period", period)
+    p, s = plant, signals
+    n, nu, m = p.n, p.B.shape[1], p.tracked.size
+    K = np.atleast_2d(np.asarray(K, dtype=np.float64))
+    Kx, Ki = K[:, :n], K[:, n:]
+    mi = Ki.shape[1]  # integrators (0 for the LQR)
+    if L is not None:
+        measures, ny = s.sensed, p.C.shape[0]
+        nx = n
+    else:
+        sensed = tuple(s.sensed[int(j)] for j in p.tracked) if integrate_sensed and mi else ()
+        measures, ny, nx = (*sensed, *s.states), len(sensed) + n, 0
+    nz = nx + mi
+    nw = m + ny
+    # Integrator rows: xi+ = xi + T (r - S y_meas).
+    G = np.zeros((nz, nw + nu))
+    for j in range(mi):
+        G[nx + j, j] = T
+        if L is not None:
+            G[nx + j, m + int(p.tracked[j])] = -T
+        elif integrate_sensed:
+            G[nx + j, m + j] = -T
+        else:
+            G[nx + j, nw - n : nw] = -T * p.C_tracked[j]
+    Phi = np.eye(nz)
+    H = np.zeros((nu, nz))
+    D = np.zeros((nu, nw))
+    Z0 = np.zeros((nz, nw + nu))
+    H[:, nx:] = -Ki
+    Ki_inv = np.linalg.inv(Ki) if mi else np.zeros((0, nu))
+    if L is not None:
+        Phi_e, Gu, Gy, Eu, Ey = estimator_zoh(plant=p, L=L, period=T)
+        Phi[:n, :n] = Phi_e
+        G[:n, m:nw], G[:n, nw:] = Gy, Gu
+        H[:, :n] = -Kx
+        Z0[:n, m:nw], Z0[:n, nw:] = Ey, Eu
+        Z0[n:, m:nw] = -Ki_inv @ Kx @ Ey
+        Z0[n:, nw:] = -Ki_inv @ (np.eye(nu) + Kx @ Eu)
+    else:
+        D[:, nw - n :] = -Kx
+        if Nbar is not None:
+            D[:, :m] = np.atleast_2d(np.asarray(Nbar, dtype=np.float64))
+        Z0[:, nw - n : nw] = -Ki_inv @ Kx
+        Z0[:, nw:] = -Ki_inv
+    freeze = np.zeros((nz, nu), dtype=bool)
+    freeze[nx:, :] = True
+    return Compensator(
+        period=T,
+        measures=measures,
+        Phi=Phi,
+        G=G,
+        H=H,
+        D=D,
+        freeze=freeze,
+        Z0=Z0,
+        states=(*(s.estimate if L is not None else ()), *s.integrators[:mi]),
+        estimate=tuple(range(nx)),
+        references=s.references,
+        outputs=s.outputs,
+        estimates=s.estimates if L is not None else (),
+    )
