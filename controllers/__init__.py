@@ -22,6 +22,8 @@ Modules
 :mod:`controllers.coupled`
     The free rig's coupled MIMO design on the 8-state model (:func:`coupled_dofb`: LQ servo
     on pitch and travel plus Kalman filter), tuned by a tuning's ``[travel]`` table.
+:mod:`controllers.weights`
+    Tuning rules: Bryson's rule on the ``[travel]`` table, encoder noise intensities.
 :mod:`controllers.analysis`
     :func:`design_axis`: poles, step information, margins, Bode data.
 

@@ -26,7 +26,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers._checks import frozen
+from controllers._checks import frozen, positive
 from controllers.errors import DesignInputError
 from controllers.estimator import LqeDesign, lqe
 from controllers.lq import Margins, loop_margins, one_channel_plant
@@ -37,18 +37,21 @@ from controllers.tuning import AxisTuning
 __all__ = [
     "CONTROLLERS",
     "DEFAULT_STEP_SIZE",
+    "DEFAULT_TRAVEL_STEP",
     "LOOP_CONTROLLERS",
     "SETTLING_THRESHOLD",
     "AxisDesign",
     "BodeData",
     "Margins",
     "StepMetrics",
+    "TravelStepMetrics",
     "bode_data",
     "design_axis",
     "design_loop",
     "loop_margins",
     "settling_time",
     "step_metrics",
+    "travel_step",
 ]
 
 #: Controller names accepted by :func:`design_axis`.
@@ -60,6 +63,9 @@ LoopDesign = LqrDesign | LqServoDesign | DofbDesign
 
 #: The reference step of :func:`design_axis`: 20 degrees in rad (the report's q4.m/q5.m step).
 DEFAULT_STEP_SIZE: Final = math.radians(20.0)
+
+#: The travel step of the coupled design checks: 30 deg, in rad.
+DEFAULT_TRAVEL_STEP: Final = math.radians(30.0)
 
 #: Settling band (a fraction of the step) and rise-time limits of the step information.
 SETTLING_THRESHOLD: Final = 0.02
@@ -407,4 +413,87 @@ def design_axis(
         margins=design.margins()[0],
         step=step_metrics(closed_loop=design.closed_loop, step_size=step_size),
         bode=bode_data(system=design.loop),
+    )
+
+
+@dataclass(frozen=True)
+class TravelStepMetrics:
+    """A linear closed loop's response to a travel step with the pitch reference held at 0.
+
+    Attributes
+    ----------
+    step : float
+        The travel step ``r_psi``, rad.
+    settling_time_s : float
+        From the step into the 2 % band around ``r_psi`` for good
+        (:func:`controllers.analysis.settling_time`), s; ``nan`` if not settled on the grid.
+    overshoot_pct : float
+        ``100 (max psi - r_psi) / r_psi`` (0 if the response never passes the reference), %.
+    peak_roll : float
+        ``max |phi|``, rad.
+    peak_pitch : float
+        ``max |theta|`` (the pitch error, the reference being 0), rad.
+    peak_V_cyc : float
+        ``max |V_cyc|``, V.
+    peak_dV_coll : float
+        ``max |V_coll - V_coll0|``, V.
+    final_error : float
+        ``psi - r_psi`` at the end of the grid, rad.
+    """
+
+    step: float
+    settling_time_s: float
+    overshoot_pct: float
+    peak_roll: float
+    peak_pitch: float
+    peak_V_cyc: float
+    peak_dV_coll: float
+    final_error: float
+
+
+def travel_step(
+    *, closed_loop: control.StateSpace, step: float = DEFAULT_TRAVEL_STEP, duration: float = 60.0, n_points: int = 6001
+) -> TravelStepMetrics:
+    """The travel-step figures of a coupled closed loop (``control.forced_response``).
+
+    Parameters
+    ----------
+    closed_loop
+        Inputs ``[r_theta, r_psi]``, outputs ``[phi, theta, psi, V_cyc, V_coll]``
+        (``CoupledServoDesign.closed_loop`` or ``CoupledDofbDesign.closed_loop``), stable.
+    step
+        Travel step, rad, finite and non-zero.
+    duration
+        Length of the grid from the step, s (> 0).
+    n_points
+        Samples of the grid (>= 2).
+    """
+    if (closed_loop.ninputs, closed_loop.noutputs) != (2, 5):
+        raise DesignInputError(
+            f"closed_loop must have 2 inputs (r_theta, r_psi) and 5 outputs (phi, theta, psi, V_cyc, V_coll); "
+            f"got {closed_loop.ninputs} and {closed_loop.noutputs}"
+        )
+    step = float(step)
+    if not math.isfinite(step) or step == 0.0:
+        raise DesignInputError(f"step={step!r} must be a finite non-zero travel step in rad")
+    duration = positive("duration", duration)
+    if isinstance(n_points, bool) or not isinstance(n_points, int) or n_points < 2:
+        raise DesignInputError(f"n_points={n_points!r} must be an integer >= 2")
+    poles = np.linalg.eigvals(np.asarray(closed_loop.A))
+    if np.any(poles.real >= 0.0):
+        raise DesignInputError(f"closed loop is not asymptotically stable: poles {poles.tolist()!r}")
+    t = np.linspace(0.0, duration, n_points)
+    u = np.vstack([np.zeros_like(t), np.full_like(t, step)])
+    y = np.asarray(control.forced_response(closed_loop, T=t, U=u).outputs)
+    phi, theta, psi, v_cyc, v_coll = y
+    settled = settling_time(t=t, y=psi, target=step, step=step)
+    return TravelStepMetrics(
+        step=step,
+        settling_time_s=math.nan if settled is None else settled,
+        overshoot_pct=max(0.0, 100.0 * float(np.max((psi - step) * np.sign(step))) / abs(step)),
+        peak_roll=float(np.max(np.abs(phi))),
+        peak_pitch=float(np.max(np.abs(theta))),
+        peak_V_cyc=float(np.max(np.abs(v_cyc))),
+        peak_dV_coll=float(np.max(np.abs(v_coll))),
+        final_error=float(psi[-1] - step),
     )

@@ -38,24 +38,8 @@ gain        shape    entry ``[i, j]``
 The DOFB compensator's state is ``[x_hat (8), xi_theta, xi_psi]``, its inputs
 ``[r_theta, r_psi, y_phi, y_theta, y_psi]`` (rad) and its outputs ``[V_cyc, V_coll]`` (V).
 
-Default tuning
---------------
-The ``[travel]`` table of the tuning (:class:`controllers.tuning.TravelTuning`) holds Bryson
-scales; :func:`bryson_weights` turns them into :math:`Q = \\mathrm{diag}(1/s_i^2)`,
-:math:`R = \\mathrm{diag}(1/s_{u,j}^2)`. The shipped default (``table3.toml``, whose comments
-give each number's origin) takes the scales from the spec: roll 20 deg (the largest roll
-allowed), pitch error 1 deg, travel error the 30 deg step, |V| 5 V, rates the angle scale
-covered in half a second, rotor speeds the deviation 5 V holds in steady state, and each
-integral the error scale held for T_i = 2 s. Bryson's rule with these alone settles a 30 deg
-travel step in 15.4 s (target 10 s): it prices a 30 deg travel error like a 20 deg roll,
-though the travel error lasts seconds and the roll peak does not. The one adjustment is a
-documented factor 2 on the travel scales (travel error 15 deg, its integral 30 deg s), which
-meets the targets on the linear model with the roll at about half its limit
-(:func:`analyse_coupled` reports the figures). Measurement noise: :func:`encoder_noise_intensity`
-from the report's encoders (2 pi/4096 rad on roll and pitch, 2 pi/8192 rad on travel) plus
-0.02 deg Gaussian noise, sampled at 1 kHz; process noise on both inputs
-:math:`R_{ww} = 100\\,\\mathrm{V^2/rad^2} \\times R_{vv,\\phi}`, Table 3's roll noise ratio
-(:math:`R_{ww}/R_{vv} = 1/0.01`) kept with the encoder's :math:`R_{vv}`.
+Tuning rules: :mod:`controllers.weights` (Bryson scales, encoder noise), which explains the
+shipped default.
 """
 
 from __future__ import annotations
@@ -69,8 +53,8 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers._checks import frozen, positive, sorted_poles
-from controllers.analysis import settling_time
+from controllers._checks import frozen, sorted_poles
+from controllers.analysis import DEFAULT_TRAVEL_STEP, TravelStepMetrics, travel_step
 from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
 from controllers.lq import (
@@ -78,6 +62,7 @@ from controllers.lq import (
     Margins,
     Plant,
     Signals,
+    closed_around,
     compensator_loop,
     discretise,
     dofb_system,
@@ -90,6 +75,7 @@ from controllers.lq import (
     servo_closed_loop,
 )
 from controllers.tuning import TravelTuning
+from controllers.weights import COUPLED_STATES, bryson_weights, encoder_noise_intensity
 
 __all__ = [
     "COMPENSATOR_REFERENCES",
@@ -118,8 +104,6 @@ __all__ = [
     "travel_step",
 ]
 
-#: Plant states, in the design's order (rad, rad, rad, rad/s, rad/s, rad/s, rad/s, rad/s).
-COUPLED_STATES: Final = ("phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot", "omega_cyc", "omega_coll")
 #: Plant inputs (V, deviations from the hover trim).
 COUPLED_INPUTS: Final = ("V_cyc", "V_coll")
 #: Measured outputs, the three encoders (rad).
@@ -128,8 +112,6 @@ COUPLED_OUTPUTS: Final = ("phi", "theta", "psi")
 TRACKED: Final = ("theta", "psi")
 #: The integrator states, ``xi_j' = r_j - y_j`` for ``j`` in :data:`TRACKED` (rad s).
 INTEGRATORS: Final = ("xi_theta", "xi_psi")
-#: The travel step of the design checks: 30 deg, in rad.
-DEFAULT_TRAVEL_STEP: Final = math.radians(30.0)
 
 _REFERENCES: Final = tuple(f"r_{o}" for o in TRACKED)
 #: The coupled records' reference names (``r_theta``, ``r_psi``: the pitch and travel references, rad).
@@ -195,93 +177,6 @@ def _vector(name: str, value: ArrayLike, n: int, *, strict: bool | Sequence[bool
                 f"(all of {name}={arr.tolist()!r})"
             )
     return frozen(arr)
-
-
-# --------------------------------------------------------------------------- tuning rules
-
-
-def bryson_weights(
-    tuning: TravelTuning, *, states: Sequence[str] = COUPLED_STATES
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Bryson's rule on the ``[travel]`` table: the diagonals of the servo's ``Q`` and ``R``.
-
-    .. math:: Q_{ii} = \\frac{1}{s_i^2}, \\qquad R_{jj} = \\frac{1}{s_{u_j}^2}
-
-    with the scales converted to SI (deg to rad).
-
-    Parameters
-    ----------
-    tuning
-        The ``[travel]`` table.
-    states
-        The plant's states, in the design's order: :data:`COUPLED_STATES` or a subset of them (a
-        static-thrust rig has no ``omega_cyc``, ``omega_coll``).
-
-    Returns
-    -------
-    q : (len(states) + 2,) array
-        Weights on ``z = [x, xi_theta, xi_psi]``, for the report's 8 states ``[phi, theta, psi, phi_dot,
-        theta_dot, psi_dot, omega_cyc, omega_coll, xi_theta, xi_psi]``: 1/rad^2 (0-2), 1/(rad/s)^2 (3-7),
-        1/(rad s)^2 (8, 9).
-    r : (2,) array
-        Weights on ``[V_cyc, V_coll]``, 1/V^2.
-    """
-    unknown = [s for s in states if s not in COUPLED_STATES]
-    if unknown:
-        raise DesignInputError(f"states {unknown!r} have no Bryson scale; valid: a subset of {COUPLED_STATES!r}")
-    if not isinstance(tuning, TravelTuning):
-        raise TypeError(f"tuning must be a TravelTuning (a tuning's [travel] table); got {type(tuning).__name__}")
-    t = tuning
-    scales = np.array(
-        [
-            math.radians(t.phi_max_deg),
-            math.radians(t.theta_max_deg),
-            math.radians(t.psi_max_deg),
-            math.radians(t.phi_dot_max_deg_per_s),
-            math.radians(t.theta_dot_max_deg_per_s),
-            math.radians(t.psi_dot_max_deg_per_s),
-            t.omega_cyc_max_rad_s,
-            t.omega_coll_max_rad_s,
-            math.radians(t.xi_theta_max_deg_s),
-            math.radians(t.xi_psi_max_deg_s),
-        ]
-    )
-    keep = [COUPLED_STATES.index(s) for s in states] + [len(COUPLED_STATES), len(COUPLED_STATES) + 1]
-    return frozen(1.0 / scales[keep] ** 2), frozen(1.0 / np.array([t.V_cyc_max, t.V_coll_max]) ** 2)
-
-
-def encoder_noise_intensity(*, counts: float, noise_std: float, period: float) -> float:
-    """Measurement noise intensity of an encoder read every ``period``: the tuning rule for ``R_vv``.
-
-    .. math:: R_{vv} = \\left(\\frac{\\Delta^2}{12} + \\sigma^2\\right) T, \\qquad \\Delta = \\frac{2\\pi}{N}
-
-    The quantisation error of a step :math:`\\Delta` is uniform, variance :math:`\\Delta^2/12`;
-    independent Gaussian noise adds :math:`\\sigma^2`. A white sequence of variance
-    :math:`\\sigma_v^2` sampled every :math:`T` has the continuous-time intensity (the spectral
-    density a Kalman filter's :math:`R_{vv}` is) :math:`\\sigma_v^2 T`.
-
-    Parameters
-    ----------
-    counts
-        Encoder counts per revolution ``N`` (> 0).
-    noise_std
-        Standard deviation of the added noise :math:`\\sigma`, rad (>= 0).
-    period
-        Sampling period ``T``, s (> 0).
-
-    Returns
-    -------
-    float
-        :math:`R_{vv}`, rad^2 s.
-    """
-    n = positive("counts", counts)
-    if isinstance(noise_std, bool) or not isinstance(noise_std, int | float) or not math.isfinite(noise_std):
-        raise DesignInputError(f"noise_std={noise_std!r} is not valid; valid: a finite number of rad >= 0")
-    if noise_std < 0.0:
-        raise DesignInputError(f"noise_std={noise_std!r} is not valid; valid: a finite number of rad >= 0")
-    T = positive("period", period)
-    step = 2.0 * math.pi / n
-    return (step**2 / 12.0 + float(noise_std) ** 2) * T
 
 
 # --------------------------------------------------------------------------- LQ servo
@@ -777,109 +672,10 @@ def coupled_closed_loop(
     if not isinstance(design, CoupledDofbDesign):
         raise TypeError(f"design must be a CoupledDofbDesign (from coupled_dofb); got {type(design).__name__}")
     p = coupled_plant(plant, states=states, inputs=inputs, outputs=outputs)
-    Ac, Bc, Cc = (
-        np.asarray(m, dtype=np.float64) for m in (design.compensator.A, design.compensator.B, design.compensator.C)
-    )
-    m, ny, n = len(TRACKED), p.C.shape[0], p.n
-    Bcr, Bcy = Bc[:, :m], Bc[:, m:]
-    A = np.block([[p.A, p.B @ Cc], [Bcy @ p.C, Ac]])
-    B = np.vstack([np.zeros((n, m)), Bcr])
-    C = np.vstack([np.hstack([p.C, np.zeros((ny, Ac.shape[0]))]), np.hstack([np.zeros((p.B.shape[1], n)), Cc])])
-    return control.ss(
-        A,
-        B,
-        C,
-        np.zeros((ny + p.B.shape[1], m)),
-        states=[*p.states, *design.compensator.state_labels],
-        inputs=list(_REFERENCES),
-        outputs=[*p.outputs, *p.inputs],
-    )
+    return closed_around(plant=p, compensator=design.compensator)
 
 
 # --------------------------------------------------------------------------- analysis
-
-
-@dataclass(frozen=True)
-class TravelStepMetrics:
-    """A linear closed loop's response to a travel step with the pitch reference held at 0.
-
-    Attributes
-    ----------
-    step : float
-        The travel step ``r_psi``, rad.
-    settling_time_s : float
-        From the step into the 2 % band around ``r_psi`` for good
-        (:func:`controllers.analysis.settling_time`), s; ``nan`` if not settled on the grid.
-    overshoot_pct : float
-        ``100 (max psi - r_psi) / r_psi`` (0 if the response never passes the reference), %.
-    peak_roll : float
-        ``max |phi|``, rad.
-    peak_pitch : float
-        ``max |theta|`` (the pitch error, the reference being 0), rad.
-    peak_V_cyc : float
-        ``max |V_cyc|``, V.
-    peak_dV_coll : float
-        ``max |V_coll - V_coll0|``, V.
-    final_error : float
-        ``psi - r_psi`` at the end of the grid, rad.
-    """
-
-    step: float
-    settling_time_s: float
-    overshoot_pct: float
-    peak_roll: float
-    peak_pitch: float
-    peak_V_cyc: float
-    peak_dV_coll: float
-    final_error: float
-
-
-def travel_step(
-    *, closed_loop: control.StateSpace, step: float = DEFAULT_TRAVEL_STEP, duration: float = 60.0, n_points: int = 6001
-) -> TravelStepMetrics:
-    """The travel-step figures of a coupled closed loop (``control.forced_response``).
-
-    Parameters
-    ----------
-    closed_loop
-        Inputs ``[r_theta, r_psi]``, outputs ``[phi, theta, psi, V_cyc, V_coll]``
-        (``CoupledServoDesign.closed_loop`` or ``CoupledDofbDesign.closed_loop``), stable.
-    step
-        Travel step, rad, finite and non-zero.
-    duration
-        Length of the grid from the step, s (> 0).
-    n_points
-        Samples of the grid (>= 2).
-    """
-    if (closed_loop.ninputs, closed_loop.noutputs) != (2, 5):
-        raise DesignInputError(
-            f"closed_loop must have 2 inputs (r_theta, r_psi) and 5 outputs (phi, theta, psi, V_cyc, V_coll); "
-            f"got {closed_loop.ninputs} and {closed_loop.noutputs}"
-        )
-    step = float(step)
-    if not math.isfinite(step) or step == 0.0:
-        raise DesignInputError(f"step={step!r} must be a finite non-zero travel step in rad")
-    duration = positive("duration", duration)
-    if isinstance(n_points, bool) or not isinstance(n_points, int) or n_points < 2:
-        raise DesignInputError(f"n_points={n_points!r} must be an integer >= 2")
-    poles = np.linalg.eigvals(np.asarray(closed_loop.A))
-    if np.any(poles.real >= 0.0):
-        raise DesignInputError(f"closed loop is not asymptotically stable: poles {poles.tolist()!r}")
-    t = np.linspace(0.0, duration, n_points)
-    u = np.vstack([np.zeros_like(t), np.full_like(t, step)])
-    y = np.asarray(control.forced_response(closed_loop, T=t, U=u).outputs)
-    phi, theta, psi, v_cyc, v_coll = y
-    settled = settling_time(t=t, y=psi, target=step, step=step)
-    return TravelStepMetrics(
-        step=step,
-        settling_time_s=math.nan if settled is None else settled,
-        overshoot_pct=max(0.0, 100.0 * float(np.max((psi - step) * np.sign(step))) / abs(step)),
-        peak_roll=float(np.max(np.abs(phi))),
-        peak_pitch=float(np.max(np.abs(theta))),
-        peak_V_cyc=float(np.max(np.abs(v_cyc))),
-        peak_dV_coll=float(np.max(np.abs(v_coll))),
-        final_error=float(psi[-1] - step),
-    )
 
 
 @dataclass(frozen=True, eq=False)

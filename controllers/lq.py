@@ -52,6 +52,7 @@ __all__ = [
     "Servo",
     "Signals",
     "SisoPlant",
+    "closed_around",
     "compensator_loop",
     "discretise",
     "dofb_system",
@@ -575,6 +576,36 @@ def compensator_loop(*, plant: Plant, compensator: control.StateSpace, channel: 
     B = np.vstack([p.B[:, [channel]], np.zeros((Ac.shape[0], 1))])
     C = np.hstack([np.zeros((1, p.n)), -Cc[[channel], :]])
     return control.ss(A, B, C, np.zeros((1, 1)), inputs=[p.inputs[channel]], outputs=[name])
+
+
+def closed_around(*, plant: Plant, compensator: control.StateSpace) -> control.StateSpace:
+    """A strictly proper compensator (inputs ``[r, y]``) closed around ``plant`` (e.g. designed on nominal, flown on worst).
+
+    .. math::
+
+        \\frac{d}{dt}\\begin{bmatrix} x \\\\ z \\end{bmatrix} =
+        \\begin{bmatrix} A_p & B_p C_c \\\\ B_{cy} C_p & A_c \\end{bmatrix}
+        \\begin{bmatrix} x \\\\ z \\end{bmatrix} +
+        \\begin{bmatrix} 0 \\\\ B_{cr} \\end{bmatrix} r
+
+    (``B_cr``, ``B_cy`` the compensator's reference and measurement columns). States
+    ``[x, z]``, inputs the compensator's references, outputs ``[*plant.outputs, *plant.inputs]``.
+    """
+    p = plant
+    Ac, Bc, Cc = (np.asarray(mat, dtype=np.float64) for mat in (compensator.A, compensator.B, compensator.C))
+    m, ny, n, nu = p.tracked.size, p.C.shape[0], p.n, p.B.shape[1]
+    A = np.block([[p.A, p.B @ Cc], [Bc[:, m:] @ p.C, Ac]])
+    B = np.vstack([np.zeros((n, m)), Bc[:, :m]])
+    C = np.vstack([np.hstack([p.C, np.zeros((ny, Ac.shape[0]))]), np.hstack([np.zeros((nu, n)), Cc])])
+    return control.ss(
+        A,
+        B,
+        C,
+        np.zeros((ny + nu, m)),
+        states=[*p.states, *compensator.state_labels],
+        inputs=list(compensator.input_labels[:m]),
+        outputs=[*p.outputs, *p.inputs],
+    )
 
 
 # --------------------------------------------------------------------------- discretisation
