@@ -38,6 +38,10 @@ to ``batch_shape + (n,)``. The per-step updates are plain NumPy on these
 arrays (no python-control objects in the hot path), so many simulations step
 at once.
 
+Each class runs the design's one discrete record, ``design.discretise(period=T)``
+(:func:`controllers.lq.discretise`; the estimator alone: :func:`controllers.lq.estimator_zoh`),
+batched: there is no second copy of the discretisation here.
+
 Internal state vectors:
 
 =================  =======================  ============================================
@@ -62,7 +66,7 @@ from controllers._checks import positive
 from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
 from controllers.estimator import LqeDesign
-from controllers.lq import Design, zoh
+from controllers.lq import Design, estimator_zoh, zoh
 from controllers.output_feedback import DofbDesign
 from controllers.regulator import LqrDesign, LqServoDesign
 
@@ -184,7 +188,66 @@ class _Base:
         self._z = np.zeros_like(self._z)
 
 
-class DiscreteLqr(_Base):
+def _used(M: NDArray[np.float64]) -> NDArray[np.intp]:
+    """Columns of ``M`` with a non-zero entry: a signal a record's zero columns skip (no ``0 * NaN``)."""
+    return np.flatnonzero(np.any(M != 0.0, axis=0))
+
+
+class _Record(_Base):
+    """A one-channel :class:`~controllers.compensator.Compensator` record run on batches.
+
+    ``w = [r, <measures>]``, each measure ``y`` (the sensed output) or ``x<i>`` (true state
+    ``i``); ``u = H z + D w``; ``z+ = Phi z + G [w, u_applied]``, the ``freeze`` states held where
+    ``saturated``; bumpless ``z0 = Z0 [w, u]``. Columns of zeros are skipped, so a signal the
+    record does not use (``y`` for the LQR, ``x`` for the DOFB) may be anything, even ``NaN``.
+    """
+
+    def __init__(self, *, comp: Compensator, batch_shape: tuple[int, ...]) -> None:
+        super().__init__(period=comp.period, batch_shape=batch_shape, nstate=comp.nz)
+        self.record = comp
+        self._x_index = [int(m[1:]) if m != "y" else -1 for m in comp.measures]
+        self._nx = sum(1 for i in self._x_index if i >= 0)
+        self._xshape = (*self.batch_shape, self._nx)
+        self._out = (_used(comp.D), _used(comp.H))
+        self._upd = (_used(comp.G), _used(comp.Phi))
+        self._ini = _used(comp.Z0)
+        self._hold = comp.freeze.any(axis=1)
+
+    def _w(self, r: ArrayLike, y: ArrayLike, x: ArrayLike | None, *, need_x: bool) -> NDArray[np.float64]:
+        shape = self.batch_shape
+        cols = [_arg("r", r, shape)]
+        ys = _arg("y", y, shape)
+        xs = _state("x", x, self._xshape) if need_x and self._nx else None
+        for i in self._x_index:
+            cols.append(ys if i < 0 else (xs[..., i] if xs is not None else np.zeros(shape)))
+        return np.stack(cols, axis=-1)
+
+    @staticmethod
+    def _apply(M: NDArray[np.float64], v: NDArray[np.float64], used: NDArray[np.intp]) -> NDArray[np.float64]:
+        return v[..., used] @ M[:, used].T
+
+    def initialize(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike) -> None:
+        """Bumpless start at an operating point: :math:`z_0 = Z_0 [r_0; y_0; u_0]` (see the record)."""
+        u = _arg("u", u, self.batch_shape)
+        v = np.concatenate([self._w(r, y, x, need_x=True), u[..., None]], axis=-1)
+        self._z = self._apply(self.record.Z0, v, self._ini)
+
+    def output(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None) -> NDArray[np.float64]:
+        """:math:`u_k = H z_k + D w_k`, shape ``batch_shape``."""
+        D, H = self.record.D, self.record.H
+        w = self._w(r, y, x, need_x=True)
+        return (self._apply(D, w, self._out[0]) + self._apply(H, self._z, self._out[1]))[..., 0]
+
+    def update(self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike) -> None:
+        """Advance one period with the held inputs and the applied ``u``; ``freeze`` states held where ``saturated``."""
+        shape = self.batch_shape
+        sat = _flag("saturated", saturated, shape)
+        v = np.concatenate([self._w(r, y, None, need_x=False), _arg("u_applied", u_applied, shape)[..., None]], axis=-1)
+        nxt = self._apply(self.record.G, v, self._upd[0]) + self._apply(self.record.Phi, self._z, self._upd[1])
+        self._z = np.where(self._hold & sat[..., None], self._z, nxt)
+
+
+class DiscreteLqr(_Record):
     """The LQR law :math:`u_k = \\bar N r_k - K x_k` (static: no internal state).
 
     :meth:`initialize` stores nothing: the LQR with :math:`\\bar N` is *not*
@@ -204,32 +267,10 @@ class DiscreteLqr(_Base):
     def __init__(self, *, design: LqrDesign, period: float, batch_shape: tuple[int, ...] = ()) -> None:
         if not isinstance(design, LqrDesign):
             raise TypeError(f"design must be an LqrDesign; got {type(design).__name__}")
-        super().__init__(period=period, batch_shape=batch_shape, nstate=0)
-        self._K = np.array(design.K)
-        self._Nbar = float(design.Nbar)
-        self._xshape = (*self.batch_shape, self._K.size)
-
-    def initialize(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike) -> None:
-        """Nothing to store (see the class notes); checks the argument shapes."""
-        _arg("r", r, self.batch_shape)
-        _arg("y", y, self.batch_shape)
-        _arg("u", u, self.batch_shape)
-        _state("x", x, self._xshape)
-
-    def output(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None) -> NDArray[np.float64]:
-        """:math:`u_k = \\bar N r_k - K x_k`, shape ``batch_shape`` (``y`` is unused)."""
-        return self._Nbar * _arg("r", r, self.batch_shape) - _state("x", x, self._xshape) @ self._K
-
-    def update(self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike) -> None:
-        """Nothing to advance (static law)."""
+        super().__init__(comp=design.discretise(period=period), batch_shape=_batch_shape(batch_shape))
 
 
-def _integrate(xi: NDArray[np.float64], *, T: float, r: NDArray, y: NDArray, saturated: NDArray) -> NDArray[np.float64]:
-    """:math:`\\xi_{k+1} = \\xi_k + T (r_k - y_k)`, frozen where ``saturated``."""
-    return np.where(saturated, xi, xi + T * (r - y))
-
-
-class DiscreteLqServo(_Base):
+class DiscreteLqServo(_Record):
     """The full-state LQ servo at period ``T``.
 
     .. math::
@@ -238,7 +279,8 @@ class DiscreteLqServo(_Base):
         \\xi_{k+1} = \\begin{cases} \\xi_k & \\text{saturated} \\\\
                                    \\xi_k + T (r_k - y_k) & \\text{otherwise} \\end{cases}
 
-    (exact for held ``r``, ``y``). State: ``[xi]``, shape ``batch_shape + (1,)``.
+    (exact for held ``r``, ``y``). State: ``[xi]``, shape ``batch_shape + (1,)``. Bumpless start:
+    :math:`\\xi_0 = -(u_0 + K_x x_0) / k_I`, so the next output is ``u_0``.
 
     Parameters
     ----------
@@ -253,42 +295,11 @@ class DiscreteLqServo(_Base):
     def __init__(self, *, design: LqServoDesign, period: float, batch_shape: tuple[int, ...] = ()) -> None:
         if not isinstance(design, LqServoDesign):
             raise TypeError(f"design must be an LqServoDesign; got {type(design).__name__}")
-        super().__init__(period=period, batch_shape=batch_shape, nstate=1)
-        self._Kx = np.array(design.K_x)
-        self._kI = design.k_I
-        self._xshape = (*self.batch_shape, self._Kx.size)
-
-    def initialize(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike) -> None:
-        """Bumpless start: :math:`\\xi` solving :math:`-K_x x - k_I \\xi = u`.
-
-        The next :meth:`output` with this ``x`` returns ``u``; with ``r == y``
-        the integrator then stays put (an equilibrium).
-        """
-        _arg("r", r, self.batch_shape)
-        _arg("y", y, self.batch_shape)
-        u = _arg("u", u, self.batch_shape)
-        x = _state("x", x, self._xshape)
-        self._z = (-(u + x @ self._Kx) / self._kI)[..., None].copy()
-
-    def output(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None) -> NDArray[np.float64]:
-        """:math:`u_k = -K_x x_k - k_I \\xi_k`, shape ``batch_shape`` (``r``, ``y`` unused)."""
-        return -(_state("x", x, self._xshape) @ self._Kx) - self._kI * self._z[..., 0]
-
-    def update(self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike) -> None:
-        """Integrate ``r - y`` over one period, except where ``saturated``."""
-        shape = self.batch_shape
-        xi = _integrate(
-            self._z[..., 0],
-            T=self.period,
-            r=_arg("r", r, shape),
-            y=_arg("y", y, shape),
-            saturated=_flag("saturated", saturated, shape),
-        )
-        self._z = xi[..., None]
+        super().__init__(comp=design.discretise(period=period), batch_shape=_batch_shape(batch_shape))
 
 
 class DiscreteEstimator(_Base):
-    """The LQE at period ``T``.
+    """The LQE at period ``T`` (:func:`controllers.lq.estimator_zoh`).
 
     .. math:: \\hat x_{k+1} = \\Phi \\hat x_k + \\Gamma_u u_k + \\Gamma_y y_k
 
@@ -318,17 +329,10 @@ class DiscreteEstimator(_Base):
             raise TypeError(f"design must be an LqeDesign; got {type(design).__name__}")
         p = design.plant
         super().__init__(period=period, batch_shape=batch_shape, nstate=p.n)
-        L = np.array(design.L)[:, None]
-        F = p.A - L @ p.C
-        Phi, Gamma = zoh(a=F, b=np.hstack([p.B, L]), period=period)
-        self.Phi = Phi
-        self.Gamma_u = Gamma[:, 0].copy()
-        self.Gamma_y = Gamma[:, 1].copy()
+        Phi, Gu, Gy, Eu, Ey = estimator_zoh(plant=p, L=design.L[:, None], period=self.period)
+        self.Phi, self.Gamma_u, self.Gamma_y = Phi, Gu[:, 0].copy(), Gy[:, 0].copy()
         self._PhiT = Phi.T.copy()
-        # Equilibrium x_hat = -(A - L C)^-1 (B u + L y), per unit u and per unit y.
-        eq = -np.linalg.solve(F, np.hstack([p.B, L]))
-        self._eq_u = eq[:, 0].copy()
-        self._eq_y = eq[:, 1].copy()
+        self._eq_u, self._eq_y = Eu[:, 0].copy(), Ey[:, 0].copy()
         self._C = np.array(p.C[0])
 
     @property
@@ -356,7 +360,19 @@ class DiscreteEstimator(_Base):
         self._z = self._z @ self._PhiT + u[..., None] * self.Gamma_u + y[..., None] * self.Gamma_y
 
 
-class DiscreteDofb(_Base):
+class _Estimate:
+    """The estimate part of a :class:`DiscreteDofb`'s state (``ctrl.estimator.estimate``)."""
+
+    def __init__(self, owner: DiscreteDofb, n: int) -> None:
+        self._owner, self._n = owner, n
+
+    @property
+    def estimate(self) -> NDArray[np.float64]:
+        """Copy of :math:`\\hat x`, shape ``batch_shape + (n,)``."""
+        return self._owner._z[..., : self._n].copy()
+
+
+class DiscreteDofb(_Record):
     """The DOFB compensator at period ``T`` (output feedback: uses ``y``, never ``x``).
 
     .. math::
@@ -366,8 +382,9 @@ class DiscreteDofb(_Base):
 
         \\xi_{k+1} = \\xi_k + T (r_k - y_k) \\ \\text{(frozen where saturated)}
 
-    State: ``[x_hat (n), xi]``, shape ``batch_shape + (n + 1,)``. The estimator
-    part is a :class:`DiscreteEstimator`.
+    State: ``[x_hat (n), xi]``, shape ``batch_shape + (n + 1,)``; :attr:`estimator` ``.estimate``
+    reads ``x_hat``. Bumpless start: :math:`\\hat x_0 = -(A - L C)^{-1} (B u_0 + L y_0)`,
+    :math:`\\xi_0 = -(u_0 + K_x \\hat x_0) / k_I`.
 
     Parameters
     ----------
@@ -382,57 +399,8 @@ class DiscreteDofb(_Base):
     def __init__(self, *, design: DofbDesign, period: float, batch_shape: tuple[int, ...] = ()) -> None:
         if not isinstance(design, DofbDesign):
             raise TypeError(f"design must be a DofbDesign; got {type(design).__name__}")
-        self.estimator = DiscreteEstimator(design=design.estimator, period=period, batch_shape=batch_shape)
-        super().__init__(period=period, batch_shape=batch_shape, nstate=design.plant.n + 1)
-        self._Kx = np.array(design.servo.K_x)
-        self._kI = design.servo.k_I
-        self._xi = np.zeros(self.batch_shape)
-
-    @property
-    def state(self) -> NDArray[np.float64]:
-        """Copy of ``[x_hat, xi]``, shape ``batch_shape + (n + 1,)``."""
-        return np.concatenate([self.estimator.estimate, self._xi[..., None]], axis=-1)
-
-    def set_state(self, *, state: ArrayLike) -> None:
-        """Overwrite ``[x_hat, xi]`` (broadcast to ``batch_shape + (n + 1,)``)."""
-        z = np.array(_arg("state", state, (*self.batch_shape, self.nstate)), dtype=np.float64)
-        self.estimator.set_state(state=z[..., :-1])
-        self._xi = z[..., -1].copy()
-
-    def reset(self) -> None:
-        """Zero the estimate and the integrator."""
-        self.estimator.reset()
-        self._xi = np.zeros(self.batch_shape)
-
-    def initialize(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None, u: ArrayLike) -> None:
-        """Bumpless start at a trimmed operating point (``x`` is ignored).
-
-        .. math:: \\hat x = -(A - L C)^{-1} (B u + L y), \\qquad
-                  \\xi = -(u + K_x \\hat x) / k_I
-
-        so the next :meth:`output` is ``u``; with constant ``u``, ``y`` and
-        ``r == y`` the compensator stays at this equilibrium.
-        """
-        _arg("r", r, self.batch_shape)
-        u = _arg("u", u, self.batch_shape)
-        self.estimator.initialize(y=y, u=u)
-        self._xi = -(u + self.estimator._z @ self._Kx) / self._kI
-
-    def output(self, *, r: ArrayLike, y: ArrayLike, x: ArrayLike | None = None) -> NDArray[np.float64]:
-        """:math:`u_k = -K_x \\hat x_k - k_I \\xi_k`, shape ``batch_shape``.
-
-        ``r``, ``y`` and ``x`` are accepted so that every controller shares one
-        call signature; the output depends on the internal state only.
-        """
-        return -(self.estimator._z @ self._Kx) - self._kI * self._xi
-
-    def update(self, *, r: ArrayLike, y: ArrayLike, u_applied: ArrayLike, saturated: ArrayLike) -> None:
-        """Advance the estimator (with ``u_applied``) and the integrator (unless ``saturated``)."""
-        shape = self.batch_shape
-        r = _arg("r", r, shape)
-        y = _arg("y", y, shape)
-        self.estimator.update(y=y, u_applied=u_applied)
-        self._xi = _integrate(self._xi, T=self.period, r=r, y=y, saturated=_flag("saturated", saturated, shape))
+        super().__init__(comp=design.discretise(period=period), batch_shape=_batch_shape(batch_shape))
+        self.estimator = _Estimate(self, design.plant.n)
 
 
 def discrete_controller(
@@ -441,14 +409,10 @@ def discrete_controller(
     period: float,
     batch_shape: tuple[int, ...] = (),
 ) -> DiscreteLqr | DiscreteLqServo | DiscreteDofb:
-    """The discrete implementation matching a design's type (``lqr``, ``lq_servo`` or ``dofb``)."""
-    if isinstance(design, LqrDesign):
-        return DiscreteLqr(design=design, period=period, batch_shape=batch_shape)
-    if isinstance(design, LqServoDesign):
-        return DiscreteLqServo(design=design, period=period, batch_shape=batch_shape)
-    if isinstance(design, DofbDesign):
-        return DiscreteDofb(design=design, period=period, batch_shape=batch_shape)
-    raise TypeError(f"design must be an LqrDesign, LqServoDesign or DofbDesign; got {type(design).__name__}")
+    """The batched runner of a per-axis design's record: DOFB if it has an ``L``, LQR if an ``N-bar``, else the servo."""
+    g = design.gains
+    cls = DiscreteDofb if g.L is not None else DiscreteLqr if g.Nbar is not None else DiscreteLqServo
+    return cls(design=design, period=period, batch_shape=batch_shape)  # type: ignore[arg-type]
 
 
 def compensator(*, design: Design, period: float) -> Compensator:

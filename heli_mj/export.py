@@ -140,11 +140,10 @@ def compensator_blocks(
     """The compensator records the closed loop runs, named for the rig, by block (``roll``, ``pitch`` / ``travel``).
 
     The same records :func:`heli_mj.sim.simulate.simulate` flies at control period ``period`` (s):
-    each per-axis design's :func:`controllers.discrete.compensator` bound to its axis's signals
-    (:func:`heli_mj.sim.setup.bind_axis`), or a coupled design's MIMO record.
+    each design's ``discretise`` (:class:`controllers.lq.Design`), a per-axis one bound to its
+    axis's signals (:func:`heli_mj.sim.setup.bind_axis`), a coupled one named for the rig already.
     """
-    from controllers.coupled import CoupledDofbDesign, CoupledServoDesign, coupled_compensator
-    from controllers.discrete import compensator
+    from heli_mj.plant import names
     from heli_mj.plant.model import check_travel
     from heli_mj.sim import setup
 
@@ -162,10 +161,8 @@ def compensator_blocks(
     )
     out: dict[str, Compensator] = {}
     for name, design in designs.items():
-        if isinstance(design, CoupledServoDesign | CoupledDofbDesign):
-            out[name] = coupled_compensator(design=design, period=period)
-        else:
-            out[name] = setup.bind_axis(comp=compensator(design=design, period=period), axis=name)
+        comp = design.discretise(period=period)  # every design's record (controllers.lq.Design)
+        out[name] = setup.bind_axis(comp=comp, axis=name) if name in names.AXES else comp
     return out
 
 

@@ -150,13 +150,13 @@ def lqr_experiment() -> LqrExperiment:
         travel=case.travel,
     )
     d = designs["roll"]
-    assert isinstance(d, LqrDesign)
+    assert isinstance(d, LqrDesign)  # narrows setup's union: the report shows this family's rho and N-bar
     t = case.result.time
     step = sc.final_reference("roll") - sc.initial("roll")
     A, B, C = d.plant.A, d.plant.B, d.plant.C
     r = np.full_like(t, step)
     y_open = np.asarray(control.forced_response(control.ss(A, B, C, 0.0), T=t, U=r).outputs)
-    cl = control.ss(A - B @ np.asarray(d.K)[None, :], B, C, 0.0)
+    cl = control.ss(A - B @ np.asarray(d.gains.K), B, C, 0.0)
     y_lqr = np.asarray(control.forced_response(cl, T=t, U=r).outputs)
     pred = linear_prediction(scenario=sc, designs=designs, t=t)
     return LqrExperiment(
@@ -414,7 +414,7 @@ def dofb_experiment(*, fly_sets: tuple[int, ...] = (5,), params: Params | None =
                 else None
             )
             d = designs[axis]
-            assert isinstance(d, DofbDesign)
+            assert isinstance(d, DofbDesign)  # narrows setup's union: a DofbRun shows this family's weights
             runs.append(
                 DofbRun(
                     axis=axis,

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers.lq import closed_around, one_channel_plant
 from controllers.output_feedback import DofbDesign
 from controllers.tuning import load_tuning
 from heli_mj.linear.linearize import linearize
@@ -124,11 +125,9 @@ def closed_loop_poles(*, lp: float, mq: float, travel: Travel, axis: str) -> tup
     ``x' = A' x + B' C_c z``, ``z' = A_c z + B_{c,y} C' x`` (reference zero).
     """
     design = design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params(), travel=travel)[axis]
-    assert isinstance(design, DofbDesign)
-    plant = linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model.subsystem(axis)
-    comp = design.compensator
-    Ac, Bcy, Cc = np.asarray(comp.A), np.asarray(comp.B)[:, 1:2], np.asarray(comp.C)
-    A = np.block([[plant.A, plant.B @ Cc], [Bcy @ plant.C, Ac]])
+    assert isinstance(design, DofbDesign)  # narrows setup's union to the family with a continuous compensator
+    plant = one_channel_plant(linearize(params=Params(L_p=lp, M_q=mq), travel=travel).model.subsystem(axis).ss())
+    A = np.asarray(closed_around(plant=plant, compensator=design.compensator).A)
     return tuple(complex(z) for z in sorted(np.linalg.eigvals(A), key=lambda z: (z.real, z.imag)))
 
 

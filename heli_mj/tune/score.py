@@ -40,8 +40,8 @@ from numpy.typing import NDArray
 from scipy.stats import qmc
 
 from controllers.compensator import Compensator
-from controllers.discrete import compensator, zoh
 from controllers.errors import DesignInputError
+from controllers.lq import zoh
 from controllers.tuning import Tuning
 from heli_mj.errors import InputError
 from heli_mj.linear.linearize import linearize
@@ -364,15 +364,9 @@ class LinearScreen:
 
 
 def _designs(plan: Plan, tuning: Tuning, period: float) -> dict[str, Compensator]:
-    if plan.controller in COUPLED:
-        from controllers.coupled import CoupledDofbDesign, CoupledServoDesign, coupled_compensator
-
-        coupled = design_controllers(controller=plan.controller, tuning=tuning, params=plan.base, travel=plan.travel)
-        design = coupled["travel"]
-        assert isinstance(design, CoupledDofbDesign | CoupledServoDesign), "a coupled controller designs one loop"
-        return {"travel": coupled_compensator(design=design, period=period)}
+    """Each design's record at ``period`` (``roll``, ``pitch``, or the coupled ``travel``), local names kept."""
     designs = design_controllers(controller=plan.controller, tuning=tuning, params=plan.base, travel=plan.travel)
-    return {axis: compensator(design=designs[axis], period=period) for axis in names.AXES}
+    return {key: design.discretise(period=period) for key, design in designs.items()}
 
 
 def _radius(plan: Plan, comps: dict[str, Compensator], lp: float, mq: float, period: float) -> float:
