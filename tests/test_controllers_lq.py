@@ -23,13 +23,15 @@ def _roll() -> control.StateSpace:
 def _designs() -> dict[str, object]:
     plant, t = _roll(), TUNING.axis("roll")
     free = linearize(travel="free").model.ss()
-    q, r = bryson_weights(TUNING.travel)
+    travel = TUNING.travel
+    assert travel is not None
+    q, r = bryson_weights(travel)
     return {
         "lqr": lqr(plant=plant, rho=t.rho),
         "lqservo": lq_servo(plant=plant, rho=t.rho, int_penalty=t.int_penalty),
         "dofb": dofb(plant=plant, tuning=t),
         "travel-lqservo": coupled_lq_servo(plant=free, q=q, r=r),
-        "travel-dofb": coupled_dofb(plant=free, tuning=TUNING.travel),
+        "travel-dofb": coupled_dofb(plant=free, tuning=travel),
     }
 
 
