@@ -405,12 +405,25 @@ class DiscreteDofb(_Record):
 
 def discrete_controller(
     *,
-    design: LqrDesign | LqServoDesign | DofbDesign,
+    design: Design,
     period: float,
     batch_shape: tuple[int, ...] = (),
 ) -> DiscreteLqr | DiscreteLqServo | DiscreteDofb:
-    """The batched runner of a per-axis design's record: DOFB if it has an ``L``, LQR if an ``N-bar``, else the servo."""
+    """The batched runner of a per-axis design's record: DOFB if it has an ``L``, LQR if an ``N-bar``, else the servo.
+
+    Raises
+    ------
+    DesignInputError
+        A design with more than one input (a coupled one: fly ``design.discretise(period=...)``).
+    TypeError
+        Not one of the per-axis designs (``lqr``, ``lq_servo``, ``dofb``).
+    """
     g = design.gains
+    if g.K.shape[0] != 1:
+        raise DesignInputError(
+            f"{type(design).__name__} drives {g.K.shape[0]} inputs; the discrete runners fly one-channel designs "
+            "(fly its record, design.discretise(period=...))"
+        )
     cls = DiscreteDofb if g.L is not None else DiscreteLqr if g.Nbar is not None else DiscreteLqServo
     return cls(design=design, period=period, batch_shape=batch_shape)  # type: ignore[arg-type]
 
