@@ -118,7 +118,6 @@ _REFERENCES: Final = tuple(f"r_{o}" for o in TRACKED)
 COMPENSATOR_REFERENCES: Final = ("pitch", "travel")
 #: The coupled DOFB record's measurement names: the three encoders as sensed (rad).
 COMPENSATOR_SENSED: Final = ("phi_meas", "theta_meas", "psi_meas")
-_CL_OUTPUTS: Final = (*COUPLED_OUTPUTS, *COUPLED_INPUTS)
 
 
 # --------------------------------------------------------------------------- plant
@@ -186,22 +185,9 @@ def _vector(name: str, value: ArrayLike, n: int, *, strict: bool | Sequence[bool
 class CoupledServoDesign:
     """LQ servo with integral action on pitch and travel, on the 8-state free-rig model.
 
-    .. math::
-
-        \\dot\\xi = r - C_{tr} x, \\qquad
-        \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\xi \\end{bmatrix}
-          = \\underbrace{\\begin{bmatrix} A & 0 \\\\ -C_{tr} & 0 \\end{bmatrix}}_{A_{aug}}
-            \\begin{bmatrix} x \\\\ \\xi \\end{bmatrix}
-          + \\underbrace{\\begin{bmatrix} B \\\\ 0 \\end{bmatrix}}_{B_{aug}} u
-          + \\underbrace{\\begin{bmatrix} 0 \\\\ I_2 \\end{bmatrix}}_{B_r} r,
-
-        u = -K \\begin{bmatrix} x \\\\ \\xi \\end{bmatrix} = -K_x x - K_i \\xi, \\qquad
-        K = R^{-1} B_{aug}^T P,
-
-        A_{aug}^T P + P A_{aug} - P B_{aug} R^{-1} B_{aug}^T P + Q = 0
-
-    minimising :math:`J = \\int (z^T Q z + u^T R u)\\,dt` (python-control's convention, no 1/2),
-    :math:`z = [x, \\xi]`, with ``C_tr`` the rows of ``C`` for ``theta`` and ``psi``.
+    The two-channel case of :func:`controllers.lq.servo` (its docstring has the augmentation
+    and the Riccati equation): :math:`u = -K_x x - K_i \\xi`, :math:`\\dot\\xi = r - C_{tr} x`,
+    ``C_tr`` the rows of ``C`` for ``theta`` and ``psi``, :math:`z = [x, \\xi]`.
 
     Attributes
     ----------
@@ -364,18 +350,10 @@ def coupled_lq_servo(
 class CoupledLqeDesign:
     """Steady-state Kalman filter of the 8 states from the three encoders.
 
-    .. math::
-
-        \\dot x = A x + B (u + w), \\quad y = C x + v, \\qquad
-        \\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x), \\quad L = P C^T R_{vv}^{-1},
-
-        A P + P A^T - P C^T R_{vv}^{-1} C P + Q_N = 0, \\qquad
-        Q_N = \\tfrac12\\left(B R_{ww} B^T + (B R_{ww} B^T)^T\\right)
-
-    with :math:`w` (intensity :math:`R_{ww} = \\mathrm{diag}(r_{ww})`, V^2 s) on the two
-    inputs and :math:`v` (intensity :math:`R_{vv} = \\mathrm{diag}(r_{vv})`, rad^2 s) on the
-    encoders. :math:`Q_N` is passed with the noise input matrix ``G = I`` and symmetrised
-    exactly (python-control refuses a covariance that is not exactly symmetric).
+    The three-output case of :func:`controllers.lq.kalman` (its docstring has the filter Riccati
+    equation): :math:`\\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x)`, process noise
+    :math:`R_{ww} = \\mathrm{diag}(r_{ww})` (V^2 s) on the two inputs, measurement noise
+    :math:`R_{vv} = \\mathrm{diag}(r_{vv})` (rad^2 s) on the encoders.
 
     Attributes
     ----------
@@ -469,26 +447,10 @@ def coupled_lqe(
 class CoupledDofbDesign:
     """The coupled LQ servo driven by the Kalman filter's estimate (dynamic output feedback).
 
-    Compensator, state :math:`[\\hat x, \\xi]`, inputs :math:`[r, y]`, output :math:`u`:
-
-    .. math::
-
-        \\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y, \\qquad
-        \\dot\\xi = r - S y, \\qquad u = -K_x \\hat x - K_i \\xi
-
-    (``S`` selects ``theta``, ``psi`` from ``y``, so :math:`S C = C_{tr}`; the integrators use
-    the measured encoders). Closed loop, state :math:`[x, \\hat x, \\xi]`:
-
-    .. math::
-
-        \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} =
-        \\begin{bmatrix} A & -B K_x & -B K_i \\\\
-                         L C & A - B K_x - L C & -B K_i \\\\
-                         -C_{tr} & 0 & 0 \\end{bmatrix}
-        \\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} +
-        \\begin{bmatrix} 0 \\\\ 0 \\\\ I_2 \\end{bmatrix} r
-
-    whose poles are the servo's and the filter's (separation principle).
+    The two-channel case of :func:`controllers.lq.dofb_system` (its docstring has the compensator
+    and the closed loop): :math:`\\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y`,
+    :math:`\\dot\\xi = r - S y` (``S`` picks ``theta``, ``psi``: the integrators use the measured
+    encoders), :math:`u = -K_x \\hat x - K_i \\xi`; its poles are the servo's and the filter's.
 
     Attributes
     ----------
@@ -752,9 +714,8 @@ def analyse_coupled(
 def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, period: float) -> Compensator:
     """A coupled design at period ``T`` as one MIMO :class:`~controllers.compensator.Compensator` on both channels.
 
-    The same discretisation as the report's designs (:func:`controllers.discrete.compensator`):
-    integrators by forward Euler, the estimator exact for zero-order-held inputs, driven by
-    the *applied* inputs; the output is strictly proper for the DOFB.
+    ``design.discretise(period=period)``, kept for its callers: the one discretisation
+    (:func:`controllers.lq.discretise`, which has the equations) with the rig's names:
 
     ===========  ===========================  ============================  =====================
     design       measures ``y``               state ``z`` (unit)            freeze
@@ -768,14 +729,6 @@ def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, perio
     References ``pitch, travel`` (rad; :data:`COMPENSATOR_REFERENCES`), outputs ``V_cyc, V_coll``
     (V, deviations from trim). Both integrators hold while either channel saturates: through
     ``K_i`` each integrator drives both channels.
-
-    * Servo: :math:`u = -K_x x - K_i \\xi`, :math:`\\xi^+ = \\xi + T (r - C_{tr} x)`; bumpless
-      :math:`\\xi_0 = -K_i^{-1}(u_0 + K_x x_0)`.
-    * DOFB: :math:`u = -K_x \\hat x - K_i \\xi`,
-      :math:`\\hat x^+ = \\Phi_e \\hat x + \\Gamma_u u^{applied} + \\Gamma_y y`,
-      :math:`\\Phi_e = e^{(A - LC)T}`, :math:`[\\Gamma_u\\ \\Gamma_y] = \\int_0^T e^{(A-LC)s}ds\\,[B\\ L]`,
-      :math:`\\xi^+ = \\xi + T (r - S y)`; bumpless :math:`\\hat x_0 = -(A - LC)^{-1}(B u_0 + L y_0)`,
-      :math:`\\xi_0 = -K_i^{-1}(u_0 + K_x \\hat x_0)`.
 
     Parameters
     ----------
