@@ -38,24 +38,8 @@ gain        shape    entry ``[i, j]``
 The DOFB compensator's state is ``[x_hat (8), xi_theta, xi_psi]``, its inputs
 ``[r_theta, r_psi, y_phi, y_theta, y_psi]`` (rad) and its outputs ``[V_cyc, V_coll]`` (V).
 
-Default tuning
---------------
-The ``[travel]`` table of the tuning (:class:`controllers.tuning.TravelTuning`) holds Bryson
-scales; :func:`bryson_weights` turns them into :math:`Q = \\mathrm{diag}(1/s_i^2)`,
-:math:`R = \\mathrm{diag}(1/s_{u,j}^2)`. The shipped default (``table3.toml``, whose comments
-give each number's origin) takes the scales from the spec: roll 20 deg (the largest roll
-allowed), pitch error 1 deg, travel error the 30 deg step, |V| 5 V, rates the angle scale
-covered in half a second, rotor speeds the deviation 5 V holds in steady state, and each
-integral the error scale held for T_i = 2 s. Bryson's rule with these alone settles a 30 deg
-travel step in 15.4 s (target 10 s): it prices a 30 deg travel error like a 20 deg roll,
-though the travel error lasts seconds and the roll peak does not. The one adjustment is a
-documented factor 2 on the travel scales (travel error 15 deg, its integral 30 deg s), which
-meets the targets on the linear model with the roll at about half its limit
-(:func:`analyse_coupled` reports the figures). Measurement noise: :func:`encoder_noise_intensity`
-from the report's encoders (2 pi/4096 rad on roll and pitch, 2 pi/8192 rad on travel) plus
-0.02 deg Gaussian noise, sampled at 1 kHz; process noise on both inputs
-:math:`R_{ww} = 100\\,\\mathrm{V^2/rad^2} \\times R_{vv,\\phi}`, Table 3's roll noise ratio
-(:math:`R_{ww}/R_{vv} = 1/0.01`) kept with the encoder's :math:`R_{vv}`.
+Tuning rules: :mod:`controllers.weights` (Bryson scales, encoder noise), which explains the
+shipped default.
 """
 
 from __future__ import annotations
@@ -69,11 +53,29 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers._checks import frozen, positive, sorted_poles
-from controllers.analysis import Margins, loop_margins, settling_time
+from controllers._checks import frozen, sorted_poles
+from controllers.analysis import DEFAULT_TRAVEL_STEP, TravelStepMetrics, travel_step
 from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
+from controllers.lq import (
+    Gains,
+    Margins,
+    Plant,
+    Signals,
+    closed_around,
+    compensator_loop,
+    discretise,
+    dofb_system,
+    error_dynamics,
+    input_loop,
+    kalman,
+    loop_margins,
+    named_plant,
+    servo,
+    servo_closed_loop,
+)
 from controllers.tuning import TravelTuning
+from controllers.weights import COUPLED_STATES, bryson_weights, encoder_noise_intensity
 
 __all__ = [
     "COMPENSATOR_REFERENCES",
@@ -102,8 +104,6 @@ __all__ = [
     "travel_step",
 ]
 
-#: Plant states, in the design's order (rad, rad, rad, rad/s, rad/s, rad/s, rad/s, rad/s).
-COUPLED_STATES: Final = ("phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot", "omega_cyc", "omega_coll")
 #: Plant inputs (V, deviations from the hover trim).
 COUPLED_INPUTS: Final = ("V_cyc", "V_coll")
 #: Measured outputs, the three encoders (rad).
@@ -112,73 +112,19 @@ COUPLED_OUTPUTS: Final = ("phi", "theta", "psi")
 TRACKED: Final = ("theta", "psi")
 #: The integrator states, ``xi_j' = r_j - y_j`` for ``j`` in :data:`TRACKED` (rad s).
 INTEGRATORS: Final = ("xi_theta", "xi_psi")
-#: The travel step of the design checks: 30 deg, in rad.
-DEFAULT_TRAVEL_STEP: Final = math.radians(30.0)
 
 _REFERENCES: Final = tuple(f"r_{o}" for o in TRACKED)
-_CL_OUTPUTS: Final = (*COUPLED_OUTPUTS, *COUPLED_INPUTS)
+#: The coupled records' reference names (``r_theta``, ``r_psi``: the pitch and travel references, rad).
+COMPENSATOR_REFERENCES: Final = ("pitch", "travel")
+#: The coupled DOFB record's measurement names: the three encoders as sensed (rad).
+COMPENSATOR_SENSED: Final = ("phi_meas", "theta_meas", "psi_meas")
 
 
 # --------------------------------------------------------------------------- plant
 
 
-@dataclass(frozen=True, eq=False)
-class CoupledPlant:
-    """The matrices of the continuous MIMO plant ``x' = A x + B u``, ``y = C x``, in the named order.
-
-    Attributes
-    ----------
-    A : (8, 8) array
-    B : (8, 2) array
-    C : (3, 8) array
-    states, inputs, outputs : tuple of str
-        :data:`COUPLED_STATES`, :data:`COUPLED_INPUTS`, :data:`COUPLED_OUTPUTS` (or the names
-        given to :func:`coupled_plant`), the order of the rows and columns.
-    tracked : (2,) int array
-        Rows of ``C`` (indices into :attr:`outputs`) of the tracked outputs ``theta, psi``.
-    """
-
-    A: NDArray[np.float64]
-    B: NDArray[np.float64]
-    C: NDArray[np.float64]
-    states: tuple[str, ...]
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-    tracked: NDArray[np.int64]
-
-    @property
-    def n(self) -> int:
-        """Number of plant states (8)."""
-        return self.A.shape[0]
-
-    @property
-    def C_tracked(self) -> NDArray[np.float64]:
-        """``(2, n)`` rows of ``C`` giving ``y_tr = [theta, psi]``."""
-        return self.C[self.tracked, :]
-
-    def ss(self) -> control.StateSpace:
-        """The plant as a named ``control.StateSpace``."""
-        return control.ss(
-            self.A,
-            self.B,
-            self.C,
-            np.zeros((self.C.shape[0], self.B.shape[1])),
-            states=list(self.states),
-            inputs=list(self.inputs),
-            outputs=list(self.outputs),
-        )
-
-
-def _order(kind: str, labels: Sequence[str], names: Sequence[str]) -> list[int]:
-    names = tuple(names)
-    if len(set(names)) != len(names):
-        raise DesignInputError(f"{kind} names {names!r} repeat a name; give each {kind[:-1]} once")
-    if len(names) != len(labels) or set(names) != set(labels):
-        raise DesignInputError(
-            f"the plant's {kind} {tuple(labels)!r} are not the named {kind} {names!r}: the coupled design needs "
-            f"exactly these (e.g. linearize(travel='free').model.ss())"
-        )
-    return [list(labels).index(nm) for nm in names]
+#: The coupled designs' plant: a :class:`controllers.lq.Plant` in the named order, tracking ``theta, psi``.
+CoupledPlant = Plant
 
 
 def coupled_plant(
@@ -187,12 +133,12 @@ def coupled_plant(
     states: Sequence[str] = COUPLED_STATES,
     inputs: Sequence[str] = COUPLED_INPUTS,
     outputs: Sequence[str] = COUPLED_OUTPUTS,
-) -> CoupledPlant:
-    """Check a continuous MIMO ``StateSpace`` and take its matrices in the named order.
+) -> Plant:
+    """Check a continuous MIMO ``StateSpace`` and take its matrices in the named order, tracking :data:`TRACKED`.
 
     The plant's state, input and output labels must be exactly ``states``, ``inputs`` and
     ``outputs`` (in any order; rows and columns are permuted into the order given), and
-    ``outputs`` must include the tracked ``theta`` and ``psi``.
+    ``outputs`` must include the tracked ``theta`` and ``psi`` (:func:`controllers.lq.named_plant`).
 
     Parameters
     ----------
@@ -211,32 +157,7 @@ def coupled_plant(
         Discrete time, ``D != 0``, non-finite entries, labels that are not the names given,
         or no ``theta``/``psi`` output.
     """
-    if not isinstance(plant, control.StateSpace):
-        raise TypeError(f"plant must be a control.StateSpace (e.g. model.ss()); got {type(plant).__name__}")
-    if not control.isctime(plant, strict=True):
-        raise DesignInputError(f"plant must be continuous-time (dt=0); got dt={plant.dt!r}")
-    A, B, C, D = (np.array(m, dtype=np.float64) for m in (plant.A, plant.B, plant.C, plant.D))
-    if np.any(D != 0.0):
-        raise DesignInputError(f"plant must be strictly proper (D = 0); got D={D.tolist()!r}")
-    for label, mat in (("A", A), ("B", B), ("C", C)):
-        if not np.all(np.isfinite(mat)):
-            raise DesignInputError(f"plant.{label} has non-finite entries: {mat.tolist()!r}")
-    ix = _order("states", plant.state_labels, states)
-    iu = _order("inputs", plant.input_labels, inputs)
-    iy = _order("outputs", plant.output_labels, outputs)
-    outputs = tuple(outputs)
-    missing = [o for o in TRACKED if o not in outputs]
-    if missing:
-        raise DesignInputError(f"outputs {outputs!r} lack the tracked output(s) {missing!r}; valid: include theta, psi")
-    return CoupledPlant(
-        A=frozen(A[np.ix_(ix, ix)]),
-        B=frozen(B[np.ix_(ix, iu)]),
-        C=frozen(C[np.ix_(iy, ix)]),
-        states=tuple(states),
-        inputs=tuple(inputs),
-        outputs=outputs,
-        tracked=frozen([outputs.index(o) for o in TRACKED], dtype=np.int64),
-    )
+    return named_plant(plant, states=states, inputs=inputs, outputs=outputs, tracked=TRACKED)
 
 
 def _vector(name: str, value: ArrayLike, n: int, *, strict: bool | Sequence[bool]) -> NDArray[np.float64]:
@@ -257,93 +178,6 @@ def _vector(name: str, value: ArrayLike, n: int, *, strict: bool | Sequence[bool
     return frozen(arr)
 
 
-# --------------------------------------------------------------------------- tuning rules
-
-
-def bryson_weights(
-    tuning: TravelTuning, *, states: Sequence[str] = COUPLED_STATES
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Bryson's rule on the ``[travel]`` table: the diagonals of the servo's ``Q`` and ``R``.
-
-    .. math:: Q_{ii} = \\frac{1}{s_i^2}, \\qquad R_{jj} = \\frac{1}{s_{u_j}^2}
-
-    with the scales converted to SI (deg to rad).
-
-    Parameters
-    ----------
-    tuning
-        The ``[travel]`` table.
-    states
-        The plant's states, in the design's order: :data:`COUPLED_STATES` or a subset of them (a
-        static-thrust rig has no ``omega_cyc``, ``omega_coll``).
-
-    Returns
-    -------
-    q : (len(states) + 2,) array
-        Weights on ``z = [x, xi_theta, xi_psi]``, for the report's 8 states ``[phi, theta, psi, phi_dot,
-        theta_dot, psi_dot, omega_cyc, omega_coll, xi_theta, xi_psi]``: 1/rad^2 (0-2), 1/(rad/s)^2 (3-7),
-        1/(rad s)^2 (8, 9).
-    r : (2,) array
-        Weights on ``[V_cyc, V_coll]``, 1/V^2.
-    """
-    unknown = [s for s in states if s not in COUPLED_STATES]
-    if unknown:
-        raise DesignInputError(f"states {unknown!r} have no Bryson scale; valid: a subset of {COUPLED_STATES!r}")
-    if not isinstance(tuning, TravelTuning):
-        raise TypeError(f"tuning must be a TravelTuning (a tuning's [travel] table); got {type(tuning).__name__}")
-    t = tuning
-    scales = np.array(
-        [
-            math.radians(t.phi_max_deg),
-            math.radians(t.theta_max_deg),
-            math.radians(t.psi_max_deg),
-            math.radians(t.phi_dot_max_deg_per_s),
-            math.radians(t.theta_dot_max_deg_per_s),
-            math.radians(t.psi_dot_max_deg_per_s),
-            t.omega_cyc_max_rad_s,
-            t.omega_coll_max_rad_s,
-            math.radians(t.xi_theta_max_deg_s),
-            math.radians(t.xi_psi_max_deg_s),
-        ]
-    )
-    keep = [COUPLED_STATES.index(s) for s in states] + [len(COUPLED_STATES), len(COUPLED_STATES) + 1]
-    return frozen(1.0 / scales[keep] ** 2), frozen(1.0 / np.array([t.V_cyc_max, t.V_coll_max]) ** 2)
-
-
-def encoder_noise_intensity(*, counts: float, noise_std: float, period: float) -> float:
-    """Measurement noise intensity of an encoder read every ``period``: the tuning rule for ``R_vv``.
-
-    .. math:: R_{vv} = \\left(\\frac{\\Delta^2}{12} + \\sigma^2\\right) T, \\qquad \\Delta = \\frac{2\\pi}{N}
-
-    The quantisation error of a step :math:`\\Delta` is uniform, variance :math:`\\Delta^2/12`;
-    independent Gaussian noise adds :math:`\\sigma^2`. A white sequence of variance
-    :math:`\\sigma_v^2` sampled every :math:`T` has the continuous-time intensity (the spectral
-    density a Kalman filter's :math:`R_{vv}` is) :math:`\\sigma_v^2 T`.
-
-    Parameters
-    ----------
-    counts
-        Encoder counts per revolution ``N`` (> 0).
-    noise_std
-        Standard deviation of the added noise :math:`\\sigma`, rad (>= 0).
-    period
-        Sampling period ``T``, s (> 0).
-
-    Returns
-    -------
-    float
-        :math:`R_{vv}`, rad^2 s.
-    """
-    n = positive("counts", counts)
-    if isinstance(noise_std, bool) or not isinstance(noise_std, int | float) or not math.isfinite(noise_std):
-        raise DesignInputError(f"noise_std={noise_std!r} is not valid; valid: a finite number of rad >= 0")
-    if noise_std < 0.0:
-        raise DesignInputError(f"noise_std={noise_std!r} is not valid; valid: a finite number of rad >= 0")
-    T = positive("period", period)
-    step = 2.0 * math.pi / n
-    return (step**2 / 12.0 + float(noise_std) ** 2) * T
-
-
 # --------------------------------------------------------------------------- LQ servo
 
 
@@ -351,22 +185,9 @@ def encoder_noise_intensity(*, counts: float, noise_std: float, period: float) -
 class CoupledServoDesign:
     """LQ servo with integral action on pitch and travel, on the 8-state free-rig model.
 
-    .. math::
-
-        \\dot\\xi = r - C_{tr} x, \\qquad
-        \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\xi \\end{bmatrix}
-          = \\underbrace{\\begin{bmatrix} A & 0 \\\\ -C_{tr} & 0 \\end{bmatrix}}_{A_{aug}}
-            \\begin{bmatrix} x \\\\ \\xi \\end{bmatrix}
-          + \\underbrace{\\begin{bmatrix} B \\\\ 0 \\end{bmatrix}}_{B_{aug}} u
-          + \\underbrace{\\begin{bmatrix} 0 \\\\ I_2 \\end{bmatrix}}_{B_r} r,
-
-        u = -K \\begin{bmatrix} x \\\\ \\xi \\end{bmatrix} = -K_x x - K_i \\xi, \\qquad
-        K = R^{-1} B_{aug}^T P,
-
-        A_{aug}^T P + P A_{aug} - P B_{aug} R^{-1} B_{aug}^T P + Q = 0
-
-    minimising :math:`J = \\int (z^T Q z + u^T R u)\\,dt` (python-control's convention, no 1/2),
-    :math:`z = [x, \\xi]`, with ``C_tr`` the rows of ``C`` for ``theta`` and ``psi``.
+    The two-channel case of :func:`controllers.lq.servo` (its docstring has the augmentation
+    and the Riccati equation): :math:`u = -K_x x - K_i \\xi`, :math:`\\dot\\xi = r - C_{tr} x`,
+    ``C_tr`` the rows of ``C`` for ``theta`` and ``psi``, :math:`z = [x, \\xi]`.
 
     Attributes
     ----------
@@ -388,7 +209,7 @@ class CoupledServoDesign:
         How ``r`` enters ``z'`` (``[0; I]``).
     poles : (10,) complex array
         ``eig(A_aug - B_aug K)``, rad/s, sorted by real then imaginary part.
-    plant : CoupledPlant
+    plant : Plant
     closed_loop : control.StateSpace
         States ``z`` (the plant's names, ``xi_theta``, ``xi_psi``), inputs ``[r_theta, r_psi]``
         (rad), outputs ``[phi, theta, psi, V_cyc, V_coll]`` (rad, V).
@@ -404,7 +225,7 @@ class CoupledServoDesign:
     B_aug: NDArray[np.float64]
     B_ref: NDArray[np.float64]
     poles: NDArray[np.complex128]
-    plant: CoupledPlant
+    plant: Plant
     closed_loop: control.StateSpace
 
     def loop(self, channel: int) -> control.StateSpace:
@@ -412,27 +233,55 @@ class CoupledServoDesign:
 
         .. math:: L_i(s) = K_i \\left(sI - A_{aug} + B_{aug,j} K_j\\right)^{-1} B_{aug,i}
 
-        (row ``i`` of ``K``, column ``i`` of ``B_aug``; negative-feedback convention).
+        (row ``i`` of ``K``, column ``i`` of ``B_aug``; negative-feedback convention;
+        :func:`controllers.lq.input_loop`).
         """
-        i, j = _channels(channel)
-        Aj = self.A_aug - self.B_aug[:, [j]] @ self.K[[j], :]
-        return control.ss(
-            Aj, self.B_aug[:, [i]], self.K[[i], :], np.zeros((1, 1)), inputs=[self.plant.inputs[i]], outputs=["Kz"]
+        i = _channels(channel)
+        return input_loop(A=self.A_aug, B=self.B_aug, K=self.K, channel=i, name=self.plant.inputs[i])
+
+    @property
+    def regulator_poles(self) -> NDArray[np.complex128]:
+        """:attr:`poles` (full state)."""
+        return self.poles
+
+    @property
+    def estimator_poles(self) -> NDArray[np.complex128]:
+        """Empty (full state: no estimator)."""
+        return np.zeros(0, dtype=np.complex128)
+
+    @property
+    def gains(self) -> Gains:
+        """``K`` ``(2, 10)``."""
+        return Gains(K=self.K)
+
+    def margins(self) -> tuple[Margins, ...]:
+        """Loop-at-a-time margins at ``V_cyc`` and ``V_coll`` (:meth:`loop`)."""
+        return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
+
+    def discretise(self, *, period: float) -> Compensator:
+        """At period ``T`` (see :func:`coupled_compensator`): measures the true states, state ``xi_theta, xi_psi``."""
+        return discretise(
+            plant=self.plant, K=self.K, period=period, signals=_signals(self.plant), integrate_sensed=False
         )
 
 
-def _channels(channel: int) -> tuple[int, int]:
+def _channels(channel: int) -> int:
     if isinstance(channel, bool) or channel not in (0, 1):
         raise DesignInputError(f"channel={channel!r} is not valid; valid: 0 (V_cyc) or 1 (V_coll)")
-    return int(channel), 1 - int(channel)
+    return int(channel)
 
 
-def _augment(p: CoupledPlant) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    n, m = p.n, len(TRACKED)
-    A_aug = np.block([[p.A, np.zeros((n, m))], [-p.C_tracked, np.zeros((m, m))]])
-    B_aug = np.vstack([p.B, np.zeros((m, p.B.shape[1]))])
-    B_ref = np.vstack([np.zeros((n, m)), np.eye(m)])
-    return A_aug, B_aug, B_ref
+def _signals(p: Plant) -> Signals:
+    """The coupled records' names, for the rig from the start (see :func:`coupled_compensator`)."""
+    return Signals(
+        references=COMPENSATOR_REFERENCES,
+        sensed=tuple(COMPENSATOR_SENSED[COUPLED_OUTPUTS.index(o)] for o in p.outputs),
+        states=tuple(p.states),
+        estimate=tuple(f"{s}_hat" for s in p.states),
+        integrators=INTEGRATORS,
+        outputs=tuple(p.inputs),
+        estimates=tuple(p.states),
+    )
 
 
 def coupled_lq_servo(
@@ -476,39 +325,21 @@ def coupled_lq_servo(
     nz = p.n + len(TRACKED)
     qv = _vector("q", q, nz, strict=[False] * p.n + [True] * len(TRACKED))
     rv = _vector("r", r, p.B.shape[1], strict=True)
-    A_aug, B_aug, B_ref = _augment(p)
     Q, R = np.diag(qv), np.diag(rv)
-    try:
-        K, P, poles = control.lqr(A_aug, B_aug, Q, R)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignInputError(
-            f"coupled_lq_servo(q={qv.tolist()!r}, r={rv.tolist()!r}): the Riccati equation has no stabilising "
-            f"solution ({exc})"
-        ) from exc
-    K = np.asarray(K, dtype=np.float64)
-    z_names = [*p.states, *INTEGRATORS]
-    closed_loop = control.ss(
-        A_aug - B_aug @ K,
-        B_ref,
-        np.vstack([np.hstack([p.C, np.zeros((p.C.shape[0], len(TRACKED)))]), -K]),
-        np.zeros((p.C.shape[0] + K.shape[0], len(TRACKED))),
-        states=z_names,
-        inputs=list(_REFERENCES),
-        outputs=[*p.outputs, *p.inputs],
-    )
+    sv = servo(plant=p, Q=Q, R=R, what=f"coupled_lq_servo(q={qv.tolist()!r}, r={rv.tolist()!r})")
     return CoupledServoDesign(
-        K=frozen(K),
-        K_x=frozen(K[:, : p.n]),
-        K_i=frozen(K[:, p.n :]),
-        P=frozen(P),
+        K=sv.K,
+        K_x=frozen(sv.K[:, : p.n]),
+        K_i=frozen(sv.K[:, p.n :]),
+        P=sv.P,
         Q=frozen(Q),
         R=frozen(R),
-        A_aug=frozen(A_aug),
-        B_aug=frozen(B_aug),
-        B_ref=frozen(B_ref),
-        poles=sorted_poles(poles),
+        A_aug=sv.A_aug,
+        B_aug=sv.B_aug,
+        B_ref=sv.B_ref,
+        poles=sv.poles,
         plant=p,
-        closed_loop=closed_loop,
+        closed_loop=servo_closed_loop(plant=p, servo=sv, references=_REFERENCES, integrators=INTEGRATORS),
     )
 
 
@@ -519,18 +350,10 @@ def coupled_lq_servo(
 class CoupledLqeDesign:
     """Steady-state Kalman filter of the 8 states from the three encoders.
 
-    .. math::
-
-        \\dot x = A x + B (u + w), \\quad y = C x + v, \\qquad
-        \\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x), \\quad L = P C^T R_{vv}^{-1},
-
-        A P + P A^T - P C^T R_{vv}^{-1} C P + Q_N = 0, \\qquad
-        Q_N = \\tfrac12\\left(B R_{ww} B^T + (B R_{ww} B^T)^T\\right)
-
-    with :math:`w` (intensity :math:`R_{ww} = \\mathrm{diag}(r_{ww})`, V^2 s) on the two
-    inputs and :math:`v` (intensity :math:`R_{vv} = \\mathrm{diag}(r_{vv})`, rad^2 s) on the
-    encoders. :math:`Q_N` is passed with the noise input matrix ``G = I`` and symmetrised
-    exactly (python-control refuses a covariance that is not exactly symmetric).
+    The three-output case of :func:`controllers.lq.kalman` (its docstring has the filter Riccati
+    equation): :math:`\\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x)`, process noise
+    :math:`R_{ww} = \\mathrm{diag}(r_{ww})` (V^2 s) on the two inputs, measurement noise
+    :math:`R_{vv} = \\mathrm{diag}(r_{vv})` (rad^2 s) on the encoders.
 
     Attributes
     ----------
@@ -549,7 +372,7 @@ class CoupledLqeDesign:
         rad^2 s on ``phi``, ``theta``, ``psi``.
     poles : (8,) complex array
         ``eig(A - L C)``, rad/s, sorted.
-    plant : CoupledPlant
+    plant : Plant
     error_dynamics : control.StateSpace
         ``e' = (A - L C) e``, output ``C e`` (no input; for initial-condition responses).
     """
@@ -561,7 +384,7 @@ class CoupledLqeDesign:
     r_ww: NDArray[np.float64]
     r_vv: NDArray[np.float64]
     poles: NDArray[np.complex128]
-    plant: CoupledPlant
+    plant: Plant
     error_dynamics: control.StateSpace
 
 
@@ -603,36 +426,17 @@ def coupled_lqe(
     p = coupled_plant(plant, states=states, inputs=inputs, outputs=outputs)
     ww = _vector("r_ww", r_ww, p.B.shape[1], strict=True)
     vv = _vector("r_vv", r_vv, p.C.shape[0], strict=True)
-    qn = p.B @ np.diag(ww) @ p.B.T
-    qn = (qn + qn.T) / 2.0
-    rn = np.diag(vv)
-    try:
-        L, P, poles = control.lqe(p.A, np.eye(p.n), p.C, qn, rn)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise DesignInputError(
-            f"coupled_lqe(r_ww={ww.tolist()!r}, r_vv={vv.tolist()!r}): the filter Riccati equation has no "
-            f"stabilising solution ({exc})"
-        ) from exc
-    L = np.asarray(L, dtype=np.float64)
-    error_dynamics = control.ss(
-        p.A - L @ p.C,
-        np.zeros((p.n, 1)),
-        p.C,
-        np.zeros((p.C.shape[0], 1)),
-        states=[f"e_{s}" for s in p.states],
-        inputs=["none"],
-        outputs=[f"e_{o}" for o in p.outputs],
-    )
+    L, P, qn, poles = kalman(plant=p, r_ww=ww, r_vv=vv, what=f"coupled_lqe(r_ww={ww.tolist()!r}, r_vv={vv.tolist()!r})")
     return CoupledLqeDesign(
-        L=frozen(L),
-        P=frozen(P),
-        QN=frozen(qn),
-        RN=frozen(rn),
+        L=L,
+        P=P,
+        QN=qn,
+        RN=frozen(np.diag(vv)),
         r_ww=ww,
         r_vv=vv,
-        poles=sorted_poles(poles),
+        poles=poles,
         plant=p,
-        error_dynamics=error_dynamics,
+        error_dynamics=error_dynamics(plant=p, L=L),
     )
 
 
@@ -643,26 +447,10 @@ def coupled_lqe(
 class CoupledDofbDesign:
     """The coupled LQ servo driven by the Kalman filter's estimate (dynamic output feedback).
 
-    Compensator, state :math:`[\\hat x, \\xi]`, inputs :math:`[r, y]`, output :math:`u`:
-
-    .. math::
-
-        \\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y, \\qquad
-        \\dot\\xi = r - S y, \\qquad u = -K_x \\hat x - K_i \\xi
-
-    (``S`` selects ``theta``, ``psi`` from ``y``, so :math:`S C = C_{tr}`; the integrators use
-    the measured encoders). Closed loop, state :math:`[x, \\hat x, \\xi]`:
-
-    .. math::
-
-        \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} =
-        \\begin{bmatrix} A & -B K_x & -B K_i \\\\
-                         L C & A - B K_x - L C & -B K_i \\\\
-                         -C_{tr} & 0 & 0 \\end{bmatrix}
-        \\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} +
-        \\begin{bmatrix} 0 \\\\ 0 \\\\ I_2 \\end{bmatrix} r
-
-    whose poles are the servo's and the filter's (separation principle).
+    The two-channel case of :func:`controllers.lq.dofb_system` (its docstring has the compensator
+    and the closed loop): :math:`\\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y`,
+    :math:`\\dot\\xi = r - S y` (``S`` picks ``theta``, ``psi``: the integrators use the measured
+    encoders), :math:`u = -K_x \\hat x - K_i \\xi`; its poles are the servo's and the filter's.
 
     Attributes
     ----------
@@ -678,7 +466,7 @@ class CoupledDofbDesign:
         psi, V_cyc, V_coll]``.
     poles : (18,) complex array
         Closed-loop poles, rad/s, sorted.
-    plant : CoupledPlant
+    plant : Plant
     """
 
     servo: CoupledServoDesign
@@ -687,7 +475,7 @@ class CoupledDofbDesign:
     compensator: control.StateSpace
     closed_loop: control.StateSpace
     poles: NDArray[np.complex128]
-    plant: CoupledPlant
+    plant: Plant
 
     @property
     def K_x(self) -> NDArray[np.float64]:
@@ -711,17 +499,32 @@ class CoupledDofbDesign:
         as the compensator computes it, so closing ``v = u_channel`` is negative feedback on
         :math:`L_i(s)`: the plant's other input is the compensator's own.
         """
-        i, j = _channels(channel)
-        p = self.plant
-        Ac, Bc, Cc = (
-            np.asarray(m, dtype=np.float64) for m in (self.compensator.A, self.compensator.B, self.compensator.C)
-        )
-        Bcy = Bc[:, len(TRACKED) :]
-        nc = Ac.shape[0]
-        A = np.block([[p.A, p.B[:, [j]] @ Cc[[j], :]], [Bcy @ p.C, Ac]])
-        B = np.vstack([p.B[:, [i]], np.zeros((nc, 1))])
-        C = np.hstack([np.zeros((1, p.n)), -Cc[[i], :]])
-        return control.ss(A, B, C, np.zeros((1, 1)), inputs=[p.inputs[i]], outputs=[f"-{p.inputs[i]}"])
+        i = _channels(channel)
+        name = f"-{self.plant.inputs[i]}"
+        return compensator_loop(plant=self.plant, compensator=self.compensator, channel=i, name=name)
+
+    @property
+    def regulator_poles(self) -> NDArray[np.complex128]:
+        """The servo's ``eig(A_aug - B_aug K)``."""
+        return self.servo.poles
+
+    @property
+    def estimator_poles(self) -> NDArray[np.complex128]:
+        """The filter's ``eig(A - L C)``."""
+        return self.estimator.poles
+
+    @property
+    def gains(self) -> Gains:
+        """``K`` ``(2, 10)``, ``L`` ``(8, 3)``."""
+        return Gains(K=self.servo.K, L=self.L)
+
+    def margins(self) -> tuple[Margins, ...]:
+        """Loop-at-a-time margins at ``V_cyc`` and ``V_coll`` (:meth:`loop`)."""
+        return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
+
+    def discretise(self, *, period: float) -> Compensator:
+        """At period ``T`` (see :func:`coupled_compensator`): measures the encoders, state ``[x_hat, xi]``."""
+        return discretise(plant=self.plant, K=self.servo.K, L=self.L, period=period, signals=_signals(self.plant))
 
 
 def coupled_dofb(
@@ -773,43 +576,13 @@ def coupled_dofb(
         r_vv=[tuning.r_vv_phi, tuning.r_vv_theta, tuning.r_vv_psi],
         **names,
     )
-    n, m, ny = p.n, len(TRACKED), p.C.shape[0]
-    A, B, C = p.A, p.B, p.C
-    Kx, Ki, L = servo.K_x, servo.K_i, est.L
-    S = np.zeros((m, ny))
-    S[np.arange(m), p.tracked] = 1.0
-
-    Ac = np.block([[A - B @ Kx - L @ C, -B @ Ki], [np.zeros((m, n)), np.zeros((m, m))]])
-    Bc = np.block([[np.zeros((n, m)), L], [np.eye(m), -S]])
-    Cc = np.hstack([-Kx, -Ki])
-    comp_states = [*(f"{s}_hat" for s in p.states), *INTEGRATORS]
-    compensator = control.ss(
-        Ac,
-        Bc,
-        Cc,
-        np.zeros((B.shape[1], m + ny)),
-        states=comp_states,
-        inputs=[*_REFERENCES, *(f"y_{o}" for o in p.outputs)],
-        outputs=list(p.inputs),
-    )
-
-    Acl = np.block(
-        [
-            [A, -B @ Kx, -B @ Ki],
-            [L @ C, A - B @ Kx - L @ C, -B @ Ki],
-            [-p.C_tracked, np.zeros((m, n)), np.zeros((m, m))],
-        ]
-    )
-    Bcl = np.vstack([np.zeros((2 * n, m)), np.eye(m)])
-    Ccl = np.vstack([np.hstack([C, np.zeros((ny, n + m))]), np.hstack([np.zeros((B.shape[1], n)), Cc])])
-    closed_loop = control.ss(
-        Acl,
-        Bcl,
-        Ccl,
-        np.zeros((ny + B.shape[1], m)),
-        states=[*p.states, *comp_states],
-        inputs=list(_REFERENCES),
-        outputs=[*p.outputs, *p.inputs],
+    compensator, closed_loop = dofb_system(
+        plant=p,
+        K=servo.K,
+        L=est.L,
+        references=_REFERENCES,
+        integrators=INTEGRATORS,
+        measured=[f"y_{o}" for o in p.outputs],
     )
     return CoupledDofbDesign(
         servo=servo,
@@ -817,7 +590,7 @@ def coupled_dofb(
         tuning=tuning,
         compensator=compensator,
         closed_loop=closed_loop,
-        poles=sorted_poles(np.linalg.eigvals(Acl)),
+        poles=sorted_poles(np.linalg.eigvals(np.asarray(closed_loop.A))),
         plant=p,
     )
 
@@ -861,109 +634,10 @@ def coupled_closed_loop(
     if not isinstance(design, CoupledDofbDesign):
         raise TypeError(f"design must be a CoupledDofbDesign (from coupled_dofb); got {type(design).__name__}")
     p = coupled_plant(plant, states=states, inputs=inputs, outputs=outputs)
-    Ac, Bc, Cc = (
-        np.asarray(m, dtype=np.float64) for m in (design.compensator.A, design.compensator.B, design.compensator.C)
-    )
-    m, ny, n = len(TRACKED), p.C.shape[0], p.n
-    Bcr, Bcy = Bc[:, :m], Bc[:, m:]
-    A = np.block([[p.A, p.B @ Cc], [Bcy @ p.C, Ac]])
-    B = np.vstack([np.zeros((n, m)), Bcr])
-    C = np.vstack([np.hstack([p.C, np.zeros((ny, Ac.shape[0]))]), np.hstack([np.zeros((p.B.shape[1], n)), Cc])])
-    return control.ss(
-        A,
-        B,
-        C,
-        np.zeros((ny + p.B.shape[1], m)),
-        states=[*p.states, *design.compensator.state_labels],
-        inputs=list(_REFERENCES),
-        outputs=[*p.outputs, *p.inputs],
-    )
+    return closed_around(plant=p, compensator=design.compensator)
 
 
 # --------------------------------------------------------------------------- analysis
-
-
-@dataclass(frozen=True)
-class TravelStepMetrics:
-    """A linear closed loop's response to a travel step with the pitch reference held at 0.
-
-    Attributes
-    ----------
-    step : float
-        The travel step ``r_psi``, rad.
-    settling_time_s : float
-        From the step into the 2 % band around ``r_psi`` for good
-        (:func:`controllers.analysis.settling_time`), s; ``nan`` if not settled on the grid.
-    overshoot_pct : float
-        ``100 (max psi - r_psi) / r_psi`` (0 if the response never passes the reference), %.
-    peak_roll : float
-        ``max |phi|``, rad.
-    peak_pitch : float
-        ``max |theta|`` (the pitch error, the reference being 0), rad.
-    peak_V_cyc : float
-        ``max |V_cyc|``, V.
-    peak_dV_coll : float
-        ``max |V_coll - V_coll0|``, V.
-    final_error : float
-        ``psi - r_psi`` at the end of the grid, rad.
-    """
-
-    step: float
-    settling_time_s: float
-    overshoot_pct: float
-    peak_roll: float
-    peak_pitch: float
-    peak_V_cyc: float
-    peak_dV_coll: float
-    final_error: float
-
-
-def travel_step(
-    *, closed_loop: control.StateSpace, step: float = DEFAULT_TRAVEL_STEP, duration: float = 60.0, n_points: int = 6001
-) -> TravelStepMetrics:
-    """The travel-step figures of a coupled closed loop (``control.forced_response``).
-
-    Parameters
-    ----------
-    closed_loop
-        Inputs ``[r_theta, r_psi]``, outputs ``[phi, theta, psi, V_cyc, V_coll]``
-        (``CoupledServoDesign.closed_loop`` or ``CoupledDofbDesign.closed_loop``), stable.
-    step
-        Travel step, rad, finite and non-zero.
-    duration
-        Length of the grid from the step, s (> 0).
-    n_points
-        Samples of the grid (>= 2).
-    """
-    if (closed_loop.ninputs, closed_loop.noutputs) != (2, 5):
-        raise DesignInputError(
-            f"closed_loop must have 2 inputs (r_theta, r_psi) and 5 outputs (phi, theta, psi, V_cyc, V_coll); "
-            f"got {closed_loop.ninputs} and {closed_loop.noutputs}"
-        )
-    step = float(step)
-    if not math.isfinite(step) or step == 0.0:
-        raise DesignInputError(f"step={step!r} must be a finite non-zero travel step in rad")
-    duration = positive("duration", duration)
-    if isinstance(n_points, bool) or not isinstance(n_points, int) or n_points < 2:
-        raise DesignInputError(f"n_points={n_points!r} must be an integer >= 2")
-    poles = np.linalg.eigvals(np.asarray(closed_loop.A))
-    if np.any(poles.real >= 0.0):
-        raise DesignInputError(f"closed loop is not asymptotically stable: poles {poles.tolist()!r}")
-    t = np.linspace(0.0, duration, n_points)
-    u = np.vstack([np.zeros_like(t), np.full_like(t, step)])
-    y = np.asarray(control.forced_response(closed_loop, T=t, U=u).outputs)
-    phi, theta, psi, v_cyc, v_coll = y
-    settled = settling_time(t=t, y=psi, target=step, step=step)
-    return TravelStepMetrics(
-        step=step,
-        settling_time_s=math.nan if settled is None else settled,
-        overshoot_pct=max(0.0, 100.0 * float(np.max((psi - step) * np.sign(step))) / abs(step)),
-        peak_roll=float(np.max(np.abs(phi))),
-        peak_pitch=float(np.max(np.abs(theta))),
-        peak_V_cyc=float(np.max(np.abs(v_cyc))),
-        peak_dV_coll=float(np.max(np.abs(v_coll))),
-        final_error=float(psi[-1] - step),
-    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -1036,18 +710,12 @@ def analyse_coupled(
 
 # --------------------------------------------------------------------------- discrete compensator
 
-#: The coupled records' reference names (``r_theta``, ``r_psi``: the pitch and travel references, rad).
-COMPENSATOR_REFERENCES: Final = ("pitch", "travel")
-#: The coupled DOFB record's measurement names: the three encoders as sensed (rad).
-COMPENSATOR_SENSED: Final = ("phi_meas", "theta_meas", "psi_meas")
-
 
 def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, period: float) -> Compensator:
     """A coupled design at period ``T`` as one MIMO :class:`~controllers.compensator.Compensator` on both channels.
 
-    The same discretisation as the report's designs (:func:`controllers.discrete.compensator`):
-    integrators by forward Euler, the estimator exact for zero-order-held inputs, driven by
-    the *applied* inputs; the output is strictly proper for the DOFB.
+    ``design.discretise(period=period)``, kept for its callers: the one discretisation
+    (:func:`controllers.lq.discretise`, which has the equations) with the rig's names:
 
     ===========  ===========================  ============================  =====================
     design       measures ``y``               state ``z`` (unit)            freeze
@@ -1062,14 +730,6 @@ def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, perio
     (V, deviations from trim). Both integrators hold while either channel saturates: through
     ``K_i`` each integrator drives both channels.
 
-    * Servo: :math:`u = -K_x x - K_i \\xi`, :math:`\\xi^+ = \\xi + T (r - C_{tr} x)`; bumpless
-      :math:`\\xi_0 = -K_i^{-1}(u_0 + K_x x_0)`.
-    * DOFB: :math:`u = -K_x \\hat x - K_i \\xi`,
-      :math:`\\hat x^+ = \\Phi_e \\hat x + \\Gamma_u u^{applied} + \\Gamma_y y`,
-      :math:`\\Phi_e = e^{(A - LC)T}`, :math:`[\\Gamma_u\\ \\Gamma_y] = \\int_0^T e^{(A-LC)s}ds\\,[B\\ L]`,
-      :math:`\\xi^+ = \\xi + T (r - S y)`; bumpless :math:`\\hat x_0 = -(A - LC)^{-1}(B u_0 + L y_0)`,
-      :math:`\\xi_0 = -K_i^{-1}(u_0 + K_x \\hat x_0)`.
-
     Parameters
     ----------
     design
@@ -1077,74 +737,6 @@ def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, perio
     period
         ``T`` in seconds, > 0.
     """
-    from controllers.discrete import zoh
-
-    T = positive("period", period)
-    servo = design.servo if isinstance(design, CoupledDofbDesign) else design
-    if not isinstance(servo, CoupledServoDesign):
+    if not isinstance(design, CoupledServoDesign | CoupledDofbDesign):
         raise TypeError(f"design must be a CoupledServoDesign or CoupledDofbDesign; got {type(design).__name__}")
-    p = servo.plant
-    n, m, nu = p.n, len(TRACKED), p.B.shape[1]
-    Kx, Ki = np.asarray(servo.K_x), np.asarray(servo.K_i)
-    Ki_inv = np.linalg.inv(Ki)
-    refs, outs = COMPENSATOR_REFERENCES, tuple(p.inputs)
-    tr = [p.states.index(o) for o in TRACKED]
-    if isinstance(design, CoupledServoDesign):
-        ny = n
-        G = np.zeros((m, m + ny + nu))
-        for j in range(m):
-            G[j, j] = T
-            G[j, m + tr[j]] = -T
-        Z0 = np.zeros((m, m + ny + nu))
-        Z0[:, m : m + ny] = -Ki_inv @ Kx
-        Z0[:, m + ny :] = -Ki_inv
-        return Compensator(
-            period=T,
-            measures=tuple(p.states),
-            Phi=np.eye(m),
-            G=G,
-            H=-Ki,
-            D=np.hstack([np.zeros((nu, m)), -Kx]),
-            freeze=np.ones((m, nu), dtype=bool),
-            Z0=Z0,
-            states=INTEGRATORS,
-            references=refs,
-            outputs=outs,
-        )
-    A, B, C, L = p.A, p.B, p.C, np.asarray(design.L)
-    ny = C.shape[0]
-    Ae = A - L @ C
-    Phi_e, Gam = zoh(a=Ae, b=np.hstack([B, L]), period=T)
-    Gu, Gy = Gam[:, :nu], Gam[:, nu:]
-    Phi = np.eye(n + m)
-    Phi[:n, :n] = Phi_e
-    G = np.zeros((n + m, m + ny + nu))
-    G[:n, m : m + ny] = Gy
-    G[:n, m + ny :] = Gu
-    for j in range(m):
-        G[n + j, j] = T
-        G[n + j, m + int(p.tracked[j])] = -T
-    eq_y = -np.linalg.solve(Ae, L)  # x_hat0 per y0
-    eq_u = -np.linalg.solve(Ae, B)  # x_hat0 per u0
-    Z0 = np.zeros((n + m, m + ny + nu))
-    Z0[:n, m : m + ny] = eq_y
-    Z0[:n, m + ny :] = eq_u
-    Z0[n:, m : m + ny] = -Ki_inv @ Kx @ eq_y
-    Z0[n:, m + ny :] = -Ki_inv @ (np.eye(nu) + Kx @ eq_u)
-    freeze = np.zeros((n + m, nu), dtype=bool)
-    freeze[n:, :] = True
-    return Compensator(
-        period=T,
-        measures=tuple(COMPENSATOR_SENSED[COUPLED_OUTPUTS.index(o)] for o in p.outputs),
-        Phi=Phi,
-        G=G,
-        H=np.hstack([-Kx, -Ki]),
-        D=np.zeros((nu, m + ny)),
-        freeze=freeze,
-        Z0=Z0,
-        states=(*(f"{s}_hat" for s in p.states), *INTEGRATORS),
-        estimate=tuple(range(n)),
-        references=refs,
-        outputs=outs,
-        estimates=tuple(p.states),
-    )
+    return design.discretise(period=period)
