@@ -81,20 +81,19 @@ def cmd_design(args: argparse.Namespace) -> int:
 
 def _coupled_summary(design: Any) -> dict[str, Any]:
     """Gains, poles, loop-at-a-time margins and the linear 30-deg travel step of a coupled design (JSON-ready)."""
-    from controllers.analysis import loop_margins
-    from controllers.coupled import CoupledDofbDesign, travel_step
+    from controllers.analysis import travel_step
 
-    servo = design.servo if isinstance(design, CoupledDofbDesign) else design
-    margins = [loop_margins(loop=design.loop(channel)) for channel in (0, 1)]
+    gains, n = design.gains, design.plant.n
+    margins = design.margins()
     step = travel_step(closed_loop=design.closed_loop)
 
     def finite(x: float) -> float | None:
         return float(x) if math.isfinite(x) else None
 
     return {
-        "K_x": servo.K_x.tolist(),
-        "K_i": servo.K_i.tolist(),
-        "L": design.estimator.L.tolist() if isinstance(design, CoupledDofbDesign) else None,
+        "K_x": gains.K[:, :n].tolist(),
+        "K_i": gains.K[:, n:].tolist(),
+        "L": None if gains.L is None else gains.L.tolist(),
         "closed_loop_poles": [[float(z.real), float(z.imag)] for z in design.poles],
         "margins": {
             ch: {"gain_margin_db": finite(m.gain_margin_db), "phase_margin_deg": finite(m.phase_margin_deg)}

@@ -26,8 +26,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controllers.coupled import CoupledDofbDesign, CoupledServoDesign
-from controllers.regulator import LqrDesign, LqServoDesign
 from controllers.tuning import Tuning
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
@@ -262,14 +260,10 @@ def make_result(
 
 
 def _gains(design: Design) -> AxisGains:
-    if isinstance(design, CoupledServoDesign):
-        return AxisGains(K=tuple(float(k) for k in np.asarray(design.K).ravel()))
-    if isinstance(design, CoupledDofbDesign):
-        K = tuple(float(k) for k in np.asarray(design.servo.K).ravel())
-        return AxisGains(K=K, L=tuple(float(v) for v in np.asarray(design.L).ravel()))
-    K = tuple(float(k) for k in np.asarray(design.K).ravel())
-    if isinstance(design, LqrDesign):
-        return AxisGains(K=K, Nbar=float(design.Nbar))
-    if isinstance(design, LqServoDesign):
-        return AxisGains(K=K)
-    return AxisGains(K=K, L=tuple(float(v) for v in np.asarray(design.L).ravel()))
+    """A design's gains as the result keeps them (:attr:`controllers.lq.Design.gains`, flattened)."""
+    g = design.gains
+    return AxisGains(
+        K=tuple(float(k) for k in np.asarray(g.K).ravel()),
+        L=None if g.L is None else tuple(float(v) for v in np.asarray(g.L).ravel()),
+        Nbar=None if g.Nbar is None else float(g.Nbar[0, 0]),
+    )

@@ -28,7 +28,6 @@ from controllers.coupled import (
     CoupledDofbDesign,
     CoupledServoDesign,
     bryson_weights,
-    coupled_compensator,
     coupled_dofb,
     coupled_lq_servo,
 )
@@ -448,9 +447,8 @@ def _run_compensators(
 ) -> dict[str, Compensator]:
     """The designs' compensator records at ``period``, remembered (``build`` is the builder, part of the key)."""
     designs = _run_designs(controller, tuning, params, travel)
-    coupled = designs.get("travel")
-    if isinstance(coupled, CoupledServoDesign | CoupledDofbDesign):
-        return {"travel": coupled_compensator(design=coupled, period=period)}
+    if "travel" in designs:  # the coupled design: one record, named for the rig
+        return {"travel": designs["travel"].discretise(period=period)}
     return {axis: bind_axis(comp=build(design=designs[axis], period=period), axis=axis) for axis in names.AXES}
 
 
