@@ -49,7 +49,7 @@ from controllers.tuning import load_tuning
 from heli_mj.linear.linearize import linearize
 from heli_mj.plant.model import build_model, indices
 from heli_mj.plant.params import Params
-from heli_mj.sim import engine, kernel
+from heli_mj.sim import kernel
 from heli_mj.sim.batch import simulate_batch
 from heli_mj.sim.result import Result
 from heli_mj.sim.setup import design_controllers, prepare_runs, resolve_options
@@ -343,23 +343,6 @@ def single_run(b: Bench, *, repeats: int) -> Result:
         [t / (n + 1) * 1e6 for t in loops],
         note="setup excluded",
     )
-    # The NumPy engine the kernel replaced (the tests' oracle), on the same prepared run.
-    opts = resolve_options(scenario=SCENARIO, travel="free", duration=DURATION)
-    p = Params()
-
-    def oracle() -> None:
-        prep = prepare_runs(opts=opts, params=[p], design_params=p, seeds=[opts.seed])
-        backend = engine.SingleBackend(prep.models[0], prep.datas[0])
-        engine.run_engine(backend=backend, controllers=prep.controllers, inp=prep.inputs)
-
-    times_o, _ = timed(oracle, repeats=1, warmup=0)
-    b.add(
-        "b_engine",
-        "  diag: the same run on the NumPy engine (the tests' oracle), per step",
-        "µs/step",
-        [t / (n + 1) * 1e6 for t in times_o],
-        note="what simulate() cost before the kernel",
-    )
     return res
 
 
@@ -646,7 +629,7 @@ def outputs_cost(b: Bench, *, res: Result, repeats: int, video_repeats: int) -> 
 # ----- the profile ----------------------------------------------------------------------------
 
 #: The compiled loop (physics and controllers together) and MuJoCo's step functions, by cProfile name.
-_PHYSICS = ("_closed_loop", "mj_step1", "mj_step2", "mj_step")
+_PHYSICS = ("advance", "mj_step1", "mj_step2", "mj_step")
 
 
 def profile(label: str, fn: Callable[[], Any]) -> dict[str, Any]:
@@ -801,9 +784,6 @@ def main(argv: list[str] | None = None) -> int:
     steps60, steps20 = 60000, round(DURATION / 0.001)
     b.ratio("b_over_a", "(b) whole 20-s simulate() per step / floor per step (1 thread)", r["b_step"].best / a1)
     b.ratio("b_kernel_over_a", "(b) compiled loop alone per step / floor per step", r["b_kernel"].best / a1)
-    b.ratio(
-        "b_engine_over_kernel", "(b) NumPy engine / compiled loop, per step", r["b_engine"].best / r["b_kernel"].best
-    )
     b.ratio(
         "t60_over_floor",
         "(60 s) whole simulate() / (60000 x floor per step)",

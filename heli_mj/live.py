@@ -1,18 +1,12 @@
 """Flying the rig live: the closed loop one step at a time, paced to the wall clock, in MuJoCo's viewer.
 
 :func:`live_loop` builds a :class:`LiveLoop`: the scenario's rig (with the scene's floor and
-lights) in the trimmed start :func:`heli_mj.sim.setup.prepare_runs` makes, and the production
-controllers, the :class:`~controllers.compensator.Compensator` records ``prepare_runs`` builds
-(per axis, or one coupled MIMO record for ``travel-lqservo`` / ``travel-dofb``), run through
-their public methods (``initial_state``, ``output``, ``update``) and bound to the rig by their
-signal names, as the compiled kernel binds them. Each :meth:`LiveLoop.step` is one physics step
-in the kernel's order (:mod:`heli_mj.sim.kernel`): at a control tick, read the encoders
-(quantised, with the scenario's noise) and the true state, compute each record's
-``u = H z + D [r; y]``, sum per channel and add the design point's input, mix, saturate each
-rotor at the amplifier limit, advance the records with the applied inputs (the frozen states
-held where the amplifier changed that channel), hold the rotor voltages; then
-:func:`heli_mj.plant.model.step` (which feeds the K_v actuator the travel rate). With no key
-pressed and no push, the loop's trajectory is the kernel's (``tests/test_live.py``).
+lights) in the trimmed start :func:`heli_mj.sim.setup.prepare_runs` makes, flown by the production
+closed loop itself: a :class:`heli_mj.sim.kernel.Flight` of that run on the scene's model, advanced
+:func:`heli_mj.sim.kernel.advance` k steps at a time (a frame's worth in the viewer), with the
+references of the scenario plus the keys' offsets and the scenario's noise drawn tick by tick from
+its seed. With no key pressed and no push, the loop's trajectory is the kernel's
+(``tests/test_live.py``).
 
 :func:`fly_live` opens ``mujoco.viewer.launch_passive`` on that loop and runs it in real time.
 
@@ -58,20 +52,15 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from numpy.typing import NDArray
 
 from controllers.compensator import Compensator
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path
-from heli_mj.plant.mixer import mix_ratio, unmix_ratio
-from heli_mj.plant.model import Indices, build_model, indices, step
+from heli_mj.plant.model import Indices, build_model, indices
 from heli_mj.plant.params import Params
-from heli_mj.sim.kernel import (  # the kernel's codes: bind as production does
-    CHANNEL_NAMES,
-    MEASURE_NAMES,
-    REFERENCE_NAMES,
-)
-from heli_mj.sim.setup import SAT_TOL, RunOptions, prepare_runs, resolve_options
+from heli_mj.sim import kernel
+from heli_mj.sim.kernel import CHANNEL_NAMES, MEASURE_NAMES, REFERENCE_NAMES
+from heli_mj.sim.setup import Prepared, RunOptions, prepare_runs, resolve_options
 
 __all__ = [
     "CHANNEL_NAMES",
@@ -102,8 +91,6 @@ STREAM_HZ = 30.0
 #: The loop falls behind the wall clock by at most this much before it stops catching up, s.
 MAX_LAG_S = 0.25
 
-_JOINTS = ("roll", "pitch", "travel")
-
 
 def require_display() -> None:
     """Raise :class:`~heli_mj.errors.InputError` unless ``DISPLAY`` or ``WAYLAND_DISPLAY`` is set."""
@@ -114,89 +101,47 @@ def require_display() -> None:
         )
 
 
-_CHANNEL_AXIS = {"V_cyc": "roll", "V_coll": "pitch"}
-
-
 @dataclass
 class LiveLoop:
-    """One closed-loop run advanced a physics step at a time (see the module notes).
+    """One closed-loop run flown by the compiled kernel a few steps at a time (see the module notes).
 
     Attributes
     ----------
     model, data
         The rig (with the scene when built so) and its state; ``data.xfrc_applied`` is honoured.
-    idx
-        Its element addresses.
-    compensators
-        The production controller records, by key (``roll`` and ``pitch`` for the per-axis
-        designs, ``travel`` for a coupled one), each naming the rig signals it follows
-        (:data:`REFERENCE_NAMES`), reads (:data:`MEASURE_NAMES`) and drives (:data:`CHANNEL_NAMES`).
     opts
         The run's resolved options (scenario, rig, tuning, period, sensors).
-    params
-        The plant's parameters.
-    u_design, omega0
-        Per axis (``roll``: ``V_cyc``, ``omega_cyc``; ``pitch``: ``V_coll``, ``omega_coll``) the design
-        point's input (V) and rotor speed (rad/s); the compensators work in deviations from them.
-    quant
-        Encoder step per joint (rad; roll, pitch, travel; 0: not quantised).
-    r0, u0
-        The bumpless start: the initial reference per :data:`REFERENCE_NAMES` entry (rad) and the
-        trim's deviation input per :data:`CHANNEL_NAMES` entry (V).
-    z
-        Per compensator its state (entries named by ``Compensator.states``).
+    prep
+        The prepared run (:func:`~heli_mj.sim.setup.prepare_runs`, one simulation) whose inputs and
+        compensators the flight packs; its own model and data are not flown.
     offsets
         Reference offsets the user added, rad, by axis: ``roll``, ``pitch``, ``travel``.
-    last
-        The latest control tick's values: ``phi_meas``, ``theta_meas``, ``psi_meas``,
-        ``phi_ref``, ``theta_ref``, ``psi_ref`` (rad), ``V_cyc``, ``V_coll``, ``V_front``,
-        ``V_back`` (V, as applied), ``est_phi``, ``est_theta`` (rad; NaN without an estimate).
-    k
-        Physics steps taken.
+
+    Raises
+    ------
+    InputError
+        A compensator naming what the rig lacks (as the kernel refuses it).
     """
 
     model: mujoco.MjModel
     data: mujoco.MjData
-    idx: Indices
-    compensators: dict[str, Compensator]
     opts: RunOptions
-    params: Params
-    u_design: dict[str, float]
-    omega0: dict[str, float]
-    quant: tuple[float, float, float]
-    r0: dict[str, float]
-    u0: dict[str, float]
-    z: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    prep: Prepared
     offsets: dict[str, float] = field(default_factory=lambda: dict.fromkeys(REFERENCE_NAMES, 0.0))
-    last: dict[str, float] = field(default_factory=dict)
-    k: int = 0
-    _rng: np.random.Generator | None = None
-    _pending: NDArray[np.float64] | None = None
+    flight: kernel.Flight = field(init=False)
+    idx: Indices = field(init=False)
+    _rng: np.random.Generator | None = field(init=False, default=None)
 
     def __post_init__(self) -> None:
-        for key, comp in self.compensators.items():
-            for kind, names_, valid in (
-                ("reference", comp.references, REFERENCE_NAMES),
-                ("measure", comp.measures, MEASURE_NAMES),
-                ("output", comp.outputs, CHANNEL_NAMES),
-            ):
-                bad = [n for n in names_ if n not in valid]
-                if bad:
-                    raise InputError(
-                        f"the {key!r} compensator's {kind} {bad[0]!r} is not one the rig has; valid: {', '.join(valid)}"
-                    )
+        self.idx = indices(self.model)
+        self.flight = kernel.flight(prep=self.prep, model=self.model, data=self.data)
         self._rng = np.random.default_rng(self.opts.seed) if self.opts.noise > 0 else None
-        self._vmax = float(self.model.actuator_ctrlrange[self.idx.rotor_ctrl[0], 1])
-        self._ratio = float(self.params.cyc_mix)
-        self._w = float(self.params.rotor_speed_per_volt)
-        mv = self._signals()
-        self._pending = mv  # the first tick reads the same encoders (and noise) as the bumpless start
-        for key, comp in self.compensators.items():
-            self.z[key] = comp.initial_state(
-                r=[self.r0[n] for n in comp.references],
-                y=self._pick(comp, mv),
-                u=[self.u0[n] for n in comp.outputs],
-            )
+
+    @property
+    def compensators(self) -> dict[str, Compensator]:
+        """The production controller records, by key (``roll`` and ``pitch`` for the per-axis designs,
+        ``travel`` for a coupled one)."""
+        return self.prep.compensators
 
     @property
     def time(self) -> float:
@@ -204,14 +149,30 @@ class LiveLoop:
         return float(self.data.time)
 
     @property
+    def k(self) -> int:
+        """Physics steps taken."""
+        return self.flight.k
+
+    @property
+    def last(self) -> dict[str, float]:
+        """The latest control tick's values (:attr:`heli_mj.sim.kernel.Flight.held`)."""
+        return self.flight.held
+
+    @property
+    def status(self) -> str:
+        """``"ok"``, or why the kernel stopped the flight."""
+        return self.flight.status
+
+    @property
     def follows(self) -> tuple[str, ...]:
         """The references the compensators follow (of :data:`REFERENCE_NAMES`, in its order)."""
         used = {n for c in self.compensators.values() for n in c.references}
         return tuple(n for n in REFERENCE_NAMES if n in used)
 
-    def reference(self, axis: str) -> float:
-        """The reference of ``axis`` (``roll``, ``pitch``, ``travel``) now, rad: the scenario's plus the offset."""
-        return self.opts.scenario.reference(axis, self.time) + self.offsets[axis]
+    def reference(self, axis: str, t: float | None = None) -> float:
+        """The reference of ``axis`` (``roll``, ``pitch``, ``travel``) at ``t`` (default now), rad: the
+        scenario's plus the offset."""
+        return self.opts.scenario.reference(axis, self.time if t is None else t) + self.offsets[axis]
 
     def press(self, keycode: int) -> None:
         """Apply a key of :data:`KEYS` (others are ignored): step a reference offset or reset them."""
@@ -225,93 +186,19 @@ class LiveLoop:
         else:
             self.offsets[axis] += delta
 
-    def _signals(self) -> NDArray[np.float64]:
-        """Every :data:`MEASURE_NAMES` signal now: the encoders (quantised, noisy), then the true state."""
-        d, idx = self.data, self.idx
-        mv = np.zeros(len(MEASURE_NAMES))
-        noise = self._rng.normal(0.0, self.opts.noise, size=3) if self._rng is not None else None
-        for j, joint in enumerate(_JOINTS):
-            if joint not in idx.qpos:
-                continue  # the locked rig has no travel: its encoder and state read 0
-            v = float(d.qpos[idx.qpos[joint]])
-            q = self.quant[j]
-            if q > 0:
-                v = float(np.rint(v / q) * q)
-            if noise is not None:
-                v += float(noise[j])
-            mv[j] = v
-            mv[3 + j] = d.qpos[idx.qpos[joint]]
-            mv[6 + j] = d.qvel[idx.dof[joint]]
-        # A static-thrust rig's rotors have no state: their controls stand where the activations are (w = 0).
-        src, adr = (d.ctrl, idx.rotor_ctrl) if self.model.na == 0 else (d.act, idx.rotor_act)
-        af, ab = float(src[adr[0]]), float(src[adr[1]])
-        mv[9] = self._w * (af - ab) - self.omega0["roll"]
-        mv[10] = self._w * (af + ab) - self.omega0["pitch"]
-        return mv
-
-    @staticmethod
-    def _pick(comp: Compensator, mv: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.array([mv[MEASURE_NAMES.index(n)] for n in comp.measures])
+    def advance(self, steps: int) -> int:
+        """Fly ``steps`` physics steps in the kernel (fewer if it stops); the steps flown."""
+        ticks = self.flight.ticks(steps)
+        period = self.flight.every * float(self.model.opt.timestep)
+        refs = np.array([[self.reference(a, float(t) * period) for a in REFERENCE_NAMES] for t in ticks])
+        noise = None
+        if self._rng is not None:
+            noise = self._rng.normal(0.0, self.opts.noise, size=(ticks.size, 1, 3))
+        return kernel.advance(flight=self.flight, steps=steps, refs=refs.reshape(ticks.size, 3), noise=noise)
 
     def step(self) -> None:
         """One physics step (a control tick first where one falls due)."""
-        if self.k % self.opts.every == 0:
-            self._tick()
-        step(model=self.model, data=self.data, idx=self.idx)
-        self.k += 1
-
-    def _tick(self) -> None:
-        mv = self._pending if self._pending is not None else self._signals()
-        self._pending = None
-        refs = {a: self.reference(a) for a in REFERENCE_NAMES}
-        ys, u_cmd = {}, dict.fromkeys(CHANNEL_NAMES, 0.0)
-        for key, comp in self.compensators.items():
-            ys[key] = self._pick(comp, mv)
-            u = np.atleast_1d(comp.output(z=self.z[key], r=[refs[n] for n in comp.references], y=ys[key]))
-            for name, value in zip(comp.outputs, u, strict=True):
-                u_cmd[name] += float(value)
-        v_cyc = self.u_design["roll"] + u_cmd["V_cyc"]
-        v_coll = self.u_design["pitch"] + u_cmd["V_coll"]
-        vf, vb = (float(v) for v in mix_ratio(V_cyc=v_cyc, V_coll=v_coll, ratio=self._ratio))
-        vf_a, vb_a = min(max(vf, -self._vmax), self._vmax), min(max(vb, -self._vmax), self._vmax)
-        v_cyc_a, v_coll_a = (float(v) for v in unmix_ratio(V_front=vf_a, V_back=vb_a, ratio=self._ratio))
-        applied = {"V_cyc": v_cyc_a, "V_coll": v_coll_a}
-        saturated = {
-            "V_cyc": abs(applied["V_cyc"] - v_cyc) > SAT_TOL,
-            "V_coll": abs(applied["V_coll"] - v_coll) > SAT_TOL,
-        }
-        est: dict[str, float] = {}
-        for key, comp in self.compensators.items():
-            for name, iz in zip(comp.estimates, comp.estimate, strict=True):
-                est[name] = float(self.z[key][iz])
-            self.z[key] = comp.update(
-                z=self.z[key],
-                r=[refs[n] for n in comp.references],
-                y=ys[key],
-                u_applied=[applied[n] - self.u_design[_CHANNEL_AXIS[n]] for n in comp.outputs],
-                saturated=[saturated[n] for n in comp.outputs],
-            )
-        self.data.ctrl[self.idx.rotor_ctrl[0]] = vf_a
-        self.data.ctrl[self.idx.rotor_ctrl[1]] = vb_a
-        self.last = {
-            "phi_meas": float(mv[0]),
-            "theta_meas": float(mv[1]),
-            "psi_meas": float(mv[2]),
-            "phi_ref": refs["roll"],
-            "theta_ref": refs["pitch"],
-            "psi_ref": refs["travel"],
-            "V_cyc": applied["V_cyc"],
-            "V_coll": applied["V_coll"],
-            "V_front": vf_a,
-            "V_back": vb_a,
-            "est_phi": est.get("phi", math.nan),
-            "est_theta": est.get("theta", math.nan),
-        }
-
-    def finite(self) -> bool:
-        """Whether the state is finite (a diverged run stops)."""
-        d = self.data
-        return bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.isfinite(d.act).all())
+        self.advance(1)
 
 
 def live_loop(
@@ -370,20 +257,7 @@ def live_loop(
     data.qpos[:], data.qvel[:], data.act[:], data.ctrl[:] = src.qpos, src.qvel, src.act, src.ctrl
     data.time = src.time
     mujoco.mj_forward(model, data)
-    inp = prep.inputs
-    return LiveLoop(
-        model=model,
-        data=data,
-        idx=indices(model),
-        compensators=dict(prep.compensators),
-        opts=opts,
-        params=p,
-        u_design=dict(inp.u_design),
-        omega0=dict(inp.omega0),
-        quant=(inp.quant["roll"], inp.quant["pitch"], inp.quant["travel"]),
-        r0={a: float(inp.r0[a][0]) for a in REFERENCE_NAMES},
-        u0={"V_cyc": float(inp.u0["roll"][0]), "V_coll": float(inp.u0["pitch"][0])},
-    )
+    return LiveLoop(model=model, data=data, opts=opts, prep=prep)
 
 
 @dataclass(frozen=True)
@@ -571,15 +445,14 @@ def fly_live(
                     if duration is not None:
                         target_sim = min(target_sim, sim0 + duration)
                     with viewer.lock():
-                        while loop.time + 0.5 * h < target_sim:
-                            loop.step()
-                        ok = loop.finite()
+                        loop.advance(max(0, math.ceil((target_sim - loop.time) / h - 0.5)))
+                        ok = loop.status == "ok"
                     lag = (time.perf_counter() - wall0) - (loop.time - sim0)
                     max_lag = max(max_lag, lag)
                     if lag > MAX_LAG_S:  # too slow for real time: let the wall clock go rather than spiral
                         wall0 += lag
                     if not ok:
-                        status = f"nan: the state became non-finite at t={loop.time:.4f} s"
+                        status = loop.status
                         break
                     viewer.sync()
                     frames += 1

@@ -1,6 +1,6 @@
 """Disturbances, faults and the health monitor (heli_mj.sim.faults), flown by the compiled kernel.
 
-The NumPy oracle (heli_mj.sim.engine) models no disturbances or faults (it refuses them), so the kernel's
+The NumPy oracle (tests/oracle_engine.py) models no disturbances or faults (it refuses them), so the kernel's
 faults are checked here against first principles: a clean twin run (identical up to the onset, bit for bit)
 and the physics the fault claims (MuJoCo's mass matrix and Jacobians, the actuator's gain, the encoder's
 reading). The fault-free path stays equal to the oracle: tests/test_kernel.py, unchanged.
@@ -12,6 +12,7 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from oracle_engine import run_engine
 
 from heli_mj.cli import main
 from heli_mj.errors import InputError
@@ -19,7 +20,6 @@ from heli_mj.plant.model import build_model, indices
 from heli_mj.plant.params import Params
 from heli_mj.sim import faults as F
 from heli_mj.sim.cases import fly
-from heli_mj.sim.engine import run_engine
 from heli_mj.sim.result import Result
 from heli_mj.sim.scenario import ScenarioError, load_scenario, parse_scenario, scenario_names, table2_names
 from heli_mj.sim.setup import COUPLED_CONTROLLERS, OUTPUT_FEEDBACK, prepare_runs, resolve_options

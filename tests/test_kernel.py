@@ -1,7 +1,10 @@
-"""The compiled closed loop: equal to the NumPy engine it replaced, bit-identical alone and batched, every feature.
+"""The compiled closed loop: equal to the reference ticks, bit-identical alone, batched and k steps at a time.
 
-The NumPy engine (:mod:`heli_mj.sim.engine`) is the oracle: each kernel run here is compared
-with the engine flying an identically prepared run (same models, designs, noise), to 1e-9.
+Two oracles, both test code: the NumPy engine the kernel replaced (``tests/oracle_engine.py``, the
+per-axis designs through :mod:`controllers.discrete`) and the step-at-a-time reference loop
+(``tests/reference_loop.py``, any :class:`~controllers.compensator.Compensator` record through its
+public methods: the coupled designs and the static-thrust rig). Each kernel run here is compared with an
+oracle flying an identically prepared run (same models, designs, noise), to 1e-9.
 """
 
 import dataclasses
@@ -13,14 +16,17 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import oracle_engine as engine
 import pytest
+from reference_loop import ReferenceLoop
 
 from controllers.compensator import Compensator
 from controllers.discrete import compensator, discrete_controller
 from controllers.tuning import load_tuning
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
-from heli_mj.sim import engine, kernel
+from heli_mj.plant.rig import load_rig
+from heli_mj.sim import kernel, kernel_io
 from heli_mj.sim import setup as sim_setup
 from heli_mj.sim.batch import simulate_batch
 from heli_mj.sim.scenario import load_scenario, table2_names
@@ -54,7 +60,7 @@ def _both(opts_kw, *, nthread=1, **kw):
         backend = engine.SingleBackend(ep.models[0], ep.datas[0])
     else:
         backend = engine.BatchBackend(ep.models, ep.datas, nthread=nthread)
-    e = engine.run_engine(backend=backend, controllers=ep.controllers, inp=ep.inputs)
+    e = engine.run_engine(backend=backend, controllers=engine.oracle_controllers(ep), inp=ep.inputs)
     return k, e
 
 
@@ -81,6 +87,81 @@ def test_kernel_equals_the_numpy_engine(name, rig):
     _assert_same(k, e)
 
 
+#: Quanser's standard rig (static thrust, its own bodies), flown on its own design.
+STANDARD = load_rig("quanser-standard").params()
+REFERENCE_CASES = [
+    ("roll+15", {"quantize": True, "noise_deg": 0.05, "seed": 3}),
+    ("travel+30", {}),  # the coupled MIMO DOFB: one record on both channels
+    ("pitch+15", {"controller": "travel-lqservo"}),
+    ("roll+15", {"travel": "locked", "params": STANDARD}),
+    ("lqservo-pitch20", {"params": STANDARD}),
+    ("travel+30", {"params": STANDARD, "quantize": True, "noise_deg": 0.02, "seed": 2}),
+]
+
+
+@pytest.mark.parametrize(("name", "kw"), REFERENCE_CASES)
+def test_kernel_equals_the_reference_loop(name, kw):
+    """The coupled designs and the static-thrust rig, which the engine does not fly: the step-at-a-time oracle."""
+    kw = dict(kw)
+    p = kw.pop("params", Params())
+    opts = resolve_options(scenario=name, duration=2.5, **kw)
+
+    def prep():
+        return prepare_runs(opts=opts, params=[p], design_params=p, seeds=[opts.seed])
+
+    sig, _, _, status = kernel.run(prep=prep(), nthread=1)
+    assert status == ["ok"]
+    ref = ReferenceLoop(prep())
+    rows = []
+    for _ in range(opts.n + 1):
+        q = ref.data.qpos
+        rows.append([float(q[ref.idx.qpos[j]]) if j in ref.idx.qpos else 0.0 for j in ("roll", "pitch", "travel")])
+        ref.step()
+        rows[-1] += [ref.last["V_front"], ref.last["V_back"], ref.last["phi_meas"], ref.last["theta_meas"]]
+    got = np.array(rows)
+    for j, key in enumerate(("phi", "theta", "psi", "V_front", "V_back", "phi_meas", "theta_meas")):
+        np.testing.assert_allclose(sig[key][0], got[:, j], rtol=0, atol=TOL, err_msg=key)
+    assert np.ptp(got[:, :3], axis=0).max() > 1e-3  # the comparison is not between two hovers
+
+
+@pytest.mark.parametrize(
+    "opts",
+    [
+        {"scenario": "roll+15", "travel": "free", "duration": 1.5, "noise_deg": 0.05, "quantize": True},
+        {"scenario": "pitch+15", "controller": "travel-dofb", "duration": 1.5, "control_period": 0.004},
+        {"scenario": "encoder-frozen-pitch", "duration": 9.0},  # faults and alarms carried across calls
+    ],
+)
+def test_advancing_k_steps_at_a_time_is_the_whole_run(opts):
+    """``flight`` + ``advance`` in uneven windows records bit for bit what one ``run`` records."""
+    prep = _prepare(opts)
+    whole_prep = _prepare(opts)
+    sig, qpos, kept, status = kernel.run(prep=whole_prep, nthread=1)
+    inp = prep.inputs
+    fl = kernel.flight(prep=prep)
+    fl.last = inp.n
+    refs = np.stack([np.asarray(inp.refs[r])[:, 0] for r in kernel.REFERENCE_NAMES], axis=1)
+    parts, qparts, sizes = [], [], [1, 2, 7, 33, 500]
+    j = 0
+    while fl.k <= inp.n and fl.code == 0:
+        steps = min(sizes[j % len(sizes)], inp.n + 1 - fl.k)
+        j += 1
+        ticks = fl.ticks(steps)
+        rec = np.empty((len(SIGNALS), 1, steps))
+        qrec = np.empty((1, steps, fl.model.nq))
+        noise = inp.noise[ticks] if inp.noise is not None else None
+        flown = kernel.advance(flight=fl, steps=steps, refs=refs[ticks], noise=noise, record=rec, qpos=qrec)
+        parts.append(rec[:, :, :flown])
+        qparts.append(qrec[:, :flown])
+    got = np.concatenate(parts, axis=2)
+    assert [fl.status] == status
+    assert fl.kept == kept[0]
+    assert fl.alarms == whole_prep.alarms[0]
+    for r, key in enumerate(SIGNALS):
+        np.testing.assert_array_equal(got[r, 0], sig[key][0, : got.shape[2]], err_msg=key)
+    np.testing.assert_array_equal(np.concatenate(qparts, axis=1)[0], qpos[0, : got.shape[2]])
+
+
 def test_batched_kernel_equals_the_batched_engine_with_every_input_per_run():
     """Different plants, seeds and initial offsets, quantised noisy sensors, on two threads."""
     plants = [Params(L_p=0.05, M_q=0.3), Params(), Params(m=1.2, M=3.6, L_p=0.02)]
@@ -103,7 +184,7 @@ def test_one_run_alone_and_inside_a_batch_are_bit_identical():
 
 
 def test_record_memory_is_reused_only_once_nothing_refers_to_it():
-    kernel._POOL.clear()
+    kernel_io.POOL.clear()
     opts = {"scenario": "roll+15", "travel": "locked", "duration": 1.5}
     a = kernel.run(prep=_prepare(opts), nthread=1)[0]
     kept = {key: v.copy() for key, v in a.items()}
@@ -119,19 +200,19 @@ def test_record_memory_is_reused_only_once_nothing_refers_to_it():
 
 
 def test_record_pool_stays_within_its_budget(monkeypatch):
-    kernel._POOL.clear()
+    kernel_io.POOL.clear()
     one_run = len(SIGNALS) * 1501 * 8  # a 1.5-s run's record, bytes
-    monkeypatch.setattr(kernel, "POOL_BYTES", int(2.5 * one_run))
+    monkeypatch.setattr(kernel_io, "POOL_BYTES", int(2.5 * one_run))
     opts = {"scenario": "roll+15", "travel": "locked"}
     kept = [kernel.run(prep=_prepare({**opts, "duration": 1.5}), nthread=1)[0] for _ in range(2)]
-    assert kernel._POOL.nbytes == 2 * one_run
+    assert kernel_io.POOL.nbytes == 2 * one_run
     third = kernel.run(prep=_prepare({**opts, "duration": 1.5}), nthread=1)[0]  # no room: not pooled
-    assert kernel._POOL.nbytes == 2 * one_run
+    assert kernel_io.POOL.nbytes == 2 * one_run
     del kept, third
     longer = kernel.run(prep=_prepare({**opts, "duration": 2.0}), nthread=1)[0]  # evicts free buffers to fit
-    assert kernel._POOL.nbytes <= kernel.POOL_BYTES
+    assert kernel_io.POOL.nbytes <= kernel_io.POOL_BYTES
     assert np.isfinite(longer["phi"]).all()
-    kernel._POOL.clear()
+    kernel_io.POOL.clear()
 
 
 def test_bad_thread_counts_are_refused():
@@ -327,7 +408,7 @@ def test_compensator_rejects_malformed_records():
         dataclasses.replace(good, period=0)
 
 
-def test_the_numpy_engine_is_not_on_the_production_path():
+def test_the_oracles_are_not_on_the_production_path():
     code = (
         "import sys\n"
         "from heli_mj.sim.batch import simulate_batch\n"
@@ -335,7 +416,7 @@ def test_the_numpy_engine_is_not_on_the_production_path():
         "from heli_mj.plant.params import Params\n"
         "simulate(scenario='roll+15', travel='locked', duration=1.5)\n"
         "simulate_batch(scenario='roll+15', params=[Params()] * 2, duration=1.5)\n"
-        "print('heli_mj.sim.kernel' in sys.modules, 'heli_mj.sim.engine' in sys.modules)\n"
+        "print('heli_mj.sim.kernel' in sys.modules, any('oracle' in m or 'reference_loop' in m for m in sys.modules))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
     assert out.stdout.split() == ["True", "False"]

@@ -12,6 +12,7 @@ perturbation set in the viewer reaches ``data.xfrc_applied`` through ``viewer.sy
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -100,20 +101,23 @@ def test_names_are_the_kernels() -> None:
 def test_a_record_naming_what_the_rig_lacks_is_refused() -> None:
     loop = live_loop(scenario="roll+15", travel="locked")
     comp = loop.compensators["roll"].named(measures={"phi_meas": "alpha_meas"})
+    prep = dataclasses.replace(loop.prep, compensators={"roll": comp})
     with pytest.raises(ValueError, match=r"measure 'alpha_meas' is not one the rig has; valid: phi_meas"):
-        LiveLoop(
-            model=loop.model,
-            data=loop.data,
-            idx=loop.idx,
-            compensators={"roll": comp},
-            opts=loop.opts,
-            params=loop.params,
-            u_design=loop.u_design,
-            omega0=loop.omega0,
-            quant=loop.quant,
-            r0=loop.r0,
-            u0=loop.u0,
-        )
+        LiveLoop(model=loop.model, data=loop.data, opts=loop.opts, prep=prep)
+
+
+def test_a_frame_is_one_kernel_call() -> None:
+    """``advance(n)`` flies the n steps ``step()`` would, bit for bit (the frame's references and noise)."""
+    kw = {"scenario": "roll+15", "quantize": True, "noise_deg": 0.05, "seed": 3}
+    a, b = live_loop(**kw), live_loop(**kw)
+    for n in (1, 33, 34, 7, 400):
+        assert a.advance(n) == n
+        for _ in range(n):
+            b.step()
+        np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+        assert a.last == b.last
+    assert a.k == b.k == 475
+    assert a.status == "ok"
 
 
 def test_keys_step_the_pitch_reference_and_the_loop_follows() -> None:

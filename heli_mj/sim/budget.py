@@ -1,9 +1,9 @@
 """How much memory a run's record takes, and the most a run or a sweep's chunk may take.
 
-A closed-loop run records every physics step (:mod:`heli_mj.sim.engine`): while it
+A closed-loop run records every physics step (:mod:`heli_mj.sim.kernel`): while it
 derives its signals, the raw record (``qpos``, ``qvel``, ``act``, time), the
 per-tick values (measurements, references, voltages, estimates) and the derived
-signals of :data:`heli_mj.sim.engine.SIGNALS` are alive together. Measured with
+signals of :data:`heli_mj.sim.setup.SIGNALS` are alive together. Measured with
 ``tracemalloc`` (peak over a 3 s run, NumPy's allocations included) that is 319
 bytes per step for :func:`heli_mj.sim.simulate.simulate` (trajectory kept) and 269
 bytes per step and simulation for :func:`heli_mj.sim.batch.simulate_batch` (8 runs);

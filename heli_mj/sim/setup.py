@@ -4,8 +4,8 @@
 :func:`design_controllers` designs roll and pitch on the rig's linearisation;
 :func:`prepare_runs` builds, trims and initialises one or many runs for the
 compiled closed loop (:mod:`heli_mj.sim.kernel`; each axis's controller as a
-:class:`~controllers.compensator.Compensator` record) and for the NumPy engine kept as
-its test oracle (:mod:`heli_mj.sim.engine`). :mod:`heli_mj.sim.simulate` (one run) and
+:class:`~controllers.compensator.Compensator` record) and for the tests' NumPy oracle
+(``tests/oracle_engine.py``). :mod:`heli_mj.sim.simulate` (one run) and
 :mod:`heli_mj.sim.batch` (many) both start here.
 """
 
@@ -32,7 +32,7 @@ from controllers.coupled import (
     coupled_dofb,
     coupled_lq_servo,
 )
-from controllers.discrete import compensator, discrete_controller
+from controllers.discrete import compensator
 from controllers.output_feedback import DofbDesign
 from controllers.regulator import LqrDesign, LqServoDesign
 from controllers.tuning import Tuning, load_tuning
@@ -394,9 +394,7 @@ def resolve_options(
 class Prepared:
     """Runs built, trimmed and initialised, ready for :func:`heli_mj.sim.kernel.run`.
 
-    ``compensators`` (per axis) are what the kernel runs; :attr:`controllers` (per axis,
-    batched, made on first use) the same designs for the NumPy oracle
-    :func:`heli_mj.sim.engine.run_engine`.
+    ``compensators`` (per axis, or one coupled record) are what the kernel runs.
     """
 
     models: list[mujoco.MjModel]
@@ -410,20 +408,6 @@ class Prepared:
     #: did not fit its event buffer.
     alarms: list[tuple[Alarm, ...]] | None = None
     alarms_dropped: list[int] | None = None
-
-    @functools.cached_property
-    def controllers(self) -> dict[str, Any]:
-        """Per axis, the design's :func:`~controllers.discrete.discrete_controller` batched over the runs."""
-        nsim = len(self.models)
-        if set(self.designs) != set(names.AXES):
-            raise InputError(f"the NumPy engine flies the per-axis designs only; this run's are {sorted(self.designs)}")
-        out: dict[str, Any] = {}
-        for axis in names.AXES:
-            design = self.designs[axis]
-            if isinstance(design, CoupledServoDesign | CoupledDofbDesign):
-                raise InputError(f"the {axis} design is a coupled one; the NumPy engine flies per-axis designs only")
-            out[axis] = discrete_controller(design=design, period=self.period, batch_shape=(nsim,))
-        return out
 
 
 @functools.lru_cache(maxsize=64)

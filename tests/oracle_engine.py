@@ -1,11 +1,11 @@
-"""The NumPy closed-loop engine, vectorised over simulations: the test oracle of the compiled kernel.
+"""The NumPy closed-loop engine, vectorised over simulations: a test oracle of the compiled kernel.
 
 Production runs go through :mod:`heli_mj.sim.kernel`; this engine is what the kernel was
-written from and is tested against (trajectories equal to 1e-9), kept out of the production
-path: nothing but the tests and the benchmark imports it. It flies the report's per-axis
-designs (through their :mod:`controllers.discrete` classes, an implementation independent of
-the :class:`~controllers.compensator.Compensator` records the kernel runs); the coupled
-free-rig designs are checked against an independent discretisation in ``tests/test_travel.py``.
+written from and is tested against (trajectories equal to 1e-9); it is test code, not product.
+It flies the report's per-axis designs (through their :mod:`controllers.discrete` classes
+(:func:`oracle_controllers`), an implementation independent of the
+:class:`~controllers.compensator.Compensator` records the kernel runs); the coupled free-rig
+designs and the static-thrust rig are checked against ``tests/reference_loop.py``.
 
 A run of ``nsim`` simulations of one scenario is a loop over physics steps on
 ``(nsim, ...)`` arrays. The physics is advanced by a *backend*: one
@@ -37,18 +37,34 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.coupled import CoupledDofbDesign, CoupledServoDesign
+from controllers.discrete import discrete_controller
 from heli_mj.errors import InputError
 from heli_mj.plant import names
 from heli_mj.plant.mixer import mix_ratio, rotor_speeds, unmix_ratio
 from heli_mj.plant.model import Indices
-from heli_mj.sim.setup import CHECK_EVERY, SAT_TOL, SIGNALS, EngineInputs
+from heli_mj.sim.setup import CHECK_EVERY, SAT_TOL, SIGNALS, EngineInputs, Prepared
 
-__all__ = ["SIGNALS", "BatchBackend", "EngineInputs", "SingleBackend", "run_engine"]
+__all__ = ["SIGNALS", "BatchBackend", "EngineInputs", "SingleBackend", "oracle_controllers", "run_engine"]
 
 _EST = {
     "roll": ("est_phi", "est_phi_dot", "est_omega_cyc"),
     "pitch": ("est_theta", "est_theta_dot", "est_omega_coll"),
 }
+
+
+def oracle_controllers(prep: Prepared) -> dict[str, Any]:
+    """Per axis, ``prep``'s design as a :func:`~controllers.discrete.discrete_controller` batched over the runs."""
+    nsim = len(prep.models)
+    if set(prep.designs) != set(names.AXES):
+        raise InputError(f"the NumPy engine flies the per-axis designs only; this run's are {sorted(prep.designs)}")
+    out: dict[str, Any] = {}
+    for axis in names.AXES:
+        design = prep.designs[axis]
+        if isinstance(design, CoupledServoDesign | CoupledDofbDesign):
+            raise InputError(f"the {axis} design is a coupled one; the NumPy engine flies per-axis designs only")
+        out[axis] = discrete_controller(design=design, period=prep.period, batch_shape=(nsim,))
+    return out
 
 
 class Backend(Protocol):

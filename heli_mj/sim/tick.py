@@ -1,0 +1,710 @@
+"""One control tick, compiled: the only implementation of sensors -> compensator -> mixer -> saturation ->
+anti-windup -> faults / monitor, and the loop of physics steps around it.
+
+``numba.njit(nogil=True, cache=True)`` helpers calling ``mj_step1`` / ``mj_step2`` in the ``libmujoco``
+shared library shipped inside the ``mujoco`` wheel (declared as external symbols after ``llvmlite``
+loads the library, so the compiled code is cached on disk), on the ``MjModel`` / ``MjData`` C pointers
+and NumPy views of their arrays (:class:`Views`). :mod:`heli_mj.sim.kernel` packs a run, starts it
+(:func:`begin`: ``mj_step1``, sensors current) and flies it k steps at a time (:func:`advance`).
+Per physics step ``k`` (time ``t_k = t_0 + k h``):
+
+1. :func:`_loads`: the K_v actuator's control is set to the travel rate; thrust faults scale the rotor
+   actuators' gains; the disturbances' torques and forces go into ``qfrc_applied`` / ``xfrc_applied``;
+2. :func:`_tick` at control ticks (``k % every == 0``): :func:`_sense` reads the jointpos sensors,
+   quantises, adds the pre-drawn noise, applies the encoder faults, then the true state;
+   :func:`_command` gives each compensator's ``u = H z + D [r; y]`` (after the bumpless start
+   ``z0 = Z0 [r0; y0; u0]`` at ``k = 0``), summed per channel; :func:`_saturate` adds the design point's
+   inputs, mixes ``(V_cyc, V_coll)`` to the rotors and clips each at the amplifier's limit
+   (:func:`_amplifier`: an ``amplifier_limit`` fault lowers it); :func:`_update` advances the
+   compensators with the *applied* inputs, a state ``i`` held where ``freeze[i, c]`` and the amplifier
+   changed channel ``c``'s input (anti-windup); :func:`_monitor` raises the health monitor's alarms;
+   a voltage bias is added; the rotor voltages are held until the next tick;
+3. :func:`_record` writes every signal of :data:`heli_mj.sim.setup.SIGNALS` for sample ``k``;
+   :func:`_check` looks for divergence (a non-finite state, or ``|travel rate|`` above the limit) every
+   :data:`~heli_mj.sim.setup.CHECK_EVERY` steps on the block since the last check (and at a call's last
+   step), and stops the run at the first bad sample;
+4. ``mj_step2`` then ``mj_step1`` advance the physics (sensors current at the new state).
+
+The helpers read a few packed arrays through named offsets (module-level ints, compile-time constants
+in numba), documented by index, name and unit in :func:`heli_mj.sim.kernel.flight`: per simulation the
+float64 parameters ``par`` (``P_*``) and int64 codes ``cod`` (``A_*``); the compensators' int64 table
+``cidx`` (``C_*``) and float64 matrices ``cmat`` (``M_*``); the state a flight carries from one call
+to the next, float64 ``sf`` (``S_*``), int64 ``si`` (``I_*``) and the compensator states ``z``.
+
+The record's rows (``_R_*``) are taken from :data:`heli_mj.sim.setup.SIGNALS`, where the signal list is
+defined once; the disturbance and fault columns and codes from :mod:`heli_mj.sim.faults`. numba keys its
+cache on this file alone, so the cache directory is named after a digest of every constant taken from
+other modules (:data:`CACHE_KEY`): a change of the signal list compiles afresh, never loads a stale
+kernel. The base directory is next to this file (``__pycache__``) when that is writable, otherwise (a
+read-only install) :data:`CACHE_DIR`, the user cache directory ``$XDG_CACHE_HOME/heli-mj/numba``; a
+``NUMBA_CACHE_DIR`` the user set wins over both.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from heli_mj.sim import faults as flt
+from heli_mj.sim.kernel_io import choose_cache_dir
+from heli_mj.sim.setup import CHECK_EVERY, SAT_TOL, SIGNALS
+
+#: What a compensator may read, by name (kernel code = position): the three encoders as sensed, then the
+#: rig's true 8-state vector (deviations from the design point; ``omega_coll`` less ``omega_coll0``).
+MEASURE_NAMES = (
+    "phi_meas",
+    "theta_meas",
+    "psi_meas",
+    "phi",
+    "theta",
+    "psi",
+    "phi_dot",
+    "theta_dot",
+    "psi_dot",
+    "omega_cyc",
+    "omega_coll",
+)
+#: The references a compensator may follow (kernel code = position), rad.
+REFERENCE_NAMES = ("roll", "pitch", "travel")
+#: The channels a compensator's outputs land on (kernel code = position), V (deviations from the design point).
+CHANNEL_NAMES = ("V_cyc", "V_coll")
+
+# ----- compile-time constants taken from other modules (hashed into the cache key) --------------------------
+_ROW = {name: r for r, name in enumerate(SIGNALS)}
+_R_TIME, _R_PHI, _R_THETA, _R_PSI = _ROW["time"], _ROW["phi"], _ROW["theta"], _ROW["psi"]
+_R_PHI_DOT, _R_THETA_DOT, _R_PSI_DOT = _ROW["phi_dot"], _ROW["theta_dot"], _ROW["psi_dot"]
+_R_OMEGA_CYC, _R_OMEGA_COLL = _ROW["omega_cyc"], _ROW["omega_coll"]
+_R_OMEGA_FRONT, _R_OMEGA_BACK = _ROW["omega_front"], _ROW["omega_back"]
+_R_PHI_MEAS, _R_THETA_MEAS, _R_PSI_MEAS = _ROW["phi_meas"], _ROW["theta_meas"], _ROW["psi_meas"]
+_R_PHI_REF, _R_THETA_REF, _R_PSI_REF = _ROW["phi_ref"], _ROW["theta_ref"], _ROW["psi_ref"]
+_R_EST_PHI, _R_EST_PHI_DOT, _R_EST_OMEGA_CYC = _ROW["est_phi"], _ROW["est_phi_dot"], _ROW["est_omega_cyc"]
+_R_EST_THETA, _R_EST_THETA_DOT = _ROW["est_theta"], _ROW["est_theta_dot"]
+_R_EST_OMEGA_COLL = _ROW["est_omega_coll"]
+_R_V_CYC, _R_V_COLL, _R_V_FRONT, _R_V_BACK = _ROW["V_cyc"], _ROW["V_coll"], _ROW["V_front"], _ROW["V_back"]
+_R_THRUST_FRONT, _R_THRUST_BACK = _ROW["thrust_front"], _ROW["thrust_back"]
+_R_STOP_CONTACT = _ROW["stop_contact"]
+if len(_ROW) != 30:
+    raise ImportError(f"the kernel records 30 signals, one row each; heli_mj.sim.setup.SIGNALS has {len(SIGNALS)}")
+_F_THRUST_LOSS, _F_ROTOR_DEAD, _F_FROZEN, _F_DROPOUT, _F_BIAS, _F_LIMIT = (
+    flt.FAULT_KINDS.index(k)
+    for k in ("thrust_loss", "rotor_dead", "encoder_frozen", "encoder_dropout", "voltage_bias", "amplifier_limit")
+)
+_AL_SAT, _AL_STOP, _AL_INN, _AL_DIV = (
+    flt.ALARM_KINDS.index(k) for k in ("saturation", "stop_contact", "innovation", "divergence")
+)
+_AX_FRONT, _AX_NONE = flt.ALARM_AXES.index("front"), flt.ALARM_AXES.index("-")
+_D_KIND, _D_INDEX, _D_SHAPE, _D_K0, _D_K1 = flt.D_KIND, flt.D_INDEX, flt.D_SHAPE, flt.D_K0, flt.D_K1
+_D_AMP, _D_FREQ, _D_DIR, _D_SITE = flt.D_AMP, flt.D_FREQ, flt.D_DIR, flt.D_SITE
+_D_SINUSOID = flt.DISTURBANCE_SHAPES.index("sinusoid")
+_FK, _FT, _FK0, _FK1, _FV = flt.F_KIND, flt.F_TARGET, flt.F_K0, flt.F_K1, flt.F_VALUE
+_IMPORTED = (
+    SIGNALS,
+    CHECK_EVERY,
+    SAT_TOL,
+    flt.FAULT_KINDS,
+    flt.ALARM_KINDS,
+    flt.ALARM_AXES,
+    flt.DISTURBANCE_SHAPES,
+    (flt.D_KIND, flt.D_INDEX, flt.D_SHAPE, flt.D_K0, flt.D_K1, flt.D_AMP, flt.D_FREQ, flt.D_DIR, flt.D_SITE),
+    (flt.F_KIND, flt.F_TARGET, flt.F_K0, flt.F_K1, flt.F_VALUE),
+)
+#: Digest of every constant the compiled code takes from other modules: the cache directory's name.
+CACHE_KEY = hashlib.sha256(repr(_IMPORTED).encode()).hexdigest()[:16]
+
+
+#: Where the compiled code is cached when the package directory is read-only (None: next to this file or
+#: the user's NUMBA_CACHE_DIR); either way inside a directory named after :data:`CACHE_KEY`.
+CACHE_DIR: str | None = choose_cache_dir()
+
+# numba is imported after the cache decision above, which must precede its set-up.
+import llvmlite.binding
+import numba
+from numba import types
+from numba.core import config as numba_config
+
+
+def _libmujoco() -> Path:
+    """The MuJoCo shared library inside the ``mujoco`` wheel (the one the bindings use)."""
+    here = Path(mujoco.__file__).resolve().parent
+    found = sorted(here.glob("libmujoco.so*")) + sorted(here.glob("libmujoco*.dylib"))
+    if not found:
+        raise ImportError(f"no libmujoco shared library next to {mujoco.__file__}; the kernel needs MuJoCo's C API")
+    return found[0]
+
+
+llvmlite.binding.load_library_permanently(str(_libmujoco()))
+# The keyed cache directory applies to this module's kernel only: numba fixes a function's cache location
+# when it is decorated, so the setting is restored right after the last helper.
+_numba_cache_dir = numba_config.CACHE_DIR  # type: ignore[attr-defined]
+_base = _numba_cache_dir or CACHE_DIR or str(Path(__file__).resolve().parent / "__pycache__")
+numba_config.CACHE_DIR = str(Path(_base) / f"kernel-{CACHE_KEY}")  # type: ignore[attr-defined]
+_STEP_SIG = types.void(types.voidptr, types.voidptr)
+_mj_step1: Any = types.ExternalFunction("mj_step1", _STEP_SIG)
+_mj_step2: Any = types.ExternalFunction("mj_step2", _STEP_SIG)
+_jit = numba.njit(nogil=True, cache=True)
+
+# ----- packed vectors: the offsets (see flight() for each entry's name and unit) ----------------------------
+# par, float64, per simulation
+P_W, P_MIX, P_VMAX, P_ROTOR_GAIN, P_LOSS_GAIN = 0, 1, 2, 3, 4
+P_QUANT = 5  # 5-7
+P_MAX_RATE = 8
+P_U_DESIGN = 9  # 9-10
+P_OMEGA0 = 11  # 11-12
+P_R0 = 13  # 13-15
+P_U0 = 16  # 16-17
+P_SAT_TICKS = 18
+P_INN = 19  # 19-21
+P_H, P_REARM, P_WIDEN = 22, 23, 24
+NPAR = 25
+# cod, int64, per simulation (-1: absent)
+A_SENSOR, A_QPOS, A_DOF = 0, 3, 6  # each 3: roll, pitch, travel
+A_ACT, A_CTRL = 9, 11  # each 2: front, back rotor
+A_LOSS = 13
+A_STOP = 14  # 14-15
+A_INN_TICKS = 16
+NCOD = 17
+# cidx, int64, per compensator
+C_NZ, C_NR, C_NY, C_NU = 0, 1, 2, 3
+C_REF = 4  # 4-6
+C_MEAS = 7  # 7-17
+C_OUT = 18  # 18-19
+C_EST = 20  # 20-27
+NCIDX = 28
+# cmat, float64, per compensator: (6, rows, cols) matrices
+M_PHI, M_G, M_H, M_D, M_Z0, M_FREEZE = 0, 1, 2, 3, 4, 5
+NCMAT = 6
+# sf, float64 state
+S_MEAS = 0  # 0-2
+S_REF = 3  # 3-5
+S_V = 6  # 6-9: V_cyc, V_coll, V_front, V_back
+S_EST = 10  # 10-17
+S_HELD = 18  # 18-20
+S_GAIN = 21  # 21-22
+S_GAIN0 = 23  # 23-24
+S_T0, S_TSTOP = 25, 26
+NSF = 27
+# si, int64 state
+I_K, I_CODE, I_KEPT, I_NEV, I_LAST = 0, 1, 2, 3, 4
+I_SAT_CNT, I_SAT_CLR, I_SAT_UP = 5, 7, 9  # each 2: front, back
+I_INN_CNT, I_INN_CLR, I_INN_UP = 11, 14, 17  # each 3: roll, pitch, travel
+I_STOP_CLR, I_STOP_UP = 20, 22  # each 2: roll, pitch
+NSI = 24
+
+#: Why a run stopped (``si[I_CODE]``): flying, the controller's output non-finite, the state, too fast.
+OK, NAN_CONTROL, NAN_STATE, FAST = 0, 1, 2, 3
+
+
+class Views(NamedTuple):
+    """Live NumPy views of one run's ``MjData`` / ``MjModel`` arrays, as the kernel reads and writes them.
+
+    ``act`` is ``MjData.act`` (V), or ``MjData.ctrl`` on a static-thrust rig (no rotor state); ``time``
+    and ``nefc`` are 1-element views of ``MjData.time`` (s) and ``MjData.nefc``; ``gainprm`` is the run's
+    own ``MjModel.actuator_gainprm`` (thrust faults scale it while they act).
+    """
+
+    qpos: NDArray[np.float64]
+    qvel: NDArray[np.float64]
+    act: NDArray[np.float64]
+    ctrl: NDArray[np.float64]
+    sens: NDArray[np.float64]
+    time: NDArray[np.float64]
+    nefc: NDArray[np.int32]
+    qfrc: NDArray[np.float64]
+    xfrc: NDArray[np.float64]
+    xipos: NDArray[np.float64]
+    site_xpos: NDArray[np.float64]
+    gainprm: NDArray[np.float64]
+
+
+class Run(NamedTuple):
+    """A flight's packed constants: ``par`` (P_*), ``cod`` (A_*), ``cidx`` (C_*), ``cmat`` (M_*), faults."""
+
+    par: NDArray[np.float64]
+    cod: NDArray[np.int64]
+    cidx: NDArray[np.int64]
+    cmat: NDArray[np.float64]
+    dist: NDArray[np.float64]
+    flt: NDArray[np.float64]
+
+
+class State(NamedTuple):
+    """A flight's state between calls: ``z`` (nc, nz), ``sf`` (S_*), ``si`` (I_*), alarms ``ev``."""
+
+    z: NDArray[np.float64]
+    sf: NDArray[np.float64]
+    si: NDArray[np.int64]
+    ev: NDArray[np.float64]
+
+
+class Io(NamedTuple):
+    """One call's window: ``refs`` and ``noise`` per tick, the ``rec`` and ``qrec`` columns per step."""
+
+    refs: NDArray[np.float64]
+    noise: NDArray[np.float64]
+    rec: NDArray[np.float64]
+    qrec: NDArray[np.float64]
+
+
+@_jit
+def _alarm(st: Any, t: float, kind: int, axis: int, value: float) -> None:
+    """Record an alarm in ``st.ev[0]`` (if there is room) and count it."""
+    nev = st.si[I_NEV]
+    if nev < st.ev.shape[1]:
+        st.ev[0, nev, 0] = t
+        st.ev[0, nev, 1] = kind
+        st.ev[0, nev, 2] = axis
+        st.ev[0, nev, 3] = value
+    st.si[I_NEV] = nev + 1
+
+
+@_jit
+def _active(f: Any, j: int, k: int) -> bool:
+    """Whether fault row ``j`` acts at step ``k``."""
+    return f[j, _FK0] <= k < f[j, _FK1]
+
+
+@_jit
+def _loads(k: int, v: Any, ru: Any, st: Any, has_gain: bool) -> None:
+    """Per step: the K_v actuator's control, the thrust faults' rotor gains, the disturbances."""
+    cod, f, dist, sf = ru.cod, ru.flt, ru.dist, st.sf
+    if cod[A_LOSS] >= 0:
+        v.ctrl[cod[A_LOSS]] = v.qvel[cod[A_DOF + 2]]
+    if has_gain:  # thrust loss / dead rotor: the rotor actuator's gain (thrust per volt of activation) scaled
+        for r in range(2):
+            sf[S_GAIN + r] = sf[S_GAIN0 + r]
+        for j in range(f.shape[0]):
+            if f[j, _FK] <= _F_ROTOR_DEAD and _active(f, j, k):
+                sf[S_GAIN + int(f[j, _FT])] *= 1.0 - f[j, _FV]
+        for r in range(2):
+            v.gainprm[cod[A_CTRL + r], 0] = sf[S_GAIN + r]
+    nd = dist.shape[0]
+    for j in range(nd):
+        ix = int(dist[j, _D_INDEX])
+        if dist[j, _D_KIND] == 0:
+            v.qfrc[ix] = 0.0
+        else:
+            v.xfrc[ix, :] = 0.0
+    for j in range(nd):
+        k0, k1 = dist[j, _D_K0], dist[j, _D_K1]
+        if not (k0 <= k < k1):
+            continue
+        val = dist[j, _D_AMP]
+        if dist[j, _D_SHAPE] == _D_SINUSOID:
+            val = val * np.sin(2.0 * np.pi * dist[j, _D_FREQ] * (k - k0) * ru.par[P_H])
+        ix = int(dist[j, _D_INDEX])
+        if dist[j, _D_KIND] == 0:
+            v.qfrc[ix] += val
+            continue
+        st_ = int(dist[j, _D_SITE])
+        fx, fy, fz = val * dist[j, _D_DIR], val * dist[j, _D_DIR + 1], val * dist[j, _D_DIR + 2]
+        rx = v.site_xpos[st_, 0] - v.xipos[ix, 0]
+        ry = v.site_xpos[st_, 1] - v.xipos[ix, 1]
+        rz = v.site_xpos[st_, 2] - v.xipos[ix, 2]
+        v.xfrc[ix, 0] += fx
+        v.xfrc[ix, 1] += fy
+        v.xfrc[ix, 2] += fz
+        v.xfrc[ix, 3] += ry * fz - rz * fy
+        v.xfrc[ix, 4] += rz * fx - rx * fz
+        v.xfrc[ix, 5] += rx * fy - ry * fx
+
+
+@_jit
+def _sense(k: int, tr: int, row: int, v: Any, ru: Any, st: Any, noise: Any, mv: Any) -> None:
+    """Every :data:`MEASURE_NAMES` signal into ``mv``: the encoders (quantised, noisy, faulted), the true state."""
+    cod, par, f, sf = ru.cod, ru.par, ru.flt, st.sf
+    for j in range(3):
+        a = cod[A_SENSOR + j]
+        if a < 0:
+            mv[j] = 0.0
+            continue
+        x = v.sens[a]
+        q = par[P_QUANT + j]
+        if q > 0:
+            x = np.rint(x / q) * q
+        if noise.shape[0] > 0:
+            x = x + noise[tr, row, j]
+        mv[j] = x
+    if f.shape[0] > 0:
+        for j in range(3):
+            frozen = False
+            for jf in range(f.shape[0]):
+                if f[jf, _FT] == j and _active(f, jf, k):
+                    if f[jf, _FK] == _F_FROZEN:
+                        frozen = True
+                    elif f[jf, _FK] == _F_DROPOUT:
+                        mv[j] = 0.0
+            if frozen:
+                mv[j] = sf[S_HELD + j]
+            else:
+                sf[S_HELD + j] = mv[j]
+    for j in range(3):
+        mv[3 + j] = v.qpos[cod[A_QPOS + j]] if cod[A_QPOS + j] >= 0 else 0.0
+        mv[6 + j] = v.qvel[cod[A_DOF + j]] if cod[A_DOF + j] >= 0 else 0.0
+    af, ab = v.act[cod[A_ACT]], v.act[cod[A_ACT + 1]]
+    mv[9] = par[P_W] * (af - ab) - par[P_OMEGA0]
+    mv[10] = par[P_W] * (af + ab) - par[P_OMEGA0 + 1]
+
+
+@_jit
+def _amplifier(k: int, ru: Any) -> tuple[float, float, float]:
+    """The amplifier limit now (V, the lower of the rig's and an ``amplifier_limit`` fault's) and the biases (V)."""
+    f = ru.flt
+    vlim, bias_f, bias_b = ru.par[P_VMAX], 0.0, 0.0
+    for j in range(f.shape[0]):
+        if _active(f, j, k):
+            if f[j, _FK] == _F_LIMIT and f[j, _FV] < vlim:
+                vlim = f[j, _FV]
+            elif f[j, _FK] == _F_BIAS:
+                if f[j, _FT] == 0:
+                    bias_f += f[j, _FV]
+                else:
+                    bias_b += f[j, _FV]
+    return vlim, bias_f, bias_b
+
+
+@_jit
+def _command(k: int, tr: int, ru: Any, st: Any, refs: Any, mv: Any, wv: Any, u_cmd: Any) -> None:
+    """Each compensator's ``u = H z + D [r; y]`` summed per channel into ``u_cmd`` (bumpless start at ``k = 0``)."""
+    ci, cm, par, z = ru.cidx, ru.cmat, ru.par, st.z
+    u_cmd[0] = 0.0
+    u_cmd[1] = 0.0
+    for c in range(ci.shape[0]):
+        nz, nr, ny, nu = ci[c, C_NZ], ci[c, C_NR], ci[c, C_NY], ci[c, C_NU]
+        if k == 0:  # z0 = Z0 [r0; y0; u0] at the trim's reference and input
+            for j in range(nr):
+                wv[c, j] = par[P_R0 + ci[c, C_REF + j]]
+            for j in range(ny):
+                wv[c, nr + j] = mv[ci[c, C_MEAS + j]]
+            for j in range(nu):
+                wv[c, nr + ny + j] = par[P_U0 + ci[c, C_OUT + j]]
+            for r in range(nz):
+                s = 0.0
+                for j in range(nr + ny + nu):
+                    if cm[c, M_Z0, r, j] != 0.0:
+                        s += cm[c, M_Z0, r, j] * wv[c, j]
+                z[c, r] = s
+        for j in range(nr):
+            wv[c, j] = refs[tr, ci[c, C_REF + j]]
+        for j in range(ny):
+            wv[c, nr + j] = mv[ci[c, C_MEAS + j]]
+        for o in range(nu):
+            s = 0.0
+            for r in range(nz):
+                if cm[c, M_H, o, r] != 0.0:
+                    s += cm[c, M_H, o, r] * z[c, r]
+            for j in range(nr + ny):
+                if cm[c, M_D, o, j] != 0.0:
+                    s += cm[c, M_D, o, j] * wv[c, j]
+            u_cmd[ci[c, C_OUT + o]] += s
+
+
+@_jit
+def _clip(x: float, lim: float) -> float:
+    """``x`` clipped to ``[-lim, lim]`` (a NaN stays NaN)."""
+    if x > lim:
+        return lim
+    if x < -lim:
+        return -lim
+    return x
+
+
+@_jit
+def _update(ru: Any, st: Any, wv: Any, znew: Any, u_app: Any, sat: Any) -> None:
+    """The estimates before the update into ``sf``; each compensator advanced with the applied inputs.
+
+    A state is held where its ``freeze`` entry names a channel the amplifier changed (anti-windup).
+    """
+    ci, cm, z, sf = ru.cidx, ru.cmat, st.z, st.sf
+    for c in range(ci.shape[0]):
+        nz, nr, ny, nu = ci[c, C_NZ], ci[c, C_NR], ci[c, C_NY], ci[c, C_NU]
+        for e in range(8):
+            ie = ci[c, C_EST + e]
+            if ie >= 0:
+                sf[S_EST + e] = z[c, ie]
+        for j in range(nu):
+            wv[c, nr + ny + j] = u_app[ci[c, C_OUT + j]]
+        for r in range(nz):
+            hold = False
+            for o in range(nu):
+                if cm[c, M_FREEZE, r, o] != 0.0 and sat[ci[c, C_OUT + o]]:
+                    hold = True
+            if hold:
+                znew[r] = z[c, r]
+                continue
+            s = 0.0
+            for j in range(nz):
+                if cm[c, M_PHI, r, j] != 0.0:
+                    s += cm[c, M_PHI, r, j] * z[c, j]
+            for j in range(nr + ny + nu):
+                if cm[c, M_G, r, j] != 0.0:
+                    s += cm[c, M_G, r, j] * wv[c, j]
+            znew[r] = s
+        for r in range(nz):
+            z[c, r] = znew[r]
+
+
+@_jit
+def _rearm(si: Any, up: int, clr: int, cond: bool, on: bool, rearm: float) -> bool:
+    """Count the ticks ``cond`` is clear; whether the alarm raises now (``on`` while down; down again once clear
+    ``rearm`` ticks)."""
+    si[clr] = 0 if cond else si[clr] + 1
+    if on and si[up] == 0:
+        si[up] = 1
+        return True
+    if si[clr] >= rearm:
+        si[up] = 0
+    return False
+
+
+@_jit
+def _monitor(k: int, v: Any, ru: Any, st: Any, mv: Any, est_on: Any, vcmd: Any, vapp: Any, psi_dot: float) -> None:
+    """The health monitor at a tick: a rotor clipped too long, each estimated angle's innovation, the stops."""
+    par, cod, si, sf = ru.par, ru.cod, st.si, st.sf
+    t = sf[S_T0] + k * par[P_H]
+    rearm = par[P_REARM]
+    for r in range(2):
+        clipped = abs(vapp[r] - vcmd[r]) > SAT_TOL
+        si[I_SAT_CNT + r] = si[I_SAT_CNT + r] + 1 if clipped else 0
+        if _rearm(si, I_SAT_UP + r, I_SAT_CLR + r, clipped, si[I_SAT_CNT + r] > par[P_SAT_TICKS], rearm):
+            _alarm(st, t, _AL_SAT, _AX_FRONT + r, vcmd[r])
+    widen = par[P_WIDEN] * psi_dot * psi_dot
+    for e in range(3):
+        if est_on[e]:
+            inn = mv[e] - sf[S_EST + e]
+            over = abs(inn) > par[P_INN + e] + widen
+            si[I_INN_CNT + e] = si[I_INN_CNT + e] + 1 if over else 0
+            if _rearm(si, I_INN_UP + e, I_INN_CLR + e, over, si[I_INN_CNT + e] >= cod[A_INN_TICKS], rearm):
+                _alarm(st, t, _AL_INN, e, inn)
+    for r in range(2):
+        a = cod[A_STOP + r]
+        if a >= 0 and _rearm(si, I_STOP_UP + r, I_STOP_CLR + r, v.sens[a] != 0.0, v.sens[a] != 0.0, rearm):
+            _alarm(st, t, _AL_STOP, r, v.sens[a])
+
+
+@_jit
+def _saturate(ru: Any, u_cmd: Any, vlim: float, vcmd: Any, vapp: Any) -> None:
+    """Channel commands (design point added) mixed to the rotors ``vcmd``, each clipped at ``vlim`` into ``vapp``."""
+    par = ru.par
+    v_cyc = par[P_U_DESIGN] + u_cmd[0]
+    v_coll = par[P_U_DESIGN + 1] + u_cmd[1]
+    vcmd[0] = 0.5 * (v_coll + par[P_MIX] * v_cyc)
+    vcmd[1] = 0.5 * (v_coll - par[P_MIX] * v_cyc)
+    vapp[0] = _clip(vcmd[0], vlim)
+    vapp[1] = _clip(vcmd[1], vlim)
+
+
+@_jit
+def _tick(k: int, tr: int, row: int, v: Any, ru: Any, st: Any, io: Any, w: Any) -> None:
+    """One control tick: sense, command, saturate, update (anti-windup), monitor, bias; the rotors' voltages set.
+
+    ``w`` holds the work arrays (:func:`_work`). A non-finite voltage stops the run (MuJoCo would zero it).
+    """
+    mv, wv, znew, u_cmd, u_app, sat, vcmd, vapp, est_on = w
+    par, cod, sf = ru.par, ru.cod, st.sf
+    _sense(k, tr, row, v, ru, st, io.noise, mv)
+    vlim, bias_f, bias_b = _amplifier(k, ru)
+    _command(k, tr, ru, st, io.refs, mv, wv, u_cmd)
+    _saturate(ru, u_cmd, vlim, vcmd, vapp)
+    mix = par[P_MIX]
+    for ch in range(2):
+        cmd = par[P_U_DESIGN + ch] + u_cmd[ch]
+        app = (vapp[0] - vapp[1]) / mix if ch == 0 else vapp[0] + vapp[1]
+        sat[ch] = abs(app - cmd) > SAT_TOL
+        u_app[ch] = app - par[P_U_DESIGN + ch]
+    _update(ru, st, wv, znew, u_app, sat)
+    free = cod[A_QPOS + 2] >= 0
+    _monitor(k, v, ru, st, mv, est_on, vcmd, vapp, v.qvel[cod[A_DOF + 2]] if free else 0.0)
+    if (bias_f != 0.0 or bias_b != 0.0) and np.isfinite(vapp[0]) and np.isfinite(vapp[1]):
+        vapp[0] = _clip(vapp[0] + bias_f, vlim)  # an amplifier offset the controller does not know
+        vapp[1] = _clip(vapp[1] + bias_b, vlim)
+    v.ctrl[cod[A_CTRL]] = vapp[0]
+    v.ctrl[cod[A_CTRL + 1]] = vapp[1]
+    sf[S_V] = (vapp[0] - vapp[1]) / mix
+    sf[S_V + 1] = vapp[0] + vapp[1]
+    sf[S_V + 2] = vapp[0]
+    sf[S_V + 3] = vapp[1]
+    sf[S_MEAS] = mv[0]
+    sf[S_MEAS + 1] = mv[1]
+    sf[S_MEAS + 2] = mv[2] if free else 0.0
+    for j in range(3):
+        sf[S_REF + j] = io.refs[tr, j]
+    if st.si[I_CODE] == OK and not (np.isfinite(vapp[0]) and np.isfinite(vapp[1])):
+        _stop(st, k, NAN_CONTROL, sf[S_T0] + k * par[P_H])
+
+
+@_jit
+def _stop(st: Any, kept: int, code: int, t: float) -> None:
+    """Mark the run stopped: ``kept`` valid samples, why (``_NAN_*`` / ``FAST``), when (s)."""
+    st.si[I_KEPT] = kept
+    st.si[I_CODE] = code
+    st.sf[S_TSTOP] = t
+
+
+@_jit
+def _record(k: int, col: int, row: int, v: Any, ru: Any, st: Any, io: Any) -> None:
+    """Every signal of :data:`~heli_mj.sim.setup.SIGNALS` for sample ``k`` into column ``col`` of ``io.rec``."""
+    par, cod, sf, rec = ru.par, ru.cod, st.sf, io.rec
+    free = cod[A_QPOS + 2] >= 0
+    w = par[P_W]
+    af, ab = v.act[cod[A_ACT]], v.act[cod[A_ACT + 1]]
+    psi_dot = v.qvel[cod[A_DOF + 2]] if free else 0.0
+    rec[_R_TIME, row, col] = sf[S_T0] + k * par[P_H]
+    rec[_R_PHI, row, col] = v.qpos[cod[A_QPOS]]
+    rec[_R_THETA, row, col] = v.qpos[cod[A_QPOS + 1]]
+    rec[_R_PSI, row, col] = v.qpos[cod[A_QPOS + 2]] if free else 0.0
+    rec[_R_PHI_DOT, row, col] = v.qvel[cod[A_DOF]]
+    rec[_R_THETA_DOT, row, col] = v.qvel[cod[A_DOF + 1]]
+    rec[_R_PSI_DOT, row, col] = psi_dot
+    rec[_R_OMEGA_CYC, row, col] = w * (af - ab)
+    rec[_R_OMEGA_COLL, row, col] = w * (af + ab)
+    rec[_R_OMEGA_FRONT, row, col] = w * af
+    rec[_R_OMEGA_BACK, row, col] = w * ab
+    rec[_R_PHI_MEAS, row, col] = sf[S_MEAS]
+    rec[_R_THETA_MEAS, row, col] = sf[S_MEAS + 1]
+    rec[_R_PSI_MEAS, row, col] = sf[S_MEAS + 2]
+    rec[_R_PHI_REF, row, col] = sf[S_REF]
+    rec[_R_THETA_REF, row, col] = sf[S_REF + 1]
+    rec[_R_PSI_REF, row, col] = sf[S_REF + 2]
+    rec[_R_EST_PHI, row, col] = sf[S_EST]
+    rec[_R_EST_PHI_DOT, row, col] = sf[S_EST + 3]
+    rec[_R_EST_OMEGA_CYC, row, col] = sf[S_EST + 6] + par[P_OMEGA0]
+    rec[_R_EST_THETA, row, col] = sf[S_EST + 1]
+    rec[_R_EST_THETA_DOT, row, col] = sf[S_EST + 4]
+    rec[_R_EST_OMEGA_COLL, row, col] = sf[S_EST + 7] + par[P_OMEGA0 + 1]
+    rec[_R_V_CYC, row, col] = sf[S_V]
+    rec[_R_V_COLL, row, col] = sf[S_V + 1]
+    rec[_R_V_FRONT, row, col] = sf[S_V + 2]
+    rec[_R_V_BACK, row, col] = sf[S_V + 3]
+    rec[_R_THRUST_FRONT, row, col] = sf[S_GAIN] * af + par[P_LOSS_GAIN] * psi_dot
+    rec[_R_THRUST_BACK, row, col] = sf[S_GAIN + 1] * ab
+    rec[_R_STOP_CONTACT, row, col] = 1.0 if v.nefc[0] > 0 else 0.0
+    if io.qrec.shape[1] > 0:
+        for j in range(v.qpos.shape[0]):
+            io.qrec[row, col, j] = v.qpos[j]
+
+
+@_jit
+def _check(k: int, check: bool, v: Any, ru: Any, st: Any, blk: Any) -> None:
+    """Divergence of sample ``k`` noted in the block; at a check the block's first bad sample stops the run."""
+    par, cod, si = ru.par, ru.cod, st.si
+    finite = True
+    for j in range(v.qpos.shape[0]):
+        finite = finite and np.isfinite(v.qpos[j])
+    for j in range(v.qvel.shape[0]):
+        finite = finite and np.isfinite(v.qvel[j])
+    for j in range(v.act.shape[0]):
+        finite = finite and np.isfinite(v.act[j])
+    last = si[I_LAST]
+    b = k - last - 1
+    blk[b, 0] = 0.0 if finite else 1.0
+    blk[b, 1] = 1.0 if cod[A_QPOS + 2] >= 0 and abs(v.qvel[cod[A_DOF + 2]]) > par[P_MAX_RATE] else 0.0
+    blk[b, 2] = st.sf[S_T0] + k * par[P_H]
+    if not check:
+        return
+    si[I_LAST] = k
+    if si[I_CODE] != OK:
+        return
+    for j in range(b + 1):
+        if blk[j, 0] != 0.0:
+            _stop(st, last + 1 + j, NAN_STATE, blk[j, 2])
+            return
+        if blk[j, 1] != 0.0:
+            _stop(st, last + 2 + j, FAST, blk[j, 2])
+            return
+
+
+@_jit
+def begin(m: int, d: int, v: Any, ru: Any, st: Any) -> None:
+    """A flight's start: ``mj_step1`` (sensors current), the start time, the rotor gains, no estimate yet."""
+    _mj_step1(m, d)
+    sf = st.sf
+    sf[:] = 0.0
+    st.si[:] = 0
+    st.si[I_LAST] = -1
+    sf[S_T0] = v.time[0]
+    for r in range(2):
+        sf[S_GAIN0 + r] = v.gainprm[ru.cod[A_CTRL + r], 0]
+        sf[S_GAIN + r] = ru.par[P_ROTOR_GAIN]
+    for e in range(8):
+        sf[S_EST + e] = np.nan
+
+
+@_jit
+def _work(ru: Any) -> Any:
+    """The tick's work arrays: measures, compensator inputs, new state, channel commands, applied inputs,
+    saturated channels, rotor commands, rotor voltages applied, which angles have an estimate."""
+    ci = ru.cidx
+    est_on = np.zeros(3, dtype=np.bool_)
+    for c in range(ci.shape[0]):
+        for e in range(3):
+            if ci[c, C_EST + e] >= 0:
+                est_on[e] = True
+    nc, nzm, nwm = ru.cmat.shape[0], ru.cmat.shape[2], ru.cmat.shape[3]
+    return (
+        np.zeros(len(MEASURE_NAMES)),
+        np.zeros((nc, nwm)),
+        np.zeros(max(nzm, 1)),
+        np.zeros(2),
+        np.zeros(2),
+        np.zeros(2, dtype=np.bool_),
+        np.zeros(2),
+        np.zeros(2),
+        est_on,
+    )
+
+
+@_jit
+def advance(m: int, d: int, v: Any, ru: Any, st: Any, io: Any, row: int, every: int, last: int, k1: int) -> int:
+    """Fly steps ``si[I_K]`` to ``k1 - 1`` (or to the stop); the physics stepped after each but step ``last``.
+
+    Tick ``t`` reads row ``t - first`` of ``io.refs`` and ``io.noise`` (``first``: the first tick at or after
+    the window's first step ``k0``); sample ``k`` is column ``k - k0`` of ``io.rec`` and ``io.qrec``
+    (recorded where ``io.rec`` has columns); ``row`` is the run's row in them. Returns the steps flown.
+    """
+    si = st.si
+    k0 = si[I_K]
+    if si[I_CODE] != OK or k1 <= k0:
+        return 0
+    first = (k0 + every - 1) // every
+    w = _work(ru)
+    blk = np.zeros((CHECK_EVERY + 1, 3))
+    f = ru.flt
+    has_gain = False
+    for j in range(f.shape[0]):
+        if f[j, _FK] <= _F_ROTOR_DEAD:
+            has_gain = True
+    keep = io.rec.shape[2] > 0
+    k = k0
+    for k in range(k0, k1):
+        _loads(k, v, ru, st, has_gain)
+        if k % every == 0:
+            _tick(k, k // every - first, row, v, ru, st, io, w)
+        if keep:
+            _record(k, k - k0, row, v, ru, st, io)
+        _check(k, k % CHECK_EVERY == 0 or k == last or k == k1 - 1, v, ru, st, blk)
+        if si[I_CODE] != OK:
+            break
+        if k != last:
+            _mj_step2(m, d)
+            _mj_step1(m, d)
+    if has_gain:
+        for r in range(2):
+            v.gainprm[ru.cod[A_CTRL + r], 0] = st.sf[S_GAIN0 + r]
+    si[I_K] = k + 1
+    if si[I_CODE] != OK:
+        _alarm(st, st.sf[S_TSTOP], _AL_DIV, _AX_NONE, float(si[I_CODE]))
+        if keep:  # samples after the stop are not part of the run
+            for c in range(max(si[I_KEPT] - k0, 0), io.rec.shape[2]):
+                for r in range(io.rec.shape[0]):
+                    io.rec[r, row, c] = np.nan
+                if io.qrec.shape[1] > 0:
+                    io.qrec[row, c, :] = np.nan
+    return k + 1 - k0
+
+
+numba_config.CACHE_DIR = _numba_cache_dir  # type: ignore[attr-defined]
