@@ -534,3 +534,15 @@ def test_sample_times_are_step_counts_times_the_timestep():
     h = r.info.timestep_s
     assert np.array_equal(r.time, np.arange(r.n) * h)
     assert r.time[-1] == 20.0
+
+
+def test_the_cache_is_keyed_by_the_constants_the_tick_takes_from_other_modules():
+    """numba keys its cache on tick.py alone: the directory is named after the signal list and the rest."""
+    from heli_mj.sim import tick
+
+    assert kernel.CACHE_KEY == tick.CACHE_KEY
+    assert tick.SIGNALS is SIGNALS
+    assert SIGNALS in tick._IMPORTED
+    for helper in (tick.advance, tick.begin):
+        assert f"kernel-{tick.CACHE_KEY}" in str(helper.stats.cache_path)
+    assert [tick._R_TIME, tick._R_PSI_REF] == [SIGNALS.index("time"), SIGNALS.index("psi_ref")]

@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 
 from controllers.compensator import Compensator
 from heli_mj.errors import InputError
-from heli_mj.plant.model import Indices
+from heli_mj.plant.model import Indices, indices
 from heli_mj.sim import faults as flt
 from heli_mj.sim import kernel_io, tick
 from heli_mj.sim.faults import MAX_ALARMS, alarms_from_buffer
@@ -326,7 +326,6 @@ def flight(
     i: int = 0,
     model: mujoco.MjModel | None = None,
     data: mujoco.MjData | None = None,
-    _packed: tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]] | None = None,
 ) -> Flight:
     """Simulation ``i`` of ``prep`` packed for the kernel and started (``mj_step1``): its step 0 is next.
 
@@ -371,15 +370,26 @@ def flight(
     InputError
         A compensator naming what the rig lacks (the message lists what it has).
     """
+    idx = prep.inputs.idx if model is None else indices(model)
     model = prep.models[i] if model is None else model
     data = prep.datas[i] if data is None else data
+    return _flight(prep, i, model, data, _pack(prep, idx, model.na == 0))
+
+
+#: A run's packed constants shared by its simulations: ``par`` (all rows), ``cod``, ``cidx``, ``cmat``.
+_Packed = tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]
+
+
+def _pack(prep: Prepared, idx: Indices, static: bool) -> _Packed:
+    cidx, cmat = _pack_compensators(prep.compensators)
+    cod = _pack_codes(idx=idx, static=static, monitor_adr=np.asarray(prep.inputs.monitor_adr))
+    return _pack_params(prep), cod, cidx, cmat
+
+
+def _flight(prep: Prepared, i: int, model: mujoco.MjModel, data: mujoco.MjData, packed: _Packed) -> Flight:
+    """:func:`flight` of packed constants."""
     inp = prep.inputs
-    if _packed is None:
-        cidx, cmat = _pack_compensators(prep.compensators)
-        par = _pack_params(prep)
-        cod = _pack_codes(idx=inp.idx, static=model.na == 0, monitor_adr=np.asarray(inp.monitor_adr))
-    else:
-        par, cod, cidx, cmat = _packed
+    par, cod, cidx, cmat = packed
     dist = np.ascontiguousarray(inp.disturbances, dtype=np.float64)
     faults = np.ascontiguousarray(inp.faults, dtype=np.float64)
     run = Run(par=np.ascontiguousarray(par[i]), cod=cod, cidx=cidx, cmat=cmat, dist=dist, flt=faults)
@@ -496,15 +506,13 @@ def start(*, prep: Prepared, executor: concurrent.futures.Executor | None) -> Ca
     noise = np.ascontiguousarray(inp.noise) if inp.noise is not None else None
     if noise is not None and noise.shape != (n_ticks, nsim, 3):
         raise ValueError(f"noise {noise.shape} is not ({n_ticks} ticks, {nsim} runs, 3 joints)")
-    cidx, cmat = _pack_compensators(prep.compensators)
-    cod = _pack_codes(idx=inp.idx, static=prep.models[0].na == 0, monitor_adr=np.asarray(inp.monitor_adr))
-    packed = (_pack_params(prep), cod, cidx, cmat)
+    packed = _pack(prep, inp.idx, prep.models[0].na == 0)
     size = len(SIGNALS) * nsim * (n + 1)
     rec = kernel_io.POOL.take(size)[:size].reshape(len(SIGNALS), nsim, n + 1)
     qrec = np.empty((nsim, n + 1 if inp.keep_qpos else 0, prep.models[0].nq))
 
     def one(i: int) -> Flight:
-        fl = flight(prep=prep, i=i, _packed=packed)
+        fl = _flight(prep, i, prep.models[i], prep.datas[i], packed)
         fl.last = n
         refs = np.stack([arr[:, i] for arr in ref_arrays], axis=1)
         advance(flight=fl, steps=n + 1, refs=refs, noise=noise, record=rec, qpos=qrec, row=i)

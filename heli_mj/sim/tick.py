@@ -8,17 +8,18 @@ and NumPy views of their arrays (:class:`Views`). :mod:`heli_mj.sim.kernel` pack
 (:func:`begin`: ``mj_step1``, sensors current) and flies it k steps at a time (:func:`advance`).
 Per physics step ``k`` (time ``t_k = t_0 + k h``):
 
-1. :func:`_loads`: the K_v actuator's control is set to the travel rate; thrust faults scale the rotor
-   actuators' gains; the disturbances' torques and forces go into ``qfrc_applied`` / ``xfrc_applied``;
-2. :func:`_tick` at control ticks (``k % every == 0``): :func:`_sense` reads the jointpos sensors,
-   quantises, adds the pre-drawn noise, applies the encoder faults, then the true state;
-   :func:`_command` gives each compensator's ``u = H z + D [r; y]`` (after the bumpless start
-   ``z0 = Z0 [r0; y0; u0]`` at ``k = 0``), summed per channel; :func:`_saturate` adds the design point's
-   inputs, mixes ``(V_cyc, V_coll)`` to the rotors and clips each at the amplifier's limit
-   (:func:`_amplifier`: an ``amplifier_limit`` fault lowers it); :func:`_update` advances the
-   compensators with the *applied* inputs, a state ``i`` held where ``freeze[i, c]`` and the amplifier
-   changed channel ``c``'s input (anti-windup); :func:`_monitor` raises the health monitor's alarms;
-   a voltage bias is added; the rotor voltages are held until the next tick;
+1. the K_v actuator's control is set to the travel rate; :func:`_gains`: thrust faults scale the rotor
+   actuators' gains; :func:`_disturb`: the disturbances' torques and forces go into ``qfrc_applied`` /
+   ``xfrc_applied``;
+2. at control ticks (``k % every == 0``): :func:`_sense` reads the jointpos sensors, quantises, adds the
+   pre-drawn noise, applies the encoder faults, then the true state; :func:`_command` gives each
+   compensator's ``u = H z + D [r; y]`` (after the bumpless start ``z0 = Z0 [r0; y0; u0]`` at ``k = 0``),
+   summed per channel; :func:`_saturate` adds the design point's inputs, mixes ``(V_cyc, V_coll)`` to the
+   rotors and clips each at the amplifier's limit (:func:`_amplifier`: an ``amplifier_limit`` fault lowers
+   it); :func:`_update` advances the compensators with the *applied* inputs, a state ``i`` held where
+   ``freeze[i, c]`` and the amplifier changed channel ``c``'s input (anti-windup); :func:`_monitor` raises
+   the health monitor's alarms; a voltage bias is added; the rotor voltages are held until the next tick
+   (:func:`_hold`);
 3. :func:`_record` writes every signal of :data:`heli_mj.sim.setup.SIGNALS` for sample ``k``;
    :func:`_check` looks for divergence (a non-finite state, or ``|travel rate|`` above the limit) every
    :data:`~heli_mj.sim.setup.CHECK_EVERY` steps on the block since the last check (and at a call's last
@@ -147,6 +148,8 @@ _STEP_SIG = types.void(types.voidptr, types.voidptr)
 _mj_step1: Any = types.ExternalFunction("mj_step1", _STEP_SIG)
 _mj_step2: Any = types.ExternalFunction("mj_step2", _STEP_SIG)
 _jit = numba.njit(nogil=True, cache=True)
+#: The helpers are inlined into the loop at numba's IR level: one compiled loop, as fast as one written out.
+_inline = numba.njit(nogil=True, cache=True, inline="always")
 
 # ----- packed vectors: the offsets (see flight() for each entry's name and unit) ----------------------------
 # par, float64, per simulation
@@ -250,85 +253,102 @@ class Io(NamedTuple):
     qrec: NDArray[np.float64]
 
 
-@_jit
-def _alarm(st: Any, t: float, kind: int, axis: int, value: float) -> None:
-    """Record an alarm in ``st.ev[0]`` (if there is room) and count it."""
-    nev = st.si[I_NEV]
-    if nev < st.ev.shape[1]:
-        st.ev[0, nev, 0] = t
-        st.ev[0, nev, 1] = kind
-        st.ev[0, nev, 2] = axis
-        st.ev[0, nev, 3] = value
-    st.si[I_NEV] = nev + 1
+# The tick's work vector (float64, per call): what one tick computes and the next step does not need.
+_W_MV = 0  # 0-10: every MEASURE_NAMES signal
+_W_UCMD = 11  # 11-12: the compensators' outputs summed per channel (V, deviations)
+_W_UAPP = 13  # 13-14: the applied inputs per channel (V, deviations)
+_W_VCMD = 15  # 15-16: the rotors' commands (V)
+_W_VAPP = 17  # 17-18: the rotors' voltages applied (V)
+_W_SAT = 19  # 19-20: whether the amplifier changed each channel's input (1)
+_W_EST_ON = 21  # 21-23: whether roll, pitch, travel have an estimate (1)
+_NWK = 24
+
+# The helpers take arrays, never the NamedTuples: numba counts a reference at each attribute read of a
+# tuple of arrays, which in the step loop costs more than the step's arithmetic.
 
 
-@_jit
+@_inline
+def _alarm(si: Any, ev: Any, t: float, kind: int, axis: int, value: float) -> None:
+    """Record an alarm in ``ev[0]`` (if there is room) and count it in ``si``."""
+    nev = si[I_NEV]
+    if nev < ev.shape[1]:
+        ev[0, nev, 0] = t
+        ev[0, nev, 1] = kind
+        ev[0, nev, 2] = axis
+        ev[0, nev, 3] = value
+    si[I_NEV] = nev + 1
+
+
+@_inline
 def _active(f: Any, j: int, k: int) -> bool:
     """Whether fault row ``j`` acts at step ``k``."""
     return f[j, _FK0] <= k < f[j, _FK1]
 
 
-@_jit
-def _loads(k: int, v: Any, ru: Any, st: Any, has_gain: bool) -> None:
-    """Per step: the K_v actuator's control, the thrust faults' rotor gains, the disturbances."""
-    cod, f, dist, sf = ru.cod, ru.flt, ru.dist, st.sf
-    if cod[A_LOSS] >= 0:
-        v.ctrl[cod[A_LOSS]] = v.qvel[cod[A_DOF + 2]]
-    if has_gain:  # thrust loss / dead rotor: the rotor actuator's gain (thrust per volt of activation) scaled
-        for r in range(2):
-            sf[S_GAIN + r] = sf[S_GAIN0 + r]
-        for j in range(f.shape[0]):
-            if f[j, _FK] <= _F_ROTOR_DEAD and _active(f, j, k):
-                sf[S_GAIN + int(f[j, _FT])] *= 1.0 - f[j, _FV]
-        for r in range(2):
-            v.gainprm[cod[A_CTRL + r], 0] = sf[S_GAIN + r]
+@_inline
+def _gains(k: int, gainprm: Any, cod: Any, f: Any, sf: Any) -> None:
+    """Thrust loss / dead rotor: each rotor actuator's gain (thrust per volt of activation) scaled while active."""
+    for r in range(2):
+        sf[S_GAIN + r] = sf[S_GAIN0 + r]
+    for j in range(f.shape[0]):
+        if f[j, _FK] <= _F_ROTOR_DEAD and _active(f, j, k):
+            sf[S_GAIN + int(f[j, _FT])] *= 1.0 - f[j, _FV]
+    for r in range(2):
+        gainprm[cod[A_CTRL + r], 0] = sf[S_GAIN + r]
+
+
+@_inline
+def _disturb(k: int, h: float, qfrc: Any, xfrc: Any, xipos: Any, site_xpos: Any, dist: Any) -> None:
+    """The disturbances at step ``k``: torques into ``qfrc_applied``, forces at sites into ``xfrc_applied``."""
     nd = dist.shape[0]
     for j in range(nd):
         ix = int(dist[j, _D_INDEX])
         if dist[j, _D_KIND] == 0:
-            v.qfrc[ix] = 0.0
+            qfrc[ix] = 0.0
         else:
-            v.xfrc[ix, :] = 0.0
+            xfrc[ix, :] = 0.0
     for j in range(nd):
         k0, k1 = dist[j, _D_K0], dist[j, _D_K1]
         if not (k0 <= k < k1):
             continue
         val = dist[j, _D_AMP]
         if dist[j, _D_SHAPE] == _D_SINUSOID:
-            val = val * np.sin(2.0 * np.pi * dist[j, _D_FREQ] * (k - k0) * ru.par[P_H])
+            val = val * np.sin(2.0 * np.pi * dist[j, _D_FREQ] * (k - k0) * h)
         ix = int(dist[j, _D_INDEX])
         if dist[j, _D_KIND] == 0:
-            v.qfrc[ix] += val
+            qfrc[ix] += val
             continue
-        st_ = int(dist[j, _D_SITE])
+        s = int(dist[j, _D_SITE])
         fx, fy, fz = val * dist[j, _D_DIR], val * dist[j, _D_DIR + 1], val * dist[j, _D_DIR + 2]
-        rx = v.site_xpos[st_, 0] - v.xipos[ix, 0]
-        ry = v.site_xpos[st_, 1] - v.xipos[ix, 1]
-        rz = v.site_xpos[st_, 2] - v.xipos[ix, 2]
-        v.xfrc[ix, 0] += fx
-        v.xfrc[ix, 1] += fy
-        v.xfrc[ix, 2] += fz
-        v.xfrc[ix, 3] += ry * fz - rz * fy
-        v.xfrc[ix, 4] += rz * fx - rx * fz
-        v.xfrc[ix, 5] += rx * fy - ry * fx
+        rx = site_xpos[s, 0] - xipos[ix, 0]
+        ry = site_xpos[s, 1] - xipos[ix, 1]
+        rz = site_xpos[s, 2] - xipos[ix, 2]
+        xfrc[ix, 0] += fx
+        xfrc[ix, 1] += fy
+        xfrc[ix, 2] += fz
+        xfrc[ix, 3] += ry * fz - rz * fy
+        xfrc[ix, 4] += rz * fx - rx * fz
+        xfrc[ix, 5] += rx * fy - ry * fx
 
 
-@_jit
-def _sense(k: int, tr: int, row: int, v: Any, ru: Any, st: Any, noise: Any, mv: Any) -> None:
-    """Every :data:`MEASURE_NAMES` signal into ``mv``: the encoders (quantised, noisy, faulted), the true state."""
-    cod, par, f, sf = ru.cod, ru.par, ru.flt, st.sf
+@_inline
+def _sense(
+    k: int, tr: int, row: int, qpos: Any, qvel: Any, act: Any, sens: Any, par: Any, cod: Any, f: Any, sf: Any,
+    noise: Any, wk: Any,
+) -> None:  # fmt: skip
+    """Every :data:`MEASURE_NAMES` signal into ``wk``: the encoders (quantised, noisy, faulted), the true state."""
     for j in range(3):
         a = cod[A_SENSOR + j]
         if a < 0:
-            mv[j] = 0.0
+            wk[_W_MV + j] = 0.0
             continue
-        x = v.sens[a]
+        x = sens[a]
         q = par[P_QUANT + j]
         if q > 0:
             x = np.rint(x / q) * q
         if noise.shape[0] > 0:
             x = x + noise[tr, row, j]
-        mv[j] = x
+        wk[_W_MV + j] = x
     if f.shape[0] > 0:
         for j in range(3):
             frozen = False
@@ -337,24 +357,23 @@ def _sense(k: int, tr: int, row: int, v: Any, ru: Any, st: Any, noise: Any, mv: 
                     if f[jf, _FK] == _F_FROZEN:
                         frozen = True
                     elif f[jf, _FK] == _F_DROPOUT:
-                        mv[j] = 0.0
+                        wk[_W_MV + j] = 0.0
             if frozen:
-                mv[j] = sf[S_HELD + j]
+                wk[_W_MV + j] = sf[S_HELD + j]
             else:
-                sf[S_HELD + j] = mv[j]
+                sf[S_HELD + j] = wk[_W_MV + j]
     for j in range(3):
-        mv[3 + j] = v.qpos[cod[A_QPOS + j]] if cod[A_QPOS + j] >= 0 else 0.0
-        mv[6 + j] = v.qvel[cod[A_DOF + j]] if cod[A_DOF + j] >= 0 else 0.0
-    af, ab = v.act[cod[A_ACT]], v.act[cod[A_ACT + 1]]
-    mv[9] = par[P_W] * (af - ab) - par[P_OMEGA0]
-    mv[10] = par[P_W] * (af + ab) - par[P_OMEGA0 + 1]
+        wk[_W_MV + 3 + j] = qpos[cod[A_QPOS + j]] if cod[A_QPOS + j] >= 0 else 0.0
+        wk[_W_MV + 6 + j] = qvel[cod[A_DOF + j]] if cod[A_DOF + j] >= 0 else 0.0
+    af, ab = act[cod[A_ACT]], act[cod[A_ACT + 1]]
+    wk[_W_MV + 9] = par[P_W] * (af - ab) - par[P_OMEGA0]
+    wk[_W_MV + 10] = par[P_W] * (af + ab) - par[P_OMEGA0 + 1]
 
 
-@_jit
-def _amplifier(k: int, ru: Any) -> tuple[float, float, float]:
+@_inline
+def _amplifier(k: int, par: Any, f: Any) -> tuple[float, float, float]:
     """The amplifier limit now (V, the lower of the rig's and an ``amplifier_limit`` fault's) and the biases (V)."""
-    f = ru.flt
-    vlim, bias_f, bias_b = ru.par[P_VMAX], 0.0, 0.0
+    vlim, bias_f, bias_b = par[P_VMAX], 0.0, 0.0
     for j in range(f.shape[0]):
         if _active(f, j, k):
             if f[j, _FK] == _F_LIMIT and f[j, _FV] < vlim:
@@ -367,19 +386,18 @@ def _amplifier(k: int, ru: Any) -> tuple[float, float, float]:
     return vlim, bias_f, bias_b
 
 
-@_jit
-def _command(k: int, tr: int, ru: Any, st: Any, refs: Any, mv: Any, wv: Any, u_cmd: Any) -> None:
-    """Each compensator's ``u = H z + D [r; y]`` summed per channel into ``u_cmd`` (bumpless start at ``k = 0``)."""
-    ci, cm, par, z = ru.cidx, ru.cmat, ru.par, st.z
-    u_cmd[0] = 0.0
-    u_cmd[1] = 0.0
+@_inline
+def _command(k: int, tr: int, par: Any, ci: Any, cm: Any, z: Any, refs: Any, wk: Any, wv: Any) -> None:
+    """Each compensator's ``u = H z + D [r; y]`` summed per channel into ``wk`` (bumpless start at ``k = 0``)."""
+    wk[_W_UCMD] = 0.0
+    wk[_W_UCMD + 1] = 0.0
     for c in range(ci.shape[0]):
         nz, nr, ny, nu = ci[c, C_NZ], ci[c, C_NR], ci[c, C_NY], ci[c, C_NU]
         if k == 0:  # z0 = Z0 [r0; y0; u0] at the trim's reference and input
             for j in range(nr):
                 wv[c, j] = par[P_R0 + ci[c, C_REF + j]]
             for j in range(ny):
-                wv[c, nr + j] = mv[ci[c, C_MEAS + j]]
+                wv[c, nr + j] = wk[_W_MV + ci[c, C_MEAS + j]]
             for j in range(nu):
                 wv[c, nr + ny + j] = par[P_U0 + ci[c, C_OUT + j]]
             for r in range(nz):
@@ -391,7 +409,7 @@ def _command(k: int, tr: int, ru: Any, st: Any, refs: Any, mv: Any, wv: Any, u_c
         for j in range(nr):
             wv[c, j] = refs[tr, ci[c, C_REF + j]]
         for j in range(ny):
-            wv[c, nr + j] = mv[ci[c, C_MEAS + j]]
+            wv[c, nr + j] = wk[_W_MV + ci[c, C_MEAS + j]]
         for o in range(nu):
             s = 0.0
             for r in range(nz):
@@ -400,10 +418,10 @@ def _command(k: int, tr: int, ru: Any, st: Any, refs: Any, mv: Any, wv: Any, u_c
             for j in range(nr + ny):
                 if cm[c, M_D, o, j] != 0.0:
                     s += cm[c, M_D, o, j] * wv[c, j]
-            u_cmd[ci[c, C_OUT + o]] += s
+            wk[_W_UCMD + ci[c, C_OUT + o]] += s
 
 
-@_jit
+@_inline
 def _clip(x: float, lim: float) -> float:
     """``x`` clipped to ``[-lim, lim]`` (a NaN stays NaN)."""
     if x > lim:
@@ -413,13 +431,31 @@ def _clip(x: float, lim: float) -> float:
     return x
 
 
-@_jit
-def _update(ru: Any, st: Any, wv: Any, znew: Any, u_app: Any, sat: Any) -> None:
+@_inline
+def _saturate(par: Any, vlim: float, wk: Any) -> None:
+    """Channel commands (design point added) mixed to the rotors, each clipped at ``vlim``; the applied inputs
+    per channel and whether the amplifier changed them."""
+    mix = par[P_MIX]
+    v_cyc = par[P_U_DESIGN] + wk[_W_UCMD]
+    v_coll = par[P_U_DESIGN + 1] + wk[_W_UCMD + 1]
+    wk[_W_VCMD] = 0.5 * (v_coll + mix * v_cyc)
+    wk[_W_VCMD + 1] = 0.5 * (v_coll - mix * v_cyc)
+    wk[_W_VAPP] = _clip(wk[_W_VCMD], vlim)
+    wk[_W_VAPP + 1] = _clip(wk[_W_VCMD + 1], vlim)
+    v_cyc_a = (wk[_W_VAPP] - wk[_W_VAPP + 1]) / mix
+    v_coll_a = wk[_W_VAPP] + wk[_W_VAPP + 1]
+    wk[_W_SAT] = 1.0 if abs(v_cyc_a - v_cyc) > SAT_TOL else 0.0
+    wk[_W_SAT + 1] = 1.0 if abs(v_coll_a - v_coll) > SAT_TOL else 0.0
+    wk[_W_UAPP] = v_cyc_a - par[P_U_DESIGN]
+    wk[_W_UAPP + 1] = v_coll_a - par[P_U_DESIGN + 1]
+
+
+@_inline
+def _update(ci: Any, cm: Any, z: Any, sf: Any, wk: Any, wv: Any, znew: Any) -> None:
     """The estimates before the update into ``sf``; each compensator advanced with the applied inputs.
 
     A state is held where its ``freeze`` entry names a channel the amplifier changed (anti-windup).
     """
-    ci, cm, z, sf = ru.cidx, ru.cmat, st.z, st.sf
     for c in range(ci.shape[0]):
         nz, nr, ny, nu = ci[c, C_NZ], ci[c, C_NR], ci[c, C_NY], ci[c, C_NU]
         for e in range(8):
@@ -427,11 +463,11 @@ def _update(ru: Any, st: Any, wv: Any, znew: Any, u_app: Any, sat: Any) -> None:
             if ie >= 0:
                 sf[S_EST + e] = z[c, ie]
         for j in range(nu):
-            wv[c, nr + ny + j] = u_app[ci[c, C_OUT + j]]
+            wv[c, nr + ny + j] = wk[_W_UAPP + ci[c, C_OUT + j]]
         for r in range(nz):
             hold = False
             for o in range(nu):
-                if cm[c, M_FREEZE, r, o] != 0.0 and sat[ci[c, C_OUT + o]]:
+                if cm[c, M_FREEZE, r, o] != 0.0 and wk[_W_SAT + ci[c, C_OUT + o]] != 0.0:
                     hold = True
             if hold:
                 znew[r] = z[c, r]
@@ -448,7 +484,7 @@ def _update(ru: Any, st: Any, wv: Any, znew: Any, u_app: Any, sat: Any) -> None:
             z[c, r] = znew[r]
 
 
-@_jit
+@_inline
 def _rearm(si: Any, up: int, clr: int, cond: bool, on: bool, rearm: float) -> bool:
     """Count the ticks ``cond`` is clear; whether the alarm raises now (``on`` while down; down again once clear
     ``rearm`` ticks)."""
@@ -461,104 +497,68 @@ def _rearm(si: Any, up: int, clr: int, cond: bool, on: bool, rearm: float) -> bo
     return False
 
 
-@_jit
-def _monitor(k: int, v: Any, ru: Any, st: Any, mv: Any, est_on: Any, vcmd: Any, vapp: Any, psi_dot: float) -> None:
+@_inline
+def _monitor(k: int, sens: Any, par: Any, cod: Any, sf: Any, si: Any, ev: Any, wk: Any, psi_dot: float) -> None:
     """The health monitor at a tick: a rotor clipped too long, each estimated angle's innovation, the stops."""
-    par, cod, si, sf = ru.par, ru.cod, st.si, st.sf
     t = sf[S_T0] + k * par[P_H]
     rearm = par[P_REARM]
     for r in range(2):
-        clipped = abs(vapp[r] - vcmd[r]) > SAT_TOL
+        clipped = abs(wk[_W_VAPP + r] - wk[_W_VCMD + r]) > SAT_TOL
         si[I_SAT_CNT + r] = si[I_SAT_CNT + r] + 1 if clipped else 0
         if _rearm(si, I_SAT_UP + r, I_SAT_CLR + r, clipped, si[I_SAT_CNT + r] > par[P_SAT_TICKS], rearm):
-            _alarm(st, t, _AL_SAT, _AX_FRONT + r, vcmd[r])
+            _alarm(si, ev, t, _AL_SAT, _AX_FRONT + r, wk[_W_VCMD + r])
     widen = par[P_WIDEN] * psi_dot * psi_dot
     for e in range(3):
-        if est_on[e]:
-            inn = mv[e] - sf[S_EST + e]
+        if wk[_W_EST_ON + e] != 0.0:
+            inn = wk[_W_MV + e] - sf[S_EST + e]
             over = abs(inn) > par[P_INN + e] + widen
             si[I_INN_CNT + e] = si[I_INN_CNT + e] + 1 if over else 0
             if _rearm(si, I_INN_UP + e, I_INN_CLR + e, over, si[I_INN_CNT + e] >= cod[A_INN_TICKS], rearm):
-                _alarm(st, t, _AL_INN, e, inn)
+                _alarm(si, ev, t, _AL_INN, e, inn)
     for r in range(2):
         a = cod[A_STOP + r]
-        if a >= 0 and _rearm(si, I_STOP_UP + r, I_STOP_CLR + r, v.sens[a] != 0.0, v.sens[a] != 0.0, rearm):
-            _alarm(st, t, _AL_STOP, r, v.sens[a])
+        if a >= 0 and _rearm(si, I_STOP_UP + r, I_STOP_CLR + r, sens[a] != 0.0, sens[a] != 0.0, rearm):
+            _alarm(si, ev, t, _AL_STOP, r, sens[a])
 
 
-@_jit
-def _saturate(ru: Any, u_cmd: Any, vlim: float, vcmd: Any, vapp: Any) -> None:
-    """Channel commands (design point added) mixed to the rotors ``vcmd``, each clipped at ``vlim`` into ``vapp``."""
-    par = ru.par
-    v_cyc = par[P_U_DESIGN] + u_cmd[0]
-    v_coll = par[P_U_DESIGN + 1] + u_cmd[1]
-    vcmd[0] = 0.5 * (v_coll + par[P_MIX] * v_cyc)
-    vcmd[1] = 0.5 * (v_coll - par[P_MIX] * v_cyc)
-    vapp[0] = _clip(vcmd[0], vlim)
-    vapp[1] = _clip(vcmd[1], vlim)
-
-
-@_jit
-def _tick(k: int, tr: int, row: int, v: Any, ru: Any, st: Any, io: Any, w: Any) -> None:
-    """One control tick: sense, command, saturate, update (anti-windup), monitor, bias; the rotors' voltages set.
-
-    ``w`` holds the work arrays (:func:`_work`). A non-finite voltage stops the run (MuJoCo would zero it).
-    """
-    mv, wv, znew, u_cmd, u_app, sat, vcmd, vapp, est_on = w
-    par, cod, sf = ru.par, ru.cod, st.sf
-    _sense(k, tr, row, v, ru, st, io.noise, mv)
-    vlim, bias_f, bias_b = _amplifier(k, ru)
-    _command(k, tr, ru, st, io.refs, mv, wv, u_cmd)
-    _saturate(ru, u_cmd, vlim, vcmd, vapp)
-    mix = par[P_MIX]
-    for ch in range(2):
-        cmd = par[P_U_DESIGN + ch] + u_cmd[ch]
-        app = (vapp[0] - vapp[1]) / mix if ch == 0 else vapp[0] + vapp[1]
-        sat[ch] = abs(app - cmd) > SAT_TOL
-        u_app[ch] = app - par[P_U_DESIGN + ch]
-    _update(ru, st, wv, znew, u_app, sat)
-    free = cod[A_QPOS + 2] >= 0
-    _monitor(k, v, ru, st, mv, est_on, vcmd, vapp, v.qvel[cod[A_DOF + 2]] if free else 0.0)
-    if (bias_f != 0.0 or bias_b != 0.0) and np.isfinite(vapp[0]) and np.isfinite(vapp[1]):
-        vapp[0] = _clip(vapp[0] + bias_f, vlim)  # an amplifier offset the controller does not know
-        vapp[1] = _clip(vapp[1] + bias_b, vlim)
-    v.ctrl[cod[A_CTRL]] = vapp[0]
-    v.ctrl[cod[A_CTRL + 1]] = vapp[1]
-    sf[S_V] = (vapp[0] - vapp[1]) / mix
-    sf[S_V + 1] = vapp[0] + vapp[1]
-    sf[S_V + 2] = vapp[0]
-    sf[S_V + 3] = vapp[1]
-    sf[S_MEAS] = mv[0]
-    sf[S_MEAS + 1] = mv[1]
-    sf[S_MEAS + 2] = mv[2] if free else 0.0
+@_inline
+def _hold(tr: int, free: bool, sf: Any, wk: Any, refs: Any, mix: float) -> None:
+    """The tick's values the record holds until the next: applied voltages, encoders as read, references."""
+    sf[S_V] = (wk[_W_VAPP] - wk[_W_VAPP + 1]) / mix
+    sf[S_V + 1] = wk[_W_VAPP] + wk[_W_VAPP + 1]
+    sf[S_V + 2] = wk[_W_VAPP]
+    sf[S_V + 3] = wk[_W_VAPP + 1]
+    sf[S_MEAS] = wk[_W_MV]
+    sf[S_MEAS + 1] = wk[_W_MV + 1]
+    sf[S_MEAS + 2] = wk[_W_MV + 2] if free else 0.0
     for j in range(3):
-        sf[S_REF + j] = io.refs[tr, j]
-    if st.si[I_CODE] == OK and not (np.isfinite(vapp[0]) and np.isfinite(vapp[1])):
-        _stop(st, k, NAN_CONTROL, sf[S_T0] + k * par[P_H])
+        sf[S_REF + j] = refs[tr, j]
 
 
-@_jit
-def _stop(st: Any, kept: int, code: int, t: float) -> None:
-    """Mark the run stopped: ``kept`` valid samples, why (``_NAN_*`` / ``FAST``), when (s)."""
-    st.si[I_KEPT] = kept
-    st.si[I_CODE] = code
-    st.sf[S_TSTOP] = t
+@_inline
+def _stop(sf: Any, si: Any, kept: int, code: int, t: float) -> None:
+    """Mark the run stopped: ``kept`` valid samples, why (``NAN_*`` / ``FAST``), when (s)."""
+    si[I_KEPT] = kept
+    si[I_CODE] = code
+    sf[S_TSTOP] = t
 
 
-@_jit
-def _record(k: int, col: int, row: int, v: Any, ru: Any, st: Any, io: Any) -> None:
-    """Every signal of :data:`~heli_mj.sim.setup.SIGNALS` for sample ``k`` into column ``col`` of ``io.rec``."""
-    par, cod, sf, rec = ru.par, ru.cod, st.sf, io.rec
+@_inline
+def _record(
+    k: int, col: int, row: int, qpos: Any, qvel: Any, act: Any, nefc: Any, par: Any, cod: Any, sf: Any,
+    rec: Any, qrec: Any,
+) -> None:  # fmt: skip
+    """Every signal of :data:`~heli_mj.sim.setup.SIGNALS` for sample ``k`` into column ``col`` of ``rec``."""
     free = cod[A_QPOS + 2] >= 0
     w = par[P_W]
-    af, ab = v.act[cod[A_ACT]], v.act[cod[A_ACT + 1]]
-    psi_dot = v.qvel[cod[A_DOF + 2]] if free else 0.0
+    af, ab = act[cod[A_ACT]], act[cod[A_ACT + 1]]
+    psi_dot = qvel[cod[A_DOF + 2]] if free else 0.0
     rec[_R_TIME, row, col] = sf[S_T0] + k * par[P_H]
-    rec[_R_PHI, row, col] = v.qpos[cod[A_QPOS]]
-    rec[_R_THETA, row, col] = v.qpos[cod[A_QPOS + 1]]
-    rec[_R_PSI, row, col] = v.qpos[cod[A_QPOS + 2]] if free else 0.0
-    rec[_R_PHI_DOT, row, col] = v.qvel[cod[A_DOF]]
-    rec[_R_THETA_DOT, row, col] = v.qvel[cod[A_DOF + 1]]
+    rec[_R_PHI, row, col] = qpos[cod[A_QPOS]]
+    rec[_R_THETA, row, col] = qpos[cod[A_QPOS + 1]]
+    rec[_R_PSI, row, col] = qpos[cod[A_QPOS + 2]] if free else 0.0
+    rec[_R_PHI_DOT, row, col] = qvel[cod[A_DOF]]
+    rec[_R_THETA_DOT, row, col] = qvel[cod[A_DOF + 1]]
     rec[_R_PSI_DOT, row, col] = psi_dot
     rec[_R_OMEGA_CYC, row, col] = w * (af - ab)
     rec[_R_OMEGA_COLL, row, col] = w * (af + ab)
@@ -582,28 +582,27 @@ def _record(k: int, col: int, row: int, v: Any, ru: Any, st: Any, io: Any) -> No
     rec[_R_V_BACK, row, col] = sf[S_V + 3]
     rec[_R_THRUST_FRONT, row, col] = sf[S_GAIN] * af + par[P_LOSS_GAIN] * psi_dot
     rec[_R_THRUST_BACK, row, col] = sf[S_GAIN + 1] * ab
-    rec[_R_STOP_CONTACT, row, col] = 1.0 if v.nefc[0] > 0 else 0.0
-    if io.qrec.shape[1] > 0:
-        for j in range(v.qpos.shape[0]):
-            io.qrec[row, col, j] = v.qpos[j]
+    rec[_R_STOP_CONTACT, row, col] = 1.0 if nefc[0] > 0 else 0.0
+    if qrec.shape[1] > 0:
+        for j in range(qpos.shape[0]):
+            qrec[row, col, j] = qpos[j]
 
 
-@_jit
-def _check(k: int, check: bool, v: Any, ru: Any, st: Any, blk: Any) -> None:
+@_inline
+def _check(k: int, check: bool, qpos: Any, qvel: Any, act: Any, par: Any, cod: Any, sf: Any, si: Any, blk: Any) -> None:
     """Divergence of sample ``k`` noted in the block; at a check the block's first bad sample stops the run."""
-    par, cod, si = ru.par, ru.cod, st.si
     finite = True
-    for j in range(v.qpos.shape[0]):
-        finite = finite and np.isfinite(v.qpos[j])
-    for j in range(v.qvel.shape[0]):
-        finite = finite and np.isfinite(v.qvel[j])
-    for j in range(v.act.shape[0]):
-        finite = finite and np.isfinite(v.act[j])
+    for j in range(qpos.shape[0]):
+        finite = finite and np.isfinite(qpos[j])
+    for j in range(qvel.shape[0]):
+        finite = finite and np.isfinite(qvel[j])
+    for j in range(act.shape[0]):
+        finite = finite and np.isfinite(act[j])
     last = si[I_LAST]
     b = k - last - 1
     blk[b, 0] = 0.0 if finite else 1.0
-    blk[b, 1] = 1.0 if cod[A_QPOS + 2] >= 0 and abs(v.qvel[cod[A_DOF + 2]]) > par[P_MAX_RATE] else 0.0
-    blk[b, 2] = st.sf[S_T0] + k * par[P_H]
+    blk[b, 1] = 1.0 if cod[A_QPOS + 2] >= 0 and abs(qvel[cod[A_DOF + 2]]) > par[P_MAX_RATE] else 0.0
+    blk[b, 2] = sf[S_T0] + k * par[P_H]
     if not check:
         return
     si[I_LAST] = k
@@ -611,10 +610,10 @@ def _check(k: int, check: bool, v: Any, ru: Any, st: Any, blk: Any) -> None:
         return
     for j in range(b + 1):
         if blk[j, 0] != 0.0:
-            _stop(st, last + 1 + j, NAN_STATE, blk[j, 2])
+            _stop(sf, si, last + 1 + j, NAN_STATE, blk[j, 2])
             return
         if blk[j, 1] != 0.0:
-            _stop(st, last + 2 + j, FAST, blk[j, 2])
+            _stop(sf, si, last + 2 + j, FAST, blk[j, 2])
             return
 
 
@@ -635,30 +634,6 @@ def begin(m: int, d: int, v: Any, ru: Any, st: Any) -> None:
 
 
 @_jit
-def _work(ru: Any) -> Any:
-    """The tick's work arrays: measures, compensator inputs, new state, channel commands, applied inputs,
-    saturated channels, rotor commands, rotor voltages applied, which angles have an estimate."""
-    ci = ru.cidx
-    est_on = np.zeros(3, dtype=np.bool_)
-    for c in range(ci.shape[0]):
-        for e in range(3):
-            if ci[c, C_EST + e] >= 0:
-                est_on[e] = True
-    nc, nzm, nwm = ru.cmat.shape[0], ru.cmat.shape[2], ru.cmat.shape[3]
-    return (
-        np.zeros(len(MEASURE_NAMES)),
-        np.zeros((nc, nwm)),
-        np.zeros(max(nzm, 1)),
-        np.zeros(2),
-        np.zeros(2),
-        np.zeros(2, dtype=np.bool_),
-        np.zeros(2),
-        np.zeros(2),
-        est_on,
-    )
-
-
-@_jit
 def advance(m: int, d: int, v: Any, ru: Any, st: Any, io: Any, row: int, every: int, last: int, k1: int) -> int:
     """Fly steps ``si[I_K]`` to ``k1 - 1`` (or to the stop); the physics stepped after each but step ``last``.
 
@@ -666,27 +641,55 @@ def advance(m: int, d: int, v: Any, ru: Any, st: Any, io: Any, row: int, every: 
     the window's first step ``k0``); sample ``k`` is column ``k - k0`` of ``io.rec`` and ``io.qrec``
     (recorded where ``io.rec`` has columns); ``row`` is the run's row in them. Returns the steps flown.
     """
-    si = st.si
+    qpos, qvel, act, ctrl, sens, _, nefc, qfrc, xfrc, xipos, site_xpos, gainprm = v
+    par, cod, ci, cm, dist, f = ru
+    z, sf, si, ev = st
+    refs, noise, rec, qrec = io
     k0 = si[I_K]
     if si[I_CODE] != OK or k1 <= k0:
         return 0
     first = (k0 + every - 1) // every
-    w = _work(ru)
+    wk = np.zeros(_NWK)
+    for c in range(ci.shape[0]):
+        for e in range(3):
+            if ci[c, C_EST + e] >= 0:
+                wk[_W_EST_ON + e] = 1.0
+    wv = np.zeros((cm.shape[0], cm.shape[3]))
+    znew = np.zeros(cm.shape[2])
     blk = np.zeros((CHECK_EVERY + 1, 3))
-    f = ru.flt
     has_gain = False
     for j in range(f.shape[0]):
         if f[j, _FK] <= _F_ROTOR_DEAD:
             has_gain = True
-    keep = io.rec.shape[2] > 0
+    keep = rec.shape[2] > 0
+    free = cod[A_QPOS + 2] >= 0
     k = k0
     for k in range(k0, k1):
-        _loads(k, v, ru, st, has_gain)
-        if k % every == 0:
-            _tick(k, k // every - first, row, v, ru, st, io, w)
+        if cod[A_LOSS] >= 0:
+            ctrl[cod[A_LOSS]] = qvel[cod[A_DOF + 2]]
+        if has_gain:
+            _gains(k, gainprm, cod, f, sf)
+        if dist.shape[0] > 0:
+            _disturb(k, par[P_H], qfrc, xfrc, xipos, site_xpos, dist)
+        if k % every == 0:  # the control tick
+            tr = k // every - first
+            _sense(k, tr, row, qpos, qvel, act, sens, par, cod, f, sf, noise, wk)
+            vlim, bias_f, bias_b = _amplifier(k, par, f)
+            _command(k, tr, par, ci, cm, z, refs, wk, wv)
+            _saturate(par, vlim, wk)
+            _update(ci, cm, z, sf, wk, wv, znew)
+            _monitor(k, sens, par, cod, sf, si, ev, wk, qvel[cod[A_DOF + 2]] if free else 0.0)
+            if (bias_f != 0.0 or bias_b != 0.0) and np.isfinite(wk[_W_VAPP]) and np.isfinite(wk[_W_VAPP + 1]):
+                wk[_W_VAPP] = _clip(wk[_W_VAPP] + bias_f, vlim)  # an amplifier offset the controller does not know
+                wk[_W_VAPP + 1] = _clip(wk[_W_VAPP + 1] + bias_b, vlim)
+            ctrl[cod[A_CTRL]] = wk[_W_VAPP]
+            ctrl[cod[A_CTRL + 1]] = wk[_W_VAPP + 1]
+            _hold(tr, free, sf, wk, refs, par[P_MIX])
+            if si[I_CODE] == OK and not (np.isfinite(wk[_W_VAPP]) and np.isfinite(wk[_W_VAPP + 1])):
+                _stop(sf, si, k, NAN_CONTROL, sf[S_T0] + k * par[P_H])  # MuJoCo would zero it: stop instead
         if keep:
-            _record(k, k - k0, row, v, ru, st, io)
-        _check(k, k % CHECK_EVERY == 0 or k == last or k == k1 - 1, v, ru, st, blk)
+            _record(k, k - k0, row, qpos, qvel, act, nefc, par, cod, sf, rec, qrec)
+        _check(k, k % CHECK_EVERY == 0 or k == last or k == k1 - 1, qpos, qvel, act, par, cod, sf, si, blk)
         if si[I_CODE] != OK:
             break
         if k != last:
@@ -694,16 +697,16 @@ def advance(m: int, d: int, v: Any, ru: Any, st: Any, io: Any, row: int, every: 
             _mj_step1(m, d)
     if has_gain:
         for r in range(2):
-            v.gainprm[ru.cod[A_CTRL + r], 0] = st.sf[S_GAIN0 + r]
+            gainprm[cod[A_CTRL + r], 0] = sf[S_GAIN0 + r]
     si[I_K] = k + 1
     if si[I_CODE] != OK:
-        _alarm(st, st.sf[S_TSTOP], _AL_DIV, _AX_NONE, float(si[I_CODE]))
+        _alarm(si, ev, sf[S_TSTOP], _AL_DIV, _AX_NONE, float(si[I_CODE]))
         if keep:  # samples after the stop are not part of the run
-            for c in range(max(si[I_KEPT] - k0, 0), io.rec.shape[2]):
-                for r in range(io.rec.shape[0]):
-                    io.rec[r, row, c] = np.nan
-                if io.qrec.shape[1] > 0:
-                    io.qrec[row, c, :] = np.nan
+            for c in range(max(si[I_KEPT] - k0, 0), rec.shape[2]):
+                for r in range(rec.shape[0]):
+                    rec[r, row, c] = np.nan
+                if qrec.shape[1] > 0:
+                    qrec[row, c, :] = np.nan
     return k + 1 - k0
 
 
