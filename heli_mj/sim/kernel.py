@@ -53,7 +53,7 @@ from heli_mj.sim import faults as flt
 from heli_mj.sim import kernel_io, tick
 from heli_mj.sim.faults import MAX_ALARMS, alarms_from_buffer
 from heli_mj.sim.kernel_io import POOL_BYTES, header_views, threads
-from heli_mj.sim.setup import SIGNALS, Prepared
+from heli_mj.sim.setup import CHECK_EVERY, SIGNALS, Prepared
 from heli_mj.sim.tick import (
     A_ACT,
     A_CTRL,
@@ -398,6 +398,10 @@ def _flight(prep: Prepared, i: int, model: mujoco.MjModel, data: mujoco.MjData, 
         sf=np.zeros(NSF),
         si=np.zeros(NSI, dtype=np.int64),
         ev=np.zeros((1, MAX_ALARMS, 4)),
+        wk=np.zeros(tick.NWK),
+        wv=np.zeros((cmat.shape[0], cmat.shape[3])),
+        znew=np.zeros(cmat.shape[2]),
+        blk=np.zeros((CHECK_EVERY + 1, 3)),
     )
     views = _views(model, data)
     tick.begin(model._address, data._address, views, run, state)

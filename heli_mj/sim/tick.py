@@ -125,6 +125,7 @@ CACHE_DIR: str | None = choose_cache_dir()
 # numba is imported after the cache decision above, which must precede its set-up.
 import llvmlite.binding
 import numba
+import numba.extending
 from numba import types
 from numba.core import config as numba_config
 
@@ -150,6 +151,24 @@ _mj_step2: Any = types.ExternalFunction("mj_step2", _STEP_SIG)
 _jit = numba.njit(nogil=True, cache=True)
 #: The helpers are inlined into the loop at numba's IR level: one compiled loop, as fast as one written out.
 _inline = numba.njit(nogil=True, cache=True, inline="always")
+
+
+@numba.extending.intrinsic
+def _borrowed(typingctx: Any, arr: Any) -> Any:
+    """``arr`` without its reference count: what the step loop hands its helpers (valid while the caller
+    holds ``arr``), so no helper call counts references (atomic operations that cost more than the tick)."""
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        src = context.make_array(signature.args[0])(context, builder, args[0])
+        out = context.make_array(signature.return_type)(context, builder)
+        for name in ("nitems", "itemsize", "data", "shape", "strides"):
+            setattr(out, name, getattr(src, name))
+        out.meminfo = context.get_constant_null(types.MemInfoPointer(types.voidptr))
+        out.parent = context.get_constant_null(types.pyobject)
+        return out._getvalue()
+
+    return arr(arr), codegen
+
 
 # ----- packed vectors: the offsets (see flight() for each entry's name and unit) ----------------------------
 # par, float64, per simulation
@@ -236,12 +255,18 @@ class Run(NamedTuple):
 
 
 class State(NamedTuple):
-    """A flight's state between calls: ``z`` (nc, nz), ``sf`` (S_*), ``si`` (I_*), alarms ``ev``."""
+    """A flight's state between calls: ``z`` (nc, nz), ``sf`` (S_*), ``si`` (I_*), alarms ``ev``; and the work
+    arrays of a call: ``wk`` (NWK), the compensators' inputs ``wv`` (nc, nw), ``znew`` (nz), the divergence
+    block ``blk`` (CHECK_EVERY + 1, 3: bad, too fast, time)."""
 
     z: NDArray[np.float64]
     sf: NDArray[np.float64]
     si: NDArray[np.int64]
     ev: NDArray[np.float64]
+    wk: NDArray[np.float64]
+    wv: NDArray[np.float64]
+    znew: NDArray[np.float64]
+    blk: NDArray[np.float64]
 
 
 class Io(NamedTuple):
@@ -261,7 +286,7 @@ _W_VCMD = 15  # 15-16: the rotors' commands (V)
 _W_VAPP = 17  # 17-18: the rotors' voltages applied (V)
 _W_SAT = 19  # 19-20: whether the amplifier changed each channel's input (1)
 _W_EST_ON = 21  # 21-23: whether roll, pitch, travel have an estimate (1)
-_NWK = 24
+NWK = 24
 
 # The helpers take arrays, never the NamedTuples: numba counts a reference at each attribute read of a
 # tuple of arrays, which in the step loop costs more than the step's arithmetic.
@@ -641,22 +666,35 @@ def advance(m: int, d: int, v: Any, ru: Any, st: Any, io: Any, row: int, every: 
     the window's first step ``k0``); sample ``k`` is column ``k - k0`` of ``io.rec`` and ``io.qrec``
     (recorded where ``io.rec`` has columns); ``row`` is the run's row in them. Returns the steps flown.
     """
-    qpos, qvel, act, ctrl, sens, _, nefc, qfrc, xfrc, xipos, site_xpos, gainprm = v
-    par, cod, ci, cm, dist, f = ru
-    z, sf, si, ev = st
-    refs, noise, rec, qrec = io
+    qpos, qvel, act, ctrl, sens = (
+        _borrowed(v.qpos),
+        _borrowed(v.qvel),
+        _borrowed(v.act),
+        _borrowed(v.ctrl),
+        _borrowed(v.sens),
+    )
+    nefc, qfrc, xfrc, xipos = _borrowed(v.nefc), _borrowed(v.qfrc), _borrowed(v.xfrc), _borrowed(v.xipos)
+    site_xpos, gainprm = _borrowed(v.site_xpos), _borrowed(v.gainprm)
+    par, cod, ci, cm, dist, f = (
+        _borrowed(ru.par),
+        _borrowed(ru.cod),
+        _borrowed(ru.cidx),
+        _borrowed(ru.cmat),
+        _borrowed(ru.dist),
+        _borrowed(ru.flt),
+    )
+    z, sf, si, ev = _borrowed(st.z), _borrowed(st.sf), _borrowed(st.si), _borrowed(st.ev)
+    wk, wv, znew, blk = _borrowed(st.wk), _borrowed(st.wv), _borrowed(st.znew), _borrowed(st.blk)
+    refs, noise, rec, qrec = _borrowed(io.refs), _borrowed(io.noise), _borrowed(io.rec), _borrowed(io.qrec)
     k0 = si[I_K]
     if si[I_CODE] != OK or k1 <= k0:
         return 0
     first = (k0 + every - 1) // every
-    wk = np.zeros(_NWK)
+    wk[:] = 0.0
     for c in range(ci.shape[0]):
         for e in range(3):
             if ci[c, C_EST + e] >= 0:
                 wk[_W_EST_ON + e] = 1.0
-    wv = np.zeros((cm.shape[0], cm.shape[3]))
-    znew = np.zeros(cm.shape[2])
-    blk = np.zeros((CHECK_EVERY + 1, 3))
     has_gain = False
     for j in range(f.shape[0]):
         if f[j, _FK] <= _F_ROTOR_DEAD:
