@@ -153,8 +153,7 @@ _jit = numba.njit(nogil=True, cache=True)
 _inline = numba.njit(nogil=True, cache=True, inline="always")
 
 
-@numba.extending.intrinsic
-def _borrowed(typingctx: Any, arr: Any) -> Any:
+def _borrow(typingctx: Any, arr: Any) -> Any:
     """``arr`` without its reference count: what the step loop hands its helpers (valid while the caller
     holds ``arr``), so no helper call counts references (atomic operations that cost more than the tick)."""
 
@@ -168,6 +167,9 @@ def _borrowed(typingctx: Any, arr: Any) -> Any:
         return out._getvalue()
 
     return arr(arr), codegen
+
+
+_borrowed: Any = numba.extending.intrinsic(_borrow)
 
 
 # ----- packed vectors: the offsets (see flight() for each entry's name and unit) ----------------------------
