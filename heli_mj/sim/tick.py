@@ -290,8 +290,9 @@ _W_SAT = 19  # 19-20: whether the amplifier changed each channel's input (1)
 _W_EST_ON = 21  # 21-23: whether roll, pitch, travel have an estimate (1)
 NWK = 24
 
-# The helpers take arrays, never the NamedTuples: numba counts a reference at each attribute read of a
-# tuple of arrays, which in the step loop costs more than the step's arithmetic.
+# The helpers take arrays, never the NamedTuples, and :func:`advance` hands them borrowed ones
+# (:func:`_borrowed`): numba counts a reference at each attribute read of a tuple of arrays and at each
+# array passed to a helper, atomic operations that in the step loop cost more than the tick's arithmetic.
 
 
 @_inline
