@@ -64,6 +64,7 @@ import tempfile
 import threading
 import time as _time
 from collections.abc import Generator, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -378,19 +379,28 @@ def _overlay_lines(result: Result, k: int, t: float) -> list[str]:
 _STAGES = ("scene", "render", "overlay")
 
 
+@dataclass(frozen=True)
+class _View:
+    """How a frame is drawn: :func:`render_video`'s ``camera``, ``width``, ``height``, ``overlay``
+    and ``quality`` (checked before one is made)."""
+
+    camera: str
+    width: int
+    height: int
+    overlay: bool
+    quality: str
+
+
 def _frames(
     *,
     result: Result,
     model: mujoco.MjModel,
     times: NDArray[np.float64],
-    camera: str,
-    width: int,
-    height: int,
-    overlay: bool,
-    quality: str,
+    view: _View,
     timings: dict[str, float] | None = None,
 ) -> Generator[NDArray[np.uint8], None, None]:
-    """The rendered frames of ``result`` at ``times`` (qpos interpolated, ``mj_forward``, render).
+    """The rendered frames of ``result`` at ``times`` as ``view`` draws them (qpos interpolated,
+    ``mj_forward``, render).
 
     Each frame is one reused ``(height, width, 3)`` buffer (``render(out=...)``): use it
     before asking for the next. ``timings``: seconds spent per stage (:data:`_STAGES`, plus
@@ -401,9 +411,9 @@ def _frames(
     qpos = _interp_qpos(model, time, np.asarray(result.qpos, dtype=np.float64), times)
     nearest = nearest_samples(time, times)
     data = mujoco.MjData(model)
-    frame = np.empty((int(height), int(width), 3), dtype=np.uint8)
+    frame = np.empty((int(view.height), int(view.width), 3), dtype=np.uint8)
     start = clock()
-    renderer = open_renderer(model, width=width, height=height, quality=quality)
+    renderer = open_renderer(model, width=view.width, height=view.height, quality=view.quality)
     spent = dict.fromkeys(_STAGES, 0.0)
     spent["open"] = clock() - start
     try:
@@ -412,11 +422,11 @@ def _frames(
             c0 = clock()
             data.qpos[:] = qpos[k]
             mujoco.mj_forward(model, data)
-            renderer.update_scene(data, camera=camera)
+            renderer.update_scene(data, camera=view.camera)
             c1 = clock()
             renderer.render(out=frame)
             c2 = clock()
-            if overlay:
+            if view.overlay:
                 draw_overlay(frame, _overlay_lines(result, int(nearest[k]), float(times[k])))
             c3 = clock()
             spent["scene"] += c1 - c0
@@ -483,6 +493,27 @@ def _check_run(result: Result) -> NDArray[np.float64]:
     return time
 
 
+def _prepare(
+    *, result: Result, model: mujoco.MjModel | None, fps: float, view: _View, duration_s: float | None
+) -> tuple[mujoco.MjModel, NDArray[np.float64]]:
+    """The scene model and the frame times of the first ``duration_s`` seconds of ``result``
+    (default: all of it), every option checked (:func:`check_video`) and the backend probed."""
+    model = model_for(result=result, model=model)
+    time = _check_run(result)
+    span = float(time[-1] - time[0]) if duration_s is None else min(float(duration_s), float(time[-1] - time[0]))
+    check_video(
+        model=model,
+        fps=fps,
+        width=view.width,
+        height=view.height,
+        camera=view.camera,
+        quality=view.quality,
+        duration_s=span,
+    )
+    gl.check_backend()
+    return model, frame_times(time=time, fps=float(fps))[: frame_count(duration_s=span, fps=float(fps))]
+
+
 def render_video(
     *,
     result: Result,
@@ -545,32 +576,10 @@ def render_video(
     check_writable(target)
     check_fps(fps)
     check_quality(quality)
-    model = model_for(result=result, model=model)
-    time = _check_run(result)
-    check_video(
-        model=model,
-        fps=fps,
-        width=width,
-        height=height,
-        camera=camera,
-        quality=quality,
-        duration_s=float(time[-1] - time[0]),
-    )
-    gl.check_backend()
-    times = frame_times(time=time, fps=float(fps))
+    view = _View(camera=camera, width=width, height=height, overlay=overlay, quality=quality)
+    model, times = _prepare(result=result, model=model, fps=fps, view=view, duration_s=None)
     with atomic_path(target, suffix=target.suffix) as tmp:
-        _encode(
-            result=result,
-            model=model,
-            times=times,
-            path=tmp,
-            fps=float(fps),
-            camera=camera,
-            width=width,
-            height=height,
-            overlay=overlay,
-            quality=quality,
-        )
+        _encode(result=result, model=model, times=times, path=tmp, fps=float(fps), view=view)
     return target
 
 
@@ -581,14 +590,11 @@ def _encode(
     times: NDArray[np.float64],
     path: Path,
     fps: float,
-    camera: str,
-    width: int,
-    height: int,
-    overlay: bool,
-    quality: str,
+    view: _View,
     timings: dict[str, float] | None = None,
 ) -> None:
-    """Render ``result`` at ``times`` and stream the frames to mediapy's ``VideoWriter`` writing ``path``.
+    """Render ``result`` at ``times`` as ``view`` draws it and stream the frames to mediapy's
+    ``VideoWriter`` writing ``path``.
 
     ``timings`` (seconds summed over frames): the :func:`_frames` stages, ``"encode"`` (time
     in ``add_image``: the frame's bytes copied and written into ffmpeg's pipe) and ``"finish"``
@@ -596,18 +602,8 @@ def _encode(
     """
     clock = _time.perf_counter
     encode = 0.0
-    frames = _frames(
-        result=result,
-        model=model,
-        times=times,
-        camera=camera,
-        width=width,
-        height=height,
-        overlay=overlay,
-        quality=quality,
-        timings=timings,
-    )
-    with contextlib.closing(frames), _video_writer(path, width=width, height=height, fps=fps) as writer:
+    frames = _frames(result=result, model=model, times=times, view=view, timings=timings)
+    with contextlib.closing(frames), _video_writer(path, width=view.width, height=view.height, fps=fps) as writer:
         for frame in frames:
             c = clock()
             writer.add_image(frame)
@@ -654,31 +650,15 @@ def profile_render(
     """
     import resource  # POSIX: the encoder's CPU time
 
-    model = model_for(result=result, model=model)
-    time = _check_run(result)
-    span = float(time[-1] - time[0]) if duration_s is None else min(float(duration_s), float(time[-1] - time[0]))
-    check_video(model=model, fps=fps, width=width, height=height, camera=camera, quality=quality, duration_s=span)
-    gl.check_backend()
-    times = frame_times(time=time, fps=float(fps))[: frame_count(duration_s=span, fps=float(fps))]
+    view = _View(camera=camera, width=width, height=height, overlay=overlay, quality=quality)
+    model, times = _prepare(result=result, model=model, fps=fps, view=view, duration_s=duration_s)
     timings: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="heli-mj-profile-") as folder:
         path = Path(folder) / "profile.mp4"
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         own = _time.process_time()
         start = _time.perf_counter()
-        _encode(
-            result=result,
-            model=model,
-            times=times,
-            path=path,
-            fps=float(fps),
-            camera=camera,
-            width=width,
-            height=height,
-            overlay=overlay,
-            quality=quality,
-            timings=timings,
-        )
+        _encode(result=result, model=model, times=times, path=path, fps=float(fps), view=view, timings=timings)
         total = _time.perf_counter() - start
         own = _time.process_time() - own
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -726,16 +706,8 @@ def render_still(
     if not (t0 <= time_s <= t1):
         raise InputError(f"time_s={time_s!r} is outside the run, [{t0:g}, {t1:g}] s")
     gl.check_backend()
-    frames = _frames(
-        result=result,
-        model=model,
-        times=np.array([float(time_s)]),
-        camera=camera,
-        width=width,
-        height=height,
-        overlay=overlay,
-        quality=quality,
-    )
+    view = _View(camera=camera, width=width, height=height, overlay=overlay, quality=quality)
+    frames = _frames(result=result, model=model, times=np.array([float(time_s)]), view=view)
     frame = next(frames).copy()
     frames.close()
     import mediapy
