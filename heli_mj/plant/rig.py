@@ -68,7 +68,7 @@ from controllers.schema import read_toml
 from heli_mj.errors import InputError, RigError
 from heli_mj.plant.inertia import BodyInertia, ChosenInertia, mass_properties
 from heli_mj.plant.params import Params
-from heli_mj.plant.rig_schema import AGGREGATE_KEYS, CHOSEN_KEYS, parse_rig_document
+from heli_mj.plant.rig_schema import AGGREGATE_KEYS, CHOSEN_KEYS, NUMBER_KEYS, parse_rig_document
 
 __all__ = [
     "DEFAULT_RIG",
@@ -89,6 +89,8 @@ __all__ = [
 DEFAULT_RIG = "report"
 
 ThrustModel = Literal["lag", "static"]
+#: The rig's number fields a ``Params`` variant does not write over a rig's own (:func:`rig_from_params`).
+_GEOMETRY = ("l_boom", "l_h")
 
 
 @dataclass(frozen=True)
@@ -249,33 +251,10 @@ class Rig:
             thrust = {"K_tau": K_tau, "motor_pole": pole, "k_cyc": k_cyc, "k_coll": gain, "K_v_factor": K_v_factor}
         else:
             thrust = {"thrust_model": "static", "K_f": float(t.K_f) if t.K_f is not None else 0.0}
+        own: dict[str, Any] = {k: a[k] for k in AGGREGATE_KEYS}
+        own |= {name: getattr(self, field) for field, (_, name) in NUMBER_KEYS.items()}
         try:
-            p = Params(
-                m=a["m"],
-                M=a["M"],
-                l_boom=self.l_boom,
-                l_phi=a["l_phi"],
-                l_theta=a["l_theta"],
-                l_h=self.l_h,
-                I_xx=a["I_xx"],
-                I_yy=a["I_yy"],
-                I_zz=a["I_zz"],
-                theta_rest=a["theta_rest"],
-                g=self.g,
-                L_p=self.damping_roll,
-                M_q=self.damping_pitch,
-                K_D=self.damping_travel,
-                V_amplifier=self.V_max,
-                V_design=self.V_design,
-                pitch_min=self.pitch_min,
-                pitch_max=self.pitch_max,
-                roll_max=self.roll_max,
-                counts_pitch=self.counts_pitch,
-                counts_roll=self.counts_roll,
-                counts_travel=self.counts_travel,
-                allow_out_of_range=True,
-                **thrust,
-            )
+            p = Params(**own, allow_out_of_range=True, **thrust)
         except InputError as exc:
             raise RigError(f"rig {self.name!r}: {exc}") from exc
         return p
@@ -357,16 +336,14 @@ def parse_rig(doc: dict[str, Any], *, where: str = "<rig>") -> Rig:
     then accept the rig (named otherwise).
     """
     v = parse_rig_document(doc, where=where)
-    values = {f.name: getattr(v, f.name) for f in dataclasses.fields(v)}
     rig = Rig(
-        **{
-            **values,
-            "yoke": BodyMass(*v.yoke),
-            "boom": BodyMass(*v.boom),
-            "heli": BodyMass(*v.heli),
-            "thrust": Thrust(**v.thrust),
-            "quantities": {k: Quantity(*q) for k, q in v.quantities.items()},
-        },
+        **v.fields,
+        yoke=BodyMass(*v.yoke),
+        boom=BodyMass(*v.boom),
+        heli=BodyMass(*v.heli),
+        thrust=Thrust(**v.thrust),
+        aggregate=v.aggregate,
+        quantities={k: Quantity(*q) for k, q in v.quantities.items()},
         path=None if where.startswith("<") else Path(where),
         document=copy.deepcopy(doc),
     )
@@ -391,21 +368,8 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
         )
     )
     # What the parameters decide of any rig (the rest, its bodies, comes from the rig or the derivation).
-    fields: dict[str, Any] = {
-        "g": p.g,
-        "thrust": thrust,
-        "damping_roll": p.L_p,
-        "damping_pitch": p.M_q,
-        "damping_travel": p.K_D,
-        "pitch_min": p.pitch_min,
-        "pitch_max": p.pitch_max,
-        "roll_max": p.roll_max,
-        "V_max": p.V_amplifier,
-        "V_design": p.V_design,
-        "counts_pitch": p.counts_pitch,
-        "counts_roll": p.counts_roll,
-        "counts_travel": p.counts_travel,
-    }
+    fields: dict[str, Any] = {"thrust": thrust}
+    fields |= {field: getattr(p, name) for field, (_, name) in NUMBER_KEYS.items() if field not in _GEOMETRY}
     if p.rig is not None:  # the rig's own bodies
         if not isinstance(p.rig, Rig):
             raise RigError(f"rig={p.rig!r} is not a Rig (heli_mj.plant.rig.load_rig)")

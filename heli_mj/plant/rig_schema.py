@@ -33,6 +33,7 @@ __all__ = [
     "AGGREGATE_KEYS",
     "BODIES",
     "CHOSEN_KEYS",
+    "NUMBER_KEYS",
     "SHAPES",
     "Body",
     "Measured",
@@ -51,6 +52,24 @@ AGGREGATE_KEYS = ("m", "M", "l_phi", "l_theta", "theta_rest", "I_xx", "I_yy", "I
 #: The keys of ``[mass.chosen]`` (:class:`~heli_mj.plant.inertia.ChosenInertia`'s fields).
 CHOSEN_KEYS = ("heli_iyy", "heli_izz", "boom_ixx", "yoke_mass", "yoke_ixx", "yoke_izz")
 _LAG_KEYS = ("pole", "gain", "K_tau", "k_cyc", "K_v_factor")
+#: :class:`~heli_mj.plant.rig.Rig`'s number fields: the rig file's key each is read from (``encoders.*``:
+#: counts, ints) and the :class:`~heli_mj.plant.params.Params` field it is.
+NUMBER_KEYS: dict[str, tuple[str, str]] = {
+    "g": ("environment.g", "g"),
+    "l_boom": ("geometry.l_boom", "l_boom"),
+    "l_h": ("geometry.l_h", "l_h"),
+    "damping_roll": ("damping.roll", "L_p"),
+    "damping_pitch": ("damping.pitch", "M_q"),
+    "damping_travel": ("damping.travel", "K_D"),
+    "pitch_min": ("stops.pitch_min", "pitch_min"),
+    "pitch_max": ("stops.pitch_max", "pitch_max"),
+    "roll_max": ("stops.roll_max", "roll_max"),
+    "V_max": ("amplifier.V_max", "V_amplifier"),
+    "V_design": ("amplifier.V_design", "V_design"),
+    "counts_pitch": ("encoders.pitch", "counts_pitch"),
+    "counts_roll": ("encoders.roll", "counts_roll"),
+    "counts_travel": ("encoders.travel", "counts_travel"),
+}
 _MASS, _LENGTH, _INERTIA = 50.0, 5.0, 50.0
 
 
@@ -375,32 +394,17 @@ class RigFile(Schema):
 class RigValues:
     """What a rig file gives, checked, in SI (angles in rad): :class:`~heli_mj.plant.rig.Rig`'s fields from a file.
 
-    ``thrust`` holds :class:`~heli_mj.plant.rig.Thrust`'s keywords (``model`` and the values it uses);
+    ``fields`` holds the rig's ``name``, ``description``, ``source`` and number fields (:data:`NUMBER_KEYS`),
+    by :class:`~heli_mj.plant.rig.Rig`'s names; ``yoke``, ``boom``, ``heli`` the bodies; ``thrust`` holds :class:`~heli_mj.plant.rig.Thrust`'s keywords (``model`` and the values it uses);
     ``quantities`` each value read, keyed ``section.key`` in the file's order; ``aggregate`` the report's
     aggregate values (aggregate form only).
     """
 
-    name: str
-    description: str
-    source: str
-    g: float
-    l_boom: float
-    l_h: float
+    fields: dict[str, Any]
     yoke: Body
     boom: Body
     heli: Body
     thrust: dict[str, Any]
-    damping_roll: float
-    damping_pitch: float
-    damping_travel: float
-    pitch_min: float
-    pitch_max: float
-    roll_max: float
-    V_max: float
-    V_design: float
-    counts_pitch: int
-    counts_roll: int
-    counts_travel: int
     aggregate: dict[str, float] | None
     quantities: dict[str, Quantity]
 
@@ -444,30 +448,11 @@ def parse_rig_document(doc: dict[str, Any], *, where: str = "<rig>") -> RigValue
     model = f.thrust.model
     thrust: dict[str, Any] = {"model": model}
     thrust |= {k: si(f"thrust.{k}") for k in (_LAG_KEYS if model == "lag" else ("K_f",))}
+    fields: dict[str, Any] = {"name": f.rig.name, "description": f.rig.description, "source": f.rig.source}
+    for name, (key, _) in NUMBER_KEYS.items():
+        fields[name] = int(si(key)) if key.startswith("encoders.") else si(key)
     return RigValues(
-        name=f.rig.name,
-        description=f.rig.description,
-        source=f.rig.source,
-        g=si("environment.g"),
-        l_boom=si("geometry.l_boom"),
-        l_h=si("geometry.l_h"),
-        yoke=yoke,
-        boom=boom,
-        heli=heli,
-        thrust=thrust,
-        damping_roll=si("damping.roll"),
-        damping_pitch=si("damping.pitch"),
-        damping_travel=si("damping.travel"),
-        pitch_min=si("stops.pitch_min"),
-        pitch_max=si("stops.pitch_max"),
-        roll_max=si("stops.roll_max"),
-        V_max=si("amplifier.V_max"),
-        V_design=si("amplifier.V_design"),
-        counts_pitch=int(si("encoders.pitch")),
-        counts_roll=int(si("encoders.roll")),
-        counts_travel=int(si("encoders.travel")),
-        aggregate=aggregate,
-        quantities=quantities,
+        fields=fields, yoke=yoke, boom=boom, heli=heli, thrust=thrust, aggregate=aggregate, quantities=quantities
     )
 
 
