@@ -52,23 +52,19 @@ _NEGATIVE_NUMBER = re.compile(r"^-((\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|inf|infinity
 
 def _finite(text: str) -> float:
     """A finite number."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
+    return _named_number("", text)
 
 
 def _named_number(name: str, text: str) -> float:
-    """``text`` as a finite float; the message names the value as the API does (``name=value``)."""
+    """``text`` as a finite float; the message names the value as the API does (``name=value``; no
+    ``name``: the value alone)."""
+    said = f"{name}={text!r}" if name else repr(text)
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{name}={text!r} is not a number") from None
+        raise argparse.ArgumentTypeError(f"{said} is not a number") from None
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{name}={text!r} is not a finite number")
+        raise argparse.ArgumentTypeError(f"{said} is not a finite number")
     return value
 
 

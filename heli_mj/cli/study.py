@@ -18,6 +18,23 @@ from heli_mj.tune.command import run as run_tune
 __all__ = ["cmd_identify", "cmd_report", "cmd_sweep", "cmd_tune"]
 
 
+#: The sweep's options the command line passes as parsed (each flag's ``dest`` is the keyword of
+#: :func:`heli_mj.sim.sweep.sweep`).
+_SWEEP_FLAGS = (
+    "scenario",
+    "travel",
+    "tuning",
+    "samples",
+    "seed",
+    "duration",
+    "metric",
+    "chunk_size",
+    "resume",
+    "scheduler",
+    "scheduler_timeout",
+)
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``sweep``: a scenario over a grid or random samples of the damping ranges; its pass rate and worst case."""
     from heli_mj.plant.rig import load_rig  # deferred (start-up): MuJoCo, the simulator
@@ -53,23 +70,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         # the sweep locks `out` (naming this command line) once its arguments are checked
         res = sweep(
-            scenario=args.scenario,
+            **{flag: getattr(args, flag) for flag in _SWEEP_FLAGS},
             params=None if args.rig == "report" else load_rig(args.rig).params(),
-            travel=args.travel,
-            tuning=args.tuning,
             lp=lp,
             mq=mq,
-            samples=args.samples,
-            seed=args.seed,
-            duration=args.duration,
-            metric=args.metric,
-            chunk_size=args.chunk_size,
             progress=progress,
             out=out,
-            resume=args.resume,
             holder=holder(args),
-            scheduler=args.scheduler,
-            scheduler_timeout=args.scheduler_timeout,
         )
     except Interrupted as exc:
         if state["total"] and state["done"] < state["total"]:

@@ -18,15 +18,5 @@ Modules
 from heli_mj.report.claims import CANNOT, DOES_NOT_HOLD, HOLDS, Claim, Measurements, check_claims
 from heli_mj.report.document import Report, ReportError, build_report, gallery_block
 
-__all__ = [
-    "CANNOT",
-    "DOES_NOT_HOLD",
-    "HOLDS",
-    "Claim",
-    "Measurements",
-    "Report",
-    "ReportError",
-    "build_report",
-    "check_claims",
-    "gallery_block",
-]
+__all__ = ["CANNOT", "DOES_NOT_HOLD", "HOLDS", "Claim", "Measurements", "check_claims"]
+__all__ += ["Report", "ReportError", "build_report", "gallery_block"]

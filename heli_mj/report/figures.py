@@ -333,81 +333,24 @@ def fig_table2(*, runs: dict[str, Table2Run], appendix: int, path: Path) -> Path
     rig_color = {"locked": COLORS[0], "free": COLORS[1]}
     for rig, run in runs.items():
         c, res = rig_color[rig], run.case.result
+        # (panel, values, line style, width, label), in drawing order: MuJoCo's lines thin, the linear model's thick.
+        lines: list[tuple[Axes, Any, str, float, str]] = []
         for a, axis in ((ax[0, 0], cmd), (ax[0, 1], held)):
-            _line(
-                a,
-                res.time,
-                run.pred[axis]["y"] * _DEG,
-                ":",
-                color=c,
-                lw=2.2,
-                label=f"linear ({rig} design)",
-            )
-            _line(
-                a,
-                res.time,
-                res[names.AXIS_ANGLE[axis]] * _DEG,
-                "-",
-                color=c,
-                lw=1.1,
-                label=f"MuJoCo, {rig} rig",
-            )
+            lines.append((a, run.pred[axis]["y"] * _DEG, ":", 2.2, f"linear ({rig} design)"))
+            lines.append((a, res[names.AXIS_ANGLE[axis]] * _DEG, "-", 1.1, f"MuJoCo, {rig} rig"))
         v0 = run.case.info.V_coll0
-        _line(
-            ax[1, 0],
-            res.time,
-            res["V_cyc"],
-            "-",
-            color=c,
-            lw=1.1,
-            label=rf"$V_{{cyc}}$, MuJoCo {rig}",
-        )
-        _line(
-            ax[1, 0],
-            res.time,
-            res["V_coll"] - v0,
-            "-.",
-            color=c,
-            lw=1.1,
-            label=rf"$V_{{coll}} - V_{{coll,0}}$, MuJoCo {rig}",
-        )
-        _line(
-            ax[1, 0],
-            res.time,
-            run.pred[cmd]["u"],
-            ":",
-            color=c,
-            lw=2.2,
-            label=f"{'$V_{cyc}$' if cmd == 'roll' else '$V_{coll} - V_{coll,0}$'}, linear ({rig} design)",
-        )
-        _line(
-            ax[1, 1],
-            res.time,
-            res["psi_dot"] * _DEG,
-            "-",
-            color=c,
-            lw=1.1,
-            label=f"MuJoCo, {rig} rig",
-        )
+        u_name = "$V_{cyc}$" if cmd == "roll" else "$V_{coll} - V_{coll,0}$"
+        lines += [
+            (ax[1, 0], res["V_cyc"], "-", 1.1, rf"$V_{{cyc}}$, MuJoCo {rig}"),
+            (ax[1, 0], res["V_coll"] - v0, "-.", 1.1, rf"$V_{{coll}} - V_{{coll,0}}$, MuJoCo {rig}"),
+            (ax[1, 0], run.pred[cmd]["u"], ":", 2.2, f"{u_name}, linear ({rig} design)"),
+            (ax[1, 1], res["psi_dot"] * _DEG, "-", 1.1, f"MuJoCo, {rig} rig"),
+        ]
+        for a, y, style, lw, label in lines:
+            _line(a, res.time, y, style, color=c, lw=lw, label=label)
     res = any_run.case.result
-    _line(
-        ax[0, 0],
-        res.time,
-        res[f"{names.AXIS_ANGLE[cmd]}_ref"] * _DEG,
-        "--",
-        color="black",
-        lw=0.8,
-        label="reference",
-    )
-    _line(
-        ax[0, 1],
-        res.time,
-        res[f"{names.AXIS_ANGLE[held]}_ref"] * _DEG,
-        "--",
-        color="black",
-        lw=0.8,
-        label="reference",
-    )
+    for a, axis in ((ax[0, 0], cmd), (ax[0, 1], held)):
+        _line(a, res.time, res[f"{names.AXIS_ANGLE[axis]}_ref"] * _DEG, "--", color="black", lw=0.8, label="reference")
     _finish(ax[0, 0], ylabel=f"{cmd} {_GREEK[cmd]} [deg] (commanded)", xlabel=None)
     _finish(ax[0, 1], ylabel=f"{held} {_GREEK[held]} [deg] (held)", xlabel=None)
     _limits(ax[1, 0], Params().V_design)

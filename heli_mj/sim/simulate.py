@@ -95,7 +95,6 @@ def simulate(
         See :mod:`heli_mj.sim.result` for the signals.
     """
     p = params if params is not None else Params()
-    dp = design_params if design_params is not None else p
     opts = resolve_options(
         scenario=scenario,
         travel=travel,
@@ -108,7 +107,7 @@ def simulate(
         timestep=timestep_of(p),
         controller=controller,
     )
-    return simulate_options(options=opts, params=p, design_params=dp)
+    return simulate_options(options=opts, params=p, design_params=design_params)
 
 
 def simulate_options(
