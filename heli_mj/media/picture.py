@@ -71,7 +71,7 @@ def render_picture(
     Returns
     -------
     pathlib.Path
-        ``path``.
+        ``path``, the PNG written.
 
     Raises
     ------

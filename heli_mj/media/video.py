@@ -66,7 +66,7 @@ import time as _time
 from collections.abc import Generator, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import mujoco
 import numpy as np
@@ -111,7 +111,7 @@ __all__ = [
 ]
 
 Quality = Literal["fast", "high"]
-QUALITIES: tuple[str, ...] = ("fast", "high")
+QUALITIES: tuple[str, ...] = get_args(Quality)
 #: Containers that take H.264 from ffmpeg.
 VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".mkv", ".mov")
 #: Valid frames per second, inclusive (1/s).
@@ -501,14 +501,9 @@ def _prepare(
     model = model_for(result=result, model=model)
     time = _check_run(result)
     span = float(time[-1] - time[0]) if duration_s is None else min(float(duration_s), float(time[-1] - time[0]))
+    v = view
     check_video(
-        model=model,
-        fps=fps,
-        width=view.width,
-        height=view.height,
-        camera=view.camera,
-        quality=view.quality,
-        duration_s=span,
+        model=model, fps=fps, width=v.width, height=v.height, camera=v.camera, quality=v.quality, duration_s=span
     )
     gl.check_backend()
     return model, frame_times(time=time, fps=float(fps))[: frame_count(duration_s=span, fps=float(fps))]

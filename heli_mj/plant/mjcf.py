@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import importlib.resources
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 import mujoco
 
@@ -38,9 +38,9 @@ __all__ = [
     "rig_spec",
 ]
 
-Travel = Literal["free", "locked"]
-TRAVEL_MODES: tuple[str, ...] = ("free", "locked")
 MODEL_NAME = "quanser_3dof"
+Travel = Literal["free", "locked"]
+TRAVEL_MODES: tuple[str, ...] = get_args(Travel)
 
 
 def model_dir() -> Path:
