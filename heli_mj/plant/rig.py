@@ -68,7 +68,14 @@ from controllers.schema import read_toml
 from heli_mj.errors import InputError, RigError
 from heli_mj.plant.inertia import BodyInertia, ChosenInertia, mass_properties
 from heli_mj.plant.params import Params
-from heli_mj.plant.rig_schema import AGGREGATE_KEYS, CHOSEN_KEYS, NUMBER_KEYS, parse_rig_document
+from heli_mj.plant.rig_schema import (
+    AGGREGATE_KEYS,
+    CHOSEN_KEYS,
+    LAG_KEYS,
+    NUMBER_KEYS,
+    THRUST_KEYS,
+    parse_rig_document,
+)
 
 __all__ = [
     "DEFAULT_RIG",
@@ -244,11 +251,10 @@ class Rig:
         a = self.aggregates()
         thrust: dict[str, Any]
         if t.model == "lag":
-            lag = (t.K_tau, t.pole, t.k_cyc, t.gain, t.K_v_factor)
-            if any(v is None for v in lag):
+            lag = {k: getattr(t, k) for k in LAG_KEYS}
+            if any(v is None for v in lag.values()):
                 raise RigError(f"rig {self.name!r}: thrust model 'lag' needs pole, gain, K_tau, k_cyc and K_v_factor")
-            K_tau, pole, k_cyc, gain, K_v_factor = (float(v) for v in lag if v is not None)
-            thrust = {"K_tau": K_tau, "motor_pole": pole, "k_cyc": k_cyc, "k_coll": gain, "K_v_factor": K_v_factor}
+            thrust = {THRUST_KEYS[k]: float(v) for k, v in lag.items()}
         else:
             thrust = {"thrust_model": "static", "K_f": float(t.K_f) if t.K_f is not None else 0.0}
         own: dict[str, Any] = {k: a[k] for k in AGGREGATE_KEYS}
@@ -363,9 +369,7 @@ def rig_from_params(*, params: Params, chosen: ChosenInertia | None = None, name
     thrust = (
         Thrust(model="static", K_f=p.K_f)
         if p.static
-        else Thrust(
-            model="lag", pole=p.motor_pole, gain=p.k_coll, K_tau=p.K_tau, k_cyc=p.k_cyc, K_v_factor=p.K_v_factor
-        )
+        else Thrust(model="lag", **{k: getattr(p, THRUST_KEYS[k]) for k in LAG_KEYS})
     )
     # What the parameters decide of any rig (the rest, its bodies, comes from the rig or the derivation).
     fields: dict[str, Any] = {"thrust": thrust}

@@ -16,24 +16,16 @@ from pathlib import Path
 from typing import Any
 
 from heli_mj.plant.rig import RigError, load_rig, rigs_dir
-from heli_mj.plant.rig_schema import AGGREGATE_KEYS
+from heli_mj.plant.rig_schema import AGGREGATE_KEYS, NUMBER_KEYS, THRUST_KEYS
 
 __all__ = ["PARAM_KEYS", "dump_rig", "rig_document", "with_values"]
 
 #: The rig-file key of each :class:`Params` field a fit may change (aggregate-form rigs; angles in deg).
+_NUMBER_KEY = {name: key for key, name in NUMBER_KEYS.values()}
 PARAM_KEYS: dict[str, str] = {
-    "L_p": "damping.roll",
-    "M_q": "damping.pitch",
-    "K_D": "damping.travel",
-    "motor_pole": "thrust.pole",
-    "k_coll": "thrust.gain",
-    "K_tau": "thrust.K_tau",
-    "k_cyc": "thrust.k_cyc",
-    "K_v_factor": "thrust.K_v_factor",
-    "K_f": "thrust.K_f",
-    "g": "environment.g",
-    "l_boom": "geometry.l_boom",
-    "l_h": "geometry.l_h",
+    **{name: _NUMBER_KEY[name] for name in ("L_p", "M_q", "K_D")},
+    **{name: f"thrust.{key}" for key, name in THRUST_KEYS.items()},
+    **{name: _NUMBER_KEY[name] for name in ("g", "l_boom", "l_h")},
     **{k: f"mass.{k}" for k in AGGREGATE_KEYS},
 }
 

@@ -33,8 +33,10 @@ __all__ = [
     "AGGREGATE_KEYS",
     "BODIES",
     "CHOSEN_KEYS",
+    "LAG_KEYS",
     "NUMBER_KEYS",
     "SHAPES",
+    "THRUST_KEYS",
     "Body",
     "Measured",
     "Quantity",
@@ -51,7 +53,12 @@ SHAPES: tuple[str, ...] = ("point", "box", "inertia")
 AGGREGATE_KEYS = ("m", "M", "l_phi", "l_theta", "theta_rest", "I_xx", "I_yy", "I_zz")
 #: The keys of ``[mass.chosen]`` (:class:`~heli_mj.plant.inertia.ChosenInertia`'s fields).
 CHOSEN_KEYS = ("heli_iyy", "heli_izz", "boom_ixx", "yoke_mass", "yoke_ixx", "yoke_izz")
-_LAG_KEYS = ("pole", "gain", "K_tau", "k_cyc", "K_v_factor")
+#: The lag thrust model's keys of ``[thrust]`` (the static model's: ``K_f``).
+LAG_KEYS = ("pole", "gain", "K_tau", "k_cyc", "K_v_factor")
+#: Each ``[thrust]`` key (:class:`~heli_mj.plant.rig.Thrust`'s field) and the :class:`Params` field it is.
+THRUST_KEYS = dict(
+    zip((*LAG_KEYS, "K_f"), ("motor_pole", "k_coll", "K_tau", "k_cyc", "K_v_factor", "K_f"), strict=True)
+)
 #: :class:`~heli_mj.plant.rig.Rig`'s number fields: the rig file's key each is read from (``encoders.*``:
 #: counts, ints) and the :class:`~heli_mj.plant.params.Params` field it is.
 NUMBER_KEYS: dict[str, tuple[str, str]] = {
@@ -447,7 +454,7 @@ def parse_rig_document(doc: dict[str, Any], *, where: str = "<rig>") -> RigValue
         yoke, boom, heli = _parts_bodies(f, where=where)
     model = f.thrust.model
     thrust: dict[str, Any] = {"model": model}
-    thrust |= {k: si(f"thrust.{k}") for k in (_LAG_KEYS if model == "lag" else ("K_f",))}
+    thrust |= {k: si(f"thrust.{k}") for k in (LAG_KEYS if model == "lag" else ("K_f",))}
     fields: dict[str, Any] = {"name": f.rig.name, "description": f.rig.description, "source": f.rig.source}
     for name, (key, _) in NUMBER_KEYS.items():
         fields[name] = int(si(key)) if key.startswith("encoders.") else si(key)
