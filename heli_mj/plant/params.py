@@ -482,17 +482,21 @@ class Params:
         return out
 
     def derived(self) -> dict[str, float]:
-        """Derived values by name."""
-        return {
-            "hover_thrust": self.hover_thrust,
-            "omega_coll0": self.omega_coll0,
-            "V_coll0": self.V_coll0,
-            "K_v": self.K_v,
-            "rotor_speed_per_volt": self.rotor_speed_per_volt,
-            "cyc_mix": self.cyc_mix,
-            "pitch_natural_frequency": self.pitch_natural_frequency,
-            "travel_coupling": self.travel_coupling,
-        }
+        """Derived values by name (:data:`_DERIVED`, each the property of that name)."""
+        return {name: getattr(self, name) for name in _DERIVED}
+
+
+#: The derived values :meth:`Params.derived` gives, in its order.
+_DERIVED = (
+    "hover_thrust",
+    "omega_coll0",
+    "V_coll0",
+    "K_v",
+    "rotor_speed_per_volt",
+    "cyc_mix",
+    "pitch_natural_frequency",
+    "travel_coupling",
+)
 
 
 def _range_text(md: Mapping[str, Any]) -> str:
