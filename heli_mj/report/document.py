@@ -183,11 +183,10 @@ def build_report(
     )
     with atomic_path(out / "report.md") as tmp:
         tmp.write_text("\n\n".join(sections) + "\n")
-    all_figs = [f for group in figs.values() for f in group]
     report = Report(
         out=out,
         quick=quick,
-        figures=all_figs,
+        figures=[f for group in figs.values() for f in group],
         claims=claims,
         measurements=meas,
         robustness=rob,
@@ -199,7 +198,7 @@ def build_report(
                 {
                     "quick": quick,
                     "rig": {"name": DEFAULT_RIG, "source": load_rig(DEFAULT_RIG).source},
-                    "figures": [{"file": f.file, "title": f.title} for f in all_figs],
+                    "figures": [{"file": f.file, "title": f.title} for f in report.figures],
                     "claims": [c.as_dict() for c in claims],
                     "measurements": meas.as_dict(),
                     "robustness": [r.as_dict() for r in rob.rows],
