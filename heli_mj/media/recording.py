@@ -378,46 +378,23 @@ def log_rig_geoms(rec: Any, model: mujoco.MjModel, paths: Mapping[int, str]) -> 
         color = _rgba8(model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g])
         pos, quat, size = model.geom_pos[g], model.geom_quat[g], model.geom_size[g]
         xyzw = _xyzw(quat)
-        solid = rr.components.FillMode.Solid
+        # What every shape takes; the closed ones are drawn filled.
+        common: dict[str, Any] = {"quaternions": [xyzw], "colors": [color]}
+        filled: dict[str, Any] = {**common, "fill_mode": rr.components.FillMode.Solid}
         shape: Any
         if gtype == mujoco.mjtGeom.mjGEOM_BOX:
-            shape = rr.Boxes3D(
-                half_sizes=[size],
-                centers=[pos],
-                quaternions=[xyzw],
-                colors=[color],
-                fill_mode=solid,
-            )
+            shape = rr.Boxes3D(half_sizes=[size], centers=[pos], **filled)
         elif gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
             # rerun's capsule runs from its translation along +z for `length`.
             rot = np.empty(9)
             mujoco.mju_quat2Mat(rot, quat)
             start = pos - rot.reshape(3, 3)[:, 2] * size[1]
-            shape = rr.Capsules3D(
-                lengths=[2 * size[1]],
-                radii=[size[0]],
-                translations=[start],
-                quaternions=[xyzw],
-                colors=[color],
-            )
+            shape = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]], translations=[start], **common)
         elif gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
-            shape = rr.Cylinders3D(
-                lengths=[2 * size[1]],
-                radii=[size[0]],
-                centers=[pos],
-                quaternions=[xyzw],
-                colors=[color],
-                fill_mode=solid,
-            )
+            shape = rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[pos], **filled)
         else:
             half = [size[0]] * 3 if gtype == mujoco.mjtGeom.mjGEOM_SPHERE else size
-            shape = rr.Ellipsoids3D(
-                half_sizes=[half],
-                centers=[pos],
-                quaternions=[xyzw],
-                colors=[color],
-                fill_mode=solid,
-            )
+            shape = rr.Ellipsoids3D(half_sizes=[half], centers=[pos], **filled)
         rec.log(f"{paths[body]}/{name}", shape, static=True)
 
 
