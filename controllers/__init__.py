@@ -15,8 +15,8 @@ Modules
 :mod:`controllers.output_feedback`
     :func:`dofb` (q7.m, q9.m).
 :mod:`controllers.discrete`
-    Sampled implementations (:class:`DiscreteLqr`, :class:`DiscreteLqServo`,
-    :class:`DiscreteDofb`, :class:`DiscreteEstimator`), batched.
+    The LQE at a sampling period, batched (:class:`DiscreteEstimator`), and any design's
+    discrete record (:func:`compensator`).
 :mod:`controllers.tuning`
     Tunings as TOML data (:func:`load_tuning`).
 :mod:`controllers.coupled`
@@ -80,12 +80,7 @@ if TYPE_CHECKING:
         encoder_noise_intensity,
     )
     from controllers.discrete import (
-        DiscreteController,
-        DiscreteDofb,
         DiscreteEstimator,
-        DiscreteLqr,
-        DiscreteLqServo,
-        discrete_controller,
         zoh,
     )
     from controllers.estimator import LqeDesign, lqe
@@ -132,12 +127,7 @@ _PUBLIC: dict[str, str] = {
     "coupled_lq_servo": "controllers.coupled",
     "coupled_lqe": "controllers.coupled",
     "encoder_noise_intensity": "controllers.coupled",
-    "DiscreteController": "controllers.discrete",
-    "DiscreteDofb": "controllers.discrete",
     "DiscreteEstimator": "controllers.discrete",
-    "DiscreteLqr": "controllers.discrete",
-    "DiscreteLqServo": "controllers.discrete",
-    "discrete_controller": "controllers.discrete",
     "zoh": "controllers.discrete",
     "LqeDesign": "controllers.estimator",
     "lqe": "controllers.estimator",
@@ -169,11 +159,7 @@ __all__ = [
     "CoupledLqeDesign",
     "CoupledServoDesign",
     "Design",
-    "DiscreteController",
-    "DiscreteDofb",
     "DiscreteEstimator",
-    "DiscreteLqServo",
-    "DiscreteLqr",
     "DofbDesign",
     "Gains",
     "LqServoDesign",
@@ -195,7 +181,6 @@ __all__ = [
     "coupled_lq_servo",
     "coupled_lqe",
     "design_axis",
-    "discrete_controller",
     "dofb",
     "encoder_noise_intensity",
     "load_tuning",

@@ -36,9 +36,9 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+from oracle_controllers import discrete_controller
 
 from controllers.coupled import CoupledDofbDesign, CoupledServoDesign
-from controllers.discrete import discrete_controller
 from heli_mj.errors import InputError
 from heli_mj.plant import names
 from heli_mj.plant.mixer import mix_ratio, rotor_speeds, unmix_ratio

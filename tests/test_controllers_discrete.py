@@ -1,4 +1,5 @@
-"""Discrete implementations: convergence to the continuous loop, bumpless start, anti-windup, batches."""
+"""Discrete implementations (the designs' records, run by the test oracle's NumPy runners, and the LQE): convergence
+to the continuous loop, bumpless start, anti-windup, batches."""
 
 from __future__ import annotations
 
@@ -9,14 +10,10 @@ import control
 import numpy as np
 import pytest
 import scipy.linalg
+from oracle_controllers import DiscreteController, DiscreteDofb, DiscreteLqr, DiscreteLqServo, discrete_controller
 
 from controllers import (
-    DiscreteController,
-    DiscreteDofb,
     DiscreteEstimator,
-    DiscreteLqr,
-    DiscreteLqServo,
-    discrete_controller,
     dofb,
     load_tuning,
     lq_servo,

@@ -18,10 +18,11 @@ from pathlib import Path
 import numpy as np
 import oracle_engine as engine
 import pytest
+from oracle_controllers import discrete_controller
 from reference_loop import ReferenceLoop
 
 from controllers.compensator import Compensator
-from controllers.discrete import compensator, discrete_controller
+from controllers.discrete import compensator
 from controllers.tuning import load_tuning
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
