@@ -61,6 +61,7 @@ from controllers.lq import (
     Gains,
     Margins,
     Plant,
+    ServoAndFilter,
     Signals,
     closed_around,
     compensator_loop,
@@ -444,7 +445,7 @@ def coupled_lqe(
 
 
 @dataclass(frozen=True, eq=False)
-class CoupledDofbDesign:
+class CoupledDofbDesign(ServoAndFilter):
     """The coupled LQ servo driven by the Kalman filter's estimate (dynamic output feedback).
 
     The two-channel case of :func:`controllers.lq.dofb_system` (its docstring has the compensator
@@ -487,11 +488,6 @@ class CoupledDofbDesign:
         """``(2, 2)`` integrator gain of the servo."""
         return self.servo.K_i
 
-    @property
-    def L(self) -> NDArray[np.float64]:
-        """``(8, 3)`` estimator gain."""
-        return self.estimator.L
-
     def loop(self, channel: int) -> control.StateSpace:
         """The loop broken at plant input ``channel`` (0 ``V_cyc``, 1 ``V_coll``), the other closed, ``r = 0``.
 
@@ -502,16 +498,6 @@ class CoupledDofbDesign:
         i = _channels(channel)
         name = f"-{self.plant.inputs[i]}"
         return compensator_loop(plant=self.plant, compensator=self.compensator, channel=i, name=name)
-
-    @property
-    def regulator_poles(self) -> NDArray[np.complex128]:
-        """The servo's ``eig(A_aug - B_aug K)``."""
-        return self.servo.poles
-
-    @property
-    def estimator_poles(self) -> NDArray[np.complex128]:
-        """The filter's ``eig(A - L C)``."""
-        return self.estimator.poles
 
     @property
     def gains(self) -> Gains:

@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import control
 import numpy as np
@@ -50,6 +50,7 @@ __all__ = [
     "Margins",
     "Plant",
     "Servo",
+    "ServoAndFilter",
     "Signals",
     "SisoPlant",
     "closed_around",
@@ -559,6 +560,33 @@ def dofb_system(
         outputs=[*p.outputs, *p.inputs],
     )
     return compensator, closed_loop
+
+
+class ServoAndFilter:
+    """What a DOFB design (per axis or coupled) reads off its two halves, ``servo`` and ``estimator``.
+
+    A mixin for the dataclasses that hold them: the regulator's poles ``eig(A_aug - B_aug K)``, the
+    filter's ``eig(A - L C)`` (the DOFB's closed-loop poles are both, by separation) and the filter gain
+    ``L`` (the estimator's, in its own shape: ``(n,)`` per axis, ``(n, ny)`` coupled).
+    """
+
+    servo: Any
+    estimator: Any
+
+    @property
+    def L(self) -> NDArray[np.float64]:
+        """The estimator gain (the estimator's shape)."""
+        return self.estimator.L
+
+    @property
+    def regulator_poles(self) -> NDArray[np.complex128]:
+        """The servo's ``eig(A_aug - B_aug K)``, rad/s."""
+        return self.servo.poles
+
+    @property
+    def estimator_poles(self) -> NDArray[np.complex128]:
+        """The filter's ``eig(A - L C)``, rad/s."""
+        return self.estimator.poles
 
 
 def compensator_loop(*, plant: Plant, compensator: control.StateSpace, channel: int, name: str) -> control.StateSpace:

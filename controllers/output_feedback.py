@@ -23,6 +23,7 @@ from controllers.lq import (
     Gains,
     Margins,
     Plant,
+    ServoAndFilter,
     compensator_loop,
     discretise,
     dofb_system,
@@ -36,7 +37,7 @@ __all__ = ["DofbDesign", "dofb"]
 
 
 @dataclass(frozen=True, eq=False)
-class DofbDesign:
+class DofbDesign(ServoAndFilter):
     """LQ servo + LQE: the report's DOFB compensator and its closed loop with the plant.
 
     Compensator (state :math:`[\\hat x, \\xi]`, inputs :math:`[r, y]`, output :math:`u`):
@@ -95,21 +96,6 @@ class DofbDesign:
     def K(self) -> NDArray[np.float64]:
         """``(n + 1,)`` regulator gain ``[K_x, k_I]`` (the last entry is the integrator gain)."""
         return self.servo.K
-
-    @property
-    def L(self) -> NDArray[np.float64]:
-        """``(n,)`` estimator gain."""
-        return self.estimator.L
-
-    @property
-    def regulator_poles(self) -> NDArray[np.complex128]:
-        """``(n + 1,)`` ``eig(A_aug - B_aug K)``."""
-        return self.servo.poles
-
-    @property
-    def estimator_poles(self) -> NDArray[np.complex128]:
-        """``(n,)`` ``eig(A - L C)``."""
-        return self.estimator.poles
 
     @property
     def gains(self) -> Gains:
