@@ -58,6 +58,7 @@ from controllers.analysis import DEFAULT_TRAVEL_STEP, TravelStepMetrics, travel_
 from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
 from controllers.lq import (
+    FullState,
     Gains,
     Margins,
     Plant,
@@ -183,7 +184,7 @@ def _vector(name: str, value: ArrayLike, n: int, *, strict: bool | Sequence[bool
 
 
 @dataclass(frozen=True, eq=False)
-class CoupledServoDesign:
+class CoupledServoDesign(FullState):
     """LQ servo with integral action on pitch and travel, on the 8-state free-rig model.
 
     The two-channel case of :func:`controllers.lq.servo` (its docstring has the augmentation
@@ -239,16 +240,6 @@ class CoupledServoDesign:
         """
         i = _channels(channel)
         return input_loop(A=self.A_aug, B=self.B_aug, K=self.K, channel=i, name=self.plant.inputs[i])
-
-    @property
-    def regulator_poles(self) -> NDArray[np.complex128]:
-        """:attr:`poles` (full state)."""
-        return self.poles
-
-    @property
-    def estimator_poles(self) -> NDArray[np.complex128]:
-        """Empty (full state: no estimator)."""
-        return np.zeros(0, dtype=np.complex128)
 
     @property
     def gains(self) -> Gains:

@@ -46,6 +46,7 @@ from controllers.errors import DesignInputError
 
 __all__ = [
     "Design",
+    "FullState",
     "Gains",
     "Margins",
     "Plant",
@@ -560,6 +561,25 @@ def dofb_system(
         outputs=[*p.outputs, *p.inputs],
     )
     return compensator, closed_loop
+
+
+class FullState:
+    """What a full-state design (LQR, LQ servo, per axis or coupled) says of its poles: they are the regulator's.
+
+    A mixin for the dataclasses holding ``poles``: no estimator, so its poles are empty.
+    """
+
+    poles: NDArray[np.complex128]
+
+    @property
+    def regulator_poles(self) -> NDArray[np.complex128]:
+        """:attr:`poles` (full state: the closed loop is the state feedback's), rad/s."""
+        return self.poles
+
+    @property
+    def estimator_poles(self) -> NDArray[np.complex128]:
+        """Empty (full state: no estimator)."""
+        return np.zeros(0, dtype=np.complex128)
 
 
 class ServoAndFilter:

@@ -24,6 +24,7 @@ from controllers._checks import frozen, positive
 from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
 from controllers.lq import (
+    FullState,
     Gains,
     Margins,
     Plant,
@@ -40,7 +41,7 @@ __all__ = ["LqServoDesign", "LqrDesign", "lq_servo", "lqr"]
 
 
 @dataclass(frozen=True, eq=False)
-class LqrDesign:
+class LqrDesign(FullState):
     """Full-state LQR with the reference gain :math:`\\bar N` (report q4.m).
 
     .. math::
@@ -90,16 +91,6 @@ class LqrDesign:
     plant: Plant
     closed_loop: control.StateSpace
     loop: control.StateSpace
-
-    @property
-    def regulator_poles(self) -> NDArray[np.complex128]:
-        """:attr:`poles` (full state: the closed loop is the state feedback's)."""
-        return self.poles
-
-    @property
-    def estimator_poles(self) -> NDArray[np.complex128]:
-        """Empty (full state: no estimator)."""
-        return np.zeros(0, dtype=np.complex128)
 
     @property
     def gains(self) -> Gains:
@@ -188,7 +179,7 @@ def lqr(*, plant: control.StateSpace, rho: float) -> LqrDesign:
 
 
 @dataclass(frozen=True, eq=False)
-class LqServoDesign:
+class LqServoDesign(FullState):
     """LQ servo: LQR on the plant augmented with the integrated output error (report q5.m).
 
     .. math::
@@ -251,16 +242,6 @@ class LqServoDesign:
     def k_I(self) -> float:
         """Integrator gain, the last entry of :attr:`K`."""
         return float(self.K[-1])
-
-    @property
-    def regulator_poles(self) -> NDArray[np.complex128]:
-        """:attr:`poles` (full state: the closed loop is the state feedback's)."""
-        return self.poles
-
-    @property
-    def estimator_poles(self) -> NDArray[np.complex128]:
-        """Empty (full state: no estimator)."""
-        return np.zeros(0, dtype=np.complex128)
 
     @property
     def gains(self) -> Gains:
