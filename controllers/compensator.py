@@ -47,14 +47,14 @@ nr+ny ... (update only)     ``u_applied_c``     the inputs as applied, :attr:`Co
 
 Every reference, measurement and output is named; the names are what a closed loop binds
 to its own signals. Every design makes its record with ``design.discretise(period=T)``
-(:class:`controllers.lq.Design`; the one discretisation is :func:`controllers.lq.discretise`).
+(:class:`controllers.lq.Design`; the one discretisation is :func:`controllers.discrete.discretise`).
 A per-axis design names its signals locally (reference ``r``, measurement ``y`` the sensed output or ``x<i>`` true state
 component ``i``, output ``u``); :meth:`Compensator.named` renames them for a rig (e.g.
 ``r -> roll``, ``y -> phi_meas``, ``x0 -> phi``, ``u -> V_cyc``). The coupled free-rig designs
 are named for the rig from the start.
 
 The state ``z`` is named entry by entry in :attr:`Compensator.states`; see
-:func:`controllers.lq.discretise` for each law's.
+:func:`controllers.discrete.discretise` for each law's.
 """
 
 from __future__ import annotations

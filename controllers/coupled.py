@@ -56,6 +56,7 @@ from numpy.typing import ArrayLike, NDArray
 from controllers._checks import frozen, sorted_poles
 from controllers.analysis import DEFAULT_TRAVEL_STEP, TravelStepMetrics, travel_step
 from controllers.compensator import Compensator
+from controllers.discrete import Signals, discretise
 from controllers.errors import DesignInputError
 from controllers.lq import (
     FullState,
@@ -63,10 +64,8 @@ from controllers.lq import (
     Margins,
     Plant,
     ServoAndFilter,
-    Signals,
     closed_around,
     compensator_loop,
-    discretise,
     dofb_system,
     error_dynamics,
     input_loop,
@@ -692,7 +691,7 @@ def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, perio
     """A coupled design at period ``T`` as one MIMO :class:`~controllers.compensator.Compensator` on both channels.
 
     ``design.discretise(period=period)``, kept for its callers: the one discretisation
-    (:func:`controllers.lq.discretise`, which has the equations) with the rig's names:
+    (:func:`controllers.discrete.discretise`, which has the equations) with the rig's names:
 
     ===========  ===========================  ============================  =====================
     design       measures ``y``               state ``z`` (unit)            freeze

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from controllers._checks import sorted_poles
 from controllers.compensator import Compensator
+from controllers.discrete import discretise
 from controllers.estimator import LqeDesign, lqe
 from controllers.lq import (
     Gains,
@@ -25,7 +26,6 @@ from controllers.lq import (
     Plant,
     ServoAndFilter,
     compensator_loop,
-    discretise,
     dofb_system,
     loop_margins,
     one_channel_plant,
@@ -107,7 +107,7 @@ class DofbDesign(ServoAndFilter):
         return (loop_margins(loop=self.loop),)
 
     def discretise(self, *, period: float) -> Compensator:
-        """The DOFB at period ``T`` (:func:`controllers.lq.discretise`): measures ``y``, state ``[x_hat[0..n-1], xi]``."""
+        """The DOFB at period ``T`` (:func:`controllers.discrete.discretise`): measures ``y``, state ``[x_hat[0..n-1], xi]``."""
         p = self.plant
         return discretise(plant=p, K=self.K[None, :], L=self.L[:, None], period=period, signals=_signals(p))
 

@@ -22,14 +22,13 @@ from numpy.typing import NDArray
 
 from controllers._checks import frozen, positive
 from controllers.compensator import Compensator
+from controllers.discrete import Signals, discretise
 from controllers.errors import DesignInputError
 from controllers.lq import (
     FullState,
     Gains,
     Margins,
     Plant,
-    Signals,
-    discretise,
     input_loop,
     loop_margins,
     one_channel_plant,

@@ -40,8 +40,8 @@ from numpy.typing import NDArray
 from scipy.stats import qmc
 
 from controllers.compensator import Compensator
+from controllers.discrete import zoh
 from controllers.errors import DesignInputError
-from controllers.lq import zoh
 from controllers.tuning import Tuning
 from heli_mj.errors import InputError
 from heli_mj.linear.linearize import linearize
