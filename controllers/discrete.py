@@ -1,4 +1,9 @@
-"""The LQE at a sampling period, batched (:class:`DiscreteEstimator`), and any design's record at a period.
+"""The one discretisation: any design at a sampling period as the record the kernel flies, and the LQE alone.
+
+:func:`discretise` turns a design's continuous law (its plant, ``K``, ``L`` and the integrators) into
+the :class:`~controllers.compensator.Compensator` record at period ``T`` (exact for zero-order-held
+inputs, :func:`zoh` with :func:`estimator_zoh`); every design's ``discretise(period=...)`` calls it, and
+:func:`compensator` is ``design.discretise(period=period)``.
 
 The estimator alone (the report's q6.m, flown open loop beside the plant) is discretised exactly for
 zero-order-held inputs (what a sampled estimator sees: ``y_k`` and ``u_k`` constant over ``[kT, (k+1)T)``):
