@@ -434,7 +434,6 @@ _BENCH_ROWS: tuple[tuple[str, str, str], ...] = (
     ("(a)", "mujoco.rollout, 256 initial states, 2 threads", "physics floor: `mujoco.rollout`, 256 states, 2 threads"),
     ("(b)", "simulate(roll+15, free), 20 s, DOFB", "`simulate()` of a 20-s DOFB run (build, trim, design, fly)"),
     ("(b)", "the compiled loop alone", "the compiled closed loop alone, per step"),
-    ("(b)", "diag: the same run on the NumPy engine", "the same loop in NumPy (the tests' oracle), per step"),
     ("(c)", "per simulation-step", "`simulate_batch` of 256 plants, per sim-step, 2 cores"),
     ("(sweep)", "sweep(pitch+15, samples=1000)", "`sweep` of 1000 x 20-s runs, 2 cores"),
     ("(d)", "python-control input_output_response, one combined", "python-control `input_output_response`, one run"),
@@ -450,7 +449,6 @@ _BENCH_ROWS: tuple[tuple[str, str, str], ...] = (
 
 #: Ratio lines of benchmarks/results.txt shown in the README (by a phrase each contains).
 _BENCH_RATIOS: tuple[str, ...] = (
-    "NumPy engine / compiled loop",
     "(c) batch per sim-step / rollout batch",
     "2-thread rollout of its steps",
 )
