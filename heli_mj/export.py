@@ -81,7 +81,11 @@ from controllers.tuning import Tuning, load_tuning
 from heli_mj import __version__
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path
+from heli_mj.plant import names
+from heli_mj.plant.model import check_travel
 from heli_mj.plant.params import Params
+from heli_mj.sim import setup
+from heli_mj.sim.setup import SAT_TOL
 
 __all__ = ["EXPORT_CONTROLLERS", "FORMAT", "SUFFIXES", "compensator_blocks", "export_compensator", "load_export"]
 
@@ -143,9 +147,6 @@ def compensator_blocks(
     each design's ``discretise`` (:class:`controllers.lq.Design`), a per-axis one bound to its
     axis's signals (:func:`heli_mj.sim.setup.bind_axis`), a coupled one named for the rig already.
     """
-    from heli_mj.plant import names
-    from heli_mj.plant.model import check_travel
-    from heli_mj.sim import setup
 
     if controller not in EXPORT_CONTROLLERS:
         raise InputError(
@@ -280,7 +281,6 @@ def _document(
 
 
 def _sat_tol() -> float:
-    from heli_mj.sim.setup import SAT_TOL
 
     return float(SAT_TOL)
 

@@ -301,7 +301,7 @@ class _Stream:
         os.environ.setdefault("RERUN_ANALYTICS", "0")
         import rerun as rr
 
-        from heli_mj.media import recording
+        from heli_mj.media import recording  # deferred (start-up): rerun, only when the flight is streamed
 
         self.rr = rr
         self.model = model

@@ -47,6 +47,8 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
+from heli_mj.errors import InputError
+
 __all__ = [
     "BACKENDS",
     "OFFSCREEN",
@@ -196,7 +198,6 @@ def check_backend() -> type:
     type
         The ``GLContext`` class that started (cached: later calls return it at once).
     """
-    from heli_mj.errors import InputError
 
     valid = " or ".join(f"MUJOCO_GL={v}" for v in OFFSCREEN)
     rejected = _STATE["rejected"]

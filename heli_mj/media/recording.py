@@ -81,7 +81,7 @@ from numpy.typing import NDArray
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_stop, check_writable
 from heli_mj.plant import names
-from heli_mj.plant.model import Travel, named
+from heli_mj.plant.model import Travel, build_model, named
 from heli_mj.sim.result import Result
 
 __all__ = [
@@ -291,8 +291,6 @@ def model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel
     """
     qpos = np.asarray(result.qpos)
     if model is None:
-        from heli_mj.plant.model import build_model
-
         if result.info is not None:
             model = build_model(params=result.info.params, travel=result.info.travel)
         else:

@@ -17,7 +17,7 @@ from heli_mj.report.measurements import Measurements
 from heli_mj.report.robustness import Robustness, unstable_pair_text
 from heli_mj.sim.metrics import step_metrics
 from heli_mj.sim.scenario import table2_names
-from heli_mj.tables import metrics_table
+from heli_mj.tables import metrics_table, not_applicable
 
 __all__ = [
     "ROB_HEADER",
@@ -400,10 +400,8 @@ def travel_section(
     *, runs: dict[str, ex.TravelRun], table2: dict[tuple[str, str], ex.Table2Run], figs: list[FigureRef]
 ) -> str:
     """Beyond the course report: travel control on the free rig, and why the decoupled design cannot hold travel."""
-    from heli_mj.tables import metrics_table
 
     cases = [r.case for r in runs.values()]
-    from heli_mj.tables import not_applicable
 
     spin = []
     for (n, r), run in table2.items():

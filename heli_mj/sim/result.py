@@ -47,6 +47,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.tuning import parse_tuning
+from heli_mj.files import atomic_path
+from heli_mj.plant.model import check_travel
+from heli_mj.plant.params import ParameterError, Params
+from heli_mj.plant.rig import rig_from_record
+from heli_mj.plant.trim import TrimPoint
 from heli_mj.sim.faults import (
     ALARM_AXES,
     ALARM_KINDS,
@@ -54,13 +60,11 @@ from heli_mj.sim.faults import (
     alarms_from_buffer,
     parse_events,
 )
+from heli_mj.sim.scenario import Measurement, Scenario, Step
 
 if TYPE_CHECKING:
     from controllers.tuning import Tuning
     from heli_mj.plant.model import Travel
-    from heli_mj.plant.params import Params
-    from heli_mj.plant.trim import TrimPoint
-    from heli_mj.sim.scenario import Scenario
 
 __all__ = ["UNITS", "AxisGains", "Result", "RunInfo"]
 
@@ -216,9 +220,6 @@ class RunInfo:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RunInfo:
         """Inverse of :meth:`as_dict` (angles converted back from degrees: equal to rounding)."""
-        from controllers.tuning import parse_tuning
-        from heli_mj.plant.model import check_travel
-        from heli_mj.plant.trim import TrimPoint
 
         tun = d["tuning"]
         trim = d["initial_trim"]
@@ -250,8 +251,6 @@ def _params_from_dict(d: Mapping[str, Any]) -> Params:
 
     ``rig`` (the record of a rig whose bodies were the run's own) is rebuilt from the document it holds.
     """
-    from heli_mj.plant.params import ParameterError, Params
-    from heli_mj.plant.rig import rig_from_record
 
     fields = dict(d)
     rig = fields.pop("rig", None)
@@ -265,8 +264,6 @@ def _params_from_dict(d: Mapping[str, Any]) -> Params:
 
 def _scenario_from_dict(d: Mapping[str, Any]) -> Scenario:
     """:class:`~heli_mj.sim.scenario.Scenario` from its ``as_dict`` (degrees back to radians)."""
-    from heli_mj.plant.model import check_travel
-    from heli_mj.sim.scenario import Measurement, Scenario, Step
 
     meas = d["measurement"]
     period = d["control_period_s"]
@@ -334,7 +331,6 @@ class Result:
 
     def save_npz(self, path: str | Path) -> None:
         """Write every array and the run's facts (``info`` as JSON) to ``path`` atomically."""
-        from heli_mj.files import atomic_path
 
         info = json.dumps(None if self.info is None else self.info.as_dict())
         arrays: dict[str, Any] = {"qpos": self.qpos, "info": np.array(info), "status": np.array(self.status)}

@@ -39,8 +39,11 @@ from controllers.tuning import Tuning, load_tuning
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_stop, ensure_folder, folder_lock, signals_deferred, wait_results
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
+from heli_mj.sim.batch import simulate_batch
 from heli_mj.sim.budget import check_record
+from heli_mj.sim.cases import json_default, write_json
 from heli_mj.sim.cluster import SCHEDULER_TIMEOUT_S, dask_executor
+from heli_mj.sim.metrics import compute_metrics
 from heli_mj.sim.scenario import Scenario, load_scenario
 from heli_mj.sim.setup import resolve_options, timestep_of
 from heli_mj.sim.sweep_result import SweepResult
@@ -209,8 +212,6 @@ class ChunkTask:
 
 def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     """Fly one chunk (a pure function of ``task``): one dict per sample with its parameters, metrics, verdict."""
-    from heli_mj.sim.batch import simulate_batch
-    from heli_mj.sim.metrics import compute_metrics
 
     params = [task.base.replace(L_p=pt["L_p"], M_q=pt["M_q"]) for pt in task.points]
     results = simulate_batch(
@@ -307,7 +308,6 @@ class _Journal:
 
     def append(self, indexed: list[tuple[int, dict[str, Any]]]) -> None:
         """Record one finished chunk (journal, CSV, summary), all or nothing as far as signals go."""
-        from heli_mj.sim.cases import json_default
 
         with signals_deferred():
             with open(self.paths["samples"], "a") as fh:
@@ -350,7 +350,6 @@ class _Journal:
         self.result.write_csv(self.paths["csv"])
 
     def _write_summary(self) -> None:
-        from heli_mj.sim.cases import write_json
 
         summary = {k: v for k, v in self.result.as_dict().items() if k != "samples"}
         summary["files"] = {k: p.name for k, p in self.paths.items()}

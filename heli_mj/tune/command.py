@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from heli_mj.errors import InputError
+from heli_mj.files import Interrupted
 from heli_mj.tune.defaults import (
     BUDGET,
     LINEAR_GRID,
@@ -41,7 +42,7 @@ from heli_mj.tune.defaults import (
 )
 
 if TYPE_CHECKING:
-    from heli_mj.tune.score import Plan
+    from heli_mj.tune.score import Plan  # deferred (start-up): the parser imports this module
 
 __all__ = ["add_arguments", "run"]
 
@@ -109,12 +110,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _plan(args: argparse.Namespace) -> Plan:
-    from heli_mj.tune.score import Box, Plan
+    from heli_mj.tune.score import Box, Plan  # deferred (start-up): the parser imports this module
 
     box = Box(lp=_range("lp", args.lp), mq=_range("mq", args.mq))
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise InputError(f"--duration {args.duration!r} is not valid; valid: seconds > 0")
-    from heli_mj.plant.rig import load_rig
+    from heli_mj.plant.rig import load_rig  # deferred (start-up): the parser imports this module
 
     return Plan.make(
         base=None if args.rig == "report" else load_rig(args.rig).params(),
@@ -140,10 +141,19 @@ def _out(text: str) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """``heli-mj tune``: every input checked first (``InputError``, exit 2), then the search or the check."""
-    from controllers.tuning import load_tuning
-    from heli_mj.tune.score import grid_points
-    from heli_mj.tune.search import search, stderr_progress, to_tuning, tuning_toml, write_text
-    from heli_mj.tune.validate import check_points, write_heatmaps
+    from controllers.tuning import load_tuning  # deferred (start-up): the parser imports this module
+    from heli_mj.tune.score import grid_points  # deferred (start-up): the parser imports this module
+    from heli_mj.tune.search import (  # deferred (start-up): the parser imports this module
+        search,
+        stderr_progress,
+        to_tuning,
+        tuning_toml,
+        write_text,
+    )
+    from heli_mj.tune.validate import (  # deferred (start-up): the parser imports this module
+        check_points,
+        write_heatmaps,
+    )
 
     plan = _plan(args)
     if args.validate is not None:
@@ -169,7 +179,6 @@ def run(args: argparse.Namespace) -> int:
         f"linear screen {plan.linear_n}x{plan.linear_n}, {len(plan.points)} nonlinear points; budget {args.budget}",
         file=sys.stderr,
     )
-    from heli_mj.files import Interrupted
 
     try:
         res = search(
@@ -279,10 +288,14 @@ def _weights(t: Any) -> str:
 
 
 def _validate(args: argparse.Namespace, plan: Plan, out: Path | None) -> int:
-    from controllers.tuning import load_tuning
-    from heli_mj.tune.score import grid_points
-    from heli_mj.tune.search import write_text
-    from heli_mj.tune.validate import check_points, random_points, write_heatmaps
+    from controllers.tuning import load_tuning  # deferred (start-up): the parser imports this module
+    from heli_mj.tune.score import grid_points  # deferred (start-up): the parser imports this module
+    from heli_mj.tune.search import write_text  # deferred (start-up): the parser imports this module
+    from heli_mj.tune.validate import (  # deferred (start-up): the parser imports this module
+        check_points,
+        random_points,
+        write_heatmaps,
+    )
 
     tuning = load_tuning(args.validate)
     _count("grid", args.grid, 2)
