@@ -60,6 +60,7 @@ if TYPE_CHECKING:
         BodeData,
         Margins,
         StepMetrics,
+        TravelStepMetrics,
         bode_data,
         design_axis,
         loop_margins,
@@ -70,21 +71,18 @@ if TYPE_CHECKING:
         CoupledDofbDesign,
         CoupledLqeDesign,
         CoupledServoDesign,
-        TravelStepMetrics,
         analyse_coupled,
-        bryson_weights,
         coupled_closed_loop,
         coupled_dofb,
         coupled_lq_servo,
         coupled_lqe,
-        encoder_noise_intensity,
     )
     from controllers.discrete import (
         DiscreteEstimator,
         zoh,
     )
     from controllers.estimator import LqeDesign, lqe
-    from controllers.lq import Design, Gains, Plant, SisoPlant
+    from controllers.lq import Design, Gains, Plant
     from controllers.output_feedback import DofbDesign, dofb
     from controllers.regulator import LqrDesign, LqServoDesign, lq_servo, lqr
     from controllers.tuning import (
@@ -97,6 +95,7 @@ if TYPE_CHECKING:
         parse_tuning,
         tuning_names,
     )
+    from controllers.weights import bryson_weights, encoder_noise_intensity
 
 #: Public name -> the module that defines it. Each is imported on first use (module ``__getattr__``), so
 #: ``import controllers.errors`` (what heli-mj's error types need) loads neither python-control nor SciPy.
@@ -104,7 +103,6 @@ _PUBLIC: dict[str, str] = {
     "Design": "controllers.lq",
     "Gains": "controllers.lq",
     "Plant": "controllers.lq",
-    "SisoPlant": "controllers.lq",
     "CONTROLLERS": "controllers.analysis",
     "DEFAULT_STEP_SIZE": "controllers.analysis",
     "AxisDesign": "controllers.analysis",
@@ -119,14 +117,14 @@ _PUBLIC: dict[str, str] = {
     "CoupledDofbDesign": "controllers.coupled",
     "CoupledLqeDesign": "controllers.coupled",
     "CoupledServoDesign": "controllers.coupled",
-    "TravelStepMetrics": "controllers.coupled",
+    "TravelStepMetrics": "controllers.analysis",
     "analyse_coupled": "controllers.coupled",
-    "bryson_weights": "controllers.coupled",
+    "bryson_weights": "controllers.weights",
     "coupled_closed_loop": "controllers.coupled",
     "coupled_dofb": "controllers.coupled",
     "coupled_lq_servo": "controllers.coupled",
     "coupled_lqe": "controllers.coupled",
-    "encoder_noise_intensity": "controllers.coupled",
+    "encoder_noise_intensity": "controllers.weights",
     "DiscreteEstimator": "controllers.discrete",
     "zoh": "controllers.discrete",
     "LqeDesign": "controllers.estimator",
@@ -167,7 +165,6 @@ __all__ = [
     "LqrDesign",
     "Margins",
     "Plant",
-    "SisoPlant",
     "StepMetrics",
     "TravelStepMetrics",
     "TravelTuning",

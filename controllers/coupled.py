@@ -76,33 +76,25 @@ from controllers.lq import (
     servo_closed_loop,
 )
 from controllers.tuning import TravelTuning
-from controllers.weights import COUPLED_STATES, bryson_weights, encoder_noise_intensity
+from controllers.weights import COUPLED_STATES, bryson_weights
 
 __all__ = [
     "COMPENSATOR_REFERENCES",
     "COMPENSATOR_SENSED",
     "COUPLED_INPUTS",
     "COUPLED_OUTPUTS",
-    "COUPLED_STATES",
-    "DEFAULT_TRAVEL_STEP",
     "INTEGRATORS",
     "TRACKED",
     "CoupledAnalysis",
     "CoupledDofbDesign",
     "CoupledLqeDesign",
-    "CoupledPlant",
     "CoupledServoDesign",
-    "TravelStepMetrics",
     "analyse_coupled",
-    "bryson_weights",
     "coupled_closed_loop",
-    "coupled_compensator",
     "coupled_dofb",
     "coupled_lq_servo",
     "coupled_lqe",
     "coupled_plant",
-    "encoder_noise_intensity",
-    "travel_step",
 ]
 
 #: Plant inputs (V, deviations from the hover trim).
@@ -122,10 +114,6 @@ COMPENSATOR_SENSED: Final = ("phi_meas", "theta_meas", "psi_meas")
 
 
 # --------------------------------------------------------------------------- plant
-
-
-#: The coupled designs' plant: a :class:`controllers.lq.Plant` in the named order, tracking ``theta, psi``.
-CoupledPlant = Plant
 
 
 def coupled_plant(
@@ -250,7 +238,7 @@ class CoupledServoDesign(FullState):
         return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
 
     def discretise(self, *, period: float) -> Compensator:
-        """At period ``T`` (see :func:`coupled_compensator`): measures the true states, state ``xi_theta, xi_psi``."""
+        """At period ``T`` (names: :func:`_signals`): measures the true states, state ``xi_theta, xi_psi``."""
         return discretise(
             plant=self.plant, K=self.K, period=period, signals=_signals(self.plant), integrate_sensed=False
         )
@@ -263,7 +251,21 @@ def _channels(channel: int) -> int:
 
 
 def _signals(p: Plant) -> Signals:
-    """The coupled records' names, for the rig from the start (see :func:`coupled_compensator`)."""
+    """The coupled records' names, for the rig from the start (each design's ``discretise(period=...)``).
+
+    ===========  ===========================  ============================  =====================
+    design       measures ``y``               state ``z`` (unit)            freeze
+    ===========  ===========================  ============================  =====================
+    servo        the 8 true states            ``xi_theta, xi_psi`` (rad s)  both, on either
+                 (:data:`~controllers.weights.COUPLED_STATES`)              channel saturating
+    DOFB         ``phi_meas, theta_meas,``    ``<state>_hat`` (8), then     the integrators, on
+                 ``psi_meas`` (rad)           ``xi_theta, xi_psi``          either channel
+    ===========  ===========================  ============================  =====================
+
+    References ``pitch, travel`` (rad; :data:`COMPENSATOR_REFERENCES`), outputs ``V_cyc, V_coll``
+    (V, deviations from trim). Both integrators hold while either channel saturates: through
+    ``K_i`` each integrator drives both channels.
+    """
     return Signals(
         references=COMPENSATOR_REFERENCES,
         sensed=tuple(COMPENSATOR_SENSED[COUPLED_OUTPUTS.index(o)] for o in p.outputs),
@@ -499,7 +501,7 @@ class CoupledDofbDesign(ServoAndFilter):
         return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
 
     def discretise(self, *, period: float) -> Compensator:
-        """At period ``T`` (see :func:`coupled_compensator`): measures the encoders, state ``[x_hat, xi]``."""
+        """At period ``T`` (names: :func:`_signals`): measures the encoders, state ``[x_hat, xi]``."""
         return discretise(plant=self.plant, K=self.servo.K, L=self.L, period=period, signals=_signals(self.plant))
 
 
@@ -682,37 +684,3 @@ def analyse_coupled(
         servo_step=travel_step(closed_loop=servo.closed_loop, step=step, duration=duration),
         dofb_step=travel_step(closed_loop=design.closed_loop, step=step, duration=duration),
     )
-
-
-# --------------------------------------------------------------------------- discrete compensator
-
-
-def coupled_compensator(*, design: CoupledServoDesign | CoupledDofbDesign, period: float) -> Compensator:
-    """A coupled design at period ``T`` as one MIMO :class:`~controllers.compensator.Compensator` on both channels.
-
-    ``design.discretise(period=period)``, kept for its callers: the one discretisation
-    (:func:`controllers.discrete.discretise`, which has the equations) with the rig's names:
-
-    ===========  ===========================  ============================  =====================
-    design       measures ``y``               state ``z`` (unit)            freeze
-    ===========  ===========================  ============================  =====================
-    servo        the 8 true states            ``xi_theta, xi_psi`` (rad s)  both, on either
-                 (:data:`COUPLED_STATES`)                                   channel saturating
-    DOFB         ``phi_meas, theta_meas,``    ``<state>_hat`` (8), then     the integrators, on
-                 ``psi_meas`` (rad)           ``xi_theta, xi_psi``          either channel
-    ===========  ===========================  ============================  =====================
-
-    References ``pitch, travel`` (rad; :data:`COMPENSATOR_REFERENCES`), outputs ``V_cyc, V_coll``
-    (V, deviations from trim). Both integrators hold while either channel saturates: through
-    ``K_i`` each integrator drives both channels.
-
-    Parameters
-    ----------
-    design
-        From :func:`coupled_lq_servo` or :func:`coupled_dofb`.
-    period
-        ``T`` in seconds, > 0.
-    """
-    if not isinstance(design, CoupledServoDesign | CoupledDofbDesign):
-        raise TypeError(f"design must be a CoupledServoDesign or CoupledDofbDesign; got {type(design).__name__}")
-    return design.discretise(period=period)

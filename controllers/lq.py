@@ -52,7 +52,6 @@ __all__ = [
     "Plant",
     "Servo",
     "ServoAndFilter",
-    "SisoPlant",
     "closed_around",
     "compensator_loop",
     "dofb_system",
@@ -121,10 +120,6 @@ class Plant:
             inputs=list(self.inputs),
             outputs=list(self.outputs),
         )
-
-
-#: Kept for the per-axis designs' annotations: a one-channel :class:`Plant` is what they were made on.
-SisoPlant = Plant
 
 
 def _matrices(plant: object) -> tuple[NDArray[np.float64], ...]:

@@ -26,16 +26,11 @@ from controllers import (
     load_tuning,
     parse_tuning,
 )
-from controllers.coupled import (
-    COUPLED_INPUTS,
-    COUPLED_OUTPUTS,
-    COUPLED_STATES,
-    coupled_closed_loop,
-    coupled_plant,
-    travel_step,
-)
+from controllers.analysis import travel_step
+from controllers.coupled import COUPLED_INPUTS, COUPLED_OUTPUTS, coupled_closed_loop, coupled_plant
 from controllers.errors import DesignInputError
 from controllers.tuning import TRAVEL_KEYS
+from controllers.weights import COUPLED_STATES
 from heli_mj.linear.linearize import linearize
 from heli_mj.plant.params import preset
 

@@ -8,9 +8,10 @@ import pytest
 
 from controllers import Design, dofb, load_tuning, lq_servo, lqe, lqr
 from controllers.compensator import Compensator
-from controllers.coupled import bryson_weights, coupled_dofb, coupled_lq_servo
+from controllers.coupled import coupled_dofb, coupled_lq_servo
 from controllers.discrete import Signals, discretise
 from controllers.lq import Plant, kalman, one_channel_plant, servo
+from controllers.weights import bryson_weights
 from heli_mj.linear.analytic import analytic_model
 from heli_mj.linear.linearize import linearize
 

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from controllers.coupled import coupled_compensator
 from controllers.tuning import load_tuning
 from heli_mj.cli import main
 from heli_mj.errors import InputError
@@ -181,7 +180,7 @@ def test_the_compensator_record_is_the_discretised_design():
     """The MIMO record against an independent discretisation (scipy's expm of the augmented matrix)."""
     T = 0.001
     design = design_controllers(controller="travel-dofb", tuning=load_tuning("table3"), params=Params())["travel"]
-    comp = coupled_compensator(design=design, period=T)
+    comp = design.discretise(period=T)
     p = design.plant
     A, B, C, L = p.A, p.B, p.C, design.L
     n, nu, ny = 8, 2, 3

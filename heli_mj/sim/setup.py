@@ -24,17 +24,12 @@ from numpy.typing import NDArray
 
 from controllers.analysis import design_loop
 from controllers.compensator import Compensator
-from controllers.coupled import (
-    CoupledDofbDesign,
-    CoupledServoDesign,
-    bryson_weights,
-    coupled_dofb,
-    coupled_lq_servo,
-)
+from controllers.coupled import CoupledDofbDesign, CoupledServoDesign, coupled_dofb, coupled_lq_servo
 from controllers.discrete import compensator
 from controllers.output_feedback import DofbDesign
 from controllers.regulator import LqrDesign, LqServoDesign
 from controllers.tuning import Tuning, load_tuning
+from controllers.weights import bryson_weights
 from heli_mj.errors import InputError
 from heli_mj.linear.analytic import analytic_model
 from heli_mj.linear.linearize import Linearization, linearize
