@@ -31,7 +31,7 @@ import socket
 import sys
 import tempfile
 import threading
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
@@ -172,7 +172,7 @@ def check_stop() -> None:
         raise Interrupted(stop.signum)
 
 
-def wait_results(futures: Iterable[concurrent.futures.Future[T]]) -> Iterator[T]:
+def wait_results(futures: Iterable[concurrent.futures.Future[T]]) -> Generator[T, None, None]:
     """Yield the futures' results in order, waiting in steps of :data:`POLL_S` that are safe points.
 
     A blocking wait that a stop signal ends (see :func:`check_stop`). When the iteration ends early (a
@@ -204,9 +204,12 @@ def raise_on_signals() -> Iterator[None]:
         yield
         return
     # A signal the process was started ignoring (``nohup``, a shell's background job) stays ignored.
-    previous = {s: signal.signal(s, _record) for s in STOP_SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
-    _STOP.signum, _STOP.raised, _STOP.active = 0, False, True
+    _STOP.signum, _STOP.raised, _STOP.active = 0, False, True  # before the handlers: a stop at once is kept
+    previous: dict[signal.Signals, Any] = {}
     try:
+        for s in STOP_SIGNALS:
+            if signal.getsignal(s) is not signal.SIG_IGN:
+                previous[s] = signal.signal(s, _record)
         yield
         check_stop()
     finally:
@@ -298,6 +301,7 @@ def atomic_path(path: Path, *, suffix: str | None = None) -> Iterator[Path]:
             _LIVE_FILES.pop(tmp, None)
     except OSError as exc:
         _discard(tmp)
+        check_stop()  # a write a stop broke (ffmpeg's pipe, say) is the stop, not bad input
         raise InputError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from exc
     except BaseException:
         _discard(tmp)

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from heli_mj.errors import INPUT_ERRORS
-from heli_mj.files import Interrupted, raise_on_signals
+from heli_mj.files import Interrupted, check_stop, raise_on_signals
 
 if TYPE_CHECKING:
     import argparse
@@ -47,8 +47,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     prepare_environment()  # before anything imports mujoco: an unknown MUJOCO_GL would make that raise
 
-    # SIGINT and SIGTERM raise Interrupted: every with-block unwinds (temporary files, staged
-    # output sets, locks, render workers) and the command ends with one line, exit 128 + signal.
+    # SIGINT and SIGTERM are recorded and raised as Interrupted at the next safe point: every with-block
+    # unwinds (temporary files, staged output sets, locks, render workers) and the command ends with one
+    # line, exit 128 + signal.
     name = "heli-mj"
     try:
         with raise_on_signals():
@@ -62,6 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             try:
                 return int(args.func(args))
             except INPUT_ERRORS as exc:  # bad input only: any other exception is a bug and surfaces as one
+                check_stop()  # an error a stop caused ends as the stop
                 print(f"heli-mj {args.command}: error: {exc}", file=sys.stderr)
                 return 2
     except Interrupted as exc:

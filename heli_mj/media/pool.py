@@ -8,6 +8,7 @@ is left behind and no partial video stays (:mod:`heli_mj.files`).
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import functools
 import multiprocessing
 import os
@@ -16,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from heli_mj.files import init_worker, signals_deferred, stop_processes, worker_job
+from heli_mj.files import init_worker, signals_deferred, stop_processes, wait_results, worker_job
 from heli_mj.media.video import render_video
 from heli_mj.plant.model import Travel, build_model
 from heli_mj.plant.params import Params
@@ -86,9 +87,10 @@ def render_videos(
     )
     try:
         with signals_deferred():  # the workers start with stop signals blocked until init_worker has run
-            rendered = pool.map(_render_in_worker, jobs)
-        for k, done in enumerate(rendered, start=1):
-            say(f"  [{k}/{n}] {done}\n")
+            futures = [pool.submit(_render_in_worker, job) for job in jobs]
+        with contextlib.closing(wait_results(futures)) as rendered:  # a stop ends the wait
+            for k, done in enumerate(rendered, start=1):
+                say(f"  [{k}/{n}] {done}\n")
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         stop_processes([p for p in multiprocessing.active_children() if p not in before])

@@ -33,6 +33,7 @@ import scipy.stats
 from numpy.typing import NDArray
 
 from heli_mj.errors import InputError
+from heli_mj.files import check_stop
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel, build_model, indices, step
 from heli_mj.plant.params import LAG_FIELDS, RIG_FIELDS, Params
@@ -223,6 +224,7 @@ def identify(*, run: Run, base: Params, fit: tuple[str, ...], travel: Travel = "
         part = Run(*(getattr(run, c)[:n] for c in ("time", "roll", "pitch", "V_front", "V_back")))
 
         def residuals(z: NDArray[np.float64], part: Run = part) -> NDArray[np.float64]:
+            check_stop()  # a safe point per evaluation of the fit
             try:
                 p = params_at(z)
             except InputError:

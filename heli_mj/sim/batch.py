@@ -232,7 +232,7 @@ def make_result(
     design_params: Params,
     seed: int,
 ) -> Result:
-    """Simulation ``sim``'s :class:`~heli_mj.sim.result.Result` out of the engine's ``(nsim, n+1)`` record.
+    """Simulation ``sim``'s :class:`~heli_mj.sim.result.Result` out of the kernel's ``(nsim, n+1)`` record.
 
     The signals are views of rows of the record (no copies).
     """

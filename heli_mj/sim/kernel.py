@@ -19,7 +19,7 @@ free-rig design as one record on both. What each reads, follows and drives is na
 
 * measures (:data:`MEASURE_NAMES`, code = position): 0-2 ``phi_meas``, ``theta_meas``, ``psi_meas`` (the
   encoders as sensed, rad); 3-5 ``phi``, ``theta``, ``psi`` (rad); 6-8 ``phi_dot``, ``theta_dot``,
-  ``psi_dot`` (rad/s); 9 ``omega_cyc`` = ``w (a_f - a_b)``; 10 ``omega_coll`` = ``w (a_f + a_b) -
+  ``psi_dot`` (rad/s); 9 ``omega_cyc`` = ``w (a_f - a_b) - omega_cyc0``; 10 ``omega_coll`` = ``w (a_f + a_b) -
   omega_coll0`` (rad/s);
 * references (:data:`REFERENCE_NAMES`): 0 ``roll``, 1 ``pitch``, 2 ``travel`` (rad);
 * channels (:data:`CHANNEL_NAMES`): 0 ``V_cyc``, 1 ``V_coll`` (V, deviations from the design point)
@@ -452,6 +452,12 @@ def advance(
         raise ValueError(f"record {record.shape} is not ({len(SIGNALS)} signals, > {row} runs, {steps} steps)")
     if qpos is None:
         qpos = np.empty((row + 1, 0, flight.model.nq))
+    elif qpos.shape[1] not in (0, record.shape[2]) or qpos.shape[2] != flight.model.nq or not 0 <= row < qpos.shape[0]:
+        # the compiled tick writes qpos[row, c] for every recorded column c (none when it has no columns)
+        raise ValueError(f"qpos {qpos.shape} is not (> {row} runs, 0 or {record.shape[2]} steps, {flight.model.nq})")
+    for name, arr in (("noise", noise), ("record", record), ("qpos", qpos)):
+        if arr.dtype != np.float64 or not arr.flags.c_contiguous or not arr.flags.writeable:
+            raise ValueError(f"{name} must be a writeable C-contiguous float64 array (the compiled tick's layout)")
     io = Io(refs=refs, noise=noise, rec=record, qrec=qpos)
     m, d = flight.model._address, flight.data._address
     k1 = flight.k + steps

@@ -169,7 +169,7 @@ class EngineInputs:
     ``r0`` per reference axis (``roll``, ``pitch``, ``travel``) the initial reference (rad) and ``u0``
     per channel (``roll``: ``V_cyc``, ``pitch``: ``V_coll``) the trim's deviation input (V), at which the controllers start without a bump. ``vmax_sim`` (V, ``(nsim,)``) and
     ``quant_sim`` (rad, ``(nsim, 3)``: roll, pitch, travel) are each simulation's own
-    amplifier limit and encoder steps, which the kernel uses (the engine uses the shared
+    amplifier limit and encoder steps, which the kernel uses (the tests' NumPy oracle uses the shared
     ``vmax`` and ``quant`` of the first simulation).
     """
 

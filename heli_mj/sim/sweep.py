@@ -653,19 +653,22 @@ def _fly(
     outcomes = dict(done)
     if progress is not None and done:
         progress(len(outcomes), len(pts))
-    mapped: Iterable[list[dict[str, Any]]] = (
-        map(run_chunk, tasks) if executor is None else wait_results([executor.submit(run_chunk, t) for t in tasks])
-    )
-    for batch, chunk in zip(batches, mapped, strict=False):
-        indexed = list(zip(batch, chunk, strict=True))
-        outcomes.update(indexed)
-        result.samples = [outcomes[i] for i in sorted(outcomes)]
-        result.wall_time_s = time.perf_counter() - start
-        if journal is not None:
-            journal.append(indexed)
-        if progress is not None:
-            progress(len(outcomes), len(pts))
-        check_stop()  # a safe point between chunks
+    with contextlib.ExitStack() as stack:  # an early end (a stop, an error) cancels the chunks not started
+        mapped: Iterable[list[dict[str, Any]]] = (
+            map(run_chunk, tasks)
+            if executor is None
+            else stack.enter_context(contextlib.closing(wait_results([executor.submit(run_chunk, t) for t in tasks])))
+        )
+        for batch, chunk in zip(batches, mapped, strict=False):
+            indexed = list(zip(batch, chunk, strict=True))
+            outcomes.update(indexed)
+            result.samples = [outcomes[i] for i in sorted(outcomes)]
+            result.wall_time_s = time.perf_counter() - start
+            if journal is not None:
+                journal.append(indexed)
+            if progress is not None:
+                progress(len(outcomes), len(pts))
+            check_stop()  # a safe point between chunks
     result.samples = [outcomes[i] for i in sorted(outcomes)]
     result.wall_time_s = time.perf_counter() - start
     return result
