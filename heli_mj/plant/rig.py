@@ -74,6 +74,7 @@ from heli_mj.plant.rig_schema import (
     LAG_KEYS,
     NUMBER_KEYS,
     THRUST_KEYS,
+    Quantity,
     parse_rig_document,
 )
 
@@ -98,15 +99,6 @@ DEFAULT_RIG = "report"
 ThrustModel = Literal["lag", "static"]
 #: The rig's number fields a ``Params`` variant does not write over a rig's own (:func:`rig_from_params`).
 _GEOMETRY = ("l_boom", "l_h")
-
-
-@dataclass(frozen=True)
-class Quantity:
-    """One value of a rig file: SI value (angles in rad), the unit as typed, and its stated source."""
-
-    value: float | tuple[float, ...]
-    unit: str
-    source: str
 
 
 @dataclass(frozen=True)
@@ -349,7 +341,7 @@ def parse_rig(doc: dict[str, Any], *, where: str = "<rig>") -> Rig:
         heli=BodyMass(*v.heli),
         thrust=Thrust(**v.thrust),
         aggregate=v.aggregate,
-        quantities={k: Quantity(*q) for k, q in v.quantities.items()},
+        quantities=dict(v.quantities),
         path=None if where.startswith("<") else Path(where),
         document=copy.deepcopy(doc),
     )
