@@ -80,7 +80,7 @@ def test_the_schema_documents_every_field() -> None:
             "report",
             "geometry.l_bom",
             {"value": 1.0, "unit": "m", "source": "x"},
-            r"geometry\.l_bom is not a known key; valid: l_boom, l_h",  # today: geometry has unknown keys ['l_bom']
+            r"geometry\.l_bom is not a known key; valid: l_boom, l_h",
         ),
         ("report", "environment.g.value", float("nan"), r"environment\.g=nan is not finite"),
         ("report", "mass.I_xx.value", 0.0451, r"\[mass\] the parameters give the heli a non-physical inertia"),
@@ -89,9 +89,7 @@ def test_the_schema_documents_every_field() -> None:
 def test_bad_rig_files_are_refused_by_name(rig: str, path: str, value: object, match: str) -> None:
     doc = _edit(rig, path, value)
     with pytest.raises(RigError, match=r"^rig file <rig>: " + match):
-        parse_rig_document(doc)
-    with pytest.raises(rig_module.RigError):  # today's reader refuses it too
-        parse_rig(doc)
+        parse_rig(doc)  # the reader load_rig uses: the schema's message, verbatim
 
 
 @pytest.mark.parametrize(
@@ -129,8 +127,6 @@ def test_more_bad_rig_files_name_the_key(rig: str, path: str, value: object, mat
             parent = parent[k]
         del parent[last]
     with pytest.raises(RigError, match=r"^rig file <rig>: " + match):
-        parse_rig_document(doc)
-    with pytest.raises(rig_module.RigError):
         parse_rig(doc)
 
 
