@@ -61,7 +61,9 @@ def _repository_files() -> list[Path]:
     except (OSError, subprocess.CalledProcessError) as exc:
         pytest.skip(f"not a git checkout ({exc}): nothing to walk")
     files = [docs.ROOT / p for p in out.decode().split("\0") if p]
-    return [f for f in files if f.is_file()]
+    # A virtual environment made in the checkout under another name than .gitignore's is not the repository.
+    venvs = {f.parent for f in files if f.name == "pyvenv.cfg"}
+    return [f for f in files if f.is_file() and not any(v in f.parents for v in venvs)]
 
 
 def test_no_file_refers_outside_the_repository():
