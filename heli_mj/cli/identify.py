@@ -114,9 +114,14 @@ def _values(p: Any) -> dict[str, Any]:
 
 
 def _differences(a: Any, b: Any, *, skip: tuple[str, ...]) -> list[str]:
-    """The fields two ``Params`` disagree on (numbers to 1e-9 relative), and their bodies if those differ."""
+    """The fields two ``Params`` disagree on (numbers to 1e-9 relative) but ``skip`` (the fitted ones), and the
+    tables of their rigs' files that differ beyond what the fitted curve fields move."""
+    from heli_mj.plant.curve_fields import is_curve_field, without_moved  # deferred (start-up): the rig (MuJoCo)
+
     va, vb = _values(a), _values(b)
     out = []
+    if any(is_curve_field(f) for f in skip):
+        skip = (*skip, "K_f")  # a curve rig's K_f is its curves' secant: it moves with them
     for k, x in sorted(va.items(), key=lambda kv: kv[0] != "thrust_model"):  # the thrust model first
         y = vb[k]
         if k in skip:
@@ -124,10 +129,13 @@ def _differences(a: Any, b: Any, *, skip: tuple[str, ...]) -> list[str]:
         same = math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-12) if isinstance(x, float) else x == y
         if not same:
             out.append(f"{k} {y!r} (the run: {x!r})")
-    da = None if a.rig is None else a.rig.as_record()["document"]
-    db = None if b.rig is None else b.rig.as_record()["document"]
+    da = None if a.rig is None else without_moved(document=a.rig.as_record()["document"], fit=skip)
+    db = None if b.rig is None else without_moved(document=b.rig.as_record()["document"], fit=skip)
     if da != db:
-        out.append("its bodies (masses, lengths, inertias)")
+        tables = sorted({*(da or {}), *(db or {})})
+        differ = [t for t in tables if (da or {}).get(t) != (db or {}).get(t)]
+        said = ", ".join(f"[{t}]" for t in differ) if da is not None and db is not None else "its bodies"
+        out.append(f"its rig file's {said} (beyond the fitted fields)")
     return out
 
 
@@ -150,7 +158,8 @@ def resolve_plant(*, args: argparse.Namespace, facts: Any, dt: float) -> tuple[A
     """The plant to fit on (``Params``, the fitted fields at their start) and the travel joint, from the run's
     sidecar ``facts`` and the flags; :class:`CliError` naming a flag that contradicts the run, or one a
     foreign log needs and was not given."""
-    from heli_mj.plant.model import check_travel  # deferred (start-up): MuJoCo
+    from heli_mj.plant.curve_fields import is_curve_field  # deferred (start-up): the rig (MuJoCo)
+    from heli_mj.plant.model import check_travel
     from heli_mj.plant.rig import load_rig
 
     fit, flags = _fields(args.fit), _flag_params(args)
@@ -186,6 +195,8 @@ def resolve_plant(*, args: argparse.Namespace, facts: Any, dt: float) -> tuple[A
                 f"--rig {args.rig} contradicts {where}: the rig differs in {_listed(wrong)}; drop --rig "
                 "(the sidecar names the rig flown) or fit the fields that differ"
             )
+        if any(is_curve_field(f) for f in fit):  # the fitted curves start at --rig's (the rest agrees)
+            run_params = run_params.replace(rig=given.rig, K_f=given.K_f)
     clash = {f: v for f, v in flags.items() if f not in fit and not math.isclose(v, getattr(run_params, f))}
     if clash:
         named = ", ".join(f"{f} {v:g} (--{_FLAG_OF[f]} or --preset)" for f, v in clash.items())
@@ -204,6 +215,7 @@ def resolve_plant(*, args: argparse.Namespace, facts: Any, dt: float) -> tuple[A
 def cmd_identify(args: argparse.Namespace) -> int:
     """``identify``: fit rig parameters to a recorded run, check the residual, write the fitted rig file."""
     from heli_mj.logs import parse_map, read_log  # deferred (start-up): NumPy, SciPy, pyarrow
+    from heli_mj.plant.curve_fields import curve_document, is_curve_field
     from heli_mj.plant.fit_check import known_floor
     from heli_mj.plant.fit_plots import residual_figure
     from heli_mj.plant.identify import identify
@@ -233,7 +245,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
     check = result.check
     assert check is not None  # identify always checks its fit
     source = f"heli-mj identify {Path(args.run).name} (least squares; rms residual {result.residual_rms:.3g} rad)"
-    fitted = with_values(doc, values=result.estimate, source=source)
+    curves = {k: v for k, v in result.estimate.items() if is_curve_field(k)}
+    own = {k: v for k, v in result.estimate.items() if k not in curves}
+    fitted = curve_document(document=with_values(doc, values=own, source=source), values=curves, source=source)
     fitted["rig"]["name"] = f"{fitted['rig']['name']}-fitted"
     with atomic_path(out) as tmp:
         tmp.write_text(dump_rig(fitted), encoding="utf-8")
@@ -257,9 +271,12 @@ def cmd_identify(args: argparse.Namespace) -> int:
         print(f"read {args.run}: " + ", ".join(f"{k} <- {v}" for k, v in log.read_as.items()))
         if log.resampled:
             print(f"  {log.resampled}")
+        width = max(12, *(len(name) for name in result.estimate))
         for name, value in result.estimate.items():
             white = result.ci95_white[name]
-            print(f"  {name:<12} {value:.6g} +- {result.ci95[name]:.2g} (95 %; white-noise interval +- {white:.2g})")
+            print(
+                f"  {name:<{width}} {value:.6g} +- {result.ci95[name]:.2g} (95 %; white-noise interval +- {white:.2g})"
+            )
         roll0, pitch0 = (math.degrees(a) for a in result.initial)
         print(f"  initial roll {roll0:.4f} deg, pitch {pitch0:.4f} deg (estimated with them)")
         print(

@@ -38,6 +38,7 @@ from heli_mj.errors import InputError
 from heli_mj.files import check_stop
 from heli_mj.logs import MIN_SAMPLES, Run, RunFileError, read_log
 from heli_mj.plant import names
+from heli_mj.plant.curve_fields import check_together, curve_fields, is_curve_field, with_curves
 from heli_mj.plant.fit_check import AXES, FitCheck, NoiseFloor, check_fit, estimated_floor
 from heli_mj.plant.fit_intervals import sandwich_intervals, sensor_intervals
 from heli_mj.plant.model import Travel, build_model, indices, step
@@ -216,7 +217,43 @@ def _fittable(base: Params, key: str, value: object) -> bool:
         return False
     if base.rig is not None and key in RIG_FIELDS:
         return False
+    if key == "K_f" and curve_fields(rig=base.rig):
+        return False  # a curve rig's K_f is only its curves' secant at hover: its curve fields are fitted instead
     return key not in (LAG_FIELDS if base.static else ("K_f",))
+
+
+def _fit_fields(*, base: Params, fit: tuple[str, ...]) -> dict[str, float]:
+    """The fields ``identify`` may fit on ``base``'s rig, at their start (``Params``'s fittable fields, then a curve
+    rig's curve fields, :mod:`heli_mj.plant.curve_fields`); :class:`InputError` naming a field of ``fit`` that is
+    unknown, not fitted on this rig, or repeated, and the valid ones."""
+    fields: dict[str, float] = {k: v for k, v in base.as_dict().items() if _fittable(base, k, v)}
+    curves = curve_fields(rig=base.rig)
+    fields |= curves
+    unknown = [f for f in fit if f not in fields]
+    if not fit:
+        raise InputError(f"--fit names no field; valid: a comma-separated list of {', '.join(fields)}")
+    if curves and "K_f" in unknown:
+        raise InputError(
+            f"--fit {','.join(fit)!r}: K_f is, on a thrust-curve rig, only its curves' secant at hover "
+            f"({base.K_f:.6g} N/V), not a parameter of its thrust; fit its curves' fields (thrust.<rotor>.*) "
+            f"instead; valid: {', '.join(fields)}"
+        )
+    if unknown:
+        # A Params field this rig does not let the fit move (its thrust model's other fields, its own bodies, ...).
+        fixed = [f for f in unknown if f in base.as_dict()]
+        names = [f for f in unknown if f not in fixed]
+        said = [f"unknown fields {names}"] if names else []
+        if fixed:
+            said.append(
+                f"fields not fitted on this rig ({base.thrust_model} thrust{', its own bodies' if base.rig else ''}; "
+                f"encoder counts, stops and limits never are) {fixed}"
+            )
+        raise InputError(f"--fit {','.join(fit)!r}: {'; '.join(said)}; valid: {', '.join(fields)}")
+    repeated = sorted({f for f in fit if fit.count(f) > 1})
+    if repeated:
+        raise InputError(f"--fit {','.join(fit)!r} names {', '.join(repeated)} twice; name each field once")
+    check_together(f for f in fit if f in curves)
+    return fields
 
 
 def identify(
@@ -253,24 +290,7 @@ def identify(
     correlation. An encoder's quantisation of a held angle is not white noise: the white-noise interval
     (``Fit.ci95_white``) is too narrow. ``progress`` is called after every evaluation.
     """
-    fields = {k: v for k, v in base.as_dict().items() if _fittable(base, k, v)}
-    unknown = [f for f in fit if f not in fields]
-    if not fit:
-        raise InputError(f"--fit names no field; valid: a comma-separated list of {', '.join(fields)}")
-    if unknown:
-        # A Params field this rig does not let the fit move (its thrust model's other fields, its own bodies, ...).
-        fixed = [f for f in unknown if f in base.as_dict()]
-        names = [f for f in unknown if f not in fixed]
-        said = [f"unknown fields {names}"] if names else []
-        if fixed:
-            said.append(
-                f"fields not fitted on this rig ({base.thrust_model} thrust{', its own bodies' if base.rig else ''}; "
-                f"encoder counts, stops and limits never are) {fixed}"
-            )
-        raise InputError(f"--fit {','.join(fit)!r}: {'; '.join(said)}; valid: {', '.join(fields)}")
-    repeated = sorted({f for f in fit if fit.count(f) > 1})
-    if repeated:
-        raise InputError(f"--fit {','.join(fit)!r} names {', '.join(repeated)} twice; name each field once")
+    fields = _fit_fields(base=base, fit=fit)
     k = len(fit)
     check_replay(samples=len(run.time), dt=run.dt, unknowns=k + 2, what="the run")  # before any replay
     # z = [fields / their scale (k), initial roll, pitch / 0.01 rad]
@@ -279,8 +299,10 @@ def identify(
     scale[k:] = _ANGLE_SCALE
 
     def params_at(z: NDArray[np.float64]) -> Params:
-        values = z[:k] * scale[:k]
-        return base.replace(allow_out_of_range=True, **{f: float(v) for f, v in zip(fit, values, strict=True)})
+        values = {f: float(v) for f, v in zip(fit, z[:k] * scale[:k], strict=True)}
+        curves = {f: v for f, v in values.items() if is_curve_field(f)}
+        own = {f: v for f, v in values.items() if f not in curves}
+        return with_curves(params=base.replace(allow_out_of_range=True, **own), values=curves)
 
     n_all = len(run.time)
     stages = sorted({min(n_all, max(MIN_SAMPLES, round(h * n_all))) for h in HORIZONS})
