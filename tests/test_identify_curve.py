@@ -32,6 +32,27 @@ from heli_mj.sim.cases import fly
 TRUE_LIN_NEG = {"thrust.front.lin_neg": 0.13, "thrust.back.lin_neg": 0.11}
 
 
+#: The run: a roll step, then a pitch step, on the locked rig (8 s). A manoeuvre of steps is what the intervals
+#: are measured on (docs/identify.md: a long hold at one attitude, 19 s of a roll step alone, gives intervals of
+#: the curve's lines that are too narrow).
+STEPS = """description = "identification: a roll step, then a pitch step, on the locked rig"
+duration_s = 8.0
+controller = "dofb"
+tuning = "quanser-robust"
+travel = "locked"
+
+[[steps]]
+axis = "roll"
+size_deg = 15.0
+time_s = 0.5
+
+[[steps]]
+axis = "pitch"
+size_deg = 10.0
+time_s = 4.0
+"""
+
+
 def _q(value: float | list[float], unit: str) -> dict:
     return {"value": value, "unit": unit, "source": "test"}
 
@@ -131,14 +152,16 @@ def curve_run(tmp_path_factory):
     start.write_text(dump_rig(nominal.document))
     moved = curve_document(document=nominal.document, values=TRUE_LIN_NEG, source="test")
     truth.write_text(dump_rig(moved))
-    argv = ["simulate", "roll+15", "--rig", str(truth), "--travel", "locked", "--lp", "0.05", "--mq", "0.2"]
-    argv += ["--quantize", "--noise-deg", "0.02", "--duration", "10", "--out", str(folder / "run")]
+    scenario = folder / "steps.toml"
+    scenario.write_text(STEPS)
+    argv = ["simulate", str(scenario), "--rig", str(truth), "--lp", "0.05", "--mq", "0.2"]
+    argv += ["--quantize", "--noise-deg", "0.02", "--out", str(folder / "run")]
     assert main(argv) in (0, 1)
-    return folder / "run" / "roll+15-locked.csv", start
+    return folder / "run" / "steps-locked.csv", start
 
 
 def test_a_curve_rigs_run_identifies_its_coefficients_within_their_intervals(capsys, curve_run, tmp_path):
-    """Flown on lines of 0.13 and 0.11 N/V, fitted from the file's 0.1188 with the damping: each coefficient back
+    """Flown on lines of 0.13 and 0.11 N/V (a roll and a pitch step, 8 s), fitted from the file's 0.1188 with the damping: each coefficient back
     within its 95 % interval, the residual at the sensors' noise, the fitted rig file its curve, and it flies."""
     run, start = curve_run
     fitted = tmp_path / "fitted.toml"
