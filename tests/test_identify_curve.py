@@ -9,10 +9,10 @@ rig itself cannot be flown by a linear design (``B = 0`` at level hover: docs/th
 
 from __future__ import annotations
 
-import copy
 import csv
 import json
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +23,7 @@ from heli_mj.logs import Run
 from heli_mj.plant.curve_fields import curve_document, curve_fields, with_curves, without_moved
 from heli_mj.plant.fit_check import known_floor
 from heli_mj.plant.identify import REQUIRED_COLUMNS, Progress, identify
-from heli_mj.plant.rig import load_rig, parse_rig, rigs_dir
+from heli_mj.plant.rig import load_rig, parse_rig
 from heli_mj.plant.rig_edit import dump_rig
 from heli_mj.sim.cases import fly
 
@@ -53,23 +53,16 @@ time_s = 4.0
 """
 
 
+#: The flyable curve rig: Quanser's standard rig with its K_f V as a C1 piecewise curve (lines of 0.1188 N/V).
+CURVE_RIG = Path(__file__).parent / "data" / "quanser-standard-curve.toml"
+
+
 def _q(value: float | list[float], unit: str) -> dict:
     return {"value": value, "unit": unit, "source": "test"}
 
 
-def _piecewise(q: float = 0.0594, k: float = 0.1188, v: float = 1.0) -> dict:
-    """A C1 piecewise curve, the same on both signs: ``F = q V^2`` within ``v`` of 0, lines of slope ``k``."""
-    return {
-        "form": "piecewise",
-        "quad_pos": _q(q, "N/V^2"),
-        "lin_pos": _q(k, "N/V"),
-        "offset_pos": _q(q * v * v - k * v, "N"),
-        "v_pos": _q(v, "V"),
-        "quad_neg": _q(-q, "N/V^2"),
-        "lin_neg": _q(k, "N/V"),
-        "offset_neg": _q(-q * v * v + k * v, "N"),
-        "v_neg": _q(-v, "V"),
-    }
+def _curve_doc() -> dict:
+    return tomllib.loads(CURVE_RIG.read_text())
 
 
 def _table() -> dict:
@@ -80,16 +73,16 @@ def _table() -> dict:
     }
 
 
-def _doc(curve: dict) -> dict:
-    doc = tomllib.loads((rigs_dir() / "quanser-standard.toml").read_text())
-    doc["rig"]["name"] = "curve-test"
-    doc["thrust"] = {"model": "curve", "front": copy.deepcopy(curve), "back": copy.deepcopy(curve)}
+def _table_doc() -> dict:
+    """The curve rig with a table curve on both rotors."""
+    doc = _curve_doc()
+    doc["thrust"] = {"model": "curve", "front": _table(), "back": _table()}
     return doc
 
 
 def test_a_curve_rig_has_its_curve_fields_and_no_k_f():
-    piecewise = parse_rig(_doc(_piecewise()), where="<piecewise>")
-    table = parse_rig(_doc(_table()), where="<table>")
+    piecewise = parse_rig(_curve_doc(), where="<piecewise>")
+    table = parse_rig(_table_doc(), where="<table>")
     fields = curve_fields(rig=piecewise)
     assert fields["thrust.front.scale"] == 1.0
     assert fields["thrust.back.lin_neg"] == pytest.approx(0.1188)
@@ -101,7 +94,7 @@ def test_a_curve_rig_has_its_curve_fields_and_no_k_f():
 
 
 def test_a_fit_moves_the_curve_as_one_continuous_increasing_curve():
-    base = parse_rig(_doc(_piecewise()), where="<piecewise>").params()
+    base = parse_rig(_curve_doc(), where="<piecewise>").params()
     moved = with_curves(params=base, values={"thrust.front.lin_neg": 0.13, "thrust.back.scale": 0.9})
     assert moved.rig is not None
     front, back = moved.rig.thrust.front, moved.rig.thrust.back
@@ -113,7 +106,7 @@ def test_a_fit_moves_the_curve_as_one_continuous_increasing_curve():
         assert back.force(v) == pytest.approx(0.9 * old.force(v), abs=1e-12)
     assert moved.K_f == pytest.approx(moved.rig.params().K_f)  # the secant moves with the curves
     assert moved.K_f != pytest.approx(base.K_f, rel=1e-3)
-    table = parse_rig(_doc(_table()), where="<table>").params()
+    table = parse_rig(_table_doc(), where="<table>").params()
     doc = curve_document(document=moved.rig.document, values={}, source="x")
     assert doc["thrust"]["front"]["offset_neg"]["value"] == pytest.approx(-0.0594 + 0.13)
     scaled = with_curves(params=table, values={"thrust.front.scale": 1.1})
@@ -127,9 +120,10 @@ def test_a_fit_moves_the_curve_as_one_continuous_increasing_curve():
         with_curves(params=table, values={"thrust.back.scale": 0.0})
     with pytest.raises(InputError, match="common factor"):
         with_curves(params=base, values={"thrust.front.scale": 1.1, "thrust.front.quad_pos": 0.05})
-    assert without_moved(document=_doc(_piecewise(k=0.2)), fit=("thrust.front.lin_neg", "thrust.back.lin_neg")) != (
-        without_moved(document=_doc(_piecewise()), fit=("thrust.front.lin_neg", "thrust.back.lin_neg"))
-    )  # lin_pos differs too
+    other = _curve_doc()
+    other["thrust"]["back"]["lin_pos"]["value"] = 0.2
+    lines = ("thrust.front.lin_neg", "thrust.back.lin_neg")
+    assert without_moved(document=other, fit=lines) != without_moved(document=_curve_doc(), fit=lines)
     moved_doc = with_curves(params=base, values=TRUE_LIN_NEG).rig.document
     assert without_moved(document=moved_doc, fit=tuple(TRUE_LIN_NEG)) == without_moved(
         document=base.rig.document, fit=tuple(TRUE_LIN_NEG)
@@ -147,11 +141,9 @@ def curve_run(tmp_path_factory):
     """A closed-loop run on the piecewise rig with the true lines (quantised, 0.02 deg noise), and the rig file
     the fit starts from (the same rig with the file's 0.1188 N/V lines)."""
     folder = tmp_path_factory.mktemp("curve")
-    nominal = parse_rig(_doc(_piecewise()), where="<nominal>")
-    truth, start = folder / "truth.toml", folder / "nominal.toml"
-    start.write_text(dump_rig(nominal.document))
-    moved = curve_document(document=nominal.document, values=TRUE_LIN_NEG, source="test")
-    truth.write_text(dump_rig(moved))
+    truth = folder / "truth.toml"
+    truth.write_text(dump_rig(curve_document(document=_curve_doc(), values=TRUE_LIN_NEG, source="test")))
+    start = CURVE_RIG
     scenario = folder / "steps.toml"
     scenario.write_text(STEPS)
     argv = ["simulate", str(scenario), "--rig", str(truth), "--lp", "0.05", "--mq", "0.2"]
@@ -211,7 +203,7 @@ def _foreign_log(path):
 @pytest.mark.parametrize("form", ["piecewise", "table"])
 def test_k_f_on_a_curve_rig_is_refused_naming_the_curve_fields(capsys, tmp_path, form):
     rig = tmp_path / "curve.toml"
-    rig.write_text(dump_rig(_doc(_piecewise() if form == "piecewise" else _table())))
+    rig.write_text(dump_rig(_curve_doc() if form == "piecewise" else _table_doc()))
     log = _foreign_log(tmp_path / "run.csv")
     code, out, err = _cli(capsys, "identify", str(log), "--rig", str(rig), "--travel", "locked", "--fit", "L_p,K_f")
     assert code == 2
@@ -233,7 +225,7 @@ def test_what_a_curve_fit_cannot_move_is_refused(capsys, tmp_path, fit, match):
     import re
 
     rig = tmp_path / "curve.toml"
-    rig.write_text(dump_rig(_doc(_piecewise())))
+    rig.write_text(dump_rig(_curve_doc()))
     log = _foreign_log(tmp_path / "run.csv")
     code, _, err = _cli(capsys, "identify", str(log), "--rig", str(rig), "--travel", "locked", "--fit", fit)
     assert code == 2
@@ -243,7 +235,7 @@ def test_what_a_curve_fit_cannot_move_is_refused(capsys, tmp_path, fit, match):
 def test_a_tables_scale_per_rotor_is_identified_with_progress():
     """A table curve's scale per rotor (1.06 and 0.95 of the file's forces) from a 6-s roll step, through the
     Python API; the fit reports its stages, replays and cost as every identification does."""
-    base = parse_rig(_doc(_table()), where="<table>").params().replace(L_p=0.05, M_q=0.2)
+    base = parse_rig(_table_doc(), where="<table>").params().replace(L_p=0.05, M_q=0.2)
     truth_scale = {"thrust.front.scale": 1.06, "thrust.back.scale": 0.95}
     truth = with_curves(params=base, values=truth_scale)
     case = fly(scenario="roll+15", travel="locked", params=truth, duration=6.0, quantize=True, noise_deg=0.02)
