@@ -51,7 +51,12 @@ def _positive(text: str) -> float:
 def identify_options(p: argparse.ArgumentParser) -> None:
     """``identify``'s arguments."""
     p.add_argument("run", help="a run log: a heli-mj run's CSV (its sidecar <stem>.json is read) or a rig's log")
-    p.add_argument("--fit", required=True, help="comma-separated Params fields to fit, e.g. L_p,M_q")
+    p.add_argument(
+        "--fit",
+        required=True,
+        help="comma-separated fields to fit: Params fields, e.g. L_p,M_q; on a thrust-curve rig also its curves'"
+        " (thrust.front.scale, thrust.back.lin_neg, ...: docs/identify.md), not K_f",
+    )
     p.add_argument(
         "--rig",
         default=None,

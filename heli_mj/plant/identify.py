@@ -15,7 +15,8 @@ column              unit   meaning
 
 The rig is replayed open loop from the first sample (rates zero, each rotor at the steady state of its first
 voltage, travel at zero) with the recorded voltages; :func:`identify` minimises the roll and pitch residuals
-(rad) over the chosen :class:`~heli_mj.plant.params.Params` fields with ``scipy.optimize.least_squares``, and
+(rad) over the chosen :class:`~heli_mj.plant.params.Params` fields (and a curve rig's curve fields,
+:mod:`heli_mj.plant.curve_fields`) with ``scipy.optimize.least_squares``, and
 gives each estimate a 95 % confidence interval that holds under the encoders' correlated errors (the sandwich of
 :mod:`heli_mj.plant.fit_intervals`).
 """
@@ -266,6 +267,10 @@ def identify(
     floor: NoiseFloor | None = None,
 ) -> Fit:
     """Fit the ``Params`` fields ``fit`` (e.g. ``("L_p", "M_q")``) to ``run``, starting from ``base``.
+
+    On a thrust-curve rig ``fit`` may name its curves' fields too (``thrust.front.scale``, ``thrust.back.lin_neg``,
+    ...: :mod:`heli_mj.plant.curve_fields`), each trial curve read back by the rig reader (continuous, increasing),
+    and not ``K_f`` (there only the curves' secant at hover).
 
     ``travel`` is the rig the run was recorded on (see :func:`replay`; no default: a run fitted on the wrong
     travel joint gives wrong estimates, so the caller says which). Output-error least squares: the
