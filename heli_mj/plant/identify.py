@@ -199,6 +199,12 @@ HORIZONS: tuple[float, ...] = (0.1, 0.3, 1.0)
 _TOLERANCE = 1e-7
 #: The earlier stages only give the next a start: a looser tolerance.
 _START_TOLERANCE = 1e-4
+#: The relative step of the forward-difference Jacobian in the earlier stages (far from the optimum, where a
+#: replay may run off) and in the last, whose Jacobian the intervals are built on: there a step of 1e-4 is too
+#: coarse where the replay is very sensitive (a thrust curve's line over a long hold of Quanser's rig: its
+#: forward difference was 10 % off the derivative and the intervals 4-6x too narrow); 1e-6 agrees with central
+#: differences at 1e-6 and 1e-8.
+_START_STEP, _STEP = 1e-4, 1e-6
 #: The scale of the initial angles in the least-squares vector, rad (about an encoder count or two).
 _ANGLE_SCALE = 0.01
 
@@ -332,8 +338,9 @@ def identify(
                 progress(Progress(stage, len(stages), calls[0], 0.5 * float(r @ r), time.perf_counter() - started))
             return r
 
-        tol = _TOLERANCE if stage == len(stages) else _START_TOLERANCE
-        sol = scipy.optimize.least_squares(residuals, x / scale, x_scale=1.0, diff_step=1e-4, xtol=tol, ftol=tol**1.25)
+        last = stage == len(stages)
+        tol, h = (_TOLERANCE, _STEP) if last else (_START_TOLERANCE, _START_STEP)
+        sol = scipy.optimize.least_squares(residuals, x / scale, x_scale=1.0, diff_step=h, xtol=tol, ftol=tol**1.25)
         x = sol.x * scale
         iterations += int(sol.nfev)
     nr, nz = sol.fun.size, k + 2
