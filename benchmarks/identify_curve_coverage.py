@@ -74,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     kinds = ("ci95", "ci95_sandwich", "ci95_white")
     hits = {f: dict.fromkeys(kinds, 0) for f in FIELDS}
     worst = dict.fromkeys(FIELDS, 0.0)
+    mismatches = 0
     started = time.perf_counter()
     for k in range(args.runs):
         seed = args.first_seed + k
@@ -84,13 +85,16 @@ def main(argv: list[str] | None = None) -> int:
         steps = {"roll": 2 * math.pi / truth.counts_roll, "pitch": 2 * math.pi / truth.counts_pitch}
         floor = known_floor(step=steps, sigma=math.radians(NOISE_DEG), source="the run's measurement model")
         fit = identify(run=run, base=base, fit=FIELDS, travel="locked", floor=floor)
+        assert fit.check is not None  # identify always checks its fit
+        mismatches += fit.check.mismatch
         for f in FIELDS:
             error = abs(fit.estimate[f] - lines[f])
             worst[f] = max(worst[f], error / fit.ci95[f])
             for kind in kinds:
                 hits[f][kind] += error <= getattr(fit, kind)[f]
         said = ", ".join(f"{f} error {fit.estimate[f] - lines[f]:+.2e} ci95 {fit.ci95[f]:.2e}" for f in FIELDS)
-        print(f"run {k + 1}/{args.runs}: {said} ({fit.seconds:.1f} s)", file=sys.stderr)
+        flag = ", MODEL MISMATCH" if fit.check.mismatch else ""
+        print(f"run {k + 1}/{args.runs}: {said} ({fit.seconds:.1f} s{flag})", file=sys.stderr)
     n = args.runs
     lo, hi = (int(scipy.stats.binom.ppf(q, n, 0.95)) for q in (0.025, 0.975))
     print(f"coverage of the 95 % intervals of a curve's lines over {n} runs ({args.manoeuvre}, "
@@ -101,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     for f in FIELDS:
         counts = ", ".join(f"{shown[k]} {hits[f][k]}/{n} = {hits[f][k] / n:.0%}" for k in kinds)
         print(f"  {f}: {counts}; the largest error {worst[f]:.2f}x its interval")
+    print(f"  fits whose residual is far above the floor (MODEL MISMATCH): {mismatches} of {n}")
     print(f"  wall time {time.perf_counter() - started:.0f} s")
     return 0
 
