@@ -10,6 +10,7 @@ as it uses both.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -19,6 +20,7 @@ from typing import Any
 from heli_mj.files import FolderLock, output_set
 from heli_mj.media.pool import VideoJob, render_videos
 from heli_mj.media.recording import record
+from heli_mj.media.recording_set import RecordingSet, recording_set
 from heli_mj.plant.model import build_model
 from heli_mj.progress import task as progress_task
 from heli_mj.sim.cases import Case, fly, json_default, write_outputs
@@ -29,6 +31,7 @@ __all__ = [
     "DEFAULT_VIDEO_CASE",
     "LOCKED_VIDEO_CASE",
     "RECORDING_PLOT_HZ",
+    "RUN_RECORDING",
     "CampaignResult",
     "campaign_runs",
     "run_campaign",
@@ -43,6 +46,8 @@ DEFAULT_VIDEO_CASE = ("travel+30", "free")
 LOCKED_VIDEO_CASE = ("pitch+15-roll20", "locked")
 #: Samples per second of a campaign's recordings' plots (every sample stays in its NPZ).
 RECORDING_PLOT_HZ = 100.0
+#: The one recording file of a campaign flown with ``one_rrd`` (every case its own recording in it).
+RUN_RECORDING = "run.rrd"
 
 
 @dataclass(frozen=True)
@@ -87,6 +92,7 @@ def run_campaign(
     rig: str,
     holder: str,
     rrds: bool = True,
+    one_rrd: bool = False,
     csv: bool = False,
     videos: bool = True,
     all_videos: bool = False,
@@ -112,6 +118,9 @@ def run_campaign(
     rrds
         Write each case's rerun recording (``<scenario>-<travel>.rrd``), its plots at
         :data:`RECORDING_PLOT_HZ` and its poses at 60 Hz, every alarm kept.
+    one_rrd
+        With ``rrds``: one file, :data:`RUN_RECORDING`, instead, each case its own recording in it (named by
+        its stem, with its own layout: :mod:`heli_mj.media.recording_set`).
     csv
         Also write each case's every sample as CSV (``<scenario>-<travel>.csv``,
         :data:`heli_mj.sim.cases.CSV_COLUMNS`). The NPZ holds every signal at every sample either way,
@@ -137,22 +146,15 @@ def run_campaign(
     with output_set(out, command=holder) as outset:
         if on_lock is not None:
             on_lock(outset.lock)
-        with progress_task("flying the cases", total=len(runs), unit="cases") as bar:
+        with progress_task("flying the cases", total=len(runs), unit="cases") as bar, contextlib.ExitStack() as files:
+            one = files.enter_context(recording_set(outset.staging / RUN_RECORDING)) if rrds and one_rrd else None
             for name, travel in runs:
                 say(f"[{len(cases) + 1}/{len(runs)}] {name} ({travel} travel) ...")
                 t0 = time.perf_counter()
                 case = fly(scenario=name, travel=travel, **options)
                 write_outputs(case=case, out_dir=outset.staging, with_csv=csv, precision="single")
                 if rrds:
-                    scene = build_model(params=case.info.params, travel=case.travel)
-                    path = outset.staging / f"{case.stem}.rrd"
-                    record(
-                        result=case.result,
-                        path=path,
-                        model=scene,
-                        specs=case.metrics.specs,
-                        rate_plot_hz=RECORDING_PLOT_HZ,
-                    )
+                    _record(case=case, folder=outset.staging, into=one)
                 cases.append(case)
                 verdict = "pass" if case.metrics.passed else ("n/a" if not_applicable(case) else "FAIL")
                 say(f" {verdict} ({time.perf_counter() - t0:.1f} s)\n")
@@ -172,10 +174,23 @@ def run_campaign(
             "videos": [f"{c.stem}.mp4" for c in filmed],
             "contents": {  # what each kind of file holds ("files", the list, is the set's own)
                 "npz": "every signal at every sample, single precision (Result.load_npz)",
-                "rrd": f"plots at {RECORDING_PLOT_HZ:g} Hz, poses at 60 Hz, every alarm" if rrds else None,
+                "rrd": None
+                if not rrds
+                else f"plots at {RECORDING_PLOT_HZ:g} Hz, poses at 60 Hz, every alarm"
+                + (f"; one file, {RUN_RECORDING}, each case its own recording" if one_rrd else ""),
                 "csv": "every sample" if csv else None,
             },
             "wall_time_s": time.perf_counter() - start,
         }
         outset.commit(summary=summary, summary_name="summary.json", json_default=json_default)
     return CampaignResult(cases=cases, filmed=filmed, summary=summary)
+
+
+def _record(*, case: Case, folder: Path, into: RecordingSet | None) -> None:
+    """A case's recording: ``<stem>.rrd`` in ``folder``, or its own recording in the set ``into``."""
+    scene = build_model(params=case.info.params, travel=case.travel)
+    options: dict[str, Any] = {"model": scene, "specs": case.metrics.specs, "rate_plot_hz": RECORDING_PLOT_HZ}
+    if into is None:
+        record(result=case.result, path=folder / f"{case.stem}.rrd", **options)
+    else:
+        into.add(result=case.result, name=case.stem, **options)

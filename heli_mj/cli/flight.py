@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from heli_mj.cli.common import CliError, holder, note_takeover, out_folder, params_of, print_json
+from heli_mj.errors import InputError
 from heli_mj.files import check_writable, output_set
 from heli_mj.progress import task as progress_task
 from heli_mj.sim.scenario import CONTROLLER_HELP, EXTERNAL, load_scenario, scenario_names, table2_names
@@ -240,9 +241,22 @@ def cmd_view(args: argparse.Namespace) -> int:
     path = Path(args.file)
     if not path.is_file() or path.suffix != ".rrd":
         raise CliError(f"{args.file!r} is not an .rrd file")
+    from heli_mj.media.recording_set import recording_count  # deferred (start-up): rerun
+
     viewer = shutil.which("rerun")
     display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    how = f"  rerun {path}\n(or the web viewer, from any machine with a browser: rerun --web-viewer {path})"
+    # Several recordings (run --one-rrd): streamed on stdin, as a named file opens only the first (rerun's catalog)
+    try:
+        many = recording_count(path) > 1
+    except InputError:  # a file rerun cannot read: the viewer says why as it opens it
+        many = False
+    how = (
+        f"  rerun - < {path}\n(streamed, so the viewer lists every recording; "
+        f"'rerun {path}' opens only the first while rerun's Settings > Viewer catalog > "
+        "'Load files via Viewer catalog' is on)"
+        if many
+        else f"  rerun {path}\n(or the web viewer, from any machine with a browser: rerun --web-viewer {path})"
+    )
     if args.print_only:
         print(f"to open {path}:\n{how}")
         return 0
@@ -259,12 +273,15 @@ def cmd_view(args: argparse.Namespace) -> int:
             f"run on a machine with a screen:\n{how}"
         )
         return 0
+    if many:
+        with path.open("rb") as stream:
+            return subprocess.call([viewer, "-"], stdin=stream)
     return subprocess.call([viewer, str(path)])
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``run``: the campaign (:func:`heli_mj.campaign.run_campaign`), its metrics table and what it wrote."""
-    from heli_mj.campaign import campaign_runs, run_campaign  # deferred (start-up): the simulator and renderer
+    from heli_mj.campaign import RUN_RECORDING, campaign_runs, run_campaign  # deferred (start-up): simulator, renderer
     from heli_mj.tables import metrics_table, not_applicable_note
 
     runs = campaign_runs(travels=args.travel)
@@ -280,6 +297,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         rig=args.rig,
         holder=holder(args),
         rrds=args.rrds,
+        one_rrd=args.one_rrd,
         csv=args.csv,
         videos=args.videos,
         all_videos=args.all_videos,
@@ -293,8 +311,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if note:  # said once, above the table, instead of on every such row
         print(note + "\n")
     print(metrics_table(cases=cases, explain_na=note is None))
-    kinds = (["csv"] if args.csv else []) + ["npz", "json"] + (["rrd"] if args.rrds else [])
+    kinds = (["csv"] if args.csv else []) + ["npz", "json"] + (["rrd"] if args.rrds and not args.one_rrd else [])
     shown = "".join(f", {out / f'{c.stem}.mp4'}" for c in filmed) if len(filmed) < len(cases) else ""
+    shown += f", {out / RUN_RECORDING} (every case its own recording)" if args.rrds and args.one_rrd else ""
     if filmed and not shown:
         kinds.append("mp4")
     print(

@@ -592,8 +592,15 @@ def _add_media_options(p: argparse.ArgumentParser) -> None:
 
 def _add_run_media_options(p: argparse.ArgumentParser) -> None:
     """Recording and video options of ``run`` (both on by default)."""
-    p.add_argument(
+    rrd = p.add_mutually_exclusive_group()
+    rrd.add_argument(
         "--no-rrd", dest="rrds", action="store_false", help="skip the .rrd recordings (plots at 100 Hz, poses at 60 Hz)"
+    )
+    rrd.add_argument(
+        "--one-rrd",
+        action="store_true",
+        help="one recording file, run.rrd, every case its own recording with its own layout "
+        "(open it with 'heli-mj view'), instead of an .rrd per case",
     )
     p.add_argument("--csv", action="store_true", help="also write each case's every sample as CSV (the NPZ has them)")
     p.add_argument("--no-video", dest="videos", action="store_false", help="skip the .mp4 video(s)")

@@ -109,7 +109,9 @@ def legend_corner(curves: list[tuple[NDArray[np.float64], NDArray[np.float64]]])
     return best[2]
 
 
-def rig_blueprint(model: mujoco.MjModel, *, timeline: str, series: Series | None = None) -> Any:
+def rig_blueprint(
+    model: mujoco.MjModel, *, timeline: str, series: Series | None = None, recordings_panel: bool = False
+) -> Any:
     """The viewer layout: the 3-D rig and the text beside the time-series views that have data.
 
     Parameters
@@ -122,6 +124,9 @@ def rig_blueprint(model: mujoco.MjModel, *, timeline: str, series: Series | None
         What was logged: entity path to ``(times, values)``. A view with no series of data is left
         out, and each view's legend goes where its curves are not (:func:`legend_corner`).
         ``None`` (a live flight, logged as it flies): every view, legends at the right bottom.
+    recordings_panel
+        Open the left panel (the recordings and this layout's tree), for a file of many recordings;
+        ``False``: collapsed, like the selection panel.
 
     Returns
     -------
@@ -161,7 +166,7 @@ def rig_blueprint(model: mujoco.MjModel, *, timeline: str, series: Series | None
     # legend of three lines takes about half of a plot (the panels open with a click).
     return rrb.Blueprint(
         rrb.Horizontal(left, rrb.Vertical(*column), column_shares=[2, 3]),
-        rrb.BlueprintPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="expanded" if recordings_panel else "collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(state="collapsed", timeline=timeline),
     )

@@ -68,8 +68,8 @@ the run's (``--tuning``, ``--controller``), not the scenario file's defaults.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
+import re
 import uuid
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -83,6 +83,7 @@ from numpy.typing import NDArray
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_stop, check_writable
 from heli_mj.media.blueprint import rig_blueprint
+from heli_mj.media.markdown import cell, to_markdown
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel, build_model, named
 from heli_mj.sim.result import Result
@@ -115,6 +116,8 @@ PLOT_RATE_HZ = 100.0
 #: A change of a reference's slope per sample below this, rad, is round-off, not an event (a 1-deg/s
 #: ramp moves 1.7e-5 rad per 1-ms sample).
 _EVENT_TOL = 1e-12
+#: What a rerun application id may be (rerun renames any other, adding a hash).
+_APP_ID = re.compile(r"[A-Za-z0-9_.:\[\] -]{1,180}")
 #: Port of a viewer started with ``spawn=True``.
 SPAWN_PORT = 9876
 
@@ -175,6 +178,9 @@ def record(
     thrust_scale: float = THRUST_SCALE,
     timeout_s: float = 10.0,
     specs: Mapping[str, Any] | None = None,
+    application_id: str = APPLICATION_ID,
+    name: str | None = None,
+    recordings_panel: bool = False,
 ) -> Path | None:
     """Turn a run into a rerun recording: 3-D rig, signals, text and a ready layout.
 
@@ -211,6 +217,14 @@ def record(
         The run's specs for the ``info/specs`` document, by name: each a
         :class:`~heli_mj.sim.metrics.SpecResult` (or a mapping of its fields), e.g.
         ``fly(...).metrics.specs``; ``None``: "not given".
+    application_id
+        The recording's rerun application id. The viewer keeps one layout per application id, so runs
+        that share a viewer or a file and need their own layouts need their own ids
+        (:mod:`heli_mj.media.recording_set`).
+    name
+        The recording's name in the viewer's recordings panel (``None``: its start time).
+    recordings_panel
+        Open the viewer's left panel, the list of recordings, instead of leaving it collapsed.
 
     Returns
     -------
@@ -230,21 +244,15 @@ def record(
     """
     if path is None and not spawn and connect is None:
         raise InputError("record() has nowhere to send the recording: give path=, spawn=True or connect=URL")
-    if not (isinstance(rate_3d_hz, int | float) and np.isfinite(rate_3d_hz) and rate_3d_hz > 0):
-        raise InputError(f"rate_3d_hz={rate_3d_hz!r} must be a positive number of Hz")
-    if rate_plot_hz is not None and not (
-        isinstance(rate_plot_hz, int | float) and np.isfinite(rate_plot_hz) and rate_plot_hz > 0
-    ):
-        raise InputError(f"rate_plot_hz={rate_plot_hz!r} must be a positive number of Hz, or None for every sample")
-    if not (isinstance(thrust_scale, int | float) and np.isfinite(thrust_scale) and thrust_scale > 0):
-        raise InputError(f"thrust_scale={thrust_scale!r} must be a positive length per newton (m/N)")
-    if not (isinstance(timeout_s, int | float) and timeout_s > 0):
-        raise InputError(f"timeout_s={timeout_s!r} must be a positive number of seconds")
-    if connect is not None and not connect.startswith(("rerun://", "rerun+http://", "rerun+https://")):
-        raise InputError(
-            f"connect={connect!r} is not a rerun gRPC URL; valid schemes: rerun://, rerun+http://, "
-            "rerun+https:// (e.g. 'rerun+http://127.0.0.1:9876/proxy')"
-        )
+    _check_options(
+        rate_3d_hz=rate_3d_hz,
+        rate_plot_hz=rate_plot_hz,
+        thrust_scale=thrust_scale,
+        timeout_s=timeout_s,
+        connect=connect,
+        application_id=application_id,
+        name=name,
+    )
     if result.n < 1:
         raise InputError("result has no samples; nothing to record")
     model = model_for(result=result, model=model)
@@ -259,15 +267,20 @@ def record(
 
     plots = _plot_series(result=result, rate_hz=rate_plot_hz)
     blueprint = rig_blueprint(
-        model, timeline=TIMELINE, series={entity: (t, v) for entity, (_, _, t, v) in plots.items()}
+        model,
+        timeline=TIMELINE,
+        series={entity: (t, v) for entity, (_, _, t, v) in plots.items()},
+        recordings_panel=recordings_panel,
     )
     recording_id = uuid.uuid4().hex
 
     def send(sinks: list[Any], *, live: bool) -> None:
-        rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id, send_properties=False)
+        rec = rr.RecordingStream(application_id, recording_id=recording_id, send_properties=False)
         if not rr.is_enabled(rec):
             raise RuntimeError("rerun logging is disabled (environment variable RERUN=off); unset it to record")
         try:
+            if name is not None:
+                rec.send_recording_name(name)
             if live and spawn:
                 rec.spawn(port=SPAWN_PORT, connect=False)
             rec.set_sinks(*sinks, default_blueprint=blueprint)
@@ -298,6 +311,41 @@ def record(
                 f"could not stream the recording to {', '.join(urls)} (is a rerun viewer listening there?): {err}"
             ) from err
     return target
+
+
+def _check_options(
+    *,
+    rate_3d_hz: Any,
+    rate_plot_hz: Any,
+    thrust_scale: Any,
+    timeout_s: Any,
+    connect: str | None,
+    application_id: Any,
+    name: Any,
+) -> None:
+    """:func:`record`'s numbers, URL and names, checked before any work (:class:`InputError` naming the value)."""
+    if not (isinstance(rate_3d_hz, int | float) and np.isfinite(rate_3d_hz) and rate_3d_hz > 0):
+        raise InputError(f"rate_3d_hz={rate_3d_hz!r} must be a positive number of Hz")
+    if rate_plot_hz is not None and not (
+        isinstance(rate_plot_hz, int | float) and np.isfinite(rate_plot_hz) and rate_plot_hz > 0
+    ):
+        raise InputError(f"rate_plot_hz={rate_plot_hz!r} must be a positive number of Hz, or None for every sample")
+    if not (isinstance(thrust_scale, int | float) and np.isfinite(thrust_scale) and thrust_scale > 0):
+        raise InputError(f"thrust_scale={thrust_scale!r} must be a positive length per newton (m/N)")
+    if not (isinstance(timeout_s, int | float) and timeout_s > 0):
+        raise InputError(f"timeout_s={timeout_s!r} must be a positive number of seconds")
+    if connect is not None and not connect.startswith(("rerun://", "rerun+http://", "rerun+https://")):
+        raise InputError(
+            f"connect={connect!r} is not a rerun gRPC URL; valid schemes: rerun://, rerun+http://, "
+            "rerun+https:// (e.g. 'rerun+http://127.0.0.1:9876/proxy')"
+        )
+    if not (isinstance(application_id, str) and _APP_ID.fullmatch(application_id)):
+        raise InputError(
+            f"application_id={application_id!r} is not valid; valid: 1 to 180 ASCII letters, digits and _-.:[] or "
+            "spaces (rerun's names)"
+        )
+    if name is not None and not (isinstance(name, str) and name.strip()):
+        raise InputError(f"name={name!r} must be a non-empty string (or None)")
 
 
 def model_for(*, result: Result, model: mujoco.MjModel | None) -> mujoco.MjModel:
@@ -556,54 +604,6 @@ def _log_signals(rec: Any, *, plots: Mapping[str, Plot]) -> None:
 # ----- text -------------------------------------------------------------------------------
 
 
-def _cell(value: Any) -> str:
-    if isinstance(value, float):
-        text = f"{value:.6g}"
-    elif isinstance(value, list | tuple):
-        text = ", ".join(_cell(v) for v in value)
-    elif isinstance(value, Mapping):
-        text = json.dumps(value, default=str)
-    else:
-        text = str(value)
-    return text.replace("|", "\\|").replace("\n", " ")
-
-
-def _scalar(value: Any) -> bool:
-    return not isinstance(value, Mapping)
-
-
-def to_markdown(value: Any, *, title: str, level: int = 2) -> str:
-    """Render a metadata value as markdown: a dict of scalars as a two-column table, a dict of
-    flat dicts as one table (a row per key, a column per inner key), deeper dicts as sections."""
-    head = f"{'#' * level} {title}\n\n"
-    if value is None:
-        return head + "not given\n"
-    if not isinstance(value, Mapping):
-        return head + _cell(value) + "\n"
-    if not value:
-        return head + "(empty)\n"
-    if all(_scalar(v) for v in value.values()):
-        rows = "".join(f"| {_cell(k)} | {_cell(v)} |\n" for k, v in value.items())
-        return head + "| name | value |\n|---|---|\n" + rows
-    if all(isinstance(v, Mapping) and all(_scalar(x) for x in v.values()) for v in value.values()):
-        cols: list[str] = []
-        for v in value.values():
-            cols += [str(c) for c in v if str(c) not in cols]
-        lines = ["| | " + " | ".join(_cell(c) for c in cols) + " |", "|---" * (len(cols) + 1) + "|"]
-        for k, v in value.items():
-            flat = {str(c): x for c, x in v.items()}
-            lines.append(f"| {_cell(k)} | " + " | ".join(_cell(flat.get(c, "")) for c in cols) + " |")
-        return head + "\n".join(lines) + "\n"
-    parts = [head.rstrip("\n") + "\n"]
-    flat = {k: v for k, v in value.items() if _scalar(v)}
-    if flat:
-        parts.append(to_markdown(flat, title="values", level=level + 1))
-    for k, v in value.items():
-        if not _scalar(v):
-            parts.append(to_markdown(v, title=str(k), level=level + 1))
-    return "\n".join(parts)
-
-
 def _log_info(rec: Any, *, result: Result, specs: Mapping[str, Any] | None) -> None:
     import rerun as rr
 
@@ -625,7 +625,7 @@ def _log_info(rec: Any, *, result: Result, specs: Mapping[str, Any] | None) -> N
     for key in _INFO_KEYS:
         text = to_markdown(docs[key], title=key)
         if key == "scenario":
-            text += f"\n**status**: {_cell(result.status)}, {result.n} samples\n"
+            text += f"\n**status**: {cell(result.status)}, {result.n} samples\n"
         rec.log(f"info/{key}", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
 
 
@@ -658,10 +658,17 @@ class Recording:
     """
 
     application_id: str
+    recording_id: str = ""
     temporal: dict[str, dict[str, tuple[NDArray[np.float64], list[Any]]]] = field(default_factory=dict)
     static: dict[str, dict[str, Any]] = field(default_factory=dict)
     views: list[View] = field(default_factory=list)
     blueprint_entities: list[str] = field(default_factory=list)
+
+    @property
+    def name(self) -> str | None:
+        """The recording's name in the viewer (``record(name=...)``), or ``None``."""
+        rows = self.static.get("__properties", {}).get("RecordingInfo:name")
+        return str(rows[0]) if rows else None
 
     @property
     def entities(self) -> list[str]:
@@ -701,33 +708,53 @@ def _data_columns(batch: Any) -> dict[str, list[Any]]:
     return out
 
 
-def read_recording(path: str | Path) -> Recording:
+def read_recording(path: str | Path, *, application_id: str | None = None) -> Recording:
     """Read an ``.rrd`` written by :func:`record` (or any rerun recording on :data:`TIMELINE`).
 
     Parameters
     ----------
     path
         The ``.rrd`` file.
+    application_id
+        Which recording of a file of many (:mod:`heli_mj.media.recording_set`) by its application id;
+        ``None``: the file's first.
 
     Returns
     -------
     Recording
         Entities, per-entity samples (times in seconds), static values and blueprint views.
     """
+    reader = open_rrd(path)
+    stores = reader.recordings()
+    if application_id is not None:
+        stores = [s for s in stores if s.application_id == application_id]
+        if not stores:
+            found = ", ".join(s.application_id for s in reader.recordings())
+            raise InputError(f"{str(path)!r} holds no recording of application {application_id!r}; it holds {found}")
+    return read_store(reader, stores[0])
+
+
+def open_rrd(path: str | Path) -> Any:
+    """A :class:`rerun.chunk.RrdReader` of an ``.rrd`` file holding at least one recording store."""
     os.environ.setdefault("RERUN_ANALYTICS", "0")
-    import pyarrow as pa
     from rerun.chunk import RrdReader
 
     p = Path(path)
     if not p.is_file():
         raise InputError(f"no recording at {str(p)!r}")
     reader = RrdReader(p)
-    stores = reader.recordings()
-    if not stores:
+    if not reader.recordings():
         raise InputError(f"{str(p)!r} holds no recording store")
-    out = Recording(application_id=stores[0].application_id)
+    return reader
+
+
+def read_store(reader: Any, store: Any) -> Recording:
+    """One recording store of an open ``RrdReader`` (:func:`open_rrd`), with the views of its application's blueprints."""
+    import pyarrow as pa
+
+    out = Recording(application_id=store.application_id, recording_id=store.recording_id)
     parts: dict[str, dict[str, list[tuple[NDArray, list[Any]]]]] = {}
-    for chunk in reader.stream(store=stores[0]).to_chunks():
+    for chunk in reader.stream(store=store).to_chunks():
         entity = chunk.entity_path.lstrip("/")
         batch = chunk.to_record_batch()
         columns = _data_columns(batch)
@@ -747,8 +774,8 @@ def read_recording(path: str | Path) -> Recording:
             order = np.argsort(t, kind="stable")
             keep = [i for i in order if rows[i] is not None]
             out.temporal.setdefault(entity, {})[comp] = (t[keep], [rows[i] for i in keep])
-    for store in reader.blueprints():
-        for chunk in reader.stream(store=store).to_chunks():
+    for blueprint in (b for b in reader.blueprints() if b.application_id == store.application_id):
+        for chunk in reader.stream(store=blueprint).to_chunks():
             entity = chunk.entity_path.lstrip("/")
             out.blueprint_entities.append(entity)
             cols = _data_columns(chunk.to_record_batch())
