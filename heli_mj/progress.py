@@ -21,6 +21,15 @@ task costs nothing, when stderr is not a terminal (a pipe, a file, a test's capt
 :func:`set_enabled` ``(False)`` (the command line calls it for ``--json``: its output is the document,
 unchanged). stdout stays the command's: lines printed while a task is on screen appear above it
 when stdout is the same terminal, and go to stdout untouched when it is redirected.
+
+A command's own lines beside a task go through :func:`echo`: on the display's terminal each line is
+printed whole above the live lines once it ends (``run``'s ``[3/16] pitch+15 (locked travel) ...``
+and its verdict, written in two pieces, become one line), so the terminal shows one clean display;
+anywhere else the text is written as ``print`` writes it, piece by piece, unchanged::
+
+    progress.echo(f"[{k}/{n}] {name} ...", end="")
+    progress.echo(" pass (0.4 s)")
+    progress.echo("heat maps: 9x9 grid", err=True)  # a status line on stderr
 """
 
 from __future__ import annotations
@@ -31,12 +40,13 @@ import threading
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["Task", "enabled", "quiet", "set_enabled", "task"]
+__all__ = ["Task", "echo", "enabled", "quiet", "set_enabled", "task"]
 
 _lock = threading.Lock()
 _forced: bool | None = None  # set_enabled(); None: on when stderr is a terminal
 _display: Any = None  # the rich Progress on screen, while any task is open
 _open = 0  # tasks open on it
+_pending: dict[bool, str] = {}  # echo()'s unfinished line on the display's terminal, by stream (err or not)
 
 
 def set_enabled(flag: bool | None) -> None:
@@ -123,10 +133,54 @@ def task(description: str, *, total: float | None = None, unit: str = "") -> Ite
         with _lock:
             _open -= 1
             if _open == 0:
+                for rest in _pending.values():  # an unfinished line (a stop mid-case) is not lost
+                    _print_above(display, rest)
+                _pending.clear()
                 display.stop()
                 _display = None
             else:
                 display.remove_task(task_id)
+
+
+def echo(text: str, *, end: str = "\n", err: bool = False) -> None:
+    """Write the command's own text to stdout (``err``: stderr), beside any progress on screen.
+
+    Parameters
+    ----------
+    text, end
+        As :func:`print`'s (``end=""``: the line goes on in the next call).
+    err
+        Write to stderr (a status line) instead of stdout (the command's output).
+
+    With a :func:`task` on screen and the stream on the display's terminal, the text is kept until its
+    line ends and the whole line is then printed above the live lines (rich's console: no markup, no
+    highlighting, wrapped by the terminal). Otherwise it is written at once, as
+    ``print(text, end=end, file=stream, flush=True)``: a pipe, a file, ``--json`` or no task see the
+    same bytes as before.
+    """
+    stream = sys.stderr if err else sys.stdout
+    with _lock:
+        display = _display
+        if display is None or not _terminal(stream):
+            print(text, end=end, file=stream, flush=True)
+            return
+        done, newline, rest = (_pending.pop(err, "") + text + end).rpartition("\n")
+        if rest:
+            _pending[err] = rest
+        if newline:
+            _print_above(display, done)
+
+
+def _terminal(stream: Any) -> bool:
+    """Whether ``stream`` (or the file rich redirects while a display is on screen) is a terminal."""
+    stream = getattr(stream, "rich_proxied_file", stream)
+    isatty = getattr(stream, "isatty", None)
+    return bool(isatty and isatty())
+
+
+def _print_above(display: Any, text: str) -> None:
+    """``text`` as finished lines above the live display (printed as written: no markup, no highlighting)."""
+    display.console.print(text, markup=False, highlight=False, emoji=False, soft_wrap=True)
 
 
 def _new_display() -> Any:

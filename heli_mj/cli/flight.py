@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 from heli_mj.cli.common import CliError, holder, note_takeover, out_folder, params_of, print_json
 from heli_mj.errors import InputError
 from heli_mj.files import check_writable, output_set
+from heli_mj.progress import echo
 from heli_mj.progress import task as progress_task
 from heli_mj.sim.scenario import CONTROLLER_HELP, EXTERNAL, load_scenario, scenario_names, table2_names
 
@@ -302,7 +303,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         videos=args.videos,
         all_videos=args.all_videos,
         video_options=_video_options(args),
-        progress=lambda text: print(text, end="", flush=True),
+        progress=lambda text: echo(text, end=""),  # whole lines above the bar on a terminal
         on_lock=lambda lock: note_takeover(args, lock),
     )
     cases, filmed = result.cases, result.filmed

@@ -23,13 +23,13 @@ import contextlib
 import json
 import math
 import re
-import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from heli_mj.errors import InputError
 from heli_mj.files import Interrupted, ensure_folder, folder_lock
+from heli_mj.progress import echo
 from heli_mj.tune.defaults import (
     BUDGET,
     LINEAR_GRID,
@@ -202,11 +202,11 @@ def _search(args: argparse.Namespace, *, plan: Plan, base: Tuning, out: Path, lo
     from heli_mj.tune.validate import check_points, write_heatmaps  # deferred (start-up): the parser imports it
 
     t0 = time.perf_counter()
-    print(
+    echo(  # the status lines on stderr: above any progress display on a terminal
         f"heli-mj tune: {args.controller} on {len(plan.scenarios)} case(s), {plan.travel} rig, box "
         f"L_p {plan.box.lp[0]:g}..{plan.box.lp[1]:g}, M_q {plan.box.mq[0]:g}..{plan.box.mq[1]:g}; "
         f"linear screen {plan.linear_n}x{plan.linear_n}, {len(plan.points)} nonlinear points; budget {args.budget}",
-        file=sys.stderr,
+        err=True,
     )
 
     try:
@@ -242,7 +242,7 @@ def _search(args: argparse.Namespace, *, plan: Plan, base: Tuning, out: Path, lo
     )
     winner = to_tuning(res.best_x, name=args.name, description=description, travel=base.travel, like=base, rig=args.rig)
     grid = grid_points(box=plan.box, n=args.map_grid, name="--map-grid")
-    print(f"heat maps: {args.map_grid}x{args.map_grid} grid, {base.name} and {args.name}", file=sys.stderr)
+    echo(f"heat maps: {args.map_grid}x{args.map_grid} grid, {base.name} and {args.name}", err=True)
     before = check_points(plan=plan, tuning=base, points=grid)
     after = check_points(plan=plan, tuning=winner, points=grid)
     comments = [
@@ -339,10 +339,10 @@ def _validate(args: argparse.Namespace, plan: Plan, out: Path | None) -> int:
     unseen = random_points(box=plan.box, n=args.points, seed=args.validation_seed)
     if out is not None:
         ensure_folder(out)  # writable, before the runs (and after every size check)
-    print(
+    echo(
         f"heli-mj tune --validate {tuning.name}: {len(plan.scenarios)} case(s), {plan.travel} rig; "
         f"{args.grid}x{args.grid} grid and {args.points} unseen random points (seed {args.validation_seed})",
-        file=sys.stderr,
+        err=True,
     )
     g = check_points(plan=plan, tuning=tuning, points=grid)
     u = check_points(plan=plan, tuning=tuning, points=unseen)

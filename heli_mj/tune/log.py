@@ -15,7 +15,6 @@ search's, or another search's, refuses the resume.
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Annotated, Any
@@ -24,6 +23,7 @@ from pydantic import ValidationError
 
 from controllers.schema import Choice, Number, Schema, describe
 from heli_mj.errors import InputError
+from heli_mj.progress import echo
 from heli_mj.sim.journal import LineError, check_appendable, json_value, read_journal, rewrite
 from heli_mj.tune.score import Score
 
@@ -93,7 +93,7 @@ def read_log(path: Path, *, header: dict[str, Any]) -> dict[Key, Score]:
             )
     check_appendable(path, what="search log")
     if journal.dropped:
-        print(journal.note(), file=sys.stderr)
+        echo(journal.note(), err=True)
         rewrite(journal)
     cache: dict[Key, Score] = {}
     for _, (key, score) in journal.records:

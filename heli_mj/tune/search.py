@@ -30,7 +30,6 @@ import json
 import math
 import numbers
 import os
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -44,6 +43,7 @@ from scipy.optimize import differential_evolution
 from controllers.tuning import AXES, TRAVEL_KEYS, AxisTuning, TravelTuning, Tuning, load_tuning
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_stop
+from heli_mj.progress import echo
 from heli_mj.progress import task as progress_task
 from heli_mj.tune.defaults import BUDGET, MAX_SPAN, POPSIZE, SEED, SPAN
 from heli_mj.tune.log import read_log
@@ -355,5 +355,5 @@ def write_text(path: Path, text: str) -> None:
 
 
 def stderr_progress(line: str) -> None:
-    """Progress printer: one line on stderr, flushed."""
-    print(line, file=sys.stderr, flush=True)
+    """Progress printer: one line on stderr, flushed (above the progress display on a terminal)."""
+    echo(line, err=True)
