@@ -11,8 +11,9 @@ How it is written
 Each run is recorded by :func:`heli_mj.media.recording.record`, as a file of its own would be (the same
 entities, rates and layout), into a part file beside the target. A collecting ``RecordingStream``, whose sink
 is the one file, forwards the part with ``log_file_from_path``: rerun's importer passes an ``.rrd``'s stores
-on as they are, ids and layout included, and the collector itself logs nothing, so the file holds exactly the
-runs' recordings (and their layouts). ``flush`` waits for the importer, then the part is removed. The file is
+on as they are, ids and layout included. The collector logs nothing itself and takes the first run's ids
+(its store is that run's), so the file holds exactly the runs' recordings and their layouts: no empty
+extra recording in the viewer's list. ``flush`` waits for the importer, then the part is removed. The file is
 written atomically (:func:`heli_mj.files.atomic_path`): an interrupted set leaves no file and no part behind.
 
 Why an application id per run
@@ -65,9 +66,10 @@ def application_id(name: str) -> str:
 class RecordingSet:
     """An open :func:`recording_set`: :meth:`add` records one run into the file as its own recording."""
 
-    def __init__(self, *, path: Path, collector: Any, timeout_s: float) -> None:
+    def __init__(self, *, path: Path, sink: Path, timeout_s: float) -> None:
         self.path = path
-        self._collector = collector
+        self._sink = sink  # the temporary file the collector writes (renamed to ``path`` at the end)
+        self._collector: Any = None  # made by the first add(), with the first run's ids
         self._timeout_s = timeout_s
         self._ids: dict[str, str] = {}  # application id -> name
 
@@ -120,12 +122,40 @@ class RecordingSet:
                 name=name,
                 recordings_panel=True,
             )
-            self._collector.log_file_from_path(part)
-            self._collector.flush(timeout_sec=self._timeout_s)  # waits for the importer: the part is read
+            collector = self._collector or self._open(first=part)
+            collector.log_file_from_path(part)
+            collector.flush(timeout_sec=self._timeout_s)  # waits for the importer: the part is read
         finally:
             part.unlink(missing_ok=True)
         self._ids[app] = name
         return app
+
+    def _open(self, *, first: Path | None) -> Any:
+        """The collecting stream, writing the file. It takes the first run's ids (read from its part), so its
+        own store is that run's and the viewer lists no extra, empty recording."""
+        import rerun as rr
+
+        store = open_rrd(first).recordings()[0] if first is not None else None
+        self._collector = rr.RecordingStream(
+            APPLICATION_ID if store is None else store.application_id,
+            recording_id=uuid.uuid4().hex if store is None else store.recording_id,
+            send_properties=False,
+        )
+        self._collector.set_sinks(rr.FileSink(self._sink))
+        return self._collector
+
+    def _close(self) -> None:
+        """Flush and end the file (its footer): a set with no run is a file with no recording."""
+        collector = self._collector or self._open(first=None)
+        try:
+            collector.flush(timeout_sec=self._timeout_s)
+        finally:
+            collector.disconnect()
+
+    def _abandon(self) -> None:
+        """Stop writing (the file is then dropped)."""
+        if self._collector is not None:
+            self._collector.disconnect()
 
 
 @contextlib.contextmanager
@@ -159,17 +189,16 @@ def recording_set(path: str | Path, *, timeout_s: float = 30.0) -> Iterator[Reco
     os.environ.setdefault("RERUN_ANALYTICS", "0")
     import rerun as rr
 
+    if not rr.is_enabled(rr.RecordingStream(APPLICATION_ID, send_properties=False)):  # a stream with no sink
+        raise RuntimeError("rerun logging is disabled (environment variable RERUN=off); unset it to record")
     with atomic_path(target, suffix=".rrd") as tmp:
-        # The collector's own recording gets nothing: the file holds the runs' stores alone.
-        collector = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4().hex, send_properties=False)
-        if not rr.is_enabled(collector):
-            raise RuntimeError("rerun logging is disabled (environment variable RERUN=off); unset it to record")
-        collector.set_sinks(rr.FileSink(tmp))
+        rrd = RecordingSet(path=target, sink=Path(tmp), timeout_s=float(timeout_s))
         try:
-            yield RecordingSet(path=target, collector=collector, timeout_s=float(timeout_s))
-            collector.flush(timeout_sec=float(timeout_s))
-        finally:
-            collector.disconnect()  # ends the file (its footer); atomic_path drops it on an error
+            yield rrd
+        except BaseException:
+            rrd._abandon()  # atomic_path drops the file
+            raise
+        rrd._close()
 
 
 def read_recordings(path: str | Path) -> list[Recording]:
