@@ -8,6 +8,7 @@ os.environ["MUJOCO_GL"] = "egl"
 os.environ["RERUN_ANALYTICS"] = "0"
 
 import json
+import re
 import subprocess
 from pathlib import Path
 
@@ -58,6 +59,21 @@ def test_each_run_is_its_own_recording(one: Path, back: dict[str, Recording], ru
     assert len({r.recording_id for r in back.values()}) == len(runs)
     assert {r.application_id for r in back.values()} == {application_id(n) for n in runs}
     assert application_id("roll+15-locked") == "heli_mj:roll_15-locked"
+
+
+def test_the_file_announces_only_the_runs_stores(one: Path, runs: dict[str, Result]) -> None:
+    # rerun's own reader of the stream (`rerun rrd print`): every store the file announces, data or not (the
+    # viewer lists an announced recording even with no data, as "<unknown>")
+    import sys
+
+    text = subprocess.run(
+        [sys.executable, "-m", "rerun", "rrd", "print", str(one)], capture_output=True, text=True, check=True
+    ).stdout
+    stores = set(re.findall(r'StoreId\(\s*(Recording|Blueprint),\s*"([^"]*)",\s*"([^"]*)"', text))
+    recordings = {(app, rid) for kind, app, rid in stores if kind == "Recording"}
+    assert {app for app, _ in recordings} == {application_id(n) for n in runs}
+    assert len(recordings) == len(runs)  # one recording id each, and no collector's of its own
+    assert {app for kind, app, _ in stores if kind == "Blueprint"} == {application_id(n) for n in runs}
 
 
 def test_each_recording_holds_its_runs_data(back: dict[str, Recording], runs: dict[str, Result], tmp_path) -> None:
