@@ -2,7 +2,7 @@
 
 :func:`campaign_runs` lists the cases (Table 2 on each rig, then the coupled design's travel cases on the
 free rig); :func:`run_campaign` flies them one after another, writes each case's files (CSV, NPZ, JSON and a
-rerun recording) into the folder's staging area, films the cases asked for (:mod:`heli_mj.media.pool`: on all
+rerun recording, or its recording in one file for all, :data:`RUN_RECORDING`) into the folder's staging area, films the cases asked for (:mod:`heli_mj.media.pool`: on all
 cores) and moves the whole set in with ``summary.json`` at the end (:func:`heli_mj.files.output_set`): an
 interrupted campaign leaves the folder as it was. It sits above :mod:`heli_mj.sim` and :mod:`heli_mj.media`,
 as it uses both.
