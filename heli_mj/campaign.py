@@ -150,6 +150,7 @@ def run_campaign(
             one = files.enter_context(recording_set(outset.staging / RUN_RECORDING)) if rrds and one_rrd else None
             for name, travel in runs:
                 say(f"[{len(cases) + 1}/{len(runs)}] {name} ({travel} travel) ...")
+                bar.update(note=f"{name} ({travel} travel) ...")  # the case in flight (its line ends when flown)
                 t0 = time.perf_counter()
                 case = fly(scenario=name, travel=travel, **options)
                 write_outputs(case=case, out_dir=outset.staging, with_csv=csv, precision="single")

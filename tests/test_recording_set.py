@@ -9,6 +9,7 @@ os.environ["RERUN_ANALYTICS"] = "0"
 
 import json
 import re
+import signal
 import subprocess
 from pathlib import Path
 
@@ -195,3 +196,32 @@ def test_view_streams_a_file_of_many_recordings(one: Path, tmp_path: Path, monke
     assert calls == [([str(viewer), "-"], str(one))]  # `rerun -` with the file on stdin: every recording listed
     assert main(["view", str(one), "--print-only"]) == 0
     assert f"rerun - < {one}" in capsys.readouterr().out
+
+
+def test_a_stopped_run_leaves_no_recording_file_nor_part(tmp_path: Path, monkeypatch) -> None:
+    from heli_mj import campaign
+    from heli_mj.files import Interrupted
+
+    flown: list[str] = []
+    real_fly = campaign.fly
+
+    def fly_two_then_stop(**kwargs):
+        if len(flown) == 2:
+            raise Interrupted(signal.SIGINT)
+        flown.append(kwargs["scenario"])
+        return real_fly(**kwargs)
+
+    monkeypatch.setattr(campaign, "fly", fly_two_then_stop)
+    out = tmp_path / "out"
+    with pytest.raises(Interrupted):
+        campaign.run_campaign(
+            out=out,
+            travels=["locked"],
+            options={"duration": 1.5},
+            rig="report",
+            holder="test",
+            one_rrd=True,
+            videos=False,
+        )
+    assert flown == ["roll+15", "roll-15"]
+    assert not [p for p in tmp_path.rglob("*") if p.suffix == ".rrd" or ".part" in p.name]
