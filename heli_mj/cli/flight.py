@@ -251,12 +251,12 @@ def cmd_view(args: argparse.Namespace) -> int:
         many = recording_count(path) > 1
     except InputError:  # a file rerun cannot read: the viewer says why as it opens it
         many = False
-    how = (
-        f"  rerun - < {path}\n(streamed, so the viewer lists every recording; "
-        f"'rerun {path}' opens only the first while rerun's Settings > Viewer catalog > "
-        "'Load files via Viewer catalog' is on)"
+    arg = f"- < {path}" if many else str(path)  # what follows `rerun` on a command line
+    how = f"  rerun {arg}\n" + (
+        f"(streamed, so the viewer lists every recording; 'rerun {path}' opens only the first while rerun's "
+        "Settings > Viewer catalog > 'Load files via Viewer catalog' is on)"
         if many
-        else f"  rerun {path}\n(or the web viewer, from any machine with a browser: rerun --web-viewer {path})"
+        else f"(or the web viewer, from any machine with a browser: rerun --web-viewer {path})"
     )
     if args.print_only:
         print(f"to open {path}:\n{how}")
@@ -264,7 +264,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     if viewer is None:
         print(
             f"the rerun viewer is not on PATH here (it is the 'rerun' command rerun-sdk installs beside heli-mj: "
-            f"activate the environment heli-mj is installed in, or run '{sys.executable} -m rerun {path}'); "
+            f"activate the environment heli-mj is installed in, or run '{sys.executable} -m rerun {arg}'); "
             f"to open {path}:\n{how}"
         )
         return 0
