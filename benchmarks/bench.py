@@ -587,6 +587,31 @@ def _head(res: Result, seconds: float) -> Result:
     )
 
 
+def _one_rrd_cost(b: Bench, *, res: Result, folder: Path, repeats: int) -> None:
+    """``run --one-rrd``: four runs as four recordings of one file against four files of one, in one run."""
+    from heli_mj.media.recording import record
+    from heli_mj.media.recording_set import recording_set
+
+    def files() -> None:
+        for k in range(4):
+            record(result=res, path=folder / f"case{k}.rrd")
+
+    def one_file() -> None:
+        with recording_set(folder / "set.rrd") as rrd:
+            for k in range(4):
+                rrd.add(result=res, name=f"case{k}")
+
+    alone = b.add("f_record_4files", "  4 runs, a file each", "s", timed(files, repeats=repeats, warmup=0)[0])
+    together = b.add(
+        "f_record_set4",
+        "  4 runs, each its own recording of one file (run --one-rrd)",
+        "s",
+        timed(one_file, repeats=repeats, warmup=1)[0],
+        note=f"file {(folder / 'set.rrd').stat().st_size / 1e6:.1f} MB",
+    )
+    b.ratio("f_set_over_files", "(f) 4 runs into one .rrd / into 4 .rrd files", together.best / alone.best)
+
+
 def outputs_cost(b: Bench, *, res: Result, repeats: int, video_repeats: int) -> None:
     from heli_mj.media.recording import record
     from heli_mj.media.video import render_video
@@ -608,6 +633,7 @@ def outputs_cost(b: Bench, *, res: Result, repeats: int, video_repeats: int) -> 
             "%",
             [100 * t / run_wall for t in times],
         )
+        _one_rrd_cost(b, res=res, folder=Path(tmp), repeats=repeats)
         fps, seconds = 30, 3.0
         clip = _head(res, seconds)
         mp4 = Path(tmp) / "run.mp4"
