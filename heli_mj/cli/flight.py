@@ -314,9 +314,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(metrics_table(cases=cases, explain_na=note is None))
     kinds = (["csv"] if args.csv else []) + ["npz", "json"] + (["rrd"] if args.rrds and not args.one_rrd else [])
     shown = "".join(f", {out / f'{c.stem}.mp4'}" for c in filmed) if len(filmed) < len(cases) else ""
-    shown += f", {out / RUN_RECORDING} (every case its own recording)" if args.rrds and args.one_rrd else ""
     if filmed and not shown:
         kinds.append("mp4")
+    shown += f", {out / RUN_RECORDING} (every case its own recording)" if args.rrds and args.one_rrd else ""
     print(
         f"\nwrote {out}/<scenario>-<travel>.{{{','.join(kinds)}}}{shown} and {out / 'summary.json'} "
         f"in {time.perf_counter() - start:.0f} s"
