@@ -1,6 +1,6 @@
 """The MATLAB / Octave script written beside an exported ``FILE.mat``: load it, build each block as ``ss``, run a step.
 
-:func:`matlab_script` is the text of ``FILE.m`` for the document :mod:`heli_mj.export` wrote to ``FILE.mat``.
+:func:`matlab_script` is the text of ``FILE.m`` for the document :mod:`heli_mj.sim.gains_file` wrote to ``FILE.mat``.
 The script names every numeric field the ``.mat`` holds (its path, ``S.<block>.Phi``, and size), loads the file,
 builds each compensator block as a discrete state-space object at the file's sample time, and simulates it
 (``lsim``) for one second of a 1-degree step of the block's first reference, the measurements held at the
@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from heli_mj import __version__
+from heli_mj._version import __version__
 
 __all__ = ["matlab_script", "numeric_fields"]
 

@@ -16,11 +16,11 @@ import time
 import numpy as np
 import pytest
 
+from heli_mj import budget
 from heli_mj.cli import main
 from heli_mj.errors import InputError
 from heli_mj.plant.identify import Run, identify
 from heli_mj.plant.params import Params
-from heli_mj.sim import budget
 from heli_mj.sim.batch import simulate_batch
 from heli_mj.sim.setup import resolve_options
 from heli_mj.sim.simulate import simulate

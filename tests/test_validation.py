@@ -20,10 +20,11 @@ import tracemalloc
 
 import pytest
 
+from heli_mj import budget
 from heli_mj.cli import main
 from heli_mj.errors import InputError
+from heli_mj.plant import names
 from heli_mj.plant.params import OUT_OF_RANGE_HINT, Params, describe_fields
-from heli_mj.sim import budget
 from heli_mj.sim.cases import fly
 from heli_mj.sim.scenario import ScenarioError, load_scenario, parse_scenario
 from heli_mj.sim.setup import MAX_DURATION, resolve_options
@@ -100,10 +101,13 @@ def test_memory_estimate_bounds_the_measured_peak():
         batch = tracemalloc.get_traced_memory()[1] - base
     finally:
         tracemalloc.stop()
-    assert single <= budget.record_bytes(duration=duration, timestep=0.001, nsim=1, keep_qpos=True)
-    assert batch <= budget.record_bytes(duration=duration, timestep=0.001, nsim=4, keep_qpos=False)
+    assert single <= budget.record_bytes(duration=duration, timestep=0.001, nsim=1, qpos_floats=len(names.JOINTS))
+    assert batch <= budget.record_bytes(duration=duration, timestep=0.001, nsim=4)
     # ...and the longest run accepted fits the limit (so a single run is bounded by its duration).
-    assert budget.record_bytes(duration=MAX_DURATION, timestep=0.001, keep_qpos=True) <= budget.MAX_RECORD_BYTES
+    assert (
+        budget.record_bytes(duration=MAX_DURATION, timestep=0.001, qpos_floats=len(names.JOINTS))
+        <= budget.MAX_RECORD_BYTES
+    )
 
 
 def test_connect_not_a_url_refused_before_any_file_is_written(tmp_path, capsys):

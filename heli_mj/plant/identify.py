@@ -34,6 +34,7 @@ import scipy.optimize
 import scipy.stats
 from numpy.typing import NDArray
 
+from heli_mj.budget import check_replay
 from heli_mj.errors import InputError
 from heli_mj.files import check_stop
 from heli_mj.logs import MIN_SAMPLES, Run, RunFileError, read_log
@@ -43,7 +44,6 @@ from heli_mj.plant.fit_intervals import sandwich_intervals, sensor_intervals
 from heli_mj.plant.model import Travel, build_model, indices, step
 from heli_mj.plant.params import LAG_FIELDS, RIG_FIELDS, Params
 from heli_mj.plant.thrust_curve import model_curves
-from heli_mj.sim.budget import check_replay
 
 __all__ = [
     "MIN_SAMPLES",

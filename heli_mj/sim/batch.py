@@ -28,10 +28,11 @@ from typing import Any
 import numpy as np
 
 from controllers.tuning import Tuning
+from heli_mj.budget import check_record
 from heli_mj.errors import InputError
+from heli_mj.plant import names
 from heli_mj.plant.params import Params
 from heli_mj.sim.arguments import check_plant, check_plants, check_seeds
-from heli_mj.sim.budget import check_record
 from heli_mj.sim.given import given_controller
 from heli_mj.sim.result import AxisGains, Result, RunInfo
 from heli_mj.sim.scenario import Scenario
@@ -178,7 +179,7 @@ def simulate_resolved(
         duration=opts.duration,
         timestep=opts.duration / opts.n,
         nsim=len(plist),
-        keep_qpos=keep_qpos,
+        qpos_floats=len(names.JOINTS) if keep_qpos else 0,
         what=f"params ({len(plist)} simulations)",
     )
     offsets = list(initial_offsets) if initial_offsets is not None else None

@@ -5,7 +5,7 @@ flies (:class:`~controllers.compensator.Compensator`, named for the rig's signal
 :func:`heli_mj.sim.simulate.simulate`, :func:`heli_mj.sim.batch.simulate_batch` and :func:`heli_mj.fly` take
 as ``gains=``. It accepts
 
-* a gains file as ``heli-mj design --export`` writes it (``.json`` or ``.mat``, :mod:`heli_mj.export`):
+* a gains file as ``heli-mj design --export`` writes it (``.json`` or ``.mat``, :mod:`heli_mj.sim.gains_file`):
   its blocks flown as written, at the file's period (the run's control period must be it);
 * designs (:class:`controllers.lq.Design`: your gains through :func:`controllers.given.given_gains`, or a
   shipped design), by block: ``{"roll": ..., "pitch": ...}`` on each axis's plant, or ``{"travel": ...}``
@@ -36,11 +36,11 @@ from controllers.compensator import Compensator
 from controllers.discrete import zoh
 from controllers.lq import Design
 from heli_mj.errors import InputError
-from heli_mj.export import read_gains, write_gains
 from heli_mj.linear.linearize import linearize
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel
 from heli_mj.plant.params import Params
+from heli_mj.sim.gains_file import read_gains, write_gains
 from heli_mj.sim.setup import bind_axis
 
 __all__ = ["GivenController", "closed_loop_poles", "given_controller"]
@@ -153,7 +153,7 @@ class GivenController:
         """Write the records at ``period`` (default theirs; s) about ``params``' design point as a gains file.
 
         The file :func:`given_controller` (and ``heli-mj simulate --gains FILE``) reads back; the format of
-        ``heli-mj design --export`` (:mod:`heli_mj.export`).
+        ``heli-mj design --export`` (:mod:`heli_mj.sim.gains_file`).
         """
         T = period if period is not None else self.period
         if T is None:

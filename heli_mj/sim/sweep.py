@@ -36,12 +36,12 @@ from typing import Any
 import numpy as np
 
 from controllers.tuning import Tuning, load_tuning
+from heli_mj.budget import MAX_POINTS, check_record
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_stop, ensure_folder, folder_lock, signals_deferred, wait_results
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
 from heli_mj.sim.arguments import check_folder
 from heli_mj.sim.batch import simulate_batch
-from heli_mj.sim.budget import MAX_POINTS, check_record
 from heli_mj.sim.cases import json_default, write_json
 from heli_mj.sim.cluster import SCHEDULER_TIMEOUT_S, dask_executor
 from heli_mj.sim.journal import check_appendable, read_journal, rewrite
@@ -68,7 +68,7 @@ __all__ = [
     "sweep_files",
 ]
 
-#: The most points one sweep accepts (the study budget, :data:`heli_mj.sim.budget.MAX_POINTS`).
+#: The most points one sweep accepts (the study budget, :data:`heli_mj.budget.MAX_POINTS`).
 MAX_SWEEP_POINTS = MAX_POINTS
 
 #: Per-axis metrics a sweep can rank by (the commanded axis's).
@@ -642,7 +642,6 @@ def _sweep_points(
         duration=opts.duration,
         timestep=timestep,
         nsim=min(chunk_size, n_points),
-        keep_qpos=False,
         what=f"chunk_size={chunk_size} (samples per chunk, of {n_points})",
     )
     if points is not None:

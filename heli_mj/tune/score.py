@@ -44,13 +44,13 @@ from controllers.discrete import zoh
 from controllers.errors import DesignInputError
 from controllers.schedule import Schedule
 from controllers.tuning import Tuning
+from heli_mj.budget import check_count, pieces
 from heli_mj.errors import InputError
 from heli_mj.linear.linearize import linearize
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel, check_travel
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, Params
 from heli_mj.sim.batch import simulate_batch
-from heli_mj.sim.budget import check_count, pieces
 from heli_mj.sim.metrics import Metrics, compute_metrics
 from heli_mj.sim.scenario import Scenario, load_scenario, table2_names
 from heli_mj.sim.setup import design_controllers, resolve_options, timestep_of
@@ -138,7 +138,7 @@ class Box:
 
 
 def grid_points(*, box: Box, n: int, name: str = "grid n") -> list[Point]:
-    """An ``n x n`` grid of ``box`` (``2 <= n``, ``n x n`` at most :data:`~heli_mj.sim.budget.MAX_POINTS`), ``L_p`` major.
+    """An ``n x n`` grid of ``box`` (``2 <= n``, ``n x n`` at most :data:`~heli_mj.budget.MAX_POINTS`), ``L_p`` major.
 
     ``name`` is how a message names ``n`` (``"--map-grid"``); the size is checked before any point is built.
     """

@@ -18,9 +18,9 @@ import numpy as np
 
 from controllers.tuning import Tuning
 from heli_mj import progress
+from heli_mj.budget import check_count
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path
-from heli_mj.sim.budget import check_count
 from heli_mj.tune.defaults import VALIDATION_GRID, VALIDATION_POINTS, VALIDATION_SEED
 from heli_mj.tune.score import Box, Plan, Point, fly_points, grid_points, linearly_stable
 

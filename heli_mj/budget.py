@@ -32,7 +32,6 @@ from __future__ import annotations
 import math
 
 from heli_mj.errors import InputError
-from heli_mj.plant import names
 
 __all__ = [
     "MAX_POINTS",
@@ -63,7 +62,7 @@ RECORD_FLOATS_PER_STEP = 45
 _FLOAT_BYTES = 8
 
 
-def record_bytes(*, duration: float, timestep: float, nsim: int = 1, keep_qpos: bool = False) -> int:
+def record_bytes(*, duration: float, timestep: float, nsim: int = 1, qpos_floats: int = 0) -> int:
     """Bytes of the record of ``nsim`` runs of ``duration`` s at ``timestep`` s per step.
 
     Parameters
@@ -74,29 +73,30 @@ def record_bytes(*, duration: float, timestep: float, nsim: int = 1, keep_qpos: 
         Physics timestep, s (the model's, 0.001).
     nsim
         Simulations recorded together (a batch, a sweep chunk).
-    keep_qpos
-        Whether each run's ``(n + 1, nq)`` trajectory is kept too (one float per joint and step).
+    qpos_floats
+        Floats per step of a kept ``(n + 1, nq)`` trajectory: the model's ``nq`` (one per joint) where each run's
+        trajectory is kept too, 0 where it is not.
     """
     steps = round(duration / timestep) + 1
-    floats = RECORD_FLOATS_PER_STEP + (len(names.JOINTS) if keep_qpos else 0)
+    floats = RECORD_FLOATS_PER_STEP + int(qpos_floats)
     return int(nsim) * steps * floats * _FLOAT_BYTES
 
 
-def largest_nsim(*, duration: float, timestep: float, keep_qpos: bool = False) -> int:
+def largest_nsim(*, duration: float, timestep: float, qpos_floats: int = 0) -> int:
     """The most simulations of ``duration`` s whose records fit in :data:`MAX_RECORD_BYTES` (0 if none)."""
-    return MAX_RECORD_BYTES // record_bytes(duration=duration, timestep=timestep, nsim=1, keep_qpos=keep_qpos)
+    return MAX_RECORD_BYTES // record_bytes(duration=duration, timestep=timestep, nsim=1, qpos_floats=qpos_floats)
 
 
-def check_record(*, duration: float, timestep: float, nsim: int = 1, keep_qpos: bool = False, what: str) -> None:
+def check_record(*, duration: float, timestep: float, nsim: int = 1, qpos_floats: int = 0, what: str) -> None:
     """Raise :class:`~heli_mj.errors.InputError` if the record would exceed :data:`MAX_RECORD_BYTES`.
 
     ``what`` names the value to change (e.g. ``"chunk_size=3000"``); the message gives the
     estimate, the limit and the largest count that fits.
     """
-    need = record_bytes(duration=duration, timestep=timestep, nsim=nsim, keep_qpos=keep_qpos)
+    need = record_bytes(duration=duration, timestep=timestep, nsim=nsim, qpos_floats=qpos_floats)
     if need <= MAX_RECORD_BYTES:
         return
-    fit = largest_nsim(duration=duration, timestep=timestep, keep_qpos=keep_qpos)
+    fit = largest_nsim(duration=duration, timestep=timestep, qpos_floats=qpos_floats)
     advice = (
         f"at most {fit} simulation(s) of {duration:g} s fit"
         if fit >= 1
