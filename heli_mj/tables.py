@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from heli_mj.linear.linearize import Linearization
+from heli_mj.sim.scenario import is_coupled
 
 __all__ = [
     "design_markdown",
@@ -95,7 +96,7 @@ def not_applicable(case: Any) -> str | None:
     sc = case.scenario
     controller = case.result.info.controller if case.result.info is not None else sc.controller
     rolls = sc.initial_roll != 0.0 or "roll" in sc.commanded_axes
-    if case.travel != "free" or controller.startswith("travel-") or not rolls or case.metrics.passed:
+    if case.travel != "free" or is_coupled(controller) or not rolls or case.metrics.passed:
         return None
     what = "roll step" if "roll" in sc.commanded_axes else "held roll"
     return f"n/a: {what} on a free rig spins travel"

@@ -23,6 +23,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     from heli_mj.linear.analytic import analytic_model
     from heli_mj.linear.linearize import linearize
     from heli_mj.plant.rig import recommended_tuning
+    from heli_mj.sim.scenario import is_coupled
     from heli_mj.tables import design_table
 
     p = params_of(args)
@@ -36,7 +37,7 @@ def cmd_design(args: argparse.Namespace) -> int:
         raise CliError(f"--rate-hz {args.rate_hz:g} applies to --export only; add --export FILE.mat|FILE.json")
     rate_hz = args.rate_hz if args.rate_hz is not None else 1000.0
     tuning = load_tuning(args.tuning or recommended_tuning(params=p)).require(controller=args.controller)
-    coupled = args.controller.startswith("travel-")
+    coupled = is_coupled(args.controller)
     if (coupled or args.controller.endswith("-scheduled")) and args.model != "mujoco":
         raise CliError(f"--controller {args.controller} is designed on the MuJoCo linearisation only (--model mujoco)")
     out: dict[str, Any] = {}

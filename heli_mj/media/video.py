@@ -80,6 +80,7 @@ from heli_mj.media.overlay import draw_overlay
 from heli_mj.media.recording import model_for, nearest_samples
 from heli_mj.plant import names
 from heli_mj.sim.result import Result
+from heli_mj.sim.scenario import is_coupled
 
 __all__ = [
     "BACKENDS",
@@ -362,7 +363,7 @@ def _overlay_lines(result: Result, k: int, t: float) -> list[str]:
             "  ".join(f"{name} {math.degrees(float(result.signals[key][k])):+.1f} deg" for name, key in angles)
         )
     info = result.info
-    if "psi_ref" in result.signals and info is not None and info.controller.startswith("travel-"):
+    if "psi_ref" in result.signals and info is not None and is_coupled(info.controller):
         # A coupled design follows a travel reference: show it beside the angles.
         lines.append(f"travel reference {math.degrees(float(result.signals['psi_ref'][k])):+.1f} deg")
     # The health monitor's latest alarm raised by now (heli_mj.sim.faults).

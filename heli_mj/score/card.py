@@ -57,7 +57,7 @@ from heli_mj.sim.batch import simulate_batch
 from heli_mj.sim.given import given_controller
 from heli_mj.sim.metrics import compute_metrics
 from heli_mj.sim.result import Result, RunInfo
-from heli_mj.sim.scenario import CONTROLLERS
+from heli_mj.sim.scenario import CONTROLLERS, is_coupled
 from heli_mj.sim.user import fly_controller_batch, resolve_controller
 
 __all__ = ["TAU_S", "V_REF", "Contender", "RunScore", "ScoreCard", "contender", "score", "user_contender"]
@@ -224,9 +224,7 @@ def _itae(result: Result) -> float:
     info = _info(result)
     sc = info.scenario
     t = result.time
-    axes = list(sc.commanded_axes) or [
-        a for a in names.AXES if not (a == "roll" and info.controller.startswith("travel-"))
-    ]
+    axes = list(sc.commanded_axes) or [a for a in names.AXES if not (a == "roll" and is_coupled(info.controller))]
     parts = []
     for axis in axes:
         sig = names.AXIS_ANGLE[axis]

@@ -49,7 +49,7 @@ from controllers.analysis import RISE_TIME_LIMITS, SETTLING_THRESHOLD, settling_
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel
 from heli_mj.sim.result import Result
-from heli_mj.sim.scenario import CONTROLLERS, Scenario
+from heli_mj.sim.scenario import CONTROLLERS, Scenario, is_coupled
 
 __all__ = [
     "SETTLING_BAND",
@@ -327,7 +327,7 @@ def compute_metrics(*, result: Result, scenario: Scenario, V_coll0: float | None
     # and a controller of your own (heli_mj.sim.user) on a scenario for them, one that steps travel or bounds the
     # roll (max_roll_deg; only a roll turns travel).
     own = controller not in CONTROLLERS and ("travel" in scenario.commanded_axes or "max_roll_deg" in specs)
-    coupled = controller.startswith("travel-") or own
+    coupled = is_coupled(controller) or own
     for axis in names.AXES:
         sig = names.AXIS_ANGLE[axis]
         y = result[sig]

@@ -99,6 +99,14 @@ CONTROLLERS = (
     "travel-dofb-scheduled",
     EXTERNAL,
 )
+#: The coupled free-rig designs (:mod:`controllers.coupled`): one MIMO compensator on both channels, following
+#: pitch and travel references (roll is their inner variable); they fly the free rig only.
+COUPLED_CONTROLLERS: tuple[str, ...] = (
+    "travel-lqservo",
+    "travel-dofb",
+    "travel-lqservo-scheduled",
+    "travel-dofb-scheduled",
+)
 #: What each controller is, for listings (``heli-mj design --help``, ``heli-mj scenarios``).
 CONTROLLER_HELP: dict[str, str] = {
     "lqr": "per-axis full-state LQR with N-bar (roll, pitch)",
@@ -301,6 +309,15 @@ class Scenario:
             "faults": [f.as_dict() for f in self.faults],
             "expect_alarms": list(self.expect_alarms),
         }
+
+
+def is_coupled(controller: str) -> bool:
+    """Whether ``controller`` (a run's controller label) is one of the :data:`COUPLED_CONTROLLERS`.
+
+    Any other label (a per-axis design, :data:`EXTERNAL`, a gains file's ``gains:<file>``, your own controller's
+    ``module:object``) is not.
+    """
+    return controller in COUPLED_CONTROLLERS
 
 
 def _step_dict(s: Step) -> dict[str, Any]:

@@ -64,7 +64,7 @@ from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
 from heli_mj.sim import faults as flt
 from heli_mj.sim import schedule as sched
 from heli_mj.sim.faults import Alarm
-from heli_mj.sim.scenario import EXTERNAL, REFERENCE_AXES, Scenario, load_scenario
+from heli_mj.sim.scenario import COUPLED_CONTROLLERS, EXTERNAL, REFERENCE_AXES, Scenario, load_scenario
 
 __all__ = [
     "CHECK_EVERY",
@@ -139,13 +139,6 @@ AxisDesign = LqrDesign | LqServoDesign | DofbDesign
 CoupledDesign = CoupledServoDesign | CoupledDofbDesign
 Design = AxisDesign | CoupledDesign | ScheduledDesign
 
-#: The coupled free-rig designs (:mod:`controllers.coupled`): one MIMO compensator on both channels.
-COUPLED_CONTROLLERS: tuple[str, ...] = (
-    "travel-lqservo",
-    "travel-dofb",
-    "travel-lqservo-scheduled",
-    "travel-dofb-scheduled",
-)
 #: The output-feedback designs (they read the encoders, so the sensor model applies to them).
 OUTPUT_FEEDBACK: tuple[str, ...] = ("dofb", "travel-dofb", "dofb-scheduled", "travel-dofb-scheduled")
 #: The controllers that read the encoders as sensed: the output-feedback designs and an external controller.

@@ -191,6 +191,7 @@ def run(args: argparse.Namespace) -> int:
 def _search(args: argparse.Namespace, *, plan: Plan, base: Tuning, out: Path, log: Path) -> int:
     """The search and its files (the folder locked by the caller)."""
     from controllers.tuning import load_tuning  # deferred (start-up): the parser imports this module
+    from heli_mj.sim.scenario import is_coupled  # deferred (start-up): the parser imports this module
     from heli_mj.tune.score import grid_points  # deferred (start-up): the parser imports this module
     from heli_mj.tune.search import (  # deferred (start-up): the parser imports this module
         search,
@@ -262,7 +263,7 @@ def _search(args: argparse.Namespace, *, plan: Plan, base: Tuning, out: Path, lo
         ),
         (
             f"The [roll] and [pitch] tables are {base.name}'s, unchanged: this search tuned the [travel] table."
-            if args.controller.startswith("travel-")
+            if is_coupled(args.controller)
             else f"The [travel] table (if any) is {base.name}'s, unchanged: this search tuned [roll] and [pitch]."
         ),
     ]
