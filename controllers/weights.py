@@ -36,7 +36,15 @@ from controllers._checks import frozen, positive
 from controllers.errors import DesignInputError
 from controllers.tuning import TravelTuning
 
-__all__ = ["COUPLED_STATES", "bryson_weights", "encoder_noise_intensity", "roll_scaled", "servo_weights"]
+__all__ = [
+    "COUPLED_STATES",
+    "bryson_weights",
+    "encoder_error_rms",
+    "encoder_error_variance",
+    "encoder_noise_intensity",
+    "roll_scaled",
+    "servo_weights",
+]
 
 #: Plant states, in the design's order (rad, rad, rad, rad/s, rad/s, rad/s, rad/s, rad/s).
 COUPLED_STATES: Final = ("phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot", "omega_cyc", "omega_coll")
@@ -144,6 +152,30 @@ def servo_weights(
     return (frozen(np.diag(q)) if Q is None else frozen(Q)), (frozen(np.diag(r)) if R is None else frozen(R))
 
 
+def encoder_error_variance(*, step: float, noise: float) -> float:
+    """The variance of an encoder reading's error, rad^2: a quantisation step and added Gaussian noise.
+
+    .. math:: \\sigma_e^2 = \\frac{\\Delta^2}{12} + \\sigma^2
+
+    The error of rounding to a step :math:`\\Delta` is uniform over one step (variance :math:`\\Delta^2/12`);
+    independent Gaussian noise of standard deviation :math:`\\sigma` adds :math:`\\sigma^2`.
+
+    Parameters
+    ----------
+    step
+        The encoder's step :math:`\\Delta`, rad (0: not quantised).
+    noise
+        The added noise's standard deviation :math:`\\sigma`, rad.
+    """
+    return step**2 / 12.0 + noise**2
+
+
+def encoder_error_rms(*, step: float, noise: float) -> float:
+    """The rms of an encoder reading's error, rad: :math:`\\sqrt{\\Delta^2/12 + \\sigma^2}`
+    (:func:`encoder_error_variance`'s square root; ``step`` and ``noise`` as there, rad)."""
+    return math.sqrt(encoder_error_variance(step=step, noise=noise))
+
+
 def encoder_noise_intensity(*, counts: float, noise_std: float, period: float) -> float:
     """Measurement noise intensity of an encoder read every ``period``: the tuning rule for ``R_vv``.
 
@@ -175,4 +207,4 @@ def encoder_noise_intensity(*, counts: float, noise_std: float, period: float) -
         raise DesignInputError(f"noise_std={noise_std!r} is not valid; valid: a finite number of rad >= 0")
     T = positive("period", period)
     step = 2.0 * math.pi / n
-    return (step**2 / 12.0 + float(noise_std) ** 2) * T
+    return encoder_error_variance(step=step, noise=float(noise_std)) * T

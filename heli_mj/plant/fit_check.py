@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.weights import encoder_error_rms
+
 __all__ = ["AXES", "MISMATCH_RATIO", "FitCheck", "NoiseFloor", "check_fit", "estimated_floor", "known_floor"]
 
 #: The fitted outputs, in the residual's order.
@@ -62,7 +64,7 @@ class NoiseFloor:
 
     def rms(self, axis: str) -> float:
         """``sqrt(q^2/12 + sigma^2)`` of ``axis``, rad (at least :data:`NUMERICAL_FLOOR`)."""
-        return max(math.sqrt(self.step[axis] ** 2 / 12.0 + self.sigma[axis] ** 2), NUMERICAL_FLOOR)
+        return max(encoder_error_rms(step=self.step[axis], noise=self.sigma[axis]), NUMERICAL_FLOOR)
 
 
 def known_floor(*, step: dict[str, float], sigma: float, source: str) -> NoiseFloor:

@@ -80,6 +80,7 @@ from numpy.typing import NDArray
 from pydantic import Field, PlainValidator, ValidationInfo, model_validator
 
 from controllers.schema import Choice, Number, Schema, Text, Valid, field_error, validate
+from controllers.weights import encoder_error_rms
 from heli_mj.errors import InputError, ScenarioError
 
 if TYPE_CHECKING:
@@ -552,7 +553,7 @@ def innovation_threshold(*, axis: str, quant: float, noise: float) -> float:
     deviation, rad)."""
     if axis not in INNOVATION_FLOOR:
         raise InputError(f"axis={axis!r} is not valid; valid: {', '.join(INNOVATION_FLOOR)}")
-    return max(INNOVATION_K * math.sqrt(quant**2 / 12.0 + noise**2), INNOVATION_FLOOR[axis])
+    return max(INNOVATION_K * encoder_error_rms(step=quant, noise=noise), INNOVATION_FLOOR[axis])
 
 
 def alarms_from_buffer(*, events: NDArray[np.float64], count: int) -> tuple[Alarm, ...]:
