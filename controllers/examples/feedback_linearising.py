@@ -44,13 +44,13 @@ loop follows the scenario's roll reference.
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.examples.signals import clip, rate
+from controllers.examples.signals import clip, encoder_rates, roll_loop, state_head
 from controllers.protocol import Context
 
 __all__ = ["FeedbackLinearisingTravel", "Gains"]
@@ -82,7 +82,6 @@ class Gains:
 # 15 1 on the free rig; 16 M g l_theta (N m); 17 theta_rest (rad); 18 l_boom (m); 19 I_yy, 20 I_zz (kg m^2);
 # 21 M_q (N m s/rad); 22 K_F (N/V); 23-25 the last encoders (rad); 26-28 their rates (rad/s); 29 the integral of
 # e_theta, 30 of e_psi, 31 of the roll error (rad s); 32 1 once started.
-_NG = 13
 _T, _VC0, _FREE, _MGL, _REST, _LB, _IYY, _IZZ, _MQ, _KF = 13, 14, 15, 16, 17, 18, 19, 20, 21, 22
 _Y, _D, _I_TH, _I_PSI, _I_PHI, _STARTED = 23, 26, 29, 30, 31, 32
 NSTATE = 33
@@ -96,14 +95,7 @@ def fl_step(
     kp_th, kd_th, ki_th, kp_psi, kd_psi, ki_psi = s[0], s[1], s[2], s[3], s[4], s[5]
     kp_phi, ki_phi, kd_phi, phi_max, tau, tau_psi, vlim = s[6], s[7], s[8], s[9], s[10], s[11], s[12]
     T = s[_T]
-    if s[_STARTED] == 0.0:
-        for j in range(3):
-            s[_Y + j] = y[j]
-            s[_D + j] = 0.0
-        s[_STARTED] = 1.0
-    for j in range(3):
-        s[_D + j] = rate(y[j], s[_Y + j], s[_D + j], tau if j < 2 else tau_psi, T)
-        s[_Y + j] = y[j]
+    encoder_rates(y, s, _Y, _D, _STARTED, tau, tau_psi, T)
     phi, theta = y[0], y[1]
     # pitch: the thrust that makes theta'' = v_theta
     e_th = theta - r[1]
@@ -125,11 +117,7 @@ def fl_step(
     else:
         phi_r = r[0]
     # roll: the inner loop
-    e_phi = phi_r - phi
-    v_cyc = kp_phi * e_phi + ki_phi * s[_I_PHI] - kd_phi * s[_D]
-    if abs(v_cyc) < vlim:
-        s[_I_PHI] += T * e_phi
-    u[0] = clip(v_cyc, vlim)
+    u[0] = roll_loop(phi_r, phi, s, _I_PHI, _D, kp_phi, ki_phi, kd_phi, vlim, T)
     u[1] = s[_VC0] + clip(dv_coll, vlim)
 
 
@@ -150,11 +138,7 @@ class FeedbackLinearisingTravel:
     def reset(self, *, context: Context) -> NDArray[np.float64]:
         """The state array for a run: gains, period, the plant's constants, no memory yet (bumpless roll)."""
         p = context.plant
-        s = np.zeros(NSTATE)
-        s[:_NG] = astuple(self.gains)
-        s[_T] = context.period
-        s[_VC0] = context.V_coll0
-        s[_FREE] = 1.0 if context.travel == "free" else 0.0
+        s = state_head(gains=self.gains, context=context, size=NSTATE)
         s[_MGL] = p["M"] * p["g"] * p["l_theta"]
         s[_REST] = p["theta_rest"]
         s[_LB] = p["l_boom"]

@@ -30,13 +30,13 @@ least ζ = 0.5, the slowest at −0.53 ± 0.39j 1/s (travel). ``tests/test_examp
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.examples.signals import clip, rate
+from controllers.examples.signals import clip, encoder_rates, roll_loop, state_head
 from controllers.protocol import Context
 
 __all__ = ["Gains", "PidCascade"]
@@ -68,7 +68,6 @@ class Gains:
 # The state array ``s`` (float64), by index: 0-12 the gains in :class:`Gains`' order; 13 the period T (s);
 # 14 V_coll0 (V); 15 1 on the free rig (travel loop on), 0 locked; 16-18 the last encoders (rad); 19-21 their
 # filtered rates (rad/s); 22 xi_theta, 23 xi_psi, 24 xi_phi (rad s); 25 1 once the first tick is done.
-_NG = 13
 _T, _VC0, _FREE, _Y, _D, _XI_TH, _XI_PSI, _XI_PHI, _STARTED = 13, 14, 15, 16, 19, 22, 23, 24, 25
 NSTATE = 26
 
@@ -81,14 +80,7 @@ def pid_step(
     kp_phi, ki_phi, kd_phi, kp_th, ki_th, kd_th = s[0], s[1], s[2], s[3], s[4], s[5]
     kp_psi, ki_psi, kd_psi, phi_max, tau, tau_psi, vlim = s[6], s[7], s[8], s[9], s[10], s[11], s[12]
     T = s[_T]
-    if s[_STARTED] == 0.0:
-        for j in range(3):
-            s[_Y + j] = y[j]
-            s[_D + j] = 0.0
-        s[_STARTED] = 1.0
-    for j in range(3):
-        s[_D + j] = rate(y[j], s[_Y + j], s[_D + j], tau if j < 2 else tau_psi, T)
-        s[_Y + j] = y[j]
+    encoder_rates(y, s, _Y, _D, _STARTED, tau, tau_psi, T)
     e_th = r[1] - y[1]
     dv_coll = kp_th * e_th + ki_th * s[_XI_TH] - kd_th * s[_D + 1]
     if abs(dv_coll) < vlim:
@@ -101,11 +93,7 @@ def pid_step(
         phi_r = clip(phi_u, phi_max)
     else:
         phi_r = r[0]
-    e_phi = phi_r - y[0]
-    v_cyc = kp_phi * e_phi + ki_phi * s[_XI_PHI] - kd_phi * s[_D]
-    if abs(v_cyc) < vlim:
-        s[_XI_PHI] += T * e_phi
-    u[0] = clip(v_cyc, vlim)
+    u[0] = roll_loop(phi_r, y[0], s, _XI_PHI, _D, kp_phi, ki_phi, kd_phi, vlim, T)
     u[1] = s[_VC0] + clip(dv_coll, vlim)
 
 
@@ -125,11 +113,7 @@ class PidCascade:
 
     def reset(self, *, context: Context) -> NDArray[np.float64]:
         """The state array for a run (layout in this module's source): gains, period, trim, no memory yet."""
-        s = np.zeros(NSTATE)
-        s[:_NG] = astuple(self.gains)
-        s[_T] = context.period
-        s[_VC0] = context.V_coll0
-        s[_FREE] = 1.0 if context.travel == "free" else 0.0
+        s = state_head(gains=self.gains, context=context, size=NSTATE)
         g = self.gains
         if g.ki_theta != 0.0:  # bumpless at rest: the integrators hold the trim's voltages
             s[_XI_TH] = (context.trim[1] - context.V_coll0) / g.ki_theta
