@@ -214,7 +214,7 @@ def test_a_rotor_held_at_the_amplifiers_limit_ends_the_episode():
         ({"rig": "nope"}, "rig 'nope' is neither a shipped rig"),
         ({"travel": "loose"}, "travel='loose' is not valid"),
         ({"control_perod": 0.01}, "control_perod is not an option of the HeliMJ environments; valid: scenario, "),
-        ({"scenario": 123}, "scenario=123 is not valid; valid: a shipped scenario name"),
+        ({"scenario": 123}, "scenario=123 must be a Scenario, a shipped scenario name"),
     ],
 )
 def test_bad_options_are_refused_naming_the_value(options, match):

@@ -50,10 +50,14 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.examples import pid
 from controllers.examples.signals import clip, encoder_rates, roll_loop, state_head
 from controllers.protocol import Context
 
 __all__ = ["FeedbackLinearisingTravel", "Gains"]
+
+#: The cascade's gains, whose roll loop and filters this controller shares.
+_CASCADE = pid.Gains()
 
 
 @dataclass(frozen=True)
@@ -66,16 +70,15 @@ class Gains:
     kp_psi: float = 2.3
     kd_psi: float = 6.5
     ki_psi: float = 0.09
-    kp_phi: float = 6.473
-    ki_phi: float = 1.153
-    kd_phi: float = 2.061
-    #: The roll reference's limit, rad.
-    phi_max: float = math.radians(9.5)
-    #: The roll and pitch rate filters' time constant, s; the travel rate's.
-    tau: float = 0.03
-    tau_psi: float = 0.2
-    #: Each channel's limit, V (|V_cyc|, |V_coll - V_coll0|: the report's design limit).
-    v_limit: float = 5.0
+    #: The inner roll loop's gains, the roll reference's limit (rad), the rate filters' time constants (s) and each
+    #: channel's limit (V): the PID cascade's (:class:`controllers.examples.pid.Gains`), whose roll loop this is.
+    kp_phi: float = _CASCADE.kp_phi
+    ki_phi: float = _CASCADE.ki_phi
+    kd_phi: float = _CASCADE.kd_phi
+    phi_max: float = _CASCADE.phi_max
+    tau: float = _CASCADE.tau
+    tau_psi: float = _CASCADE.tau_psi
+    v_limit: float = _CASCADE.v_limit
 
 
 # The state array ``s`` (float64), by index: 0-12 the gains in :class:`Gains`' order; 13 T (s); 14 V_coll0 (V);

@@ -22,7 +22,7 @@ from typing import Any
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
 from heli_mj.plant.rig import DEFAULT_RIG, load_rig
-from heli_mj.sim.scenario import DEFAULT_SPECS, EXTERNAL, Scenario, load_scenario, parse_scenario
+from heli_mj.sim.scenario import DEFAULT_SPECS, EXTERNAL, Scenario, as_scenario, load_scenario, parse_scenario
 from heli_mj.sim.setup import RunOptions, resolve_options, timestep_of
 
 __all__ = [
@@ -194,7 +194,7 @@ def configure(
     rig_travel = travel if travel is not None else t.travel
     length = _number("duration", duration) if duration is not None else t.duration
     if scenario is not None:
-        sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        sc = as_scenario(scenario)
     elif t.scenario == "hover":
         if rig_travel not in ("free", "locked"):
             raise InputError(f"travel={rig_travel!r} is not valid; valid: free, locked")

@@ -8,6 +8,7 @@ command line), never a ``TypeError`` or ``AttributeError`` from deep inside the 
 
 from __future__ import annotations
 
+import math
 import numbers
 import os
 from collections.abc import Sequence
@@ -17,7 +18,7 @@ from typing import Any
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
 
-__all__ = ["check_folder", "check_plant", "check_plants", "check_seeds"]
+__all__ = ["check_folder", "check_offsets", "check_plant", "check_plants", "check_seed", "check_seeds", "per_run"]
 
 
 def check_plant(value: Any, *, name: str) -> Params:
@@ -48,10 +49,33 @@ def check_seeds(values: Any, *, n: int, name: str = "seeds") -> list[int]:
     seeds = list(values)
     if len(seeds) != n:
         raise InputError(f"{name} has {len(seeds)} entries; expected one per simulation ({n})")
-    for i, s in enumerate(seeds):
-        if isinstance(s, bool) or not isinstance(s, numbers.Integral) or int(s) < 0:
-            raise InputError(f"{name}[{i}]={s!r} is not valid; valid: a non-negative integer")
-    return [int(s) for s in seeds]
+    return [check_seed(s, name=f"{name}[{i}]") for i, s in enumerate(seeds)]
+
+
+def check_seed(value: Any, *, name: str = "seed") -> int:
+    """A non-negative integer noise seed (NumPy integers accepted) as an int; ``InputError`` naming it otherwise."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < 0:
+        raise InputError(f"{name}={value!r} is not valid; valid: a non-negative integer")
+    return int(value)
+
+
+def check_offsets(values: Any, *, n: int, name: str = "initial_offsets_deg") -> list[tuple[float, float]]:
+    """``n`` initial-attitude offsets ``(roll, pitch)`` in deg, as rad (``InputError`` naming a wrong count)."""
+    if isinstance(values, str | bytes) or not isinstance(values, Sequence):
+        raise InputError(f"{name}={values!r:.80} is not valid; valid: a sequence of {n} (roll, pitch) pairs in deg")
+    if len(values) != n:
+        raise InputError(f"{name} has {len(values)} entries; expected {n}")
+    return [(math.radians(r), math.radians(p)) for r, p in values]
+
+
+def per_run(
+    *, n: int, seeds: Any, initial_offsets_deg: Any, default_seed: int
+) -> tuple[list[int], list[tuple[float, float]] | None]:
+    """A batch's per-run values: ``n`` noise seeds (default ``default_seed`` for all) and the initial offsets
+    (:func:`check_offsets`; ``None``: none), each checked (:func:`check_seeds`) before any work."""
+    seed_list = check_seeds(seeds, n=n) if seeds is not None else [default_seed] * n
+    offsets = check_offsets(initial_offsets_deg, n=n) if initial_offsets_deg is not None else None
+    return seed_list, offsets
 
 
 def check_folder(value: Any, *, name: str = "out") -> Path:

@@ -32,7 +32,7 @@ from heli_mj.budget import check_record
 from heli_mj.errors import InputError
 from heli_mj.plant import names
 from heli_mj.plant.params import Params
-from heli_mj.sim.arguments import check_plant, check_plants, check_seeds
+from heli_mj.sim.arguments import check_plant, check_plants, check_seeds, per_run
 from heli_mj.sim.given import given_controller
 from heli_mj.sim.result import AxisGains, Result, RunInfo
 from heli_mj.sim.scenario import Scenario
@@ -109,12 +109,9 @@ def simulate_batch(
         controller=controller,
         gains=None if gains is None else given_controller(gains),
     )
-    seed_list = check_seeds(seeds, n=len(plist)) if seeds is not None else [opts.seed] * len(plist)
-    offsets = None
-    if initial_offsets_deg is not None:
-        if len(initial_offsets_deg) != len(plist):
-            raise InputError(f"initial_offsets_deg has {len(initial_offsets_deg)} entries; expected {len(plist)}")
-        offsets = [(math.radians(r), math.radians(p)) for r, p in initial_offsets_deg]
+    seed_list, offsets = per_run(
+        n=len(plist), seeds=seeds, initial_offsets_deg=initial_offsets_deg, default_seed=opts.seed
+    )
     return simulate_resolved(
         opts=opts,
         params=plist,

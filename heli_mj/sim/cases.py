@@ -25,7 +25,7 @@ from heli_mj.plant.params import Params
 from heli_mj.sim.metrics import Metrics, compute_metrics
 from heli_mj.sim.result import Precision, Result, RunInfo
 from heli_mj.sim.run_facts import facts_block
-from heli_mj.sim.scenario import Scenario, load_scenario
+from heli_mj.sim.scenario import Scenario, as_scenario
 from heli_mj.sim.setup import RunOptions
 from heli_mj.sim.simulate import simulate, simulate_options
 
@@ -80,11 +80,7 @@ def fly(*, scenario: Scenario | str, travel: str | None = None, **kwargs: Any) -
 
     ``kwargs`` are :func:`~heli_mj.sim.simulate.simulate`'s (``duration``, ``tuning``, ``params``, ...).
     """
-    if not isinstance(scenario, Scenario | str | Path):
-        raise InputError(
-            f"scenario={scenario!r} must be a Scenario, a shipped scenario name (see scenario_names()) or a .toml path"
-        )
-    sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
+    sc = as_scenario(scenario)
     duration = kwargs.pop("duration", None)
     if duration is not None:
         if isinstance(duration, bool) or not isinstance(duration, numbers.Real):

@@ -59,6 +59,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CONTROLLERS",
     "CONTROLLER_HELP",
+    "COUPLED_CONTROLLERS",
     "DEFAULT_SPECS",
     "EXTERNAL",
     "MAX_TRAVEL_DEG",
@@ -72,6 +73,8 @@ __all__ = [
     "ScenarioError",
     "ScenarioFile",
     "Step",
+    "as_scenario",
+    "is_coupled",
     "load_scenario",
     "parse_scenario",
     "scenario_names",
@@ -646,3 +649,24 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         )
     data = read_toml(path, what="scenario", error=ScenarioError)
     return parse_scenario(data, name=path.stem, source=str(path), base_dir=path.parent)
+
+
+def as_scenario(value: object) -> Scenario:
+    """``value`` as a :class:`Scenario`: a scenario as it is, a shipped name or a TOML path loaded
+    (:func:`load_scenario`); anything else refused naming it and what is valid.
+
+    The one check of every entry that takes a scenario (the run API, sweeps, tune, the environments).
+
+    Raises
+    ------
+    ScenarioError
+        ``value`` is none of these, or the name or file is not a valid scenario.
+    """
+    if isinstance(value, Scenario):
+        return value
+    if not isinstance(value, str | Path):
+        raise ScenarioError(
+            f"scenario={value!r:.80} must be a Scenario, a shipped scenario name ({', '.join(scenario_names())}) "
+            "or a .toml path"
+        )
+    return load_scenario(value)

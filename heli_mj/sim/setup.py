@@ -20,6 +20,7 @@ import platform
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import version
+from pathlib import Path
 from typing import Any, Literal, Protocol, overload
 
 import mujoco
@@ -64,7 +65,7 @@ from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
 from heli_mj.sim import faults as flt
 from heli_mj.sim import schedule as sched
 from heli_mj.sim.faults import Alarm
-from heli_mj.sim.scenario import COUPLED_CONTROLLERS, EXTERNAL, REFERENCE_AXES, Scenario, load_scenario
+from heli_mj.sim.scenario import COUPLED_CONTROLLERS, EXTERNAL, REFERENCE_AXES, Scenario, as_scenario
 
 __all__ = [
     "CHECK_EVERY",
@@ -422,7 +423,7 @@ class RunOptions:
 
 def resolve_options(
     *,
-    scenario: Scenario | str,
+    scenario: Scenario | str | Path,
     travel: str | None = None,
     tuning: Tuning | str | None = None,
     duration: float | None = None,
@@ -442,14 +443,12 @@ def resolve_options(
     """
     if gains is not None and controller is not None:
         raise InputError(f"controller={controller!r} and gains: give one controller to fly, not both")
-    if not isinstance(scenario, Scenario | str):
-        raise InputError(f"scenario={scenario!r} must be a Scenario, a shipped scenario name or a .toml path")
     for key, value in (("duration", duration), ("control_period", control_period), ("noise_deg", noise_deg)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
             raise InputError(f"{key}={value!r} must be a number")
     if quantize is not None and not isinstance(quantize, bool | np.bool_):
         raise InputError(f"quantize={quantize!r} must be True, False or None")
-    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    sc = as_scenario(scenario)
     if controller is not None:
         sc = sc.with_controller(controller)
     rig = check_travel(travel if travel is not None else sc.travel)

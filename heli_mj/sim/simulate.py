@@ -24,8 +24,8 @@ Full-state designs (``lqr``, ``lqservo``) read the true axis state
 ``(angle, rate, omega)`` as a deviation from the design point; ``dofb`` reads
 only the measured angle.
 
-The run is the one-plant case of the batch path (:func:`heli_mj.sim.batch.simulate_resolved`): the
-options resolved once here, then the same preparation, kernel and result as a batch's.
+The run is the one-plant case of the batch path (:func:`heli_mj.sim.batch.simulate_batch`): the
+options resolved once there, then the same preparation, kernel and result as a batch's.
 
 Every run starts in steady trimmed hover at the scenario's initial angles
 (:func:`heli_mj.plant.trim.hover_trim`) with the compensators initialised without a
@@ -45,12 +45,11 @@ from typing import Any
 from controllers.tuning import Tuning
 from heli_mj.plant.model import Travel
 from heli_mj.plant.params import Params
-from heli_mj.sim.arguments import check_plant
-from heli_mj.sim.batch import simulate_resolved
-from heli_mj.sim.given import given_controller
+from heli_mj.sim.arguments import check_plant, check_seed
+from heli_mj.sim.batch import simulate_batch, simulate_resolved
 from heli_mj.sim.result import Result
 from heli_mj.sim.scenario import Scenario
-from heli_mj.sim.setup import RunOptions, resolve_options, timestep_of
+from heli_mj.sim.setup import RunOptions
 
 __all__ = ["simulate", "simulate_options"]
 
@@ -102,22 +101,22 @@ def simulate(
         See :mod:`heli_mj.sim.result` for the signals.
     """
     p = check_plant(params, name="params") if params is not None else Params()
-    if design_params is not None:
-        check_plant(design_params, name="design_params")
-    opts = resolve_options(
+    return simulate_batch(  # the one-run case of the batch path: one thread, the trajectory kept
         scenario=scenario,
+        params=[p],
         travel=travel,
         tuning=tuning,
+        design_params=design_params if design_params is not None else p,
+        seeds=None if seed is None else [check_seed(seed)],
         duration=duration,
         control_period=control_period,
         quantize=quantize,
         noise_deg=noise_deg,
-        seed=seed,
-        timestep=timestep_of(p),
+        nthread=1,
+        keep_qpos=True,
         controller=controller,
-        gains=None if gains is None else given_controller(gains),
-    )
-    return simulate_options(options=opts, params=p, design_params=design_params)
+        gains=gains,
+    )[0]
 
 
 def simulate_options(

@@ -46,7 +46,7 @@ from heli_mj.sim.cases import json_default, write_json
 from heli_mj.sim.cluster import SCHEDULER_TIMEOUT_S, dask_executor
 from heli_mj.sim.journal import check_appendable, read_journal, rewrite
 from heli_mj.sim.metrics import compute_metrics
-from heli_mj.sim.scenario import EXTERNAL, Scenario, load_scenario
+from heli_mj.sim.scenario import EXTERNAL, Scenario, as_scenario
 from heli_mj.sim.setup import resolve_options, timestep_of
 from heli_mj.sim.sweep_journal import check_header, sample_reader
 from heli_mj.sim.sweep_result import SweepResult
@@ -467,9 +467,7 @@ def sweep(
         Every sample in point order (those of a resumed sweep read back from its journal);
         ``files`` lists what was written into ``out``; ``wall_time_s`` is this call's flying time.
     """
-    if scenario is None or not isinstance(scenario, Scenario | str | Path):
-        raise InputError(f"scenario={scenario!r} must be a Scenario, a shipped scenario name or a .toml path")
-    sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
+    sc = as_scenario(scenario)
     tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning if tuning is not None else sc.tuning)
     if metric not in METRICS:
         raise InputError(f"metric={metric!r} is not valid; valid: {', '.join(METRICS)}")

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 import numbers
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,14 +39,14 @@ from controllers.protocol import CompiledController, Context, Controller, check_
 from controllers.protocol import load_controller as _load
 from heli_mj.errors import InputError
 from heli_mj.files import check_stop
-from heli_mj.plant.model import check_travel
 from heli_mj.plant.params import Params
+from heli_mj.sim.arguments import check_plants, check_seed, per_run
 from heli_mj.sim.batch import make_result, simulate_resolved
 from heli_mj.sim.cases import Case
 from heli_mj.sim.faults import MAX_ALARMS
 from heli_mj.sim.metrics import compute_metrics
 from heli_mj.sim.result import Result
-from heli_mj.sim.scenario import EXTERNAL, Scenario, load_scenario
+from heli_mj.sim.scenario import EXTERNAL, Scenario
 from heli_mj.sim.setup import SIGNALS, Prepared, RunOptions, _linearization, prepare_runs, resolve_options, timestep_of
 
 __all__ = [
@@ -351,34 +350,6 @@ def _fly_python(
     ]
 
 
-def _options(
-    *,
-    scenario: Scenario | str | Path,
-    travel: str | None,
-    params: Params,
-    duration: float | None,
-    control_period: float | None,
-    quantize: bool | None,
-    noise_deg: float | None,
-    seed: int | None,
-) -> RunOptions:
-    """A protocol controller's run options: the scenario's, resolved as an external flight."""
-    if not isinstance(scenario, Scenario | str | Path):
-        raise InputError(f"scenario={scenario!r} must be a Scenario, a shipped scenario name or a .toml path")
-    sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
-    return resolve_options(
-        scenario=sc,
-        travel=None if travel is None else check_travel(travel),
-        duration=duration,
-        control_period=control_period,
-        quantize=quantize,
-        noise_deg=noise_deg,
-        seed=seed,
-        timestep=timestep_of(params),
-        controller=EXTERNAL,
-    )
-
-
 def _case(result: Result, opts: RunOptions) -> Case:
     metrics = compute_metrics(result=result, scenario=opts.scenario)
     return Case(scenario=opts.scenario, travel=metrics.travel, result=result, metrics=metrics)
@@ -413,29 +384,20 @@ def fly_controller(
         What the controller is told it flies (:class:`~controllers.protocol.Context`; default ``params``).
     """
     p = params if params is not None else Params()
-    opts = _options(
+    return fly_controller_batch(  # the one-run case: one thread, the trajectory kept
+        controller=controller,
         scenario=scenario,
+        params=[p],
         travel=travel,
-        params=p,
+        design_params=design_params if design_params is not None else p,
+        seeds=None if seed is None else [check_seed(seed)],
         duration=duration,
         control_period=control_period,
         quantize=quantize,
         noise_deg=noise_deg,
-        seed=seed,
-    )
-    ctrl = resolve_controller(controller=controller)  # checked before any work
-    dp = design_params if design_params is not None else p
-    res = simulate_controller(
-        controller=ctrl,
-        name=controller_name(controller=controller),
-        options=opts,
-        params=[p],
-        design_params=dp,
-        seeds=[opts.seed],
         nthread=1,
         keep_qpos=True,
     )[0]
-    return _case(res, opts)
 
 
 def fly_controller_options(
@@ -471,6 +433,7 @@ def fly_controller_batch(
     quantize: bool | None = None,
     noise_deg: float | None = None,
     nthread: int = 0,
+    keep_qpos: bool = False,
 ) -> list[Case]:
     """Fly ``scenario`` with ``controller`` on ``len(params)`` plants (a damping sweep, noise seeds, offsets).
 
@@ -487,29 +450,26 @@ def fly_controller_batch(
         Per run ``(roll, pitch)`` offsets of the initial trimmed attitude, deg.
     nthread
         Threads for a compiled controller (0: every core).
+    keep_qpos
+        Keep each run's ``(n, nq)`` trajectory (``Result.qpos``).
 
     Other parameters are :func:`fly_controller`'s. Returns the cases in the order of ``params``.
     """
-    plist = list(params)
-    if not plist:
-        raise InputError("params is empty; give at least one Params")
-    opts = _options(
+    plist = check_plants(params)
+    opts = resolve_options(
         scenario=scenario,
         travel=travel,
-        params=plist[0],
         duration=duration,
         control_period=control_period,
         quantize=quantize,
         noise_deg=noise_deg,
-        seed=None,
+        timestep=timestep_of(plist[0]),
+        controller=EXTERNAL,
     )
-    ctrl = resolve_controller(controller=controller)
-    seed_list = list(seeds) if seeds is not None else [opts.seed] * len(plist)
-    offsets = None
-    if initial_offsets_deg is not None:
-        if len(initial_offsets_deg) != len(plist):
-            raise InputError(f"initial_offsets_deg has {len(initial_offsets_deg)} entries; expected {len(plist)}")
-        offsets = [(math.radians(a), math.radians(b)) for a, b in initial_offsets_deg]
+    ctrl = resolve_controller(controller=controller)  # checked before any work
+    seed_list, offsets = per_run(
+        n=len(plist), seeds=seeds, initial_offsets_deg=initial_offsets_deg, default_seed=opts.seed
+    )
     results = simulate_controller(
         controller=ctrl,
         name=controller_name(controller=controller),
@@ -519,5 +479,6 @@ def fly_controller_batch(
         seeds=seed_list,
         initial_offsets=offsets,
         nthread=nthread,
+        keep_qpos=keep_qpos,
     )
     return [_case(res, opts) for res in results]

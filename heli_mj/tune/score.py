@@ -52,7 +52,7 @@ from heli_mj.plant.model import Travel, check_travel
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, Params
 from heli_mj.sim.batch import simulate_batch
 from heli_mj.sim.metrics import Metrics, compute_metrics
-from heli_mj.sim.scenario import Scenario, load_scenario, table2_names
+from heli_mj.sim.scenario import Scenario, as_scenario, table2_names
 from heli_mj.sim.setup import design_controllers, resolve_options, timestep_of
 from heli_mj.tune.defaults import LINEAR_GRID, PITCH_OVERSHOOT_PCT, SAMPLE_POINTS, SAMPLE_SEED
 
@@ -235,7 +235,7 @@ class Plan:
             raise InputError("the scenario set is empty; give at least one scenario (default: the six Table 2 cases)")
         scs = []
         for s in names_:
-            sc = s if isinstance(s, Scenario) else load_scenario(s)
+            sc = as_scenario(s)
             if duration is not None:
                 sc = sc.with_duration(float(duration))
             scs.append(sc)
