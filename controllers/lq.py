@@ -49,6 +49,7 @@ __all__ = [
     "FullState",
     "Gains",
     "Margins",
+    "NamedModel",
     "Plant",
     "Servo",
     "ServoAndFilter",
@@ -60,6 +61,7 @@ __all__ = [
     "kalman",
     "loop_margins",
     "named_plant",
+    "named_ss",
     "one_channel_plant",
     "servo",
     "servo_closed_loop",
@@ -110,16 +112,38 @@ class Plant:
         return self.outputs[0]
 
     def ss(self) -> control.StateSpace:
-        """The plant as a named ``control.StateSpace``."""
-        return control.ss(
-            self.A,
-            self.B,
-            self.C,
-            np.zeros((self.C.shape[0], self.B.shape[1])),
-            states=list(self.states),
-            inputs=list(self.inputs),
-            outputs=list(self.outputs),
-        )
+        """The plant as a named ``control.StateSpace`` (:func:`named_ss`)."""
+        return named_ss(self)
+
+
+class NamedModel(Protocol):
+    """A strictly proper linear model with named vectors: ``x' = A x + B u``, ``y = C x``."""
+
+    @property
+    def A(self) -> NDArray[np.float64]: ...
+    @property
+    def B(self) -> NDArray[np.float64]: ...
+    @property
+    def C(self) -> NDArray[np.float64]: ...
+    @property
+    def states(self) -> tuple[str, ...]: ...
+    @property
+    def inputs(self) -> tuple[str, ...]: ...
+    @property
+    def outputs(self) -> tuple[str, ...]: ...
+
+
+def named_ss(model: NamedModel) -> control.StateSpace:
+    """``model`` as a python-control ``StateSpace`` (``D = 0``) with its state, input and output names."""
+    return control.ss(
+        model.A,
+        model.B,
+        model.C,
+        np.zeros((model.C.shape[0], model.B.shape[1])),
+        states=list(model.states),
+        inputs=list(model.inputs),
+        outputs=list(model.outputs),
+    )
 
 
 def _matrices(plant: object) -> tuple[NDArray[np.float64], ...]:

@@ -15,6 +15,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.lq import named_ss
 from heli_mj.plant import names
 
 __all__ = ["LinearModel"]
@@ -115,16 +116,8 @@ class LinearModel:
         )
 
     def ss(self) -> control.StateSpace:
-        """python-control ``StateSpace`` with the state, input and output names."""
-        return control.ss(
-            self.A,
-            self.B,
-            self.C,
-            np.zeros((self.C.shape[0], self.B.shape[1])),
-            states=list(self.states),
-            inputs=list(self.inputs),
-            outputs=list(self.outputs),
-        )
+        """python-control ``StateSpace`` with the state, input and output names (:func:`controllers.lq.named_ss`)."""
+        return named_ss(self)
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready dict of the matrices and names."""

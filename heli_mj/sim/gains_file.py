@@ -109,6 +109,7 @@ from heli_mj._version import __version__
 from heli_mj.errors import InputError
 from heli_mj.export_matlab import matlab_script
 from heli_mj.files import atomic_path
+from heli_mj.plant import names
 from heli_mj.plant.params import Params
 from heli_mj.sim.setup import SAT_TOL
 
@@ -129,19 +130,12 @@ _ALGORITHM = ("The loop (" + __doc__.split("The loop (", 1)[1].split("A zero ent
 
 def _signal_table(params: Params) -> dict[str, tuple[str, float, str]]:
     """The rig's signals a record can bind to: name -> (unit, design-point value, meaning)."""
+    axes = names.AXIS_ANGLE.items()  # roll phi, pitch theta, travel psi
     return {
-        "roll": ("rad", 0.0, "roll reference"),
-        "pitch": ("rad", 0.0, "pitch reference"),
-        "travel": ("rad", 0.0, "travel reference"),
-        "phi_meas": ("rad", 0.0, "roll encoder reading"),
-        "theta_meas": ("rad", 0.0, "pitch encoder reading"),
-        "psi_meas": ("rad", 0.0, "travel encoder reading"),
-        "phi": ("rad", 0.0, "roll angle"),
-        "theta": ("rad", 0.0, "pitch angle"),
-        "psi": ("rad", 0.0, "travel angle"),
-        "phi_dot": ("rad/s", 0.0, "roll rate"),
-        "theta_dot": ("rad/s", 0.0, "pitch rate"),
-        "psi_dot": ("rad/s", 0.0, "travel rate"),
+        **{axis: ("rad", 0.0, f"{axis} reference") for axis, _ in axes},
+        **{f"{angle}_meas": ("rad", 0.0, f"{axis} encoder reading") for axis, angle in axes},
+        **{angle: ("rad", 0.0, f"{axis} angle") for axis, angle in axes},
+        **{f"{angle}_dot": ("rad/s", 0.0, f"{axis} rate") for axis, angle in axes},
         "omega_cyc": ("rad/s", 0.0, "cyclic rotor speed, front - back"),
         "omega_coll": ("rad/s", params.omega_coll0, "collective rotor speed, front + back"),
         # The design point's inputs, as heli_mj.sim.setup.prepare_runs adds them (u_design).

@@ -100,17 +100,11 @@ CHECK_EVERY = 10
 #: A channel counts as saturated where the applied input differs from the command by more than this, V.
 SAT_TOL = 1e-12
 
-#: Signals recorded every step, in :mod:`heli_mj.sim.result`'s names.
+#: Signals recorded every step, in :mod:`heli_mj.sim.result`'s names: time, the report's state vector
+#: (:data:`heli_mj.plant.names.STATES`), then the rest.
 SIGNALS: tuple[str, ...] = (
     "time",
-    "phi",
-    "theta",
-    "psi",
-    "phi_dot",
-    "theta_dot",
-    "psi_dot",
-    "omega_cyc",
-    "omega_coll",
+    *names.STATES,
     "omega_front",
     "omega_back",
     "phi_meas",

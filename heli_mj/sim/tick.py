@@ -53,25 +53,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from heli_mj.plant import names
 from heli_mj.sim import faults as flt
 from heli_mj.sim.kernel_io import Io, choose_cache_dir
 from heli_mj.sim.setup import CHECK_EVERY, SAT_TOL, SIGNALS
 
 #: What a compensator may read, by name (kernel code = position): the three encoders as sensed, then the
 #: rig's true 8-state vector (deviations from the design point; ``omega_coll`` less ``omega_coll0``).
-MEASURE_NAMES = (
-    "phi_meas",
-    "theta_meas",
-    "psi_meas",
-    "phi",
-    "theta",
-    "psi",
-    "phi_dot",
-    "theta_dot",
-    "psi_dot",
-    "omega_cyc",
-    "omega_coll",
-)
+MEASURE_NAMES = ("phi_meas", "theta_meas", "psi_meas", *names.STATES)
 #: The references a compensator may follow (kernel code = position), rad.
 REFERENCE_NAMES = ("roll", "pitch", "travel")
 #: The channels a compensator's outputs land on (kernel code = position), V (deviations from the design point).
