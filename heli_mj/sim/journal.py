@@ -23,13 +23,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
-from controllers.schema import decode_text, read_bytes
+from pydantic import BaseModel, ValidationError
+
+from controllers.schema import decode_text, describe, read_bytes
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, signals_deferred
 
-__all__ = ["Journal", "LineError", "check_appendable", "json_value", "read_journal", "rewrite"]
+__all__ = ["Journal", "LineError", "check_appendable", "json_value", "read_journal", "record_line", "rewrite"]
 
 T = TypeVar("T")
+M = TypeVar("M", bound=BaseModel)
 
 
 class LineError(ValueError):
@@ -82,6 +85,19 @@ def json_value(text: str) -> Any:
         return json.loads(text)
     except ValueError as exc:
         raise LineError(f"not JSON ({exc})") from None
+
+
+def record_line(text: str, *, model: type[M], what: str) -> tuple[M, dict[str, Any]]:
+    """``text`` read as one record of the pydantic ``model`` (strict), with its JSON object as written;
+    :class:`LineError` if it is not JSON, not an object (``what`` names the record: ``"a sample record"``) or not a
+    valid record (naming the field and value)."""
+    value = json_value(text)
+    if not isinstance(value, dict):
+        raise LineError(f"{value!r:.60} is not {what} (a JSON object)")
+    try:
+        return model.model_validate_json(text, strict=True), value
+    except ValidationError as exc:
+        raise LineError(describe(exc, model=model, source="")) from None
 
 
 def read_journal(

@@ -18,11 +18,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Annotated, Any
 
-from pydantic import ValidationError
-
-from controllers.schema import Number, Schema, Text, describe
+from controllers.schema import Number, Schema, Text
 from heli_mj.errors import InputError
-from heli_mj.sim.journal import LineError, json_value
+from heli_mj.sim.journal import LineError, record_line
 from heli_mj.sim.metrics import Metrics
 
 __all__ = ["SampleLine", "SamplePoint", "check_header", "sample_reader"]
@@ -70,13 +68,7 @@ def sample_reader(
     """
 
     def check(text: str) -> tuple[int, dict[str, Any]]:
-        value = json_value(text)
-        if not isinstance(value, dict):
-            raise LineError(f"{value!r:.60} is not a sample record (a JSON object)")
-        try:
-            line = SampleLine.model_validate_json(text, strict=True)
-        except ValidationError as exc:
-            raise LineError(describe(exc, model=SampleLine, source="")) from None
+        line, value = record_line(text, model=SampleLine, what="a sample record")
         i = line.index
         if i >= len(points):
             raise LineError(f"index={i} is outside the sweep's {len(points)} points (valid: 0 to {len(points) - 1})")

@@ -20,11 +20,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import ValidationError
-
-from controllers.schema import Choice, Number, Schema, describe
+from controllers.schema import Choice, Number, Schema
 from heli_mj.errors import InputError
-from heli_mj.sim.journal import LineError, check_appendable, json_value, read_journal, rewrite
+from heli_mj.sim.journal import LineError, check_appendable, read_journal, record_line, rewrite
 from heli_mj.tune.score import Score
 
 __all__ = ["EvalLine", "read_log"]
@@ -53,13 +51,7 @@ def _header(value: Any, *, path: Path) -> dict[str, Any]:
 
 def _eval_reader(bounds: Sequence[tuple[float, float]]) -> Callable[[str], tuple[Key, Score]]:
     def check(text: str) -> tuple[Key, Score]:
-        value = json_value(text)
-        if not isinstance(value, dict):
-            raise LineError(f"{value!r:.60} is not an evaluation record (a JSON object)")
-        try:
-            line = EvalLine.model_validate_json(text, strict=True)
-        except ValidationError as exc:
-            raise LineError(describe(exc, model=EvalLine, source="")) from None
+        line, _ = record_line(text, model=EvalLine, what="an evaluation record")
         if len(line.x) != len(bounds):
             raise LineError(f"x has {len(line.x)} weights; this search has {len(bounds)}")
         outside = [i for i, (v, (lo, hi)) in enumerate(zip(line.x, bounds, strict=True)) if not lo <= v <= hi]
