@@ -12,11 +12,36 @@ from heli_mj.errors import InputError
 from heli_mj.files import FolderLock, ensure_folder
 from heli_mj.plant.params import PRESETS, Params, preset
 
-__all__ = ["CliError", "holder", "note_takeover", "out_folder", "out_path", "params_of", "print_json"]
+__all__ = [
+    "CliError",
+    "add_rig",
+    "holder",
+    "note_takeover",
+    "out_folder",
+    "out_path",
+    "params_of",
+    "path_text",
+    "print_json",
+]
+
+#: ``--rig``'s help where a command says nothing more of it.
+RIG_HELP = "a shipped rig (report, quanser-standard) or a rig file (.toml); default report"
 
 
 class CliError(InputError):
     """Bad input from the command line (exit code 2)."""
+
+
+def path_text(text: str) -> str:
+    """A file or folder path: not empty (an empty path would silently mean the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not a path; give a file or folder name")
+    return text
+
+
+def add_rig(p: argparse.ArgumentParser, *, default: str | None = "report", help: str = RIG_HELP) -> None:
+    """``--rig NAME|FILE``: a shipped rig or a rig file, read by :func:`params_of` (every command's one flag)."""
+    p.add_argument("--rig", type=path_text, default=default, metavar="NAME|FILE", help=help)
 
 
 def params_of(args: argparse.Namespace) -> Params:

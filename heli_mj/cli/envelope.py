@@ -11,7 +11,7 @@ import math
 import sys
 import time
 
-from heli_mj.cli.common import CliError, holder, note_takeover, out_path, params_of, print_json
+from heli_mj.cli.common import CliError, add_rig, holder, note_takeover, out_path, params_of, print_json
 from heli_mj.progress import task as progress_task
 
 __all__ = ["add_arguments", "cmd_envelope"]
@@ -38,12 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="the design flown: a controller that follows travel (default travel-dofb; see 'heli-mj scenarios')",
     )
     p.add_argument("--tuning", default="table3", help="a shipped tuning name or a TOML file (default table3)")
-    p.add_argument(
-        "--rig",
-        default="report",
-        metavar="NAME|FILE",
-        help="the nominal plant (the corners vary its L_p, M_q); default report",
-    )
+    add_rig(p, help="the nominal plant (the corners vary its L_p, M_q); default report")
     p.add_argument("--quantize", action="store_true", help="quantise the encoders (output-feedback designs)")
     p.add_argument("--noise-deg", type=float, default=0.0, help="Gaussian encoder noise, standard deviation, deg")
     p.add_argument(

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from heli_mj.cli.common import CliError, print_json
+from heli_mj.cli.common import CliError, add_rig, print_json
 from heli_mj.files import atomic_path
 from heli_mj.progress import Task
 from heli_mj.progress import task as progress_task
@@ -52,10 +52,9 @@ def identify_options(p: argparse.ArgumentParser) -> None:
     """``identify``'s arguments."""
     p.add_argument("run", help="a run log: a heli-mj run's CSV (its sidecar <stem>.json is read) or a rig's log")
     p.add_argument("--fit", required=True, help="comma-separated Params fields to fit, e.g. L_p,M_q")
-    p.add_argument(
-        "--rig",
+    add_rig(
+        p,
         default=None,
-        metavar="NAME|FILE",
         help="the rig the log was recorded on (a heli-mj run's sidecar names it; required for other logs)",
     )
     p.add_argument(

@@ -14,6 +14,7 @@ from urllib.parse import urlsplit
 
 from controllers.schema import argument_type
 from heli_mj import __version__
+from heli_mj.cli.common import add_rig, path_text
 from heli_mj.cli.completion import SHELLS, cmd_completion
 from heli_mj.cli.design import cmd_design
 from heli_mj.cli.envelope import add_arguments as add_envelope_arguments
@@ -191,13 +192,6 @@ def _rerun_url(text: str) -> str:
     return text
 
 
-def _path_text(text: str) -> str:
-    """A file or folder path: not empty (an empty path would silently mean the current folder)."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError(f"{text!r} is not a path; give a file or folder name")
-    return text
-
-
 # ----- the commands' arguments ------------------------------------------------------------
 
 
@@ -253,7 +247,7 @@ def _design_options(p: argparse.ArgumentParser) -> None:
     _add_params(p)
     p.add_argument(
         "--export",
-        type=_path_text,
+        type=path_text,
         default=None,
         metavar="FILE",
         help="write the discrete compensator for the real rig to FILE.mat (MATLAB/Simulink) or FILE.json",
@@ -266,7 +260,7 @@ def _design_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--gains",
-        type=_path_text,
+        type=path_text,
         default=None,
         metavar="FILE",
         help="check a gains file (.json/.mat) instead of designing: its blocks and closed-loop poles on this rig",
@@ -293,14 +287,14 @@ def _simulate_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--gains",
-        type=_path_text,
+        type=path_text,
         default=None,
         metavar="FILE",
         help="fly your own compensator: a .json/.mat gains file as 'design --export' writes (at its period)",
     )
     _add_sim_options(p)
     p.add_argument(
-        "--out", type=_path_text, default=None, help="write <scenario>-<travel>.csv/.npz/.json into this folder"
+        "--out", type=path_text, default=None, help="write <scenario>-<travel>.csv/.npz/.json into this folder"
     )
     p.add_argument("--strict", action="store_true", help="exit 1 if a spec fails")
     _add_json(p)
@@ -320,15 +314,15 @@ def _fly_options(p: argparse.ArgumentParser) -> None:
     )
     _add_sim_options(p)
     p._option_string_actions["--duration"].help = "simulated seconds to fly (default: until the window is closed)"
-    p.add_argument("--rrd", type=_path_text, default=None, help="also stream the flight to a rerun recording (.rrd)")
+    p.add_argument("--rrd", type=path_text, default=None, help="also stream the flight to a rerun recording (.rrd)")
     p.add_argument("--spawn", action="store_true", help="also stream the flight to a new rerun viewer")
     p.add_argument("--connect", type=_rerun_url, default=None, metavar="URL", help="also stream to a running viewer")
-    p.add_argument("--screenshot", type=_path_text, default=None, help="save the viewer's last frame (.png)")
+    p.add_argument("--screenshot", type=path_text, default=None, help="save the viewer's last frame (.png)")
 
 
 def _run_options(p: argparse.ArgumentParser) -> None:
     """``run``'s arguments."""
-    p.add_argument("--out", type=_path_text, default="out", help="output folder (default ./out)")
+    p.add_argument("--out", type=path_text, default="out", help="output folder (default ./out)")
     p.add_argument(
         "--travel",
         nargs="+",
@@ -344,7 +338,7 @@ def _run_options(p: argparse.ArgumentParser) -> None:
 def _sweep_options(p: argparse.ArgumentParser) -> None:
     """``sweep``'s arguments."""
     p.add_argument("scenario", help="a shipped scenario name (see 'heli-mj scenarios') or a TOML file")
-    _add_rig(p)
+    add_rig(p)
     p.add_argument("--travel", choices=("free", "locked"), default=None, help="rig (default: the scenario's)")
     p.add_argument("--tuning", default=None, help="a shipped tuning name or a TOML file (default: the scenario's)")
     p.add_argument(
@@ -371,7 +365,7 @@ def _sweep_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--out",
-        type=_path_text,
+        type=path_text,
         default=None,
         help="keep the sweep here as it runs (CSV, sample journal, summary JSON; Parquet and heat map at the end)",
     )
@@ -382,7 +376,7 @@ def _sweep_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--scheduler",
-        type=_path_text,
+        type=path_text,
         default=None,
         metavar="ADDRESS",
         help="fly the chunks on the Dask distributed cluster of this scheduler (tcp://HOST:8786; "
@@ -408,7 +402,7 @@ def _picture_options(p: argparse.ArgumentParser) -> None:
     """``picture``'s arguments."""
     p.add_argument(
         "--out",
-        type=_path_text,
+        type=path_text,
         default="quanser_3dof.png",
         help="PNG path (default ./quanser_3dof.png; the model README's is models/quanser_3dof/quanser_3dof.png)",
     )
@@ -417,12 +411,12 @@ def _picture_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--height", type=_whole("height", 1), default=540, help="picture height, px (default 540)")
     p.add_argument("--pitch-deg", type=_finite, default=10.0, help="the rig's pitch in the picture, deg (default 10)")
     p.add_argument("--roll-deg", type=_finite, default=15.0, help="the rig's roll in the picture, deg (default 15)")
-    _add_rig(p)
+    add_rig(p)
 
 
 def _report_options(p: argparse.ArgumentParser) -> None:
     """``report``'s arguments."""
-    p.add_argument("--out", type=_path_text, default="report", help="output folder (default ./report)")
+    p.add_argument("--out", type=path_text, default="report", help="output folder (default ./report)")
     p.add_argument(
         "--quick",
         action="store_true",
@@ -503,23 +497,12 @@ def _add_travel(p: argparse.ArgumentParser, text: str) -> None:
     p.add_argument("--travel", choices=("free", "locked"), default="free", help=text)
 
 
-def _add_rig(p: argparse.ArgumentParser) -> None:
-    """``--rig NAME|FILE``."""
-    p.add_argument(
-        "--rig",
-        type=_path_text,
-        default="report",
-        metavar="NAME|FILE",
-        help="a shipped rig (report, quanser-standard) or a rig file (.toml); default report",
-    )
-
-
 def _add_params(p: argparse.ArgumentParser, *, damping: bool = False) -> None:
     """``--preset`` and ``--rig`` (with ``damping``: ``--lp``, ``--mq``), read by :func:`~heli_mj.cli.common.params_of`."""
     p.add_argument(
         "--preset", choices=("nominal", "worst"), default="nominal", help="parameter preset (default nominal)"
     )
-    _add_rig(p)
+    add_rig(p)
     if damping:
         p.add_argument(
             "--lp", type=_damping("L_p"), default=None, help="roll damping L_p, N m s/rad (report range 0.02..0.2)"
@@ -576,7 +559,7 @@ def _add_video_options(p: argparse.ArgumentParser) -> None:
 
 def _add_media_options(p: argparse.ArgumentParser) -> None:
     """Recording and video options of ``simulate``."""
-    p.add_argument("--rrd", type=_path_text, default=None, help="write a rerun recording (.rrd) of the run")
+    p.add_argument("--rrd", type=path_text, default=None, help="write a rerun recording (.rrd) of the run")
     p.add_argument("--spawn", action="store_true", help="stream the recording to a new rerun viewer")
     p.add_argument(
         "--connect",
@@ -585,7 +568,7 @@ def _add_media_options(p: argparse.ArgumentParser) -> None:
         metavar="URL",
         help="stream the recording to a running rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy)",
     )
-    p.add_argument("--video", type=_path_text, default=None, help="render the run offscreen to a video (.mp4)")
+    p.add_argument("--video", type=path_text, default=None, help="render the run offscreen to a video (.mp4)")
     _add_video_options(p)
     p.set_defaults(videos=False, rrds=False)
 

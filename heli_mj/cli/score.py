@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from heli_mj.cli.common import params_of, print_json
+from heli_mj.cli.common import add_rig, params_of, print_json
 from heli_mj.progress import task as progress_task
 from heli_mj.sim.scenario import CONTROLLERS
 
@@ -26,12 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tuning", default=None, help="the shipped design's tuning (default: each scenario's, table3)")
     p.add_argument("--controller", dest="design", default=None, help="the design a tuning is flown with (default dofb)")
     p.add_argument("--suite", default=None, metavar="FILE", help="a suite file (TOML) instead of the standard set")
-    p.add_argument(
-        "--rig",
-        default="report",
-        metavar="NAME|FILE",
-        help="a shipped rig (report, quanser-standard) or a rig file (.toml); default report",
-    )
+    add_rig(p)
     p.add_argument("--json", action="store_true", help="the score card as one JSON document (every run)")
 
 
