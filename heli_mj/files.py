@@ -50,6 +50,7 @@ __all__ = [
     "check_writable",
     "ensure_folder",
     "folder_lock",
+    "folder_path",
     "init_worker",
     "output_set",
     "raise_on_signals",
@@ -94,6 +95,17 @@ def check_writable(path: Path) -> None:
         raise InputError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
     os.close(fd)
     os.unlink(probe)
+
+
+def folder_path(text: str, *, label: str) -> Path:
+    """An output folder's path as given, not created yet: not blank (``""`` would be the current folder), not a
+    file; else ``InputError`` opening with ``label`` (how the caller names the value: ``--out 'x'``, ``out='x'``)."""
+    if not text.strip():
+        raise InputError(f"{label} is not a folder name; give a folder (it is created if missing)")
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{label} is a file, not a folder; give a folder (it is created if missing)")
+    return path
 
 
 def ensure_folder(path: Path) -> Path:

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from heli_mj.errors import InputError
-from heli_mj.files import FolderLock, ensure_folder
+from heli_mj.files import FolderLock, ensure_folder, folder_path
 from heli_mj.plant.params import PRESETS, Params, preset
 
 __all__ = [
@@ -92,19 +92,14 @@ def note_takeover(args: argparse.Namespace, lock: FolderLock) -> None:
 
 def out_folder(text: str) -> Path:
     """``--out`` as a writable folder, created now (before any work) so a bad path fails first."""
-    if not text.strip():
-        raise CliError(f"--out {text!r} is not a folder name; give a folder (it is created if missing)")
+    path = out_path(text)
     try:
-        return ensure_folder(Path(text))
+        return ensure_folder(path)
     except ValueError as exc:
         raise CliError(f"--out: {exc}") from None
 
 
 def out_path(text: str) -> Path:
-    """``--out`` checked as a folder name (not empty, not a file) without creating it yet."""
-    if not text.strip():
-        raise CliError(f"--out {text!r} is not a folder name; give a folder (it is created if missing)")
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise CliError(f"--out: {text!r} is a file, not a folder; give a folder (it is created if missing)")
-    return path
+    """``--out`` checked as a folder name (not empty, not a file) without creating it yet
+    (:func:`heli_mj.files.folder_path`)."""
+    return folder_path(text, label=f"--out {text!r}")

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from heli_mj.errors import InputError
+from heli_mj.files import folder_path
 from heli_mj.plant.params import Params
 
 __all__ = ["check_folder", "check_offsets", "check_plant", "check_plants", "check_seed", "check_seeds", "per_run"]
@@ -86,6 +87,6 @@ def check_folder(value: Any, *, name: str = "out") -> Path:
     if isinstance(value, bytes) or not isinstance(value, str | os.PathLike):
         raise InputError(f"{name}={value!r:.80} is not valid; valid: a folder path (a string or a Path)")
     text = os.fspath(value)
-    if not isinstance(text, str) or not text.strip():
-        raise InputError(f"{name}={value!r} is not a folder name; give a folder (it is created if missing)")
-    return Path(text)
+    if not isinstance(text, str):
+        raise InputError(f"{name}={value!r:.80} is not valid; valid: a folder path (a string or a Path)")
+    return folder_path(text, label=f"{name}={value!r}")

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from heli_mj.errors import InputError
-from heli_mj.files import Interrupted, ensure_folder, folder_lock
+from heli_mj.files import Interrupted, ensure_folder, folder_lock, folder_path
 from heli_mj.tune.defaults import (
     BUDGET,
     LINEAR_GRID,
@@ -142,12 +142,7 @@ _STEM = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
 
 
 def _out(text: str) -> Path:
-    if not text.strip():
-        raise InputError(f"--out {text!r} is not a folder name; give a folder (it is created if missing)")
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise InputError(f"--out {text!r} is a file, not a folder")
-    return path
+    return folder_path(text, label=f"--out {text!r}")
 
 
 def run(args: argparse.Namespace) -> int:
