@@ -49,7 +49,7 @@ __all__ = [
     "FullState",
     "Gains",
     "Margins",
-    "NamedModel",
+    "NamedSystem",
     "Plant",
     "Servo",
     "ServoAndFilter",
@@ -61,7 +61,6 @@ __all__ = [
     "kalman",
     "loop_margins",
     "named_plant",
-    "named_ss",
     "one_channel_plant",
     "servo",
     "servo_closed_loop",
@@ -69,8 +68,11 @@ __all__ = [
 
 
 @dataclass(frozen=True, eq=False)
-class Plant:
-    """A continuous, strictly proper plant ``x' = A x + B u``, ``y = C x``, with named signals.
+class NamedSystem:
+    """A continuous, strictly proper linear model ``x' = A x + B u``, ``y = C x``, with named signals.
+
+    The one record of a named linear model: a design's :class:`Plant` is one, and so is the rig's
+    linearisation (:class:`heli_mj.linear.statespace.LinearModel`).
 
     Attributes
     ----------
@@ -79,8 +81,6 @@ class Plant:
     C : (ny, n) array
     states, inputs, outputs : tuple of str
         The names of the entries of ``x``, ``u``, ``y``, in order.
-    tracked : (m,) int array
-        Rows of ``C`` (indices into :attr:`outputs`) with a reference and integral action.
     """
 
     A: NDArray[np.float64]
@@ -89,6 +89,30 @@ class Plant:
     states: tuple[str, ...]
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
+
+    def ss(self) -> control.StateSpace:
+        """The model as a python-control ``StateSpace`` (``D = 0``) with its state, input and output names."""
+        return control.ss(
+            self.A,
+            self.B,
+            self.C,
+            np.zeros((self.C.shape[0], self.B.shape[1])),
+            states=list(self.states),
+            inputs=list(self.inputs),
+            outputs=list(self.outputs),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Plant(NamedSystem):
+    """A design's plant: a :class:`NamedSystem` whose tracked outputs have references and integral action.
+
+    Attributes
+    ----------
+    tracked : (m,) int array
+        Rows of ``C`` (indices into :attr:`outputs`) with a reference and integral action.
+    """
+
     tracked: NDArray[np.int64]
 
     @property
@@ -110,40 +134,6 @@ class Plant:
     def output(self) -> str:
         """The one measured output's name (a one-channel plant)."""
         return self.outputs[0]
-
-    def ss(self) -> control.StateSpace:
-        """The plant as a named ``control.StateSpace`` (:func:`named_ss`)."""
-        return named_ss(self)
-
-
-class NamedModel(Protocol):
-    """A strictly proper linear model with named vectors: ``x' = A x + B u``, ``y = C x``."""
-
-    @property
-    def A(self) -> NDArray[np.float64]: ...
-    @property
-    def B(self) -> NDArray[np.float64]: ...
-    @property
-    def C(self) -> NDArray[np.float64]: ...
-    @property
-    def states(self) -> tuple[str, ...]: ...
-    @property
-    def inputs(self) -> tuple[str, ...]: ...
-    @property
-    def outputs(self) -> tuple[str, ...]: ...
-
-
-def named_ss(model: NamedModel) -> control.StateSpace:
-    """``model`` as a python-control ``StateSpace`` (``D = 0``) with its state, input and output names."""
-    return control.ss(
-        model.A,
-        model.B,
-        model.C,
-        np.zeros((model.C.shape[0], model.B.shape[1])),
-        states=list(model.states),
-        inputs=list(model.inputs),
-        outputs=list(model.outputs),
-    )
 
 
 def _matrices(plant: object) -> tuple[NDArray[np.float64], ...]:

@@ -11,11 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.lq import named_ss
+from controllers.lq import NamedSystem
 from heli_mj.plant import names
 
 __all__ = ["LinearModel"]
@@ -26,8 +25,8 @@ _UNITS = dict(zip(names.STATES, names.STATE_UNITS, strict=True)) | dict(
 
 
 @dataclass(frozen=True)
-class LinearModel:
-    """``x_dot = A x + B u``, ``y = C x`` with named vectors.
+class LinearModel(NamedSystem):
+    """``x_dot = A x + B u``, ``y = C x`` with named vectors (:class:`controllers.lq.NamedSystem`), and its source.
 
     Attributes
     ----------
@@ -40,12 +39,6 @@ class LinearModel:
         Where the model came from (``"mujoco"``: ``mjd_transitionFD``; ``"analytic"``).
     """
 
-    A: NDArray[np.float64]
-    B: NDArray[np.float64]
-    C: NDArray[np.float64]
-    states: tuple[str, ...]
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
     source: str
 
     def __post_init__(self) -> None:
@@ -114,10 +107,6 @@ class LinearModel:
         return LinearModel(
             A=A, B=B, C=C, states=tuple(sub["states"]), inputs=inputs, outputs=(out,), source=self.source
         )
-
-    def ss(self) -> control.StateSpace:
-        """python-control ``StateSpace`` with the state, input and output names (:func:`controllers.lq.named_ss`)."""
-        return named_ss(self)
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready dict of the matrices and names."""
