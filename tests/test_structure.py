@@ -35,3 +35,26 @@ def test_no_product_file_over_800_lines_and_no_function_over_150() -> None:
 def test_the_tool_finds_a_circle() -> None:
     """Two modules importing each other are a circle (so the tests above can fail)."""
     assert _tool()._circles({"a": {"b"}, "b": {"a"}, "c": {"a"}}) == [["a", "b"]]
+
+
+#: The one circle of rooms left: ``sim/setup.py`` imports ``plan/steps.py`` (where a plan meets a run) while
+#: ``plan/`` reads scenarios and metrics from ``sim/``; its own branch moves it below ``sim/``.
+_KNOWN_ROOM_CIRCLES = [["heli_mj.plan", "heli_mj.sim"]]
+
+
+def test_nothing_imports_upward() -> None:
+    """No folder (or top-level module) of the product imports one that imports it back: the gains-file format sits
+    in ``sim/`` (``sim/given.py`` no longer imports ``heli_mj/export.py``) and the size budget below ``plant/``."""
+    circles = _tool().measure()["room_circles"]
+    assert [c["rooms"] for c in circles if c["rooms"] not in _KNOWN_ROOM_CIRCLES] == []
+
+
+def test_the_tool_finds_a_circle_of_rooms() -> None:
+    """A module of one folder importing a module of another that imports the first back is a circle of rooms."""
+    graph = {"heli_mj.sim.a": {"heli_mj.plant.b"}, "heli_mj.plant.c": {"heli_mj.sim.a"}, "heli_mj.plant.b": set()}
+    assert _tool()._room_circles(graph) == [
+        {
+            "rooms": ["heli_mj.plant", "heli_mj.sim"],
+            "imports": ["heli_mj.plant.c -> heli_mj.sim.a", "heli_mj.sim.a -> heli_mj.plant.b"],
+        }
+    ]

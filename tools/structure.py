@@ -8,6 +8,9 @@ packages (``heli_mj``, ``controllers``) as source with :mod:`ast`, runs nothing 
 - the import graph between product modules (module-level imports only, ``TYPE_CHECKING`` blocks
   left out: they do not run) and its circles (strongly connected components of more than one
   module);
+- the rooms (``controllers``, each folder of ``heli_mj``, each top-level module of it) that import each other in a
+  circle, and the imports that tie them: an import that runs back up from a lower room to a higher one (none, where
+  nothing imports upward);
 - function-local imports of product modules, by file (they hide circles; each should buy start-up
   time).
 
@@ -127,6 +130,30 @@ def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
     return out
 
 
+def _room(module: str) -> str:
+    """The room a module stands in: ``controllers`` (one room), ``heli_mj.<folder>`` or ``heli_mj.<module>``."""
+    parts = module.split(".")
+    return parts[0] if parts[0] == "controllers" else ".".join(parts[:2])
+
+
+def _room_circles(graph: dict[str, set[str]]) -> list[dict[str, object]]:
+    """Rooms importing each other in a circle, each with the module imports between its rooms (``a -> b``)."""
+    rooms: dict[str, set[str]] = defaultdict(set)
+    for a, targets in graph.items():
+        rooms[_room(a)] |= {_room(b) for b in targets} - {_room(a)}
+    out: list[dict[str, object]] = []
+    for circle in _circles(dict(rooms)):
+        inside = set(circle)
+        ties = sorted(
+            f"{a} -> {b}"
+            for a, targets in graph.items()
+            for b in targets
+            if _room(a) in inside and _room(b) in inside and _room(a) != _room(b)
+        )
+        out.append({"rooms": circle, "imports": ties})
+    return out
+
+
 def measure() -> dict[str, object]:
     """Every figure this tool prints, as a dictionary."""
     files = sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
@@ -167,6 +194,7 @@ def measure() -> dict[str, object]:
         "functions_over_150": long_functions,
         "import_circles": _circles(graph),
         "import_circles_with_local_imports": _circles({m: graph[m] | full[m] for m in modules}),
+        "room_circles": _room_circles(graph),
         "local_product_imports": sum(local_imports.values()),
         "local_product_imports_by_file": dict(sorted(local_imports.items())),
     }
@@ -197,6 +225,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"import circles counting function-local imports too: {len(hidden)}")
     for c in hidden:
         print(f"  {len(c)} modules: {', '.join(c)}")
+    rooms = m["room_circles"]
+    assert isinstance(rooms, list)
+    print(f"rooms importing each other (an import runs back up): {len(rooms)}")
+    for r in rooms:
+        print(f"  {', '.join(r['rooms'])}:")
+        for tie in r["imports"]:
+            print(f"    {tie}")
     print(f"function-local imports of product modules: {m['local_product_imports']}")
     by_file = m["local_product_imports_by_file"]
     assert isinstance(by_file, dict)
