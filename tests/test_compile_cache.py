@@ -12,8 +12,8 @@ from heli_mj.cli import main
 from heli_mj.plant.model import build_model, build_spec, clear_model_cache, rig_key, with_damping
 from heli_mj.plant.params import Params, preset
 from heli_mj.plant.rig import load_rig, rig_from_params
+from heli_mj.sim import scenario as scenario_module
 from heli_mj.sim import setup
-from heli_mj.sim import simulate as simulate_module
 from heli_mj.sim.simulate import simulate
 
 
@@ -51,16 +51,17 @@ def test_the_cli_simulate_compiles_once(compiles, capsys):
 def test_the_cli_simulate_resolves_its_run_once(compiles, capsys, monkeypatch):
     """One ``heli-mj simulate``: its options resolved, its scenario and tuning loaded, once each."""
     calls = {"resolve_options": 0, "load_scenario": 0, "load_tuning": 0}
-    for name in calls:
-        real = getattr(setup, name)
+    # Where each is looked up when called: the run's set-up resolves the options and loads the tuning; a scenario
+    # name is loaded by the one scenario check (heli_mj.sim.scenario.as_scenario).
+    homes = {"resolve_options": setup, "load_scenario": scenario_module, "load_tuning": setup}
+    for name, home in homes.items():
+        real = getattr(home, name)
 
         def counted(*args, _real=real, _name=name, **kwargs):
             calls[_name] += 1
             return _real(*args, **kwargs)
 
-        monkeypatch.setattr(setup, name, counted)
-        if name == "resolve_options":  # simulate() took its own name for it at import
-            monkeypatch.setattr(simulate_module, name, counted)
+        monkeypatch.setattr(home, name, counted)
     assert main(["simulate", "roll+15", "--duration", "2"]) == 0
     assert calls == {"resolve_options": 1, "load_scenario": 1, "load_tuning": 1}
 
@@ -105,7 +106,7 @@ def test_options_resolved_once_fly_as_simulate_does(compiles, monkeypatch):
     p = Params()
     opts = resolve_options(scenario="roll+15", duration=2.0, timestep=timestep_of(p))
     loads = []
-    monkeypatch.setattr(setup, "load_scenario", lambda *a, **k: loads.append(a))
+    monkeypatch.setattr(scenario_module, "load_scenario", lambda *a, **k: loads.append(a))
     monkeypatch.setattr(setup, "load_tuning", lambda *a, **k: loads.append(a))
     mine = simulate_options(options=opts, params=p)
     assert loads == []
