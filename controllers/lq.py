@@ -49,6 +49,7 @@ __all__ = [
     "FullState",
     "Gains",
     "Margins",
+    "NamedSystem",
     "Plant",
     "Servo",
     "ServoAndFilter",
@@ -67,8 +68,11 @@ __all__ = [
 
 
 @dataclass(frozen=True, eq=False)
-class Plant:
-    """A continuous, strictly proper plant ``x' = A x + B u``, ``y = C x``, with named signals.
+class NamedSystem:
+    """A continuous, strictly proper linear model ``x' = A x + B u``, ``y = C x``, with named signals.
+
+    The one record of a named linear model: a design's :class:`Plant` is one, and so is the rig's
+    linearisation (:class:`heli_mj.linear.statespace.LinearModel`).
 
     Attributes
     ----------
@@ -77,8 +81,6 @@ class Plant:
     C : (ny, n) array
     states, inputs, outputs : tuple of str
         The names of the entries of ``x``, ``u``, ``y``, in order.
-    tracked : (m,) int array
-        Rows of ``C`` (indices into :attr:`outputs`) with a reference and integral action.
     """
 
     A: NDArray[np.float64]
@@ -87,6 +89,30 @@ class Plant:
     states: tuple[str, ...]
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
+
+    def ss(self) -> control.StateSpace:
+        """The model as a python-control ``StateSpace`` (``D = 0``) with its state, input and output names."""
+        return control.ss(
+            self.A,
+            self.B,
+            self.C,
+            np.zeros((self.C.shape[0], self.B.shape[1])),
+            states=list(self.states),
+            inputs=list(self.inputs),
+            outputs=list(self.outputs),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Plant(NamedSystem):
+    """A design's plant: a :class:`NamedSystem` whose tracked outputs have references and integral action.
+
+    Attributes
+    ----------
+    tracked : (m,) int array
+        Rows of ``C`` (indices into :attr:`outputs`) with a reference and integral action.
+    """
+
     tracked: NDArray[np.int64]
 
     @property
@@ -108,18 +134,6 @@ class Plant:
     def output(self) -> str:
         """The one measured output's name (a one-channel plant)."""
         return self.outputs[0]
-
-    def ss(self) -> control.StateSpace:
-        """The plant as a named ``control.StateSpace``."""
-        return control.ss(
-            self.A,
-            self.B,
-            self.C,
-            np.zeros((self.C.shape[0], self.B.shape[1])),
-            states=list(self.states),
-            inputs=list(self.inputs),
-            outputs=list(self.outputs),
-        )
 
 
 def _matrices(plant: object) -> tuple[NDArray[np.float64], ...]:

@@ -59,6 +59,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CONTROLLERS",
     "CONTROLLER_HELP",
+    "COUPLED_CONTROLLERS",
     "DEFAULT_SPECS",
     "EXTERNAL",
     "MAX_TRAVEL_DEG",
@@ -72,6 +73,8 @@ __all__ = [
     "ScenarioError",
     "ScenarioFile",
     "Step",
+    "as_scenario",
+    "is_coupled",
     "load_scenario",
     "parse_scenario",
     "scenario_names",
@@ -98,6 +101,14 @@ CONTROLLERS = (
     "travel-lqservo-scheduled",
     "travel-dofb-scheduled",
     EXTERNAL,
+)
+#: The coupled free-rig designs (:mod:`controllers.coupled`): one MIMO compensator on both channels, following
+#: pitch and travel references (roll is their inner variable); they fly the free rig only.
+COUPLED_CONTROLLERS: tuple[str, ...] = (
+    "travel-lqservo",
+    "travel-dofb",
+    "travel-lqservo-scheduled",
+    "travel-dofb-scheduled",
 )
 #: What each controller is, for listings (``heli-mj design --help``, ``heli-mj scenarios``).
 CONTROLLER_HELP: dict[str, str] = {
@@ -301,6 +312,15 @@ class Scenario:
             "faults": [f.as_dict() for f in self.faults],
             "expect_alarms": list(self.expect_alarms),
         }
+
+
+def is_coupled(controller: str) -> bool:
+    """Whether ``controller`` (a run's controller label) is one of the :data:`COUPLED_CONTROLLERS`.
+
+    Any other label (a per-axis design, :data:`EXTERNAL`, a gains file's ``gains:<file>``, your own controller's
+    ``module:object``) is not.
+    """
+    return controller in COUPLED_CONTROLLERS
 
 
 def _step_dict(s: Step) -> dict[str, Any]:
@@ -629,3 +649,24 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         )
     data = read_toml(path, what="scenario", error=ScenarioError)
     return parse_scenario(data, name=path.stem, source=str(path), base_dir=path.parent)
+
+
+def as_scenario(value: object) -> Scenario:
+    """``value`` as a :class:`Scenario`: a scenario as it is, a shipped name or a TOML path loaded
+    (:func:`load_scenario`); anything else refused naming it and what is valid.
+
+    The one check of every entry that takes a scenario (the run API, sweeps, tune, the environments).
+
+    Raises
+    ------
+    ScenarioError
+        ``value`` is none of these, or the name or file is not a valid scenario.
+    """
+    if isinstance(value, Scenario):
+        return value
+    if not isinstance(value, str | Path):
+        raise ScenarioError(
+            f"scenario={value!r:.80} must be a Scenario, a shipped scenario name ({', '.join(scenario_names())}) "
+            "or a .toml path"
+        )
+    return load_scenario(value)

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from heli_mj.errors import InputError
-from heli_mj.files import Interrupted, ensure_folder, folder_lock
+from heli_mj.files import Interrupted, ensure_folder, folder_lock, folder_path
 from heli_mj.tune.defaults import (
     BUDGET,
     LINEAR_GRID,
@@ -142,12 +142,7 @@ _STEM = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
 
 
 def _out(text: str) -> Path:
-    if not text.strip():
-        raise InputError(f"--out {text!r} is not a folder name; give a folder (it is created if missing)")
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise InputError(f"--out {text!r} is a file, not a folder")
-    return path
+    return folder_path(text, label=f"--out {text!r}")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -191,6 +186,7 @@ def run(args: argparse.Namespace) -> int:
 def _search(args: argparse.Namespace, *, plan: Plan, base: Tuning, out: Path, log: Path) -> int:
     """The search and its files (the folder locked by the caller)."""
     from controllers.tuning import load_tuning  # deferred (start-up): the parser imports this module
+    from heli_mj.sim.scenario import is_coupled  # deferred (start-up): the parser imports this module
     from heli_mj.tune.score import grid_points  # deferred (start-up): the parser imports this module
     from heli_mj.tune.search import (  # deferred (start-up): the parser imports this module
         search,
@@ -262,7 +258,7 @@ def _search(args: argparse.Namespace, *, plan: Plan, base: Tuning, out: Path, lo
         ),
         (
             f"The [roll] and [pitch] tables are {base.name}'s, unchanged: this search tuned the [travel] table."
-            if args.controller.startswith("travel-")
+            if is_coupled(args.controller)
             else f"The [travel] table (if any) is {base.name}'s, unchanged: this search tuned [roll] and [pitch]."
         ),
     ]
