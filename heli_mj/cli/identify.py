@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from heli_mj.cli.common import CliError, print_json
+from heli_mj.cli.common import CliError, add_rig, print_json
 from heli_mj.files import atomic_path
 from heli_mj.progress import Task
 from heli_mj.progress import task as progress_task
@@ -57,10 +57,9 @@ def identify_options(p: argparse.ArgumentParser) -> None:
         help="comma-separated fields to fit: Params fields, e.g. L_p,M_q; on a thrust-curve rig also its curves'"
         " (thrust.front.scale, thrust.back.lin_neg, ...: docs/identify.md), not K_f",
     )
-    p.add_argument(
-        "--rig",
+    add_rig(
+        p,
         default=None,
-        metavar="NAME|FILE",
         help="the rig the log was recorded on (a heli-mj run's sidecar names it; required for other logs)",
     )
     p.add_argument(

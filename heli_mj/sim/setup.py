@@ -20,6 +20,7 @@ import platform
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import version
+from pathlib import Path
 from typing import Any, Literal, Protocol, overload
 
 import mujoco
@@ -64,7 +65,7 @@ from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
 from heli_mj.sim import faults as flt
 from heli_mj.sim import schedule as sched
 from heli_mj.sim.faults import Alarm
-from heli_mj.sim.scenario import EXTERNAL, REFERENCE_AXES, Scenario, load_scenario
+from heli_mj.sim.scenario import COUPLED_CONTROLLERS, EXTERNAL, REFERENCE_AXES, Scenario, as_scenario
 
 __all__ = [
     "CHECK_EVERY",
@@ -99,17 +100,11 @@ CHECK_EVERY = 10
 #: A channel counts as saturated where the applied input differs from the command by more than this, V.
 SAT_TOL = 1e-12
 
-#: Signals recorded every step, in :mod:`heli_mj.sim.result`'s names.
+#: Signals recorded every step, in :mod:`heli_mj.sim.result`'s names: time, the report's state vector
+#: (:data:`heli_mj.plant.names.STATES`), then the rest.
 SIGNALS: tuple[str, ...] = (
     "time",
-    "phi",
-    "theta",
-    "psi",
-    "phi_dot",
-    "theta_dot",
-    "psi_dot",
-    "omega_cyc",
-    "omega_coll",
+    *names.STATES,
     "omega_front",
     "omega_back",
     "phi_meas",
@@ -139,13 +134,6 @@ AxisDesign = LqrDesign | LqServoDesign | DofbDesign
 CoupledDesign = CoupledServoDesign | CoupledDofbDesign
 Design = AxisDesign | CoupledDesign | ScheduledDesign
 
-#: The coupled free-rig designs (:mod:`controllers.coupled`): one MIMO compensator on both channels.
-COUPLED_CONTROLLERS: tuple[str, ...] = (
-    "travel-lqservo",
-    "travel-dofb",
-    "travel-lqservo-scheduled",
-    "travel-dofb-scheduled",
-)
 #: The output-feedback designs (they read the encoders, so the sensor model applies to them).
 OUTPUT_FEEDBACK: tuple[str, ...] = ("dofb", "travel-dofb", "dofb-scheduled", "travel-dofb-scheduled")
 #: The controllers that read the encoders as sensed: the output-feedback designs and an external controller.
@@ -429,7 +417,7 @@ class RunOptions:
 
 def resolve_options(
     *,
-    scenario: Scenario | str,
+    scenario: Scenario | str | Path,
     travel: str | None = None,
     tuning: Tuning | str | None = None,
     duration: float | None = None,
@@ -449,14 +437,12 @@ def resolve_options(
     """
     if gains is not None and controller is not None:
         raise InputError(f"controller={controller!r} and gains: give one controller to fly, not both")
-    if not isinstance(scenario, Scenario | str):
-        raise InputError(f"scenario={scenario!r} must be a Scenario, a shipped scenario name or a .toml path")
     for key, value in (("duration", duration), ("control_period", control_period), ("noise_deg", noise_deg)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
             raise InputError(f"{key}={value!r} must be a number")
     if quantize is not None and not isinstance(quantize, bool | np.bool_):
         raise InputError(f"quantize={quantize!r} must be True, False or None")
-    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    sc = as_scenario(scenario)
     if controller is not None:
         sc = sc.with_controller(controller)
     rig = check_travel(travel if travel is not None else sc.travel)

@@ -36,17 +36,17 @@ from typing import Any
 import numpy as np
 
 from controllers.tuning import Tuning, load_tuning
+from heli_mj.budget import MAX_POINTS, check_record
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_stop, ensure_folder, folder_lock, signals_deferred, wait_results
 from heli_mj.plant.params import L_P_RANGE, M_Q_RANGE, ParameterError, Params
 from heli_mj.sim.arguments import check_folder
 from heli_mj.sim.batch import simulate_batch
-from heli_mj.sim.budget import MAX_POINTS, check_record
 from heli_mj.sim.cases import json_default, write_json
 from heli_mj.sim.cluster import SCHEDULER_TIMEOUT_S, dask_executor
 from heli_mj.sim.journal import check_appendable, read_journal, rewrite
 from heli_mj.sim.metrics import compute_metrics
-from heli_mj.sim.scenario import EXTERNAL, Scenario, load_scenario
+from heli_mj.sim.scenario import EXTERNAL, Scenario, as_scenario
 from heli_mj.sim.setup import resolve_options, timestep_of
 from heli_mj.sim.sweep_journal import check_header, sample_reader
 from heli_mj.sim.sweep_result import SweepResult
@@ -68,7 +68,7 @@ __all__ = [
     "sweep_files",
 ]
 
-#: The most points one sweep accepts (the study budget, :data:`heli_mj.sim.budget.MAX_POINTS`).
+#: The most points one sweep accepts (the study budget, :data:`heli_mj.budget.MAX_POINTS`).
 MAX_SWEEP_POINTS = MAX_POINTS
 
 #: Per-axis metrics a sweep can rank by (the commanded axis's).
@@ -467,9 +467,7 @@ def sweep(
         Every sample in point order (those of a resumed sweep read back from its journal);
         ``files`` lists what was written into ``out``; ``wall_time_s`` is this call's flying time.
     """
-    if scenario is None or not isinstance(scenario, Scenario | str | Path):
-        raise InputError(f"scenario={scenario!r} must be a Scenario, a shipped scenario name or a .toml path")
-    sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
+    sc = as_scenario(scenario)
     tun = tuning if isinstance(tuning, Tuning) else load_tuning(tuning if tuning is not None else sc.tuning)
     if metric not in METRICS:
         raise InputError(f"metric={metric!r} is not valid; valid: {', '.join(METRICS)}")
@@ -642,7 +640,6 @@ def _sweep_points(
         duration=opts.duration,
         timestep=timestep,
         nsim=min(chunk_size, n_points),
-        keep_qpos=False,
         what=f"chunk_size={chunk_size} (samples per chunk, of {n_points})",
     )
     if points is not None:
