@@ -232,6 +232,15 @@ def test_what_a_curve_fit_cannot_move_is_refused(capsys, tmp_path, fit, match):
     assert re.search(match, err), err
 
 
+def test_a_curve_field_on_a_rig_without_curves_is_refused(capsys, tmp_path):
+    log = _foreign_log(tmp_path / "run.csv")
+    argv = ["identify", str(log), "--rig", "quanser-standard", "--travel", "locked", "--fit", "thrust.front.scale"]
+    code, _, err = _cli(capsys, *argv)
+    assert code == 2
+    assert "thrust.front.scale name a thrust curve's fields, and this rig has static thrust, no curves" in err
+    assert "valid: g, L_p, M_q, K_D, K_f" in err
+
+
 def test_a_tables_scale_per_rotor_is_identified_with_progress():
     """A table curve's scale per rotor (1.06 and 0.95 of the file's forces) from a 6-s roll step, through the
     Python API; the fit reports its stages, replays and cost as every identification does."""

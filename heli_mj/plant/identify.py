@@ -245,6 +245,12 @@ def _fit_fields(*, base: Params, fit: tuple[str, ...]) -> dict[str, float]:
             f"({base.K_f:.6g} N/V), not a parameter of its thrust; fit its curves' fields (thrust.<rotor>.*) "
             f"instead; valid: {', '.join(fields)}"
         )
+    stray = [f for f in unknown if is_curve_field(f)]
+    if stray and not curves:
+        raise InputError(
+            f"--fit {','.join(fit)!r}: {', '.join(stray)} name a thrust curve's fields, and this rig has "
+            f'{base.thrust_model} thrust, no curves ([thrust] model = "curve" has them); valid: {", ".join(fields)}'
+        )
     if unknown:
         # A Params field this rig does not let the fit move (its thrust model's other fields, its own bodies, ...).
         fixed = [f for f in unknown if f in base.as_dict()]
