@@ -245,9 +245,9 @@ def combined_loop(*, designs: Mapping[str, DofbDesign], params: Params | None = 
 def _compensator_equilibrium(design: DofbDesign, *, y: float, u: float) -> NDArray[np.float64]:
     """Compensator state ``[x_hat, xi]`` at rest with ``r = y`` and output ``u`` (bumpless)."""
     pl = design.plant
-    L = np.asarray(design.L)[:, None]
+    L = design.L
     x_hat = -np.linalg.solve(pl.A - L @ pl.C, pl.B[:, 0] * u + L[:, 0] * y)
-    xi = -(u + float(np.asarray(design.servo.K_x) @ x_hat)) / design.servo.k_I
+    xi = -(u + float(design.K_x[0] @ x_hat)) / design.K_i[0, 0]
     return np.append(x_hat, xi)
 
 

@@ -413,7 +413,7 @@ def design_axis(
         closed_loop_poles=design.poles,
         margins=design.margins()[0],
         step=step_metrics(closed_loop=design.closed_loop, step_size=step_size),
-        bode=bode_data(system=design.loop),
+        bode=bode_data(system=design.loop(0)),
     )
 
 

@@ -54,29 +54,22 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from controllers._checks import frozen, sorted_poles
+from controllers._checks import frozen
 from controllers.analysis import DEFAULT_TRAVEL_STEP, TravelStepMetrics, travel_step
-from controllers.compensator import Compensator
-from controllers.discrete import Signals, discretise
+from controllers.discrete import Signals
 from controllers.errors import DesignInputError
 from controllers.lq import (
-    FullState,
-    Gains,
     Margins,
     Plant,
-    ServoAndFilter,
     closed_around,
-    compensator_loop,
     disturbance_model,
-    dofb_system,
     error_dynamics,
-    input_loop,
     kalman,
     loop_margins,
     named_plant,
-    servo,
-    servo_closed_loop,
 )
+from controllers.output_feedback import DofbDesign, dofb_design
+from controllers.regulator import LqServoDesign, servo_design
 from controllers.tuning import TravelTuning
 from controllers.weights import COUPLED_STATES, servo_weights
 
@@ -88,9 +81,7 @@ __all__ = [
     "INTEGRATORS",
     "TRACKED",
     "CoupledAnalysis",
-    "CoupledDofbDesign",
     "CoupledLqeDesign",
-    "CoupledServoDesign",
     "analyse_coupled",
     "coupled_closed_loop",
     "coupled_dofb",
@@ -180,86 +171,6 @@ def _square(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
 # --------------------------------------------------------------------------- LQ servo
 
 
-@dataclass(frozen=True, eq=False)
-class CoupledServoDesign(FullState):
-    """LQ servo with integral action on pitch and travel, on the 8-state free-rig model.
-
-    The two-channel case of :func:`controllers.lq.servo` (its docstring has the augmentation
-    and the Riccati equation): :math:`u = -K_x x - K_i \\xi`, :math:`\\dot\\xi = r - C_{tr} x`,
-    ``C_tr`` the rows of ``C`` for ``theta`` and ``psi``, :math:`z = [x, \\xi]`.
-
-    Attributes
-    ----------
-    K : (2, 10) array
-        ``[K_x, K_i]``; row ``i`` is input ``i`` (``V_cyc``, ``V_coll``).
-    K_x : (2, 8) array
-        State gain, V per state unit.
-    K_i : (2, 2) array
-        Integrator gain, V/(rad s); column ``j`` is ``xi_theta``, ``xi_psi``.
-    P : (10, 10) array
-        Riccati solution.
-    Q : (10, 10) array
-        Diagonal state weight (1/unit^2 of each entry of ``z``).
-    R : (2, 2) array
-        Diagonal input weight, 1/V^2.
-    A_aug : (10, 10) array
-    B_aug : (10, 2) array
-    B_ref : (10, 2) array
-        How ``r`` enters ``z'`` (``[0; I]``).
-    poles : (10,) complex array
-        ``eig(A_aug - B_aug K)``, rad/s, sorted by real then imaginary part.
-    plant : Plant
-    closed_loop : control.StateSpace
-        States ``z`` (the plant's names, ``xi_theta``, ``xi_psi``), inputs ``[r_theta, r_psi]``
-        (rad), outputs ``[phi, theta, psi, V_cyc, V_coll]`` (rad, V).
-    """
-
-    K: NDArray[np.float64]
-    K_x: NDArray[np.float64]
-    K_i: NDArray[np.float64]
-    P: NDArray[np.float64]
-    Q: NDArray[np.float64]
-    R: NDArray[np.float64]
-    A_aug: NDArray[np.float64]
-    B_aug: NDArray[np.float64]
-    B_ref: NDArray[np.float64]
-    poles: NDArray[np.complex128]
-    plant: Plant
-    closed_loop: control.StateSpace
-
-    def loop(self, channel: int) -> control.StateSpace:
-        """The loop broken at plant input ``channel`` (0 ``V_cyc``, 1 ``V_coll``), the other closed.
-
-        .. math:: L_i(s) = K_i \\left(sI - A_{aug} + B_{aug,j} K_j\\right)^{-1} B_{aug,i}
-
-        (row ``i`` of ``K``, column ``i`` of ``B_aug``; negative-feedback convention;
-        :func:`controllers.lq.input_loop`).
-        """
-        i = _channels(channel)
-        return input_loop(A=self.A_aug, B=self.B_aug, K=self.K, channel=i, name=self.plant.inputs[i])
-
-    @property
-    def gains(self) -> Gains:
-        """``K`` ``(2, 10)``."""
-        return Gains(K=self.K)
-
-    def margins(self) -> tuple[Margins, ...]:
-        """Loop-at-a-time margins at ``V_cyc`` and ``V_coll`` (:meth:`loop`)."""
-        return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
-
-    def discretise(self, *, period: float) -> Compensator:
-        """At period ``T`` (names: :func:`_signals`): measures the true states, state ``xi_theta, xi_psi``."""
-        return discretise(
-            plant=self.plant, K=self.K, period=period, signals=_signals(self.plant), integrate_sensed=False
-        )
-
-
-def _channels(channel: int) -> int:
-    if isinstance(channel, bool) or channel not in (0, 1):
-        raise DesignInputError(f"channel={channel!r} is not valid; valid: 0 (V_cyc) or 1 (V_coll)")
-    return int(channel)
-
-
 def _signals(p: Plant) -> Signals:
     """The coupled records' names, for the rig from the start (each design's ``discretise(period=...)``).
 
@@ -295,7 +206,7 @@ def coupled_lq_servo(
     states: Sequence[str] = COUPLED_STATES,
     inputs: Sequence[str] = COUPLED_INPUTS,
     outputs: Sequence[str] = COUPLED_OUTPUTS,
-) -> CoupledServoDesign:
+) -> LqServoDesign:
     """Design the coupled LQ servo: ``control.lqr`` on the 10-state augmented model.
 
     .. math:: u = -K_x x - K_i \\xi, \\quad \\dot\\xi = r - [\\theta, \\psi]^T, \\quad
@@ -317,7 +228,8 @@ def coupled_lq_servo(
 
     Returns
     -------
-    CoupledServoDesign
+    LqServoDesign
+        The two-channel record: ``K`` ``(2, 10)``, row ``i`` input ``i`` (``V_cyc``, ``V_coll``).
 
     Raises
     ------
@@ -331,20 +243,15 @@ def coupled_lq_servo(
     else:
         Q = np.diag(_vector("q", q, nz, strict=[False] * p.n + [True] * len(TRACKED)))
     R = _square("r", r, p.B.shape[1]) if np.ndim(r) == 2 else np.diag(_vector("r", r, p.B.shape[1], strict=True))
-    sv = servo(plant=p, Q=Q, R=R, what=f"coupled_lq_servo(Q={Q.tolist()!r}, R={R.tolist()!r})")
-    return CoupledServoDesign(
-        K=sv.K,
-        K_x=frozen(sv.K[:, : p.n]),
-        K_i=frozen(sv.K[:, p.n :]),
-        P=sv.P,
-        Q=frozen(Q),
-        R=frozen(R),
-        A_aug=sv.A_aug,
-        B_aug=sv.B_aug,
-        B_ref=sv.B_ref,
-        poles=sv.poles,
+    return servo_design(
         plant=p,
-        closed_loop=servo_closed_loop(plant=p, servo=sv, references=_REFERENCES, integrators=INTEGRATORS),
+        Q=Q,
+        R=R,
+        what=f"coupled_lq_servo(Q={Q.tolist()!r}, R={R.tolist()!r})",
+        references=_REFERENCES,
+        integrators=INTEGRATORS,
+        signals=_signals(p),
+        integrate_sensed=False,
     )
 
 
@@ -457,80 +364,6 @@ def coupled_lqe(
 # --------------------------------------------------------------------------- DOFB
 
 
-@dataclass(frozen=True, eq=False)
-class CoupledDofbDesign(ServoAndFilter):
-    """The coupled LQ servo driven by the Kalman filter's estimate (dynamic output feedback).
-
-    The two-channel case of :func:`controllers.lq.dofb_system` (its docstring has the compensator
-    and the closed loop): :math:`\\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y`,
-    :math:`\\dot\\xi = r - S y` (``S`` picks ``theta``, ``psi``: the integrators use the measured
-    encoders), :math:`u = -K_x \\hat x - K_i \\xi`; its poles are the servo's and the filter's.
-
-    Attributes
-    ----------
-    servo : CoupledServoDesign
-    estimator : CoupledLqeDesign
-    tuning : TravelTuning
-        The ``[travel]`` table the weights came from.
-    compensator : control.StateSpace
-        States ``[<state>_hat (8), xi_theta, xi_psi]``, inputs ``[r_theta, r_psi, y_phi, y_theta,
-        y_psi]`` (rad), outputs ``[V_cyc, V_coll]`` (V, deviations from trim).
-    closed_loop : control.StateSpace
-        States ``[x (8), x_hat (8), xi (2)]``, inputs ``[r_theta, r_psi]``, outputs ``[phi, theta,
-        psi, V_cyc, V_coll]``.
-    poles : (18,) complex array
-        Closed-loop poles, rad/s, sorted.
-    plant : Plant
-    """
-
-    servo: CoupledServoDesign
-    estimator: CoupledLqeDesign
-    tuning: TravelTuning
-    compensator: control.StateSpace
-    closed_loop: control.StateSpace
-    poles: NDArray[np.complex128]
-    plant: Plant
-
-    @property
-    def K_x(self) -> NDArray[np.float64]:
-        """``(2, 8)`` state gain of the servo."""
-        return self.servo.K_x
-
-    @property
-    def K_i(self) -> NDArray[np.float64]:
-        """``(2, 2)`` integrator gain of the servo."""
-        return self.servo.K_i
-
-    def loop(self, channel: int) -> control.StateSpace:
-        """The loop broken at plant input ``channel`` (0 ``V_cyc``, 1 ``V_coll``), the other closed, ``r = 0``.
-
-        State ``[x, x_hat, xi]``; input ``v`` into plant input ``channel``; output ``-u_channel``
-        as the compensator computes it, so closing ``v = u_channel`` is negative feedback on
-        :math:`L_i(s)`: the plant's other input is the compensator's own.
-        """
-        i = _channels(channel)
-        name = f"-{self.plant.inputs[i]}"
-        return compensator_loop(plant=self.plant, compensator=self.compensator, channel=i, name=name)
-
-    @property
-    def gains(self) -> Gains:
-        """``K`` ``(2, 10)``, ``L`` ``(8, 3)``."""
-        return Gains(K=self.servo.K, L=self.L)
-
-    def margins(self) -> tuple[Margins, ...]:
-        """Loop-at-a-time margins at ``V_cyc`` and ``V_coll`` (:meth:`loop`)."""
-        return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
-
-    def discretise(self, *, period: float) -> Compensator:
-        """At period ``T`` (names: :func:`_signals`): measures the encoders, state ``[x_hat, xi]`` (with the
-        disturbance states, ``x_hat`` ends in ``d_V_cyc_hat``, ``d_V_coll_hat``: estimated, not the rig's)."""
-        e, n = self.estimator.plant, self.plant.n
-        nd = e.n - n
-        K = np.hstack([self.servo.K[:, :n], np.zeros((self.servo.K.shape[0], nd)), self.servo.K[:, n:]])
-        signals = dataclasses.replace(_signals(e), estimates=tuple(self.plant.states))
-        return discretise(plant=e, K=K, L=self.L, period=period, signals=signals, disturbances=nd)
-
-
 def coupled_dofb(
     *,
     plant: control.StateSpace,
@@ -538,7 +371,7 @@ def coupled_dofb(
     states: Sequence[str] = COUPLED_STATES,
     inputs: Sequence[str] = COUPLED_INPUTS,
     outputs: Sequence[str] = COUPLED_OUTPUTS,
-) -> CoupledDofbDesign:
+) -> DofbDesign:
     """Design the coupled DOFB from a ``[travel]`` table: servo (:func:`~controllers.weights.servo_weights`) plus filter.
 
     .. math:: \\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y, \\quad
@@ -555,7 +388,8 @@ def coupled_dofb(
 
     Returns
     -------
-    CoupledDofbDesign
+    DofbDesign
+        The two-channel record: ``K`` ``(2, 10)``, ``L`` ``(8, 3)`` (``(10, 3)`` with the disturbance states).
 
     Raises
     ------
@@ -581,31 +415,21 @@ def coupled_dofb(
         r_dd=[tuning.r_dd_cyc, tuning.r_dd_coll],
         **names,
     )
-    nd = est.plant.n - p.n
-    compensator, closed_loop = dofb_system(
+    return dofb_design(
         plant=p,
-        model=est.plant,
-        K=np.hstack([servo.K[:, : p.n], np.zeros((servo.K.shape[0], nd)), servo.K[:, p.n :]]),
-        L=est.L,
-        references=_REFERENCES,
-        integrators=INTEGRATORS,
-        measured=[f"y_{o}" for o in p.outputs],
-    )
-    return CoupledDofbDesign(
         servo=servo,
         estimator=est,
         tuning=tuning,
-        compensator=compensator,
-        closed_loop=closed_loop,
-        poles=sorted_poles(np.linalg.eigvals(np.asarray(closed_loop.A))),
-        plant=p,
+        references=_REFERENCES,
+        measured=[f"y_{o}" for o in p.outputs],
+        signals=dataclasses.replace(_signals(est.plant), estimates=tuple(p.states)),
     )
 
 
 def coupled_closed_loop(
     *,
     plant: control.StateSpace,
-    design: CoupledDofbDesign,
+    design: DofbDesign,
     states: Sequence[str] = COUPLED_STATES,
     inputs: Sequence[str] = COUPLED_INPUTS,
     outputs: Sequence[str] = COUPLED_OUTPUTS,
@@ -621,7 +445,7 @@ def coupled_closed_loop(
 
     (the compensator is strictly proper; ``B_cr``, ``B_cy`` are its reference and measurement
     columns). With ``plant`` the design's own it equals
-    :attr:`CoupledDofbDesign.closed_loop`.
+    :attr:`DofbDesign.closed_loop`.
 
     Parameters
     ----------
@@ -638,8 +462,8 @@ def coupled_closed_loop(
         States ``[x (8), x_hat (8), xi (2)]``, inputs ``[r_theta, r_psi]``, outputs ``[phi,
         theta, psi, V_cyc, V_coll]``.
     """
-    if not isinstance(design, CoupledDofbDesign):
-        raise TypeError(f"design must be a CoupledDofbDesign (from coupled_dofb); got {type(design).__name__}")
+    if not isinstance(design, DofbDesign):
+        raise TypeError(f"design must be a DofbDesign (from coupled_dofb); got {type(design).__name__}")
     p = coupled_plant(plant, states=states, inputs=inputs, outputs=outputs)
     return closed_around(plant=p, compensator=design.compensator)
 
@@ -653,7 +477,7 @@ class CoupledAnalysis:
 
     Attributes
     ----------
-    design : CoupledDofbDesign
+    design : DofbDesign
     servo_poles : (10,) complex array
         State feedback ``eig(A_aug - B_aug K)``, rad/s.
     estimator_poles : (8,) complex array
@@ -662,15 +486,15 @@ class CoupledAnalysis:
         The DOFB closed loop's, rad/s.
     servo_margins, dofb_margins : tuple of Margins
         Loop-at-a-time margins at plant input 0 (``V_cyc``) and 1 (``V_coll``): each channel
-        broken in turn with the other closed (:meth:`CoupledServoDesign.loop`,
-        :meth:`CoupledDofbDesign.loop`), :func:`controllers.analysis.loop_margins` on the
+        broken in turn with the other closed (:meth:`LqServoDesign.loop`,
+        :meth:`DofbDesign.loop`), :func:`controllers.analysis.loop_margins` on the
         SISO loop. They bound one channel's gain or phase change at a time, not simultaneous ones.
     servo_step, dofb_step : TravelStepMetrics
         The travel step of the two closed loops (equal on the linear model: the reference
         does not excite the estimation error).
     """
 
-    design: CoupledDofbDesign
+    design: DofbDesign
     servo_poles: NDArray[np.complex128]
     estimator_poles: NDArray[np.complex128]
     dofb_poles: NDArray[np.complex128]
@@ -681,7 +505,7 @@ class CoupledAnalysis:
 
 
 def analyse_coupled(
-    *, design: CoupledDofbDesign, step: float = DEFAULT_TRAVEL_STEP, duration: float = 60.0
+    *, design: DofbDesign, step: float = DEFAULT_TRAVEL_STEP, duration: float = 60.0
 ) -> CoupledAnalysis:
     """Poles, loop-at-a-time margins and the travel step of a coupled DOFB design.
 
@@ -700,8 +524,8 @@ def analyse_coupled(
     duration
         Length of the step's grid, s.
     """
-    if not isinstance(design, CoupledDofbDesign):
-        raise TypeError(f"design must be a CoupledDofbDesign (from coupled_dofb); got {type(design).__name__}")
+    if not isinstance(design, DofbDesign):
+        raise TypeError(f"design must be a DofbDesign (from coupled_dofb); got {type(design).__name__}")
     servo = design.servo
     return CoupledAnalysis(
         design=design,

@@ -1,10 +1,12 @@
 """The one controller layer: LQ servo, Kalman filter, DOFB and their discretisation on a MIMO plant.
 
-Every design in :mod:`controllers` is made here. The report's per-axis designs
+Every design in :mod:`controllers` is made here. One record per law: the LQ servo
+(:class:`controllers.regulator.LqServoDesign`) and the DOFB (:class:`controllers.output_feedback.DofbDesign`)
+hold ``K`` as ``(inputs, states)`` whatever the plant. The report's per-axis designs
 (:mod:`controllers.regulator`, :mod:`controllers.estimator`, :mod:`controllers.output_feedback`)
 are the one-channel case (one input, one measured output, one tracked output); the free
 rig's coupled designs (:mod:`controllers.coupled`) the two-channel case on the 8-state model.
-The family modules only check their arguments and name their signals.
+The factory functions only check their arguments and name their signals.
 
 Vectors
 -------
@@ -53,6 +55,7 @@ __all__ = [
     "Plant",
     "Servo",
     "ServoAndFilter",
+    "channel_index",
     "closed_around",
     "compensator_loop",
     "dofb_system",
@@ -424,6 +427,14 @@ def servo_closed_loop(
     )
 
 
+def channel_index(channel: int, inputs: Sequence[str]) -> int:
+    """``channel`` as an index into the plant's ``inputs`` (else a named error listing the valid ones)."""
+    if isinstance(channel, bool) or not isinstance(channel, int | np.integer) or not 0 <= channel < len(inputs):
+        valid = " or ".join(f"{i} ({name})" for i, name in enumerate(inputs))
+        raise DesignInputError(f"channel={channel!r} is not valid; valid: {valid}")
+    return int(channel)
+
+
 def input_loop(*, A: ArrayLike, B: ArrayLike, K: ArrayLike, channel: int, name: str) -> control.StateSpace:
     """State feedback ``u = -K z`` on ``z' = A z + B u`` broken at input ``channel``, the others closed.
 
@@ -601,7 +612,7 @@ def dofb_system(
 
 
 class FullState:
-    """What a full-state design (LQR, LQ servo, per axis or coupled) says of its poles: they are the regulator's.
+    """What a full-state design (LQR, LQ servo) says of its poles: they are the regulator's.
 
     A mixin for the dataclasses holding ``poles``: no estimator, so its poles are empty.
     """
@@ -620,11 +631,12 @@ class FullState:
 
 
 class ServoAndFilter:
-    """What a DOFB design (per axis or coupled) reads off its two halves, ``servo`` and ``estimator``.
+    """What an output-feedback design reads off its two halves, ``servo`` and ``estimator``.
 
-    A mixin for the dataclasses that hold them: the regulator's poles ``eig(A_aug - B_aug K)``, the
-    filter's ``eig(A - L C)`` (the DOFB's closed-loop poles are both, by separation) and the filter gain
-    ``L`` (the estimator's, in its own shape: ``(n,)`` per axis, ``(n, ny)`` coupled).
+    A mixin for the dataclasses that hold them (the DOFB record, a given controller's gains): the
+    regulator's poles ``eig(A_aug - B_aug K)``, the filter's ``eig(A - L C)`` (the DOFB's closed-loop
+    poles are both, by separation) and the filter gain ``L`` (the estimator's, in its own shape; the
+    DOFB record reads it as ``(n, ny)``).
     """
 
     servo: Any

@@ -4,14 +4,16 @@ The regulator and the estimator are designed separately
 (:func:`controllers.regulator.lq_servo`, :func:`controllers.estimator.lqe`)
 and combined; by the separation principle the closed loop's poles are the
 union of the regulator poles ``eig(A_aug - B_aug K)`` and the estimator poles
-``eig(A - L C)``. The compensator and closed loop are the one-channel case of
-:func:`controllers.lq.dofb_system`.
+``eig(A - L C)``. :class:`DofbDesign` is the one DOFB record, per axis (:func:`dofb`, the one-channel
+case of :func:`controllers.lq.dofb_system`) and coupled (:func:`controllers.coupled.coupled_dofb`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import control
 import numpy as np
@@ -19,108 +21,174 @@ from numpy.typing import NDArray
 
 from controllers._checks import sorted_poles
 from controllers.compensator import Compensator
-from controllers.discrete import discretise
+from controllers.discrete import Signals, discretise
 from controllers.estimator import LqeDesign, lqe
 from controllers.lq import (
     Gains,
     Margins,
     Plant,
     ServoAndFilter,
+    channel_index,
     compensator_loop,
     dofb_system,
     loop_margins,
     one_channel_plant,
 )
 from controllers.regulator import LqServoDesign, _signals, servo_of
-from controllers.tuning import AxisTuning
+from controllers.tuning import AxisTuning, TravelTuning
 
-__all__ = ["DofbDesign", "dofb"]
+if TYPE_CHECKING:
+    from controllers.coupled import CoupledLqeDesign
+
+__all__ = ["DofbDesign", "dofb", "dofb_design"]
 
 
 @dataclass(frozen=True, eq=False)
 class DofbDesign(ServoAndFilter):
-    """LQ servo + LQE: the report's DOFB compensator and its closed loop with the plant.
+    """LQ servo + LQE, per axis (report q7.m) or coupled: the DOFB compensator and its closed loop with the plant.
 
-    Compensator (state :math:`[\\hat x, \\xi]`, inputs :math:`[r, y]`, output :math:`u`):
+    The one record of the law (:func:`dofb` makes the one-channel case, :func:`controllers.coupled.coupled_dofb`
+    the free rig's two-channel case; :func:`controllers.lq.dofb_system` has the block algebra). Compensator
+    (state :math:`[\\hat x, \\xi]`, inputs :math:`[r, y]`, output :math:`u`; ``S`` selects the tracked
+    outputs from ``y``, per axis ``S = 1``):
 
     .. math::
 
-        \\dot{\\hat x} = (A - B K_x - L C) \\hat x - B k_I \\xi + L y, \\qquad
-        \\dot\\xi = r - y, \\qquad
-        u = -K_x \\hat x - k_I \\xi
+        \\dot{\\hat x} = (A - B K_x - L C) \\hat x - B K_i \\xi + L y, \\qquad
+        \\dot\\xi = r - S y, \\qquad
+        u = -K_x \\hat x - K_i \\xi
 
     (equivalently :math:`\\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x)`).
-    Closed loop with the plant, state :math:`[x, \\hat x, \\xi]`:
+    Closed loop with the plant, state :math:`[x, \\hat x, \\xi]`, whose poles are the servo's and the
+    filter's (separation):
 
     .. math::
 
         \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} =
-        \\begin{bmatrix} A & -B K_x & -B k_I \\\\
-                         L C & A - B K_x - L C & -B k_I \\\\
-                         -C & 0 & 0 \\end{bmatrix}
+        \\begin{bmatrix} A & -B K_x & -B K_i \\\\
+                         L C & A - B K_x - L C & -B K_i \\\\
+                         -C_{tr} & 0 & 0 \\end{bmatrix}
         \\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} +
-        \\begin{bmatrix} 0 \\\\ 0 \\\\ 1 \\end{bmatrix} r
+        \\begin{bmatrix} 0 \\\\ 0 \\\\ I_m \\end{bmatrix} r
 
     Attributes
     ----------
     servo : LqServoDesign
-        The regulator (``servo.K = [K_x, k_I]``).
-    estimator : LqeDesign
-        The estimator (``estimator.L``).
-    tuning : AxisTuning
-        The weights used.
+        The regulator (``servo.K = [K_x, K_i]``, ``(nu, n + m)``).
+    estimator : LqeDesign or CoupledLqeDesign
+        The filter (its ``plant`` is the estimator's model: with a disturbance model, ``n + nu`` states).
+    tuning : AxisTuning or TravelTuning
+        The weights used (an axis's table, or the ``[travel]`` table).
     compensator : control.StateSpace
-        States ``[x_hat (n), xi]`` (named ``<state>_hat`` and ``xi``), inputs
-        ``[r, y]`` (``r`` and the plant's output name), output ``u`` (the
-        plant's input name).
+        States ``[<state>_hat (n), *integrators]``, inputs ``[*references, *measured]`` (rad),
+        outputs the plant's inputs (V, deviations from trim).
     closed_loop : control.StateSpace
-        States ``[x (n), x_hat (n), xi]``, input ``r``, outputs ``[y, u]``.
-    loop : control.StateSpace
-        Loop broken at the plant input (``r = 0``):
-        :math:`L(s) = -C_y(s) P(s)` where :math:`u = C_y(s) y` is the
-        compensator from ``y`` to ``u`` (negative-feedback convention).
-    poles : (2n + 1,) complex array
-        Closed-loop poles ``eig`` of the matrix above, sorted.
+        States ``[x (n), x_hat, xi (m)]``, inputs the references, outputs ``[*plant.outputs, *plant.inputs]``.
+    poles : complex array
+        Closed-loop poles, rad/s, sorted.
     plant : Plant
+    signals : Signals
+        The discrete record's names, on the estimator's model (per axis local ``r``, ``y``, ``x_hat[i]``,
+        ``xi``, ``u``; coupled the rig's).
     """
 
     servo: LqServoDesign
-    estimator: LqeDesign
-    tuning: AxisTuning
+    estimator: LqeDesign | CoupledLqeDesign
+    tuning: AxisTuning | TravelTuning
     compensator: control.StateSpace
     closed_loop: control.StateSpace
-    loop: control.StateSpace
     poles: NDArray[np.complex128]
     plant: Plant
+    signals: Signals
 
     @property
     def K(self) -> NDArray[np.float64]:
-        """``(n + 1,)`` regulator gain ``[K_x, k_I]`` (the last entry is the integrator gain)."""
+        """``(nu, n + m)`` regulator gain ``[K_x, K_i]`` (the servo's)."""
         return self.servo.K
 
     @property
+    def K_x(self) -> NDArray[np.float64]:
+        """``(nu, n)`` state gain of the servo."""
+        return self.servo.K_x
+
+    @property
+    def K_i(self) -> NDArray[np.float64]:
+        """``(nu, m)`` integrator gain of the servo."""
+        return self.servo.K_i
+
+    @property
+    def L(self) -> NDArray[np.float64]:
+        """``(n_e, ny)`` estimator gain (``n_e`` the estimator model's states; per axis ``(n, 1)``)."""
+        return np.reshape(self.estimator.L, (self.estimator.plant.n, -1))
+
+    @property
     def gains(self) -> Gains:
-        """``K`` as ``(1, n + 1)``, ``L`` as ``(n, 1)``."""
-        return Gains(K=self.K[None, :], L=self.L[:, None])
+        """``K`` ``(nu, n + m)``, ``L`` ``(n_e, ny)``."""
+        return Gains(K=self.K, L=self.L)
+
+    def loop(self, channel: int) -> control.StateSpace:
+        """The loop broken at plant input ``channel``, the others closed, ``r = 0`` (per axis: ``0``).
+
+        State ``[x, x_hat, xi]``; input ``v`` into plant input ``channel``; output ``-u_channel``
+        as the compensator computes it, so closing ``v = u_channel`` is negative feedback on
+        :math:`L_i(s)`: the plant's other inputs are the compensator's own (per axis
+        :math:`L(s) = -C_y(s) P(s)`, :math:`u = C_y(s) y` the compensator from ``y`` to ``u``).
+        """
+        i = channel_index(channel, self.plant.inputs)
+        name = f"-{self.plant.inputs[i]}"
+        return compensator_loop(plant=self.plant, compensator=self.compensator, channel=i, name=name)
 
     def margins(self) -> tuple[Margins, ...]:
-        """The margins of :attr:`loop` (one input)."""
-        return (loop_margins(loop=self.loop),)
+        """Loop-at-a-time margins at each plant input (:meth:`loop`)."""
+        return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
 
     def discretise(self, *, period: float) -> Compensator:
-        """The DOFB at period ``T`` (:func:`controllers.discrete.discretise`): measures ``y``, state ``[x_hat[0..n-1], xi]``
-        (with the disturbance state, ``x_hat[n]`` is ``d_hat``)."""
+        """The DOFB at period ``T`` (:func:`controllers.discrete.discretise`): measures ``y``, state ``[x_hat, xi]``
+        (with the disturbance states, ``x_hat`` ends in the estimated input disturbances, not the rig's)."""
         e = self.estimator.plant
         nd = e.n - self.plant.n
-        signals = dataclasses.replace(_signals(e), estimate=(*_signals(self.plant).estimate, *("d_hat",) * nd))
         return discretise(
             plant=e,
-            K=_padded(self.K, n=self.plant.n, nd=nd)[None, :],
-            L=self.L[:, None],
+            K=_padded(self.K, n=self.plant.n, nd=nd),
+            L=self.L,
             period=period,
-            signals=signals,
+            signals=self.signals,
             disturbances=nd,
         )
+
+
+def dofb_design(
+    *,
+    plant: Plant,
+    servo: LqServoDesign,
+    estimator: LqeDesign | CoupledLqeDesign,
+    tuning: AxisTuning | TravelTuning,
+    references: Sequence[str],
+    measured: Sequence[str],
+    signals: Signals,
+) -> DofbDesign:
+    """The :class:`DofbDesign` of ``servo`` and ``estimator`` on ``plant`` (:func:`controllers.lq.dofb_system`);
+    ``references`` and ``measured`` name the compensator's inputs, ``signals`` the discrete record's."""
+    nd = estimator.plant.n - plant.n
+    compensator, closed_loop = dofb_system(
+        plant=plant,
+        model=estimator.plant,
+        K=_padded(servo.K, n=plant.n, nd=nd),
+        L=np.reshape(estimator.L, (estimator.plant.n, -1)),
+        references=references,
+        integrators=servo.closed_loop.state_labels[plant.n :],
+        measured=measured,
+    )
+    return DofbDesign(
+        servo=servo,
+        estimator=estimator,
+        tuning=tuning,
+        compensator=compensator,
+        closed_loop=closed_loop,
+        poles=sorted_poles(np.linalg.eigvals(np.asarray(closed_loop.A))),
+        plant=plant,
+        signals=signals,
+    )
 
 
 def dofb(*, plant: control.StateSpace, tuning: AxisTuning) -> DofbDesign:
@@ -155,28 +223,13 @@ def dofb(*, plant: control.StateSpace, tuning: AxisTuning) -> DofbDesign:
     servo = servo_of(plant=plant, tuning=tuning)
     est = lqe(plant=plant, r_ww=tuning.r_ww, r_vv=tuning.r_vv, r_dd=tuning.r_dd)
     nd = est.plant.n - p.n
-    compensator, closed_loop = dofb_system(
-        plant=p,
-        model=est.plant,
-        K=_padded(servo.K, n=p.n, nd=nd)[None, :],
-        L=est.L[:, None],
-        references=["r"],
-        integrators=["xi"],
-        measured=[p.output],
-    )
-    return DofbDesign(
-        servo=servo,
-        estimator=est,
-        tuning=tuning,
-        compensator=compensator,
-        closed_loop=closed_loop,
-        loop=compensator_loop(plant=p, compensator=compensator, channel=0, name="-u"),
-        poles=sorted_poles(np.linalg.eigvals(np.asarray(closed_loop.A))),
-        plant=p,
+    signals = dataclasses.replace(_signals(est.plant), estimate=(*_signals(p).estimate, *("d_hat",) * nd))
+    return dofb_design(
+        plant=p, servo=servo, estimator=est, tuning=tuning, references=["r"], measured=[p.output], signals=signals
     )
 
 
 def _padded(K: NDArray[np.float64], *, n: int, nd: int) -> NDArray[np.float64]:
-    """``K = [K_x, k_I]`` with ``nd`` zeros after ``K_x``: the disturbance estimates are not fed back (the
-    integrator already cancels a steady input error)."""
-    return np.concatenate([K[:n], np.zeros(nd), K[n:]])
+    """``K = [K_x, K_i]`` ``(nu, n + m)`` with ``nd`` zero columns after ``K_x``: the disturbance estimates are not
+    fed back (the integrators already cancel a steady input error)."""
+    return np.hstack([K[:, :n], np.zeros((K.shape[0], nd)), K[:, n:]])

@@ -9,11 +9,13 @@ The plant is a continuous, strictly proper SISO ``control.StateSpace``
 .. math:: J = \\int_0^\\infty \\left(x^T Q x + u^T R u\\right) dt = x_0^T P x_0
 
 (no factor 1/2). Both are the one-channel case of :func:`controllers.lq.servo` (the LQR without
-integrators); each satisfies :class:`controllers.lq.Design`.
+integrators); each satisfies :class:`controllers.lq.Design`. :class:`LqServoDesign` is the one LQ servo
+record, per axis and coupled (:func:`controllers.coupled.coupled_lq_servo`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import control
@@ -29,6 +31,7 @@ from controllers.lq import (
     Gains,
     Margins,
     Plant,
+    channel_index,
     input_loop,
     loop_margins,
     one_channel_plant,
@@ -37,7 +40,7 @@ from controllers.lq import (
 )
 from controllers.tuning import AxisTuning
 
-__all__ = ["INTEGRATOR", "LqServoDesign", "LqrDesign", "lq_servo", "lqr", "lqr_of", "servo_of"]
+__all__ = ["INTEGRATOR", "LqServoDesign", "LqrDesign", "lq_servo", "lqr", "lqr_of", "servo_design", "servo_of"]
 
 #: The per-axis integrator's state name (a tuning's ``Q`` weighs it by this name).
 INTEGRATOR = "xi"
@@ -80,9 +83,6 @@ class LqrDesign(FullState):
     closed_loop : control.StateSpace
         State ``x`` (the plant's), input ``r``, outputs ``[y, u]`` (named as the
         plant's output and input).
-    loop : control.StateSpace
-        Loop transfer function broken at the plant input,
-        :math:`L(s) = K (sI - A)^{-1} B` (negative-feedback convention).
     """
 
     K: NDArray[np.float64]
@@ -93,16 +93,22 @@ class LqrDesign(FullState):
     poles: NDArray[np.complex128]
     plant: Plant
     closed_loop: control.StateSpace
-    loop: control.StateSpace
 
     @property
     def gains(self) -> Gains:
         """``K`` as ``(1, n)`` and ``Nbar`` as ``(1, 1)``."""
         return Gains(K=self.K[None, :], Nbar=np.array([[self.Nbar]]))
 
+    def loop(self, channel: int) -> control.StateSpace:
+        """The loop broken at the plant input (``channel`` 0, the one input),
+        :math:`L(s) = K (sI - A)^{-1} B` (negative-feedback convention)."""
+        channel_index(channel, self.plant.inputs)
+        p = self.plant
+        return control.ss(p.A, p.B, self.K[None, :], np.zeros((1, 1)), inputs=[p.input], outputs=["Kx"])
+
     def margins(self) -> tuple[Margins, ...]:
-        """The margins of :attr:`loop` (one input)."""
-        return (loop_margins(loop=self.loop),)
+        """The margins of :meth:`loop` (one input)."""
+        return (loop_margins(loop=self.loop(0)),)
 
     def discretise(self, *, period: float) -> Compensator:
         """:math:`u = \\bar N r - K x`: measures ``x0 .. x{n-1}``, no state, no bumpless start."""
@@ -170,7 +176,6 @@ def lqr(*, plant: control.StateSpace, rho: float, Q: ArrayLike | None = None) ->
         inputs=["r"],
         outputs=[p.output, p.input],
     )
-    loop = control.ss(A, B, K[None, :], np.zeros((1, 1)), inputs=[p.input], outputs=["Kx"])
     return LqrDesign(
         K=frozen(K),
         Nbar=Nbar,
@@ -180,87 +185,140 @@ def lqr(*, plant: control.StateSpace, rho: float, Q: ArrayLike | None = None) ->
         poles=poles,
         plant=p,
         closed_loop=closed_loop,
-        loop=loop,
     )
 
 
 @dataclass(frozen=True, eq=False)
 class LqServoDesign(FullState):
-    """LQ servo: LQR on the plant augmented with the integrated output error (report q5.m).
+    """The LQ servo, per axis (report q5.m) or coupled: LQR on the plant augmented with the integrated errors.
+
+    The one record of the law (:func:`lq_servo` makes the one-channel case, one input and one tracked
+    output; :func:`controllers.coupled.coupled_lq_servo` the free rig's two-channel case on the 8-state
+    model). With :math:`C_{tr}` the tracked rows of ``C`` (per axis: ``C``) and :math:`z = [x, \\xi]`:
 
     .. math::
 
-        \\dot\\xi = r - y, \\qquad
-        \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\xi \\end{bmatrix}
-          = \\underbrace{\\begin{bmatrix} A & 0 \\\\ -C & 0 \\end{bmatrix}}_{A_{aug}}
-            \\begin{bmatrix} x \\\\ \\xi \\end{bmatrix}
+        \\dot\\xi = r - C_{tr} x, \\qquad
+        \\dot z
+          = \\underbrace{\\begin{bmatrix} A & 0 \\\\ -C_{tr} & 0 \\end{bmatrix}}_{A_{aug}} z
           + \\underbrace{\\begin{bmatrix} B \\\\ 0 \\end{bmatrix}}_{B_{aug}} u
-          + \\begin{bmatrix} 0 \\\\ 1 \\end{bmatrix} r,
+          + \\underbrace{\\begin{bmatrix} 0 \\\\ I_m \\end{bmatrix}}_{B_r} r,
 
-        u = -K \\begin{bmatrix} x \\\\ \\xi \\end{bmatrix} = -K_x x - k_I \\xi, \\qquad
-        Q = \\begin{bmatrix} C^T C & 0 \\\\ 0 & q_I \\end{bmatrix}, \\qquad R = \\rho
+        u = -K z = -K_x x - K_i \\xi, \\qquad K = R^{-1} B_{aug}^T P
 
-    The integrator gives zero steady-state error to a constant reference for any
-    plant the loop still stabilises. On a plant without a zero at ``s = 0`` the
-    integrator gain satisfies :math:`k_I^2 = q_I / \\rho`.
+    (:func:`controllers.lq.servo` has the Riccati equation). The integrators give zero steady-state
+    error to constant references on any plant the loop still stabilises. Per axis
+    :math:`Q = \\mathrm{diag}(C^T C, q_I)`, :math:`R = \\rho`, and on a plant without a zero at ``s = 0``
+    the integrator gain satisfies :math:`k_I^2 = q_I / \\rho`.
 
     Attributes
     ----------
-    K : (n + 1,) array
-        ``[K_x, k_I]``: index ``i < n`` multiplies plant state ``i``; index ``n``
-        (the last) multiplies the integrator state :math:`\\xi` (input unit per
-        output unit-second, e.g. V/(rad s)).
-    P : (n + 1, n + 1) array
+    K : (nu, n + m) array
+        ``[K_x, K_i]``; row ``i`` is plant input ``i``, column ``j < n`` plant state ``j`` (input unit per
+        state unit, e.g. V/rad, V/(rad/s)), column ``n + j`` integrator ``j`` (V/(rad s)). Per axis
+        ``(1, n + 1)``: the axis's one row is ``K[0]``, its integrator gain ``K[0, -1]``.
+    P : (n + m, n + m) array
         Riccati solution of the augmented problem.
-    Q : (n + 1, n + 1) array
-        ``diag(C^T C, int_penalty)``.
-    rho, int_penalty : float
-        The weights used.
-    A_aug : (n + 1, n + 1) array
-    B_aug : (n + 1, 1) array
-    poles : (n + 1,) complex array
-        ``eig(A_aug - B_aug K)``, sorted.
+    Q : (n + m, n + m) array
+        Weight on ``z`` (per axis ``diag(C^T C, int_penalty)``, so ``Q[-1, -1]`` is :math:`q_I`).
+    R : (nu, nu) array
+        Weight on ``u`` (per axis ``[[rho]]``).
+    A_aug : (n + m, n + m) array
+    B_aug : (n + m, nu) array
+    B_ref : (n + m, m) array
+        How ``r`` enters ``z'`` (``[0; I]``).
+    poles : (n + m,) complex array
+        ``eig(A_aug - B_aug K)``, rad/s, sorted by real then imaginary part.
     plant : Plant
     closed_loop : control.StateSpace
-        State ``[x, xi]``, input ``r``, outputs ``[y, u]``.
-    loop : control.StateSpace
-        Loop broken at the plant input, :math:`L(s) = K (sI - A_{aug})^{-1} B_{aug}`.
+        State ``z`` (the plant's state names, then the integrators'), inputs ``r``, outputs ``[y, u]``
+        (named as the plant's outputs and inputs).
+    signals : Signals
+        The discrete record's names (per axis the local ``r``, ``y``, ``x<i>``, ``xi``, ``u``; coupled the rig's).
+    integrate_sensed : bool
+        The record integrates the sensed outputs (per axis) or the true states' tracked rows (coupled).
     """
 
     K: NDArray[np.float64]
     P: NDArray[np.float64]
     Q: NDArray[np.float64]
-    rho: float
-    int_penalty: float
+    R: NDArray[np.float64]
     A_aug: NDArray[np.float64]
     B_aug: NDArray[np.float64]
+    B_ref: NDArray[np.float64]
     poles: NDArray[np.complex128]
     plant: Plant
     closed_loop: control.StateSpace
-    loop: control.StateSpace
+    signals: Signals
+    integrate_sensed: bool
 
     @property
     def K_x(self) -> NDArray[np.float64]:
-        """``(n,)`` state part of :attr:`K`."""
-        return self.K[:-1]
+        """``(nu, n)`` state part of :attr:`K`."""
+        return self.K[:, : self.plant.n]
 
     @property
-    def k_I(self) -> float:
-        """Integrator gain, the last entry of :attr:`K`."""
-        return float(self.K[-1])
+    def K_i(self) -> NDArray[np.float64]:
+        """``(nu, m)`` integrator part of :attr:`K` (per axis ``(1, 1)``: :math:`k_I` is ``K_i[0, 0]``)."""
+        return self.K[:, self.plant.n :]
 
     @property
     def gains(self) -> Gains:
-        """``K`` as ``(1, n + 1)``."""
-        return Gains(K=self.K[None, :])
+        """``K`` ``(nu, n + m)``."""
+        return Gains(K=self.K)
+
+    def loop(self, channel: int) -> control.StateSpace:
+        """The loop broken at plant input ``channel``, the others closed (per axis: ``0``, the one input).
+
+        .. math:: L_i(s) = K_i \\left(sI - A_{aug} + \\textstyle\\sum_{j \\ne i} B_{aug,j} K_j\\right)^{-1} B_{aug,i}
+
+        (row ``i`` of ``K``, column ``i`` of ``B_aug``; negative-feedback convention;
+        :func:`controllers.lq.input_loop`); per axis :math:`L(s) = K (sI - A_{aug})^{-1} B_{aug}`.
+        """
+        i = channel_index(channel, self.plant.inputs)
+        return input_loop(A=self.A_aug, B=self.B_aug, K=self.K, channel=i, name=self.plant.inputs[i])
 
     def margins(self) -> tuple[Margins, ...]:
-        """The margins of :attr:`loop` (one input)."""
-        return (loop_margins(loop=self.loop),)
+        """Loop-at-a-time margins at each plant input (:meth:`loop`)."""
+        return tuple(loop_margins(loop=self.loop(i)) for i in range(len(self.plant.inputs)))
 
     def discretise(self, *, period: float) -> Compensator:
-        """:math:`u = -K_x x - k_I \\xi`, :math:`\\xi^+ = \\xi + T (r - y)`: measures ``y, x0 .. x{n-1}``, state ``xi``."""
-        return discretise(plant=self.plant, K=self.K[None, :], period=period, signals=_signals(self.plant))
+        """:math:`u = -K_x x - K_i \\xi`, :math:`\\xi^+ = \\xi + T (r - y_{tr})`: measures the states (per axis also
+        ``y``, whose error it integrates), state ``xi`` (names: :attr:`signals`)."""
+        return discretise(
+            plant=self.plant, K=self.K, period=period, signals=self.signals, integrate_sensed=self.integrate_sensed
+        )
+
+
+def servo_design(
+    *,
+    plant: Plant,
+    Q: NDArray[np.float64],
+    R: ArrayLike,
+    what: str,
+    references: Sequence[str],
+    integrators: Sequence[str],
+    signals: Signals,
+    integrate_sensed: bool,
+) -> LqServoDesign:
+    """The :class:`LqServoDesign` of checked weights ``Q`` ``(n + m, n + m)`` and ``R`` ``(nu, nu)`` on ``plant``
+    (:func:`controllers.lq.servo`); ``what`` names the design in its errors, ``references`` and ``integrators``
+    name the closed loop's inputs and integrator states, ``signals`` the discrete record's."""
+    sv = servo(plant=plant, Q=Q, R=R, what=what)
+    return LqServoDesign(
+        K=sv.K,
+        P=sv.P,
+        Q=frozen(Q),
+        R=frozen(np.atleast_2d(np.asarray(R, dtype=np.float64))),
+        A_aug=sv.A_aug,
+        B_aug=sv.B_aug,
+        B_ref=sv.B_ref,
+        poles=sv.poles,
+        plant=plant,
+        closed_loop=servo_closed_loop(plant=plant, servo=sv, references=references, integrators=integrators),
+        signals=signals,
+        integrate_sensed=integrate_sensed,
+    )
 
 
 def _weight(name: str, value: ArrayLike, n: int) -> NDArray[np.float64]:
@@ -313,21 +371,15 @@ def lq_servo(
     else:
         Qm = _weight("Q", Q, n + 1)
         int_penalty = float(Qm[n, n])
-    Q = Qm
-    sv = servo(plant=p, Q=Q, R=rho, what=f"lq_servo(rho={rho!r}, int_penalty={int_penalty!r})")
-    K = sv.K.reshape(-1)
-    return LqServoDesign(
-        K=frozen(K),
-        P=sv.P,
-        Q=frozen(Q),
-        rho=rho,
-        int_penalty=int_penalty,
-        A_aug=sv.A_aug,
-        B_aug=sv.B_aug,
-        poles=sv.poles,
+    return servo_design(
         plant=p,
-        closed_loop=servo_closed_loop(plant=p, servo=sv, references=["r"], integrators=["xi"]),
-        loop=input_loop(A=sv.A_aug, B=sv.B_aug, K=sv.K, channel=0, name=p.input),
+        Q=Qm,
+        R=rho,
+        what=f"lq_servo(rho={rho!r}, int_penalty={int_penalty!r})",
+        references=["r"],
+        integrators=[INTEGRATOR],
+        signals=_signals(p),
+        integrate_sensed=True,
     )
 
 

@@ -38,7 +38,6 @@ import numpy as np
 from numpy.typing import NDArray
 from oracle_controllers import discrete_controller
 
-from controllers.coupled import CoupledDofbDesign, CoupledServoDesign
 from heli_mj.errors import InputError
 from heli_mj.plant import names
 from heli_mj.plant.mixer import mix_ratio, rotor_speeds, unmix_ratio
@@ -61,8 +60,6 @@ def oracle_controllers(prep: Prepared) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for axis in names.AXES:
         design = prep.designs[axis]
-        if isinstance(design, CoupledServoDesign | CoupledDofbDesign):
-            raise InputError(f"the {axis} design is a coupled one; the NumPy engine flies per-axis designs only")
         out[axis] = discrete_controller(design=design, period=prep.period, batch_shape=(nsim,))
     return out
 

@@ -107,7 +107,7 @@ def test_dofb_margins_are_what_the_loop_gives(designs: dict[tuple[str, str], Axi
     assert m is not None
     assert math.isfinite(m.gain_margin_db)
     assert m.gain_margin_db == pytest.approx(20 * math.log10(m.gain_margin))
-    loop = d.design.loop  # type: ignore[union-attr]
+    loop = d.design.loop(0)  # type: ignore[union-attr]
     h_gc = complex(loop(1j * m.gain_crossover_rad_s))
     assert abs(h_gc) == pytest.approx(1.0, rel=1e-4)
     assert 180.0 + math.degrees(np.angle(h_gc)) == pytest.approx(m.phase_margin_deg, abs=0.05)
@@ -143,7 +143,7 @@ def test_step_metrics_errors() -> None:
     with pytest.raises(ValueError, match=r"step_size=0.0 must be a finite non-zero number"):
         step_metrics(closed_loop=d.closed_loop, step_size=0.0)
     with pytest.raises(ValueError, match=r"1 input \(r\) and 2 outputs"):
-        step_metrics(closed_loop=d.loop)
+        step_metrics(closed_loop=d.loop(0))
     unstable = control.ss([[1.0]], [[1.0]], [[1.0], [1.0]], [[0.0], [0.0]])
     with pytest.raises(ValueError, match=r"not asymptotically stable"):
         step_metrics(closed_loop=unstable)
@@ -151,16 +151,16 @@ def test_step_metrics_errors() -> None:
 
 def test_bode_data() -> None:
     d = dofb(plant=axis_plant("pitch"), tuning=load_tuning().pitch)
-    m = loop_margins(loop=d.loop)
+    m = loop_margins(loop=d.loop(0))
     w = np.array([0.5 * m.gain_crossover_rad_s, m.gain_crossover_rad_s, 2 * m.gain_crossover_rad_s])
-    b = bode_data(system=d.loop, omega=w)
+    b = bode_data(system=d.loop(0), omega=w)
     assert b.magnitude_db[1] == pytest.approx(0.0, abs=1e-3)
     assert b.magnitude_db[0] > 0 > b.magnitude_db[2]
-    default = bode_data(system=d.loop)
+    default = bode_data(system=d.loop(0))
     assert default.omega_rad_s.shape == default.magnitude_db.shape == default.phase_deg.shape == (500,)
     assert np.all(np.abs(np.diff(default.phase_deg)) < 90.0)  # unwrapped
     with pytest.raises(ValueError, match=r"omega must be finite frequencies > 0"):
-        bode_data(system=d.loop, omega=[0.0, 1.0])
+        bode_data(system=d.loop(0), omega=[0.0, 1.0])
 
 
 def test_unknown_controller_lists_the_valid_names() -> None:

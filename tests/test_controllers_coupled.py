@@ -14,7 +14,7 @@ import pytest
 import scipy.linalg
 
 from controllers import (
-    CoupledDofbDesign,
+    DofbDesign,
     TravelTuning,
     TuningError,
     analyse_coupled,
@@ -51,7 +51,7 @@ def travel() -> TravelTuning:
 
 
 @pytest.fixture(scope="module")
-def designs(plants: dict[str, control.StateSpace], travel: TravelTuning) -> dict[str, CoupledDofbDesign]:
+def designs(plants: dict[str, control.StateSpace], travel: TravelTuning) -> dict[str, DofbDesign]:
     return {name: coupled_dofb(plant=plants[name], tuning=travel) for name in PRESETS}
 
 
@@ -64,7 +64,7 @@ def _matrices(plant: control.StateSpace) -> tuple[np.ndarray, np.ndarray, np.nda
     return A[np.ix_(ix, ix)], B[np.ix_(ix, iu)], C[np.ix_(iy, ix)]
 
 
-def _print_figures(name: str, design: CoupledDofbDesign) -> None:
+def _print_figures(name: str, design: DofbDesign) -> None:
     a = analyse_coupled(design=design)
     s = a.dofb_step
     print(
@@ -157,7 +157,7 @@ def test_lqe_gain_is_a_direct_lqe(plants: dict[str, control.StateSpace], travel:
 
 
 @pytest.mark.parametrize("name", PRESETS)
-def test_closed_loops_are_stable_and_separate(designs: dict[str, CoupledDofbDesign], name: str) -> None:
+def test_closed_loops_are_stable_and_separate(designs: dict[str, DofbDesign], name: str) -> None:
     d = designs[name]
     assert len(d.poles) == 18
     assert np.all(d.servo.poles.real < 0)
@@ -170,7 +170,7 @@ def test_closed_loops_are_stable_and_separate(designs: dict[str, CoupledDofbDesi
 
 @pytest.mark.parametrize("name", PRESETS)
 def test_compensator_closed_with_the_plant_is_the_closed_loop(
-    plants: dict[str, control.StateSpace], designs: dict[str, CoupledDofbDesign], name: str
+    plants: dict[str, control.StateSpace], designs: dict[str, DofbDesign], name: str
 ) -> None:
     d, plant = designs[name], plants[name]
     comp = d.compensator
@@ -201,7 +201,7 @@ def test_compensator_closed_with_the_plant_is_the_closed_loop(
 
 
 @pytest.mark.parametrize("name", PRESETS)
-def test_loop_at_a_time_margins(designs: dict[str, CoupledDofbDesign], name: str) -> None:
+def test_loop_at_a_time_margins(designs: dict[str, DofbDesign], name: str) -> None:
     d = designs[name]
     a = analyse_coupled(design=d)
     for ch in (0, 1):
@@ -216,7 +216,7 @@ def test_loop_at_a_time_margins(designs: dict[str, CoupledDofbDesign], name: str
 
 
 @pytest.mark.parametrize("name", PRESETS)
-def test_travel_step_meets_the_targets(designs: dict[str, CoupledDofbDesign], name: str) -> None:
+def test_travel_step_meets_the_targets(designs: dict[str, DofbDesign], name: str) -> None:
     d = designs[name]
     s = travel_step(closed_loop=d.closed_loop)
     assert s.step == pytest.approx(math.radians(30))
@@ -235,7 +235,7 @@ def test_travel_step_meets_the_targets(designs: dict[str, CoupledDofbDesign], na
 
 @pytest.mark.parametrize(("designed", "flown"), [("nominal", "worst"), ("worst", "nominal")])
 def test_design_flies_the_other_preset(
-    plants: dict[str, control.StateSpace], designs: dict[str, CoupledDofbDesign], designed: str, flown: str
+    plants: dict[str, control.StateSpace], designs: dict[str, DofbDesign], designed: str, flown: str
 ) -> None:
     """A compensator designed on one preset, closed around the other's linearisation: stable, still tracks."""
     d = designs[designed]

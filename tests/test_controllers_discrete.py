@@ -109,8 +109,8 @@ def test_estimator_matrices_are_the_exact_zoh_of_the_continuous_estimator() -> N
     T = 0.005
     est = DiscreteEstimator(design=d.estimator, period=T)
     p = d.plant
-    F = p.A - np.outer(d.L, p.C[0])
-    G = np.hstack([p.B, d.L[:, None]])
+    F = p.A - d.L @ p.C
+    G = np.hstack([p.B, d.L])
     M = scipy.linalg.expm(np.block([[F, G], [np.zeros((2, 5))]]) * T)
     np.testing.assert_allclose(est.Phi, M[:3, :3], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(est.Gamma_u, M[:3, 3], rtol=1e-10, atol=1e-14)

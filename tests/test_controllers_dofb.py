@@ -44,7 +44,8 @@ def test_compensator_matrices(axis: str) -> None:
     t = load_tuning().axis(axis)
     d = dofb(plant=plant, tuning=t)
     A, B, C = plant.A, plant.B, plant.C
-    Kx, kI, L = d.servo.K_x[None, :], d.servo.k_I, d.L[:, None]
+    Kx, kI, L = d.servo.K_x, d.servo.K_i[0, 0], d.L
+    assert (d.K.shape, d.L.shape) == ((1, 4), (3, 1))  # K is (inputs, states) on every design, L (states, outputs)
     comp = d.compensator
     np.testing.assert_allclose(comp.A[:3, :3], A - B @ Kx - L @ C)
     np.testing.assert_allclose(comp.A[:3, 3:], -B * kI)
@@ -56,7 +57,7 @@ def test_compensator_matrices(axis: str) -> None:
     assert comp.output_labels == plant.input_labels
     # Same gains as the separate designs.
     np.testing.assert_array_equal(d.K, d.servo.K)
-    np.testing.assert_array_equal(d.L, d.estimator.L)
+    np.testing.assert_array_equal(d.L[:, 0], d.estimator.L)
     assert d.tuning == t
 
 
@@ -74,7 +75,7 @@ def test_closed_loop_is_plant_with_compensator(axis: str) -> None:
     np.testing.assert_allclose(d.closed_loop.C[0], np.concatenate([C[0], np.zeros(4)]))
     np.testing.assert_allclose(d.closed_loop.C[1], np.concatenate([np.zeros(3), c.C[0]]))
     # The loop broken at the plant input closes (1 + L) onto the same poles.
-    lp = d.loop
+    lp = d.loop(0)
     assert_same_poles(np.linalg.eigvals(lp.A - lp.B @ lp.C), d.poles)
 
 

@@ -72,7 +72,7 @@ def test_per_axis_designs_are_the_one_channel_case() -> None:
     Q = np.zeros((n + 1, n + 1))
     Q[:n, :n], Q[n, n] = p.C.T @ p.C, t.int_penalty
     s = servo(plant=p, Q=Q, R=[[t.rho]], what="test")
-    np.testing.assert_allclose(lq_servo(plant=plant, rho=t.rho, int_penalty=t.int_penalty).K, s.K[0], rtol=1e-12)
+    np.testing.assert_allclose(lq_servo(plant=plant, rho=t.rho, int_penalty=t.int_penalty).K, s.K, rtol=1e-12)
     L, _P, _QN, _poles = kalman(plant=p, r_ww=[t.r_ww], r_vv=[t.r_vv], what="test")
     np.testing.assert_allclose(lqe(plant=plant, r_ww=t.r_ww, r_vv=t.r_vv).L, L[:, 0], rtol=1e-12)
     d = dofb(plant=plant, tuning=t)

@@ -71,9 +71,11 @@ def test_lq_servo_matches_scipy_care(axis: str) -> None:
     np.testing.assert_allclose(d.B_aug, B_aug)
     np.testing.assert_allclose(d.Q, Q)
     np.testing.assert_allclose(d.P, P, rtol=1e-8, atol=1e-12)
-    np.testing.assert_allclose(d.K, (B_aug.T @ P / rho).ravel(), rtol=1e-8)
-    assert d.k_I == d.K[-1]
-    np.testing.assert_array_equal(d.K_x, d.K[:3])
+    assert d.K.shape == (1, 4)  # (inputs, states): the one-channel case of the MIMO record
+    np.testing.assert_allclose(d.K, B_aug.T @ P / rho, rtol=1e-8)
+    assert d.K_i[0, 0] == d.K[0, -1]
+    np.testing.assert_array_equal(d.K_x, d.K[:, :3])
+    np.testing.assert_array_equal(d.R, [[rho]])
 
 
 @pytest.mark.parametrize("axis", AXES)
@@ -82,8 +84,9 @@ def test_lq_servo_integrator_gain_closed_form(axis: str, rho: float, q: float) -
     """Return-difference equality at s -> 0: k_I^2 = q / rho, with k_I P(0) < 0 (negative feedback)."""
     plant = axis_plant(axis)
     d = lq_servo(plant=plant, rho=rho, int_penalty=q)
-    assert abs(d.k_I) == pytest.approx(math.sqrt(q / rho), rel=1e-8)
-    assert d.k_I * float(np.real(plant.dcgain())) < 0
+    k_I = d.K_i[0, 0]
+    assert abs(k_I) == pytest.approx(math.sqrt(q / rho), rel=1e-8)
+    assert k_I * float(np.real(plant.dcgain())) < 0
 
 
 # ----- the report's claims on the linear model ----------------------------------------------
@@ -121,7 +124,7 @@ def test_lq_servo_zero_steady_state_error(axis: str, params: Params) -> None:
     A, B, C = true.A, true.B, true.C
     A_aug = np.block([[A, np.zeros((3, 1))], [-C, np.zeros((1, 1))]])
     B_aug = np.vstack([B, [[0.0]]])
-    Acl = A_aug - B_aug @ d.K[None, :]
+    Acl = A_aug - B_aug @ d.K
     assert np.all(np.linalg.eigvals(Acl).real < 0)
     Bcl = np.array([[0.0], [0.0], [0.0], [1.0]])
     Ccl = np.hstack([C, [[0.0]]])
@@ -176,7 +179,7 @@ def test_lq_servo_simulated_cost_is_z0_P_z0() -> None:
     plant = axis_plant("roll")
     d = lq_servo(plant=plant, rho=0.1, int_penalty=100.0)
     z0 = np.array([0.2, -0.1, 5.0, 0.05])
-    J = _cost(d.A_aug, d.B_aug, d.Q, d.rho, d.K, z0)
+    J = _cost(d.A_aug, d.B_aug, d.Q, d.R[0, 0], d.K[0], z0)
     assert J == pytest.approx(z0 @ d.P @ z0, rel=1e-7)
 
 

@@ -426,15 +426,15 @@ def designs_block() -> str:
                 poles = eig_text(d.poles)
             elif controller == "lqservo":
                 weights = f"ρ = {w.rho:g}, q_I = {w.int_penalty:g}"
-                gains = "K_x = [" + ", ".join(num(k, 4) for k in d.K_x) + f"], k_I = {num(d.k_I, 4)}"
+                gains = "K_x = [" + ", ".join(num(k, 4) for k in d.K_x[0]) + f"], k_I = {num(d.K_i[0, 0], 4)}"
                 poles = eig_text(d.poles)
             else:
                 weights = f"ρ = {w.rho:g}, q_I = {w.int_penalty:g}, R_ww = {w.r_ww:g}, R_vv = {w.r_vv:g}"
                 gains = (
                     "K_x = ["
-                    + ", ".join(num(k, 4) for k in d.servo.K_x)
-                    + f"], k_I = {num(d.servo.k_I, 4)}; L = ["
-                    + ", ".join(num(k, 4) for k in d.L)
+                    + ", ".join(num(k, 4) for k in d.K_x[0])
+                    + f"], k_I = {num(d.K_i[0, 0], 4)}; L = ["
+                    + ", ".join(num(k, 4) for k in d.L[:, 0])
                     + "]"
                 )
                 poles = f"regulator {eig_text(d.regulator_poles)}; estimator {eig_text(d.estimator_poles)}"

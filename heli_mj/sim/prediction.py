@@ -11,8 +11,8 @@ reference's steps (superposition), sampled at the run's times:
 
 with ``s`` and ``s_u`` the unit-step responses to ``y`` and ``u``.
 
-A coupled free-rig design (key ``travel``: :class:`~controllers.coupled.CoupledDofbDesign` or
-:class:`~controllers.coupled.CoupledServoDesign`) has one MIMO closed loop from
+A coupled free-rig design (key ``travel``: the two-channel :class:`~controllers.output_feedback.DofbDesign` or
+:class:`~controllers.regulator.LqServoDesign`) has one MIMO closed loop from
 ``[r_theta, r_psi]`` to ``[phi, theta, psi, V_cyc, V_coll]``; its prediction is that loop's
 forced response to the pitch and travel references (less their initial values), roll
 included (roll is how the design pushes travel, through the linearisation's coupling).

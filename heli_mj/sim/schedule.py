@@ -35,9 +35,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.analysis import travel_step
-from controllers.coupled import CoupledDofbDesign, coupled_closed_loop
+from controllers.coupled import coupled_closed_loop
 from controllers.errors import DesignInputError
 from controllers.lq import Design
+from controllers.output_feedback import DofbDesign
 from controllers.schedule import OperatingPoint, ScheduledDesign
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
@@ -224,7 +225,7 @@ def point_table(*, design: ScheduledDesign, level: Design | None = None) -> list
             row["dpsi_ddot_dphi"] = float(d.plant.A[states.index("psi_dot"), states.index("phi")])
             st = travel_step(closed_loop=cl)
             row["settling_s"], row["overshoot_pct"] = _finite(st.settling_time_s), _finite(st.overshoot_pct)
-            if isinstance(level, CoupledDofbDesign) and isinstance(d, CoupledDofbDesign):
+            if isinstance(level, DofbDesign) and isinstance(d, DofbDesign):
                 plant = control_ss(d)
                 lp = np.linalg.eigvals(np.asarray(coupled_closed_loop(plant=plant, design=level, states=states).A))
                 row |= {f"level_{k}": v for k, v in _slowest(lp).items()}

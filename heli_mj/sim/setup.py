@@ -32,8 +32,6 @@ from controllers.compensator import Compensator
 from controllers.coupled import (
     COUPLED_INPUTS,
     INTEGRATORS,
-    CoupledDofbDesign,
-    CoupledServoDesign,
     coupled_dofb,
     coupled_lq_servo,
 )
@@ -130,8 +128,8 @@ SIGNALS: tuple[str, ...] = (
 
 #: A per-axis (SISO) design of the report's families.
 AxisDesign = LqrDesign | LqServoDesign | DofbDesign
-#: A coupled free-rig design (both channels).
-CoupledDesign = CoupledServoDesign | CoupledDofbDesign
+#: A coupled free-rig design (both channels): the same LQ servo and DOFB records, two-channel.
+CoupledDesign = LqServoDesign | DofbDesign
 Design = AxisDesign | CoupledDesign | ScheduledDesign
 
 #: The output-feedback designs (they read the encoders, so the sensor model applies to them).
@@ -236,7 +234,7 @@ def design_point(params: Params) -> tuple[dict[str, float], dict[str, float]]:
 
 
 @overload
-def design_controllers(  # type: ignore[overload-overlap]  # a Literal name narrows the str overload below
+def design_controllers(  # a Literal name narrows the str overload below
     *,
     controller: Literal["travel-lqservo", "travel-dofb"],
     tuning: Tuning,
