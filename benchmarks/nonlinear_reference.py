@@ -247,7 +247,7 @@ def _compensator_equilibrium(design: DofbDesign, *, y: float, u: float) -> NDArr
     pl = design.plant
     L = design.L
     x_hat = -np.linalg.solve(pl.A - L @ pl.C, pl.B[:, 0] * u + L[:, 0] * y)
-    xi = -(u + float(design.K_x[0] @ x_hat)) / design.K_i[0, 0]
+    xi = -(u + float(design.servo.K_x[0] @ x_hat)) / design.servo.K_i[0, 0]
     return np.append(x_hat, xi)
 
 

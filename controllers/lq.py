@@ -634,18 +634,12 @@ class ServoAndFilter:
     """What an output-feedback design reads off its two halves, ``servo`` and ``estimator``.
 
     A mixin for the dataclasses that hold them (the DOFB record, a given controller's gains): the
-    regulator's poles ``eig(A_aug - B_aug K)``, the filter's ``eig(A - L C)`` (the DOFB's closed-loop
-    poles are both, by separation) and the filter gain ``L`` (the estimator's, in its own shape; the
-    DOFB record reads it as ``(n, ny)``).
+    regulator's poles ``eig(A_aug - B_aug K)`` and the filter's ``eig(A - L C)`` (the DOFB's closed-loop
+    poles are both, by separation). Each gives its filter gain ``L`` as ``(n, ny)`` itself.
     """
 
     servo: Any
     estimator: Any
-
-    @property
-    def L(self) -> NDArray[np.float64]:
-        """The estimator gain (the estimator's shape)."""
-        return self.estimator.L
 
     @property
     def regulator_poles(self) -> NDArray[np.complex128]:

@@ -58,18 +58,9 @@ class DofbDesign(ServoAndFilter):
         \\dot\\xi = r - S y, \\qquad
         u = -K_x \\hat x - K_i \\xi
 
-    (equivalently :math:`\\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x)`).
-    Closed loop with the plant, state :math:`[x, \\hat x, \\xi]`, whose poles are the servo's and the
-    filter's (separation):
-
-    .. math::
-
-        \\frac{d}{dt}\\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} =
-        \\begin{bmatrix} A & -B K_x & -B K_i \\\\
-                         L C & A - B K_x - L C & -B K_i \\\\
-                         -C_{tr} & 0 & 0 \\end{bmatrix}
-        \\begin{bmatrix} x \\\\ \\hat x \\\\ \\xi \\end{bmatrix} +
-        \\begin{bmatrix} 0 \\\\ 0 \\\\ I_m \\end{bmatrix} r
+    (equivalently :math:`\\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x)`). Its closed loop with the
+    plant (state :math:`[x, \\hat x, \\xi]`, the matrix in :func:`controllers.lq.dofb_system`) has the servo's
+    and the filter's poles (separation).
 
     Attributes
     ----------
@@ -103,18 +94,8 @@ class DofbDesign(ServoAndFilter):
 
     @property
     def K(self) -> NDArray[np.float64]:
-        """``(nu, n + m)`` regulator gain ``[K_x, K_i]`` (the servo's)."""
+        """``(nu, n + m)`` regulator gain ``[K_x, K_i]`` (the servo's; ``servo.K_x``, ``servo.K_i`` are its parts)."""
         return self.servo.K
-
-    @property
-    def K_x(self) -> NDArray[np.float64]:
-        """``(nu, n)`` state gain of the servo."""
-        return self.servo.K_x
-
-    @property
-    def K_i(self) -> NDArray[np.float64]:
-        """``(nu, m)`` integrator gain of the servo."""
-        return self.servo.K_i
 
     @property
     def L(self) -> NDArray[np.float64]:

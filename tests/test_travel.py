@@ -189,7 +189,7 @@ def test_the_compensator_record_is_the_discretised_design():
     M[:n, n:] = np.hstack([B, L])
     E = scipy.linalg.expm(M * T)
     Phi_e, Gu, Gy = E[:n, :n], E[:n, n : n + nu], E[:n, n + nu :]
-    Kx, Ki = design.K_x, design.K_i
+    Kx, Ki = design.servo.K_x, design.servo.K_i
     rng = np.random.default_rng(5)
     xh, xi = rng.normal(size=n) * 0.01, rng.normal(size=2) * 0.01
     z = np.concatenate([xh, xi])

@@ -432,8 +432,8 @@ def designs_block() -> str:
                 weights = f"ρ = {w.rho:g}, q_I = {w.int_penalty:g}, R_ww = {w.r_ww:g}, R_vv = {w.r_vv:g}"
                 gains = (
                     "K_x = ["
-                    + ", ".join(num(k, 4) for k in d.K_x[0])
-                    + f"], k_I = {num(d.K_i[0, 0], 4)}; L = ["
+                    + ", ".join(num(k, 4) for k in d.servo.K_x[0])
+                    + f"], k_I = {num(d.servo.K_i[0, 0], 4)}; L = ["
                     + ", ".join(num(k, 4) for k in d.L[:, 0])
                     + "]"
                 )
