@@ -22,13 +22,16 @@ from controllers import (
     coupled_dofb,
     coupled_lq_servo,
     coupled_lqe,
+    dofb,
     encoder_noise_intensity,
     load_tuning,
+    lq_servo,
     parse_tuning,
 )
 from controllers.analysis import travel_step
 from controllers.coupled import COUPLED_INPUTS, COUPLED_OUTPUTS, coupled_closed_loop, coupled_plant
 from controllers.errors import DesignInputError
+from controllers.regulator import LqServoDesign
 from controllers.tuning import TRAVEL_KEYS
 from controllers.weights import COUPLED_STATES
 from heli_mj.linear.linearize import linearize
@@ -412,3 +415,30 @@ def test_shipped_travel_table_follows_its_stated_rule(travel: TravelTuning) -> N
     q, r = bryson_weights(t)
     assert q[0] == pytest.approx(1 / math.radians(20.0) ** 2)
     assert r.tolist() == [1 / 25, 1 / 25]
+
+
+def test_one_record_per_law_per_axis_and_coupled(plants: dict[str, control.StateSpace], travel: TravelTuning) -> None:
+    """The per-axis LQ servo and DOFB are the coupled ones' records with one channel: same class, K (inputs, states)."""
+    free = plants["nominal"]
+    roll = linearize(travel="free", params=preset("nominal")).model.subsystem("roll").ss()
+    t = load_tuning().roll
+    q, r = bryson_weights(travel)
+    servos = (lq_servo(plant=roll, rho=t.rho, int_penalty=t.int_penalty), coupled_lq_servo(plant=free, q=q, r=r))
+    dofbs = (dofb(plant=roll, tuning=t), coupled_dofb(plant=free, tuning=travel))
+    assert {type(d) for d in servos} == {LqServoDesign}
+    assert {type(d) for d in dofbs} == {DofbDesign}
+    assert [d.K.shape for d in (*servos, *dofbs)] == [(1, 4), (2, 10), (1, 4), (2, 10)]
+    assert [d.L.shape for d in dofbs] == [(3, 1), (8, 3)]
+    for d in (*servos, *dofbs):
+        n = d.plant.n
+        np.testing.assert_array_equal(d.gains.K, d.K)  # what a run records is the record's K
+        # the loop broken at each input closes onto the design's own poles
+        for ch in range(len(d.plant.inputs)):
+            lp = d.loop(ch)
+            closed = np.linalg.eigvals(np.asarray(lp.A) - np.asarray(lp.B) @ np.asarray(lp.C))
+            np.testing.assert_allclose(np.sort_complex(closed), np.sort_complex(d.poles), rtol=1e-6, atol=1e-8)
+        assert d.K[:, :n].shape == (len(d.plant.inputs), n)
+    with pytest.raises(DesignInputError, match=r"channel=1 is not valid; valid: 0 \(V_cyc\)$"):
+        servos[0].loop(1)
+    with pytest.raises(DesignInputError, match=r"channel=2 is not valid; valid: 0 \(V_cyc\) or 1 \(V_coll\)$"):
+        servos[1].loop(2)
