@@ -150,20 +150,102 @@ def test_a_planned_step_needs_a_controller_that_follows_travel():
         simulate(scenario="travel+180", controller="lqservo")
 
 
-def test_a_planned_step_with_a_scheduled_design_is_refused_naming_what_flies_it():
-    from heli_mj.sim.simulate import simulate
+def _fly_about(*, record, point, a, b, states, r_travel):
+    """``record`` in the loop's coordinates about ``point`` (an OperatingPoint), on the linear plant about that trim.
 
-    with pytest.raises(InputError, match="scheduled design"):
-        simulate(scenario="travel+180", controller="travel-dofb-scheduled", duration=2.0)
+    The loop's measures are the point's signals plus the plant's deviation, its references the point's with
+    travel ``r_travel``, its output less the point's trim input drives the plant; ``z`` starts as the kernel
+    starts it (``initial_state``). Returns the deviations phi, theta, psi (rad), V_cyc, V_coll (V), per tick.
+    """
+    ad, bd = zoh(a=a, b=b, period=record.period)
+    refs = list(record.references)
+    r0 = np.array([point.references.get(n, 0.0) for n in refs])
+    y0 = np.array([point.signals[m] for m in record.measures])
+    u0 = np.array([point.outputs.get(o, 0.0) for o in record.outputs])
+    x = np.zeros(a.shape[0])
+    z = record.initial_state(r=r0, y=y0, u=u0)
+    out = np.zeros((r_travel.size, 5))
+    for k, rt in enumerate(r_travel):
+        r = r0.copy()
+        r[refs.index("travel")] += rt
+        y = y0 + np.array([x[states.index(m.removesuffix("_meas"))] for m in record.measures])
+        u = np.atleast_1d(record.output(z=z, r=r, y=y))
+        v = np.zeros(2)
+        for c, name in enumerate(record.outputs):
+            v[("V_cyc", "V_coll").index(name)] = u[c] - u0[c]
+        out[k] = [x[states.index("phi")], x[states.index("theta")], x[states.index("psi")], v[0], v[1]]
+        z = record.update(z=z, r=r, y=y, u_applied=u, saturated=np.zeros(len(u), dtype=bool))
+        x = ad @ x + bd @ v
+    return out
+
+
+@pytest.mark.parametrize("controller", ["travel-dofb-scheduled", "travel-lqservo-scheduled"])
+def test_a_scheduled_design_is_planned_on_the_record_it_flies_at_the_steps_pitch(controller):
+    """45 deg at +15 deg pitch, roll within 15 deg: every limit at every tick of the schedule's record flown there.
+
+    The record is the schedule's at +15 deg (a grid point: that trim's design, with its feed-forward and state
+    offsets), flown in the loop's coordinates about that trim, started as the kernel starts it: the plan made
+    through :func:`heli_mj.plan.steps.planned` holds on it, the offsets included.
+    """
+    from heli_mj.plan.steps import planned
+    from heli_mj.sim import schedule as sched
+    from heli_mj.sim.setup import _linearization_at, design_point, records
+
+    p = Params()
+    pitch, size = math.radians(15.0), math.radians(45.0)
+    schedule = records(
+        designs=design_controllers(controller=controller, tuning=load_tuning("table3"), params=p), period=0.001
+    )["travel"]
+    sc = parse_scenario(
+        {
+            "duration_s": 40.0,
+            "controller": controller,
+            "initial": {"pitch_deg": 15.0},
+            "steps": [{"axis": "travel", "size_deg": 45.0, "time_s": 1.0, "plan": "min-time", "roll_limit_deg": 15.0}],
+        },
+        name="planned-scheduled",
+    )
+    (step,) = planned(scenario=sc, compensators={"travel": schedule}, params=p, key=("test", controller)).steps
+    assert step.profile[0] == 0.0
+    assert step.profile[-1] == 1.0
+    assert step.bound_s is not None
+    assert step.planned_s is not None
+    assert step.bound_s <= step.planned_s
+    u_design, omega0 = design_point(p)
+    point = sched.operating_point(
+        trim=_linearization_at(p, "free", pitch).trim, params=p, u_design=u_design, omega0=omega0
+    )
+    a, b, states = _plant(p, pitch)
+    t = np.arange(0.0, step.planned_s + 10.0, 0.001)
+    knots = np.arange(len(step.profile)) * step.profile_dt
+    y = _fly_about(
+        record=schedule.at(pitch),
+        point=point,
+        a=a,
+        b=b,
+        states=states,
+        r_travel=size * np.interp(t, knots, step.profile),
+    )
+    phi, theta, psi, v = y[:, 0], y[:, 1], y[:, 2], y[:, 3:]
+    assert np.max(np.abs(phi)) <= math.radians(15.0) * (1 + TICK_TOLERANCE)
+    assert np.max(np.abs(v)) <= PLAN_VOLTAGE_FRACTION * DEFAULT_SPECS["max_abs_V_cyc_V"] * (1 + TICK_TOLERANCE)
+    assert np.max(np.abs(theta)) <= math.radians(PITCH_HOLD_DEG)
+    band = SETTLING_BAND * size
+    assert np.max(psi) <= size + band
+    assert np.all(np.abs(psi[t >= step.planned_s - 1e-9] - size) <= band)
+    assert not np.all(np.abs(psi[t >= step.planned_s - 0.5] - size) <= band)
 
 
 @pytest.mark.slow
-def test_a_planned_180_deg_turn_at_level_meets_the_issue_targets():
-    """travel+180 on the MuJoCo rig: settles within 14 s and within 15 % of the bound, roll <= 25 deg, 5 V, no stop."""
+@pytest.mark.parametrize("controller", [None, "travel-dofb-scheduled"])
+def test_a_planned_180_deg_turn_at_level_meets_the_issue_targets(controller):
+    """travel+180 on the MuJoCo rig: settles within 14 s and within 15 % of the bound, roll <= 25 deg, 5 V, no stop.
+
+    With the scenario's own controller and with the scheduled design, planned on its record at level."""
     from heli_mj.sim.cases import fly
     from heli_mj.sim.result import RunInfo
 
-    case = fly(scenario="travel+180")
+    case = fly(scenario="travel+180", controller=controller)
     m = case.metrics
     (plan,) = m.plans
     tr = m.axes.travel

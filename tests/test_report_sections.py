@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from heli_mj.envelope.grid import PLAN_FROM_DEG
 from heli_mj.errors import InputError
 from heli_mj.report.envelope import envelope_experiment, envelope_figures, envelope_section, schedule_experiment
 from heli_mj.report.html import render_html
@@ -29,7 +30,7 @@ def schedule():
 def test_the_envelope_section_shows_both_designs_tables_and_figures(envelope_runs, schedule, tmp_path: Path) -> None:
     level, scheduled = envelope_runs
     assert (level.controller, scheduled.controller) == ("travel-dofb", "travel-dofb-scheduled")
-    assert scheduled.plan_from_deg > 180.0  # the scheduled design plans nothing (the planner refuses it)
+    assert scheduled.plan_from_deg == level.plan_from_deg == PLAN_FROM_DEG  # both plan the large steps
     figs = envelope_figures(runs=envelope_runs, out=tmp_path)
     text = envelope_section(runs=envelope_runs, schedule=schedule, figs=figs, quick=False)
     # issue 22's table: the level design passes at level and not at +15 deg; the scheduled one passes both

@@ -3,7 +3,11 @@
 :func:`planned` replaces every step with ``plan = "min-time"`` by the same step carrying its plan
 (:func:`heli_mj.plan.travel.plan_travel`: the reference profile, the linear loop's settling time,
 the rig's minimum-time bound), made for the run's compensator record on the design's
-linearisation at the pitch reference when the step starts. Plans are remembered per design and step, so a
+linearisation at the pitch reference when the step starts. A scheduled design
+(:class:`~controllers.schedule.Schedule`) is planned on the record it flies there,
+:meth:`Schedule.at` of that pitch: a grid point's own design, or the blend of its two neighbours
+(its trim feed-forward and state offsets are the operating point's, so the loop's deviations from
+it are that record's ``Phi``, ``G``, ``H``, ``D``, as a fixed design's are). Plans are remembered per design and step, so a
 batch, a sweep and the envelope plan each manoeuvre once per process.
 """
 
@@ -27,21 +31,28 @@ _PLANS: dict[tuple[Hashable, ...], TravelPlan] = {}
 _LOCK = threading.Lock()
 
 
-def _record(compensators: Mapping[str, Compensator | Schedule]) -> Compensator:
-    """The one record that follows a travel reference (a planned step needs one; a schedule's is not planned)."""
-    if any(isinstance(c, Schedule) for c in compensators.values()):
-        raise InputError(
-            "a planned travel step (plan = 'min-time') is planned on one fixed compensator record; a scheduled "
-            "design (*-scheduled) is not planned yet: fly the step with travel-dofb or travel-lqservo"
-        )
-    found = [c for c in compensators.values() if isinstance(c, Compensator) and "travel" in c.references]
+def _record(compensators: Mapping[str, Compensator | Schedule], pitch: float) -> Compensator:
+    """The one record that follows a travel reference, as flown at pitch reference ``pitch`` (rad).
+
+    A schedule's is the record it flies there (:meth:`Schedule.at`), provided the schedule is on the pitch
+    reference: one scheduled on another variable has no single record to plan on.
+    """
+    found = [c for c in compensators.values() if "travel" in c.references]
     if len(found) != 1:
         raise InputError(
             "a planned travel step (plan = 'min-time') needs a controller that follows a travel reference "
             "(a coupled free-rig design, e.g. travel-dofb); this one follows "
             + ", ".join(sorted({r for c in compensators.values() for r in c.references}))
         )
-    return found[0]
+    rec = found[0]
+    if isinstance(rec, Schedule):
+        if rec.variable != "pitch":
+            raise InputError(
+                f"a planned travel step is planned on the record flown at the step's pitch reference; this schedule "
+                f"is on {rec.variable!r}; valid: a design scheduled on 'pitch' (e.g. travel-dofb-scheduled)"
+            )
+        return rec.at(pitch)
+    return rec
 
 
 def planned(
@@ -71,13 +82,13 @@ def planned(
     """
     if not any(s.plan for s in scenario.steps):
         return scenario
-    record = _record(compensators)
     steps: list[Step] = []
     for s in scenario.steps:
         if not s.plan or s.profile:
             steps.append(s)
             continue
         pitch = scenario.reference("pitch", s.time)  # the operating pitch when the step starts
+        record = _record(compensators, pitch)
         at = (*key, s.plan, s.size, s.roll_limit, pitch)
         with _LOCK:
             plan = _PLANS.get(at)

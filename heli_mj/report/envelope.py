@@ -8,10 +8,10 @@ prints); :func:`envelope_figures` draws the envelope's pass/fail figures
 (:func:`heli_mj.envelope.output.write_figure`) and :func:`envelope_section` writes both tables and the figures
 into ``report.md``.
 
-Planning: the level design flies with the envelope's defaults (steps of
-:data:`~heli_mj.envelope.grid.PLAN_FROM_DEG` and up planned, ``plan = "min-time"``); a scheduled design
-is not planned (the planner refuses it), so its steps are all taken at once
-(:data:`NO_PLAN_DEG`, as ``heli-mj envelope --plan-from-deg 1000`` does).
+Planning: both designs fly with the envelope's defaults (steps of
+:data:`~heli_mj.envelope.grid.PLAN_FROM_DEG` and up planned, ``plan = "min-time"``; the scheduled design's
+plan is made on the record it flies at the step's pitch). :data:`NO_PLAN_DEG` is the threshold no step
+reaches (``heli-mj envelope --plan-from-deg 1000``: every step taken at once).
 
 The grid: the full report flies the envelope's own (pitch :data:`~heli_mj.envelope.grid.PITCHES_DEG`
 x travel :data:`~heli_mj.envelope.grid.TRAVELS_DEG`); ``--quick`` flies :data:`QUICK_PITCHES_DEG`
@@ -52,9 +52,9 @@ __all__ = [
 
 #: A travel step never reaches this, deg: no step is planned.
 NO_PLAN_DEG: Final = 1000.0
-#: The designs flown, with the step size from which each plans: the level coupled DOFB (the envelope's
-#: default planning) and the scheduled one (never planned: the planner refuses a scheduled design).
-DESIGNS: Final = (("travel-dofb", PLAN_FROM_DEG), ("travel-dofb-scheduled", NO_PLAN_DEG))
+#: The designs flown, with the step size from which each plans: the level coupled DOFB and the scheduled one,
+#: both with the envelope's default planning.
+DESIGNS: Final = (("travel-dofb", PLAN_FROM_DEG), ("travel-dofb-scheduled", PLAN_FROM_DEG))
 #: ``--quick``'s pitches, deg: below level, level, the top of the issue's range.
 QUICK_PITCHES_DEG: Final = (-10.0, 0.0, 20.0)
 #: ``--quick``'s travel steps, deg (below the planning threshold: nothing is planned in quick mode).
@@ -198,9 +198,9 @@ def envelope_section(
             "(`heli_mj.envelope.grid`): the pitch reference stepped at 1 s, the travel step at 8 s, 40-s runs, each "
             "case on the nominal plant and at the damping box's four corners (L_p 0.02/0.2 × M_q 0.1/0.9 N m s/rad, "
             "designed at nominal). Green: the case passes (nominal and every corner); orange: the nominal plant "
-            "passes and a corner does not; red: the nominal plant fails. The level design flies the envelope's "
-            f'defaults (steps of {PLAN_FROM_DEG:g}° and up planned, `plan = "min-time"`); the scheduled design '
-            "takes every step at once (a scheduled design is not planned)."
+            "passes and a corner does not; red: the nominal plant fails. Both designs fly the envelope's "
+            f'defaults (steps of {PLAN_FROM_DEG:g}° and up planned, `plan = "min-time"`; the scheduled design\'s '
+            "plan is made on the record it flies at the step's pitch)."
             + f" This run flies pitch {_degs(pitches, signed=True)} × travel {_degs(travels)}"
             + (" (nothing planned)" if max(travels) < PLAN_FROM_DEG else "")
             + (
