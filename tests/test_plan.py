@@ -82,7 +82,7 @@ def test_a_plan_respects_every_limit_it_was_given():
     plan = plan_travel(record=record, params=p, pitch=0.0, size=size, limits=limits)
     assert plan.fraction[0] == 0.0
     assert plan.fraction[-1] == 1.0
-    a, b, states = _plant(p, 0.0)
+    a, b, states = _plant(p, 0.0, limits.roll)
     t = np.arange(0.0, plan.settling_s + 10.0, record.period)
     knots = np.arange(len(plan.fraction)) * plan.dt
     y = _fly_linear(record=record, a=a, b=b, states=states, r_travel=size * np.interp(t, knots, plan.fraction))
@@ -111,11 +111,42 @@ def test_the_bound_shrinks_with_a_wider_roll_limit_and_grows_with_the_step():
     # the fastest entry into the band for good brakes to rest at its far edge, entering the near edge
     # sqrt(2 (2 band) D / a) before: T = 2 sqrt((1 + band) D / a) - sqrt(4 band D / a). Roll takes time on
     # the rig, so the bound is no faster than this, and it is not far above it.
-    a, _, states = _plant(p, 0.0)
+    a, _, states = _plant(p, 0.0, math.radians(20.0))
     push = a[states.index("psi_dot"), states.index("phi")] * math.radians(20.0)
     d = math.radians(30.0)
     instant = 2.0 * math.sqrt((1.0 + SETTLING_BAND) * d / push) - math.sqrt(4.0 * SETTLING_BAND * d / push)
     assert instant <= b20 <= instant + 1.0
+
+
+def test_the_plans_push_is_the_rig_held_at_the_roll_limit():
+    """The plan's roll-to-travel entry is the rig's travel acceleration held still at the limit, per radian.
+
+    It exceeds the level tangent and grows with the roll (the collective that holds pitch up against the lost
+    lift pushes sideways too), so within the limit the plan's push is no less than the rig's held there.
+    """
+    from heli_mj.plan.travel import held_push
+    from heli_mj.plant.trim import hover_trim
+
+    p = Params()
+    tangent = linearize_tangent(p)
+    pushes = [held_push(params=p, pitch=0.0, roll=math.radians(r)) for r in (5.0, 10.0, 16.0, 22.0)]
+    assert all(q > tangent for q in pushes)
+    assert np.all(np.diff(pushes) > 0)
+    assert 1.05 < pushes[-1] / tangent < 1.10  # 7.2 % at 22 deg
+    roll = math.radians(22.0)
+    trim = hover_trim(pitch=0.0, roll=roll, params=p)
+    assert pushes[-1] == pytest.approx(trim.travel_qacc / roll, rel=1e-12)
+    a, _, states = _plant(p, 0.0, roll)
+    assert a[states.index("psi_dot"), states.index("phi")] == pushes[-1]
+
+
+def linearize_tangent(p: Params) -> float:
+    """The level linearisation's ``A[psi_dot, phi]`` (1/s^2)."""
+    from heli_mj.linear.linearize import linearize
+
+    ss = linearize(params=p, travel="free", pitch=0.0).model.ss()
+    states = tuple(ss.state_labels)
+    return float(np.asarray(ss.A)[states.index("psi_dot"), states.index("phi")])
 
 
 @pytest.mark.parametrize(
@@ -215,7 +246,7 @@ def test_a_scheduled_design_is_planned_on_the_record_it_flies_at_the_steps_pitch
     point = sched.operating_point(
         trim=_linearization_at(p, "free", pitch).trim, params=p, u_design=u_design, omega0=omega0
     )
-    a, b, states = _plant(p, pitch)
+    a, b, states = _plant(p, pitch, math.radians(15.0))
     t = np.arange(0.0, step.planned_s + 10.0, 0.001)
     knots = np.arange(len(step.profile)) * step.profile_dt
     y = _fly_about(

@@ -16,9 +16,12 @@ time-optimal control problem
 
 solved exactly for inputs held over :data:`BOUND_DT` (a linear programme per horizon, bisection on
 the horizon, :mod:`heli_mj.plan.lp`; "kept there" is the band held for :data:`HOLD_S` ending at rest).
-It is a bound, not an estimate: the linear model's roll→travel push ``a phi`` is the tangent of the
-rig's ``a sin phi`` (larger for every ``phi != 0``), and the plan's further limits (no overshoot,
-pitch, a controller in the loop) only add time.
+The plant's roll→travel push is the rig's at the roll limit (:func:`held_push`: the rig held still at
+``phi_max``, its collective holding pitch up, pushes harder per radian than the tangent at level, by 7.2 %
+at 22 deg on the report's rig, and the more the larger ``|phi|``), so within the limit the model's push
+``a phi`` is no less than the rig's held at that roll. It is a bound in that sense, not an estimate: the
+plan's further limits (no overshoot, pitch, a controller in the loop) only add time; what the held rig
+does not show (the rates' own coupling in flight) it leaves out.
 
 **The plan** (:func:`plan_travel`): the travel reference, piecewise linear with knots every
 :data:`PLAN_DT`, that brings the closed loop the compensator record flies (:mod:`heli_mj.plan.loop`, on
@@ -45,6 +48,7 @@ from heli_mj.linear.linearize import linearize
 from heli_mj.plan.loop import OUTPUTS, SampledLoop, sampled_loop
 from heli_mj.plan.lp import Infeasible, Trajectory, minimum_intervals
 from heli_mj.plant.params import Params
+from heli_mj.plant.trim import TrimError, hover_trim
 from heli_mj.sim.metrics import SETTLING_BAND
 from heli_mj.sim.scenario import DEFAULT_SPECS, PLAN_ROLL_LIMIT_DEG
 
@@ -56,6 +60,7 @@ __all__ = [
     "ROLL_LIMIT_DEG",
     "Limits",
     "TravelPlan",
+    "held_push",
     "minimum_time_bound",
     "plan_travel",
 ]
@@ -123,10 +128,43 @@ class TravelPlan:
     peak_voltage: float
 
 
-@functools.lru_cache(maxsize=16)
-def _plant(params: Params, pitch: float) -> tuple[NDArray[np.float64], NDArray[np.float64], tuple[str, ...]]:
+@functools.lru_cache(maxsize=32)
+def _plant(
+    params: Params, pitch: float, roll_limit: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], tuple[str, ...]]:
+    """The plan's plant at ``pitch``: the rig's linearisation, its roll-to-travel push taken at the roll limit.
+
+    ``A[psi_dot, phi]`` is the tangent at level roll; the rig held at roll ``phi`` (pitch and roll still, its
+    rotors trimmed there: :func:`heli_mj.plant.trim.hover_trim`) pushes travel harder than ``A[psi_dot, phi] phi``
+    (the collective that holds pitch up against the roll's lost lift also pushes sideways; on the report's rig
+    2 % more at 5 deg, 7.2 % at 22 deg, at level pitch), and a planned manoeuvre spends most of its time at the
+    limit. So the entry is the secant ``psi''(phi_max) / phi_max`` of the rig so held (:func:`held_push`): the
+    push the loop meets at the limit, and, the ratio growing with ``|phi|``, no less than the rig's anywhere
+    inside it (what keeps the bound a bound).
+    """
     ss = linearize(params=params, travel="free", pitch=pitch).model.ss()
-    return np.asarray(ss.A), np.asarray(ss.B), tuple(ss.state_labels)
+    a = np.array(ss.A, dtype=np.float64)
+    states = tuple(ss.state_labels)
+    a[states.index("psi_dot"), states.index("phi")] = held_push(params=params, pitch=pitch, roll=roll_limit)
+    return a, np.asarray(ss.B, dtype=np.float64), states
+
+
+@functools.lru_cache(maxsize=32)
+def held_push(*, params: Params, pitch: float, roll: float) -> float:
+    """``psi'' / phi`` of the rig held still at ``pitch``, ``roll`` (rad), 1/s^2: its travel push per radian of roll.
+
+    Raises
+    ------
+    InputError
+        No trim there (the rotors cannot hold that attitude within the amplifier's limit).
+    """
+    try:
+        trim = hover_trim(pitch=pitch, roll=roll, params=params)
+    except TrimError as exc:
+        raise InputError(
+            f"no trim at pitch {math.degrees(pitch):g} deg, roll {math.degrees(roll):g} deg for the plan: {exc}"
+        ) from exc
+    return trim.travel_qacc / roll
 
 
 def _check(size: float, limits: Limits) -> None:
@@ -154,7 +192,7 @@ def minimum_time_bound(*, params: Params, pitch: float, size: float, limits: Lim
         Bad size or limits, or no manoeuvre within them in :data:`MAX_PLAN_S` (the message names the limits).
     """
     _check(size, limits)
-    a, b, states = _plant(params, pitch)
+    a, b, states = _plant(params, pitch, limits.roll)
     ad, bd = zoh(a=a, b=b[:, [0]], period=BOUND_DT)  # input 0: V_cyc
     i_phi, i_psi = states.index("phi"), states.index("psi")
     eye = np.eye(a.shape[0])
@@ -245,7 +283,7 @@ def plan_travel(*, record: Compensator, params: Params, pitch: float, size: floa
     every = round(PLAN_DT / record.period)
     if every < 1 or abs(every * record.period - PLAN_DT) > 1e-9:
         raise InputError(f"control period {record.period:g} s does not divide the plan's knot interval {PLAN_DT:g} s")
-    a, b, states = _plant(params, pitch)
+    a, b, states = _plant(params, pitch, limits.roll)
     loop = sampled_loop(record=record, a=a, b=b, states=states)
     aq, bq, c = _knot_map(loop, every)
     col = {name: c[i] for i, name in enumerate(OUTPUTS)}
