@@ -84,6 +84,8 @@ PLAN_BAND_FRACTION = 0.5
 PLAN_VOLTAGE_FRACTION = 0.95
 #: Rounds of tightening the knots' limits until every tick of the plan is within its limits.
 TIGHTEN_ROUNDS = 6
+#: The first round's margin beyond the excess, relative (doubled each round: 0.2 % ... 6.4 %).
+TIGHTEN_MARGIN = 0.002
 #: How far past a limit a tick may be, relative: the programmes' own feasibility tolerance (HiGHS's 1e-7).
 TICK_TOLERANCE = 1e-6
 #: The longest manoeuvre searched, s.
@@ -326,7 +328,7 @@ def plan_travel(*, record: Compensator, params: Params, pitch: float, size: floa
     # So: plan, fly the plan tick by tick, and where it passes a limit between knots, tighten that limit at
     # the knots by the excess and plan again (a few rounds), until every tick is within every limit.
     targets = {"phi": limits.roll, "V": PLAN_VOLTAGE_FRACTION * limits.voltage}
-    for _ in range(TIGHTEN_ROUNDS):
+    for round_ in range(TIGHTEN_ROUNDS):
         try:
             found = minimum_intervals(build=build, n_max=round(MAX_PLAN_S / PLAN_DT), guess=guess)
         except Infeasible:
@@ -344,7 +346,9 @@ def plan_travel(*, record: Compensator, params: Params, pitch: float, size: floa
         if not over:
             break
         for k, ratio in over.items():
-            knot_limits[k] /= ratio * 1.002  # the excess, and a little more: one round seldom clears it
+            # the excess, and a little more, doubling each round: one round seldom clears it, and where the new
+            # plan moves its peak between other knots the excess comes back smaller than the margin at most once
+            knot_limits[k] /= ratio * (1.0 + TIGHTEN_MARGIN * 2.0**round_)
         guess = found.n
     else:
         raise RuntimeError(f"the plan still passes its limits between knots after {TIGHTEN_ROUNDS} rounds: {over}")
