@@ -30,6 +30,8 @@ from heli_mj.sim.metrics import SETTLING_BAND
 from heli_mj.sim.scenario import DEFAULT_SPECS, Step, load_scenario, parse_scenario
 from heli_mj.sim.setup import design_controllers
 
+V_MAX = DEFAULT_SPECS["max_abs_V_cyc_V"]
+
 
 def test_minimum_time_of_a_double_integrator_is_the_bang_bang_time():
     """x'' = u, |u| <= 1, from rest to x = 1 at rest: 2 s (bang-bang), 40 intervals of 0.05 s exactly."""
@@ -77,7 +79,7 @@ def test_a_plan_respects_every_limit_it_was_given():
     record = design_controllers(controller="travel-dofb", tuning=load_tuning("table3"), params=p)["travel"].discretise(
         period=0.001
     )
-    limits = Limits(roll=math.radians(15.0))
+    limits = Limits(roll=math.radians(15.0), voltage=V_MAX, band=SETTLING_BAND)
     size = math.radians(45.0)
     plan = plan_travel(record=record, params=p, pitch=0.0, size=size, limits=limits)
     assert plan.fraction[0] == 0.0
@@ -102,9 +104,24 @@ def test_a_plan_respects_every_limit_it_was_given():
 
 def test_the_bound_shrinks_with_a_wider_roll_limit_and_grows_with_the_step():
     p = Params()
-    b20 = minimum_time_bound(params=p, pitch=0.0, size=math.radians(30.0), limits=Limits(roll=math.radians(20.0)))
-    b25 = minimum_time_bound(params=p, pitch=0.0, size=math.radians(30.0), limits=Limits(roll=math.radians(25.0)))
-    b15 = minimum_time_bound(params=p, pitch=0.0, size=math.radians(15.0), limits=Limits(roll=math.radians(20.0)))
+    b20 = minimum_time_bound(
+        params=p,
+        pitch=0.0,
+        size=math.radians(30.0),
+        limits=Limits(roll=math.radians(20.0), voltage=V_MAX, band=SETTLING_BAND),
+    )
+    b25 = minimum_time_bound(
+        params=p,
+        pitch=0.0,
+        size=math.radians(30.0),
+        limits=Limits(roll=math.radians(25.0), voltage=V_MAX, band=SETTLING_BAND),
+    )
+    b15 = minimum_time_bound(
+        params=p,
+        pitch=0.0,
+        size=math.radians(15.0),
+        limits=Limits(roll=math.radians(20.0), voltage=V_MAX, band=SETTLING_BAND),
+    )
     assert b25 < b20
     assert b15 < b20
     # Against travel pushed at the roll limit with roll taken at once (a double integrator, |psi''| <= a):
@@ -216,10 +233,10 @@ def test_a_scheduled_design_is_planned_on_the_record_it_flies_at_the_steps_pitch
 
     The record is the schedule's at +15 deg (a grid point: that trim's design, with its feed-forward and state
     offsets), flown in the loop's coordinates about that trim, started as the kernel starts it: the plan made
-    through :func:`heli_mj.plan.steps.planned` holds on it, the offsets included.
+    through :func:`heli_mj.sim.plans.planned` holds on it, the offsets included.
     """
-    from heli_mj.plan.steps import planned
     from heli_mj.sim import schedule as sched
+    from heli_mj.sim.plans import planned
     from heli_mj.sim.setup import _linearization_at, design_point, records
 
     p = Params()

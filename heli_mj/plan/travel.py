@@ -1,10 +1,11 @@
 """A minimum-time travel manoeuvre within the rig's limits: the rig's bound, and the reference that flies it.
 
-**The limits** (:class:`Limits`): roll ``|phi| <= phi_max`` (default :data:`ROLL_LIMIT_DEG`, inside the
-±32° stops with room for what the linear plan does not see), the design voltages ``|V_cyc|``,
-``|V_coll - V_coll0| <= V_max`` (the report's 5 V, :data:`heli_mj.sim.scenario.DEFAULT_SPECS`), pitch held
-within :data:`PITCH_HOLD_DEG` of its reference, and travel kept inside the 2 % settling band
-(:data:`heli_mj.sim.metrics.SETTLING_BAND`) once it is there, with no overshoot beyond it.
+**The limits** (:class:`Limits`, given by the caller: :func:`heli_mj.sim.plans.planned` takes them from the
+scenario's step and the run's specs): roll ``|phi| <= phi_max`` (inside the ±32° stops with room for what the
+linear plan does not see), the design voltages ``|V_cyc|``, ``|V_coll - V_coll0| <= V_max`` (the report's
+5 V), pitch held within :data:`PITCH_HOLD_DEG` of its reference, and travel kept inside the settling band
+(2 %) once it is there, with no overshoot beyond it. The planner sits below the simulator: it imports
+nothing of :mod:`heli_mj.sim`.
 
 **The bound** (:func:`minimum_time_bound`): the least time any cyclic voltage within the limits can
 take the rig's linearisation at the operating pitch (:func:`heli_mj.linear.linearize.linearize`) from
@@ -49,15 +50,12 @@ from heli_mj.plan.loop import OUTPUTS, SampledLoop, sampled_loop
 from heli_mj.plan.lp import Infeasible, Trajectory, minimum_intervals
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimError, hover_trim
-from heli_mj.sim.metrics import SETTLING_BAND
-from heli_mj.sim.scenario import DEFAULT_SPECS, PLAN_ROLL_LIMIT_DEG
 
 __all__ = [
     "BOUND_DT",
     "HOLD_S",
     "PITCH_HOLD_DEG",
     "PLAN_DT",
-    "ROLL_LIMIT_DEG",
     "Limits",
     "TravelPlan",
     "held_push",
@@ -65,8 +63,6 @@ __all__ = [
     "plan_travel",
 ]
 
-#: The default roll limit of a plan, deg (the scenario's ``roll_limit_deg`` changes it).
-ROLL_LIMIT_DEG = PLAN_ROLL_LIMIT_DEG
 #: The largest pitch deviation a plan allows, deg (the envelope's "pitch held within 1°").
 PITCH_HOLD_DEG = 1.0
 #: The bound's input interval, s.
@@ -94,12 +90,12 @@ MAX_PLAN_S = 60.0
 
 @dataclass(frozen=True)
 class Limits:
-    """A plan's limits: roll (rad), the design voltage (V), the pitch hold (rad), the settling band (fraction)."""
+    """A plan's limits: roll (rad), the design voltage (V), the settling band (fraction), the pitch hold (rad)."""
 
     roll: float
-    voltage: float = DEFAULT_SPECS["max_abs_V_cyc_V"]
+    voltage: float
+    band: float
     pitch: float = math.radians(PITCH_HOLD_DEG)
-    band: float = SETTLING_BAND
 
 
 @dataclass(frozen=True)

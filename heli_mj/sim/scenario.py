@@ -155,7 +155,7 @@ class Step:
 
     A planned travel step (``plan = "min-time"``, :mod:`heli_mj.plan.travel`) follows ``profile``: the
     fraction of the step at knots every ``profile_dt`` s from ``time``, linear between them, held at 1
-    after the last. The plan is made for the design a run flies (:func:`heli_mj.plan.steps.planned`
+    after the last. The plan is made for the design a run flies (:func:`heli_mj.sim.plans.planned`
     fills ``profile``, ``planned_s`` and ``bound_s``), within roll ``roll_limit`` rad.
     """
 

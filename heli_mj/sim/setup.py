@@ -45,7 +45,6 @@ from controllers.weights import roll_scaled, servo_weights
 from heli_mj.errors import InputError
 from heli_mj.linear.analytic import analytic_model
 from heli_mj.linear.linearize import Linearization, linearize
-from heli_mj.plan.steps import planned
 from heli_mj.plant import names
 from heli_mj.plant.model import (
     DAMPING_RIG_FIELDS,
@@ -64,6 +63,7 @@ from heli_mj.plant.trim import TrimPoint, apply_trim, hover_trim
 from heli_mj.sim import faults as flt
 from heli_mj.sim import schedule as sched
 from heli_mj.sim.faults import Alarm
+from heli_mj.sim.plans import planned
 from heli_mj.sim.scenario import EXTERNAL, REFERENCE_AXES, Scenario, load_scenario
 
 __all__ = [
@@ -546,7 +546,7 @@ class Prepared:
     #: here while the runs fly) and per simulation its own state array (float64), or None.
     user_entry: Any = None
     user_states: list[NDArray[np.float64]] | None = None
-    #: The scenario flown, its planned steps made for these designs (:func:`heli_mj.plan.steps.planned`).
+    #: The scenario flown, its planned steps made for these designs (:func:`heli_mj.sim.plans.planned`).
     scenario: Scenario | None = None
 
 

@@ -1,5 +1,10 @@
 """A scenario's planned steps made for the design a run flies: the one place a plan meets a run.
 
+It sits with the run's preparation (:mod:`heli_mj.sim.setup` calls it): the planner
+(:mod:`heli_mj.plan`) sits below the simulator and gets its limits from here, the step's roll limit,
+the design voltage of :data:`~heli_mj.sim.scenario.DEFAULT_SPECS` and the settling band
+:data:`~heli_mj.sim.metrics.SETTLING_BAND`.
+
 :func:`planned` replaces every step with ``plan = "min-time"`` by the same step carrying its plan
 (:func:`heli_mj.plan.travel.plan_travel`: the reference profile, the linear loop's settling time,
 the rig's minimum-time bound), made for the run's compensator record on the design's
@@ -23,7 +28,8 @@ from controllers.schedule import Schedule
 from heli_mj.errors import InputError
 from heli_mj.plan.travel import Limits, TravelPlan, plan_travel
 from heli_mj.plant.params import Params
-from heli_mj.sim.scenario import Scenario, Step
+from heli_mj.sim.metrics import SETTLING_BAND
+from heli_mj.sim.scenario import DEFAULT_SPECS, Scenario, Step
 
 __all__ = ["planned"]
 
@@ -98,7 +104,7 @@ def planned(
                 params=params,
                 pitch=pitch,
                 size=s.size,
-                limits=Limits(roll=s.roll_limit),
+                limits=Limits(roll=s.roll_limit, voltage=DEFAULT_SPECS["max_abs_V_cyc_V"], band=SETTLING_BAND),
             )
             with _LOCK:
                 _PLANS[at] = plan
