@@ -37,16 +37,11 @@ def test_the_tool_finds_a_circle() -> None:
     assert _tool()._circles({"a": {"b"}, "b": {"a"}, "c": {"a"}}) == [["a", "b"]]
 
 
-#: The one circle of rooms left: ``sim/setup.py`` imports ``plan/steps.py`` (where a plan meets a run) while
-#: ``plan/`` reads scenarios and metrics from ``sim/``; its own branch moves it below ``sim/``.
-_KNOWN_ROOM_CIRCLES = [["heli_mj.plan", "heli_mj.sim"]]
-
-
 def test_nothing_imports_upward() -> None:
     """No folder (or top-level module) of the product imports one that imports it back: the gains-file format sits
-    in ``sim/`` (``sim/given.py`` no longer imports ``heli_mj/export.py``) and the size budget below ``plant/``."""
-    circles = _tool().measure()["room_circles"]
-    assert [c["rooms"] for c in circles if c["rooms"] not in _KNOWN_ROOM_CIRCLES] == []
+    in ``sim/`` (``sim/given.py`` no longer imports ``heli_mj/export.py``), the size budget below ``plant/``, and
+    ``plan/`` takes its limits from its caller (``sim/plans.py`` is where a plan meets a run)."""
+    assert _tool().measure()["room_circles"] == []
 
 
 def test_the_tool_finds_a_circle_of_rooms() -> None:
