@@ -198,6 +198,41 @@ def test_a_planned_step_needs_a_controller_that_follows_travel():
         simulate(scenario="travel+180", controller="lqservo")
 
 
+def test_a_planned_step_keeps_the_scenarios_own_voltage_spec():
+    """A scenario that tightens the design voltage (``[specs] max_abs_V_cyc_V = 2``) is planned to it: at every
+    tick of the plan on the linear loop the voltages stay within 0.95 x 2 V (planned to the default 5 V they
+    pass it: 3.4 V, the roll limit binding), and the tighter plan takes longer; the same step, design and key with the default specs
+    is not given the tighter plan (plans are remembered per voltage)."""
+    from heli_mj.sim.plans import planned
+
+    p = Params()
+    record = design_controllers(controller="travel-dofb", tuning=load_tuning("table3"), params=p)["travel"].discretise(
+        period=0.001
+    )
+    step = {"axis": "travel", "size_deg": 45.0, "time_s": 1.0, "plan": "min-time", "roll_limit_deg": 15.0}
+
+    def scenario(specs: dict) -> object:
+        doc = {"duration_s": 40.0, "controller": "travel-dofb", "steps": [step], **({"specs": specs} if specs else {})}
+        return parse_scenario(doc, name="planned-volts")
+
+    key = ("test", "voltage-spec")
+    (tight,) = planned(
+        scenario=scenario({"max_abs_V_cyc_V": 2.0}), compensators={"travel": record}, params=p, key=key
+    ).steps
+    (free,) = planned(scenario=scenario({}), compensators={"travel": record}, params=p, key=key).steps
+    a, b, states = _plant(p, 0.0, math.radians(15.0))
+    size = math.radians(45.0)
+    peaks = []
+    for st in (tight, free):
+        t = np.arange(0.0, st.planned_s + 5.0, record.period)
+        knots = np.arange(len(st.profile)) * st.profile_dt
+        y = _fly_linear(record=record, a=a, b=b, states=states, r_travel=size * np.interp(t, knots, st.profile))
+        peaks.append(float(np.max(np.abs(y[:, 3:]))))
+    assert peaks[0] <= PLAN_VOLTAGE_FRACTION * 2.0 * (1 + TICK_TOLERANCE)
+    assert peaks[1] > PLAN_VOLTAGE_FRACTION * 2.0
+    assert tight.planned_s > free.planned_s
+
+
 def _fly_about(*, record, point, a, b, states, r_travel):
     """``record`` in the loop's coordinates about ``point`` (an OperatingPoint), on the linear plant about that trim.
 

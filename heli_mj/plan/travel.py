@@ -3,8 +3,8 @@
 **The limits** (:class:`Limits`, given by the caller: :func:`heli_mj.sim.plans.planned` takes them from the
 scenario's step and the run's specs): roll ``|phi| <= phi_max`` (inside the ±32° stops with room for what the
 linear plan does not see), the design voltages ``|V_cyc|``, ``|V_coll - V_coll0| <= V_max`` (the report's
-5 V), pitch held within :data:`PITCH_HOLD_DEG` of its reference, and travel kept inside the settling band
-(2 %) once it is there, with no overshoot beyond it. The planner sits below the simulator: it imports
+5 V, or the scenario's tighter spec), pitch held within :data:`PITCH_HOLD_DEG` of its reference, and travel
+kept inside the settling band (2 %) once it is there, with no overshoot beyond it. The planner sits below the simulator: it imports
 nothing of :mod:`heli_mj.sim`.
 
 **The bound** (:func:`minimum_time_bound`): the least time any cyclic voltage within the limits can

@@ -2,8 +2,9 @@
 
 It sits with the run's preparation (:mod:`heli_mj.sim.setup` calls it): the planner
 (:mod:`heli_mj.plan`) sits below the simulator and gets its limits from here, the step's roll limit,
-the design voltage of :data:`~heli_mj.sim.scenario.DEFAULT_SPECS` and the settling band
-:data:`~heli_mj.sim.metrics.SETTLING_BAND`.
+the design voltage of the scenario's specs (:meth:`~heli_mj.sim.scenario.Scenario.all_specs`: the tighter
+of ``max_abs_V_cyc_V`` and ``max_abs_dV_coll_V``, 5 V by default, :data:`~heli_mj.sim.scenario.DEFAULT_SPECS`)
+and the settling band :data:`~heli_mj.sim.metrics.SETTLING_BAND`.
 
 :func:`planned` replaces every step with ``plan = "min-time"`` by the same step carrying its plan
 (:func:`heli_mj.plan.travel.plan_travel`: the reference profile, the linear loop's settling time,
@@ -29,7 +30,7 @@ from heli_mj.errors import InputError
 from heli_mj.plan.travel import Limits, TravelPlan, plan_travel
 from heli_mj.plant.params import Params
 from heli_mj.sim.metrics import SETTLING_BAND
-from heli_mj.sim.scenario import DEFAULT_SPECS, Scenario, Step
+from heli_mj.sim.scenario import Scenario, Step
 
 __all__ = ["planned"]
 
@@ -88,6 +89,8 @@ def planned(
     """
     if not any(s.plan for s in scenario.steps):
         return scenario
+    specs = scenario.all_specs()
+    voltage = min(specs["max_abs_V_cyc_V"], specs["max_abs_dV_coll_V"])  # Limits.voltage bounds both
     steps: list[Step] = []
     for s in scenario.steps:
         if not s.plan or s.profile:
@@ -95,7 +98,7 @@ def planned(
             continue
         pitch = scenario.reference("pitch", s.time)  # the operating pitch when the step starts
         record = _record(compensators, pitch)
-        at = (*key, s.plan, s.size, s.roll_limit, pitch)
+        at = (*key, s.plan, s.size, s.roll_limit, voltage, pitch)
         with _LOCK:
             plan = _PLANS.get(at)
         if plan is None:
@@ -104,7 +107,7 @@ def planned(
                 params=params,
                 pitch=pitch,
                 size=s.size,
-                limits=Limits(roll=s.roll_limit, voltage=DEFAULT_SPECS["max_abs_V_cyc_V"], band=SETTLING_BAND),
+                limits=Limits(roll=s.roll_limit, voltage=voltage, band=SETTLING_BAND),
             )
             with _LOCK:
                 _PLANS[at] = plan
