@@ -20,7 +20,7 @@ import pytest
 from heli_mj.cli import main
 from heli_mj.errors import InputError, RigError
 from heli_mj.logs import Run
-from heli_mj.plant.curve_fields import curve_document, curve_fields, with_curves, without_moved
+from heli_mj.plant.curve_fields import curve_document, curve_fields, unseen, with_curves, without_moved
 from heli_mj.plant.fit_check import known_floor
 from heli_mj.plant.identify import REQUIRED_COLUMNS, Progress, identify
 from heli_mj.plant.rig import load_rig, parse_rig
@@ -265,3 +265,33 @@ def test_a_tables_scale_per_rotor_is_identified_with_progress():
     assert seen[-1].cost < seen[0].cost
     assert fit.params.rig is not None
     assert fit.params.rig.thrust.front.force(-10.0) == pytest.approx(fit.estimate["thrust.front.scale"] * -1.15)
+
+
+def test_a_curve_field_the_runs_voltages_never_reach_is_refused_before_any_work(capsys, tmp_path):
+    """A rotor that only pulls (every voltage negative, as Quanser's rig hovers) never reaches its curve's positive
+    side: the residuals do not depend on ``lin_pos``, ``quad_pos`` or ``v_pos`` there (a zero Jacobian column,
+    which gave ``+- 0`` intervals and a value wherever the solver left it), so fitting them is refused naming
+    the field and the run's voltage range; the negative side's fields and the scale are not."""
+    base = parse_rig(_curve_doc(), where="<piecewise>").params()
+    pulling = {"front": np.linspace(-8.5, -4.8, 50), "back": np.full(50, -8.0)}
+    fields = ("thrust.front.lin_pos", "thrust.front.quad_pos", "thrust.back.v_pos", "thrust.front.lin_neg")
+    blind = unseen(params=base, fit=(*fields, "thrust.back.scale", "L_p"), voltages=pulling)
+    assert blind == {
+        "thrust.front.lin_pos": (-8.5, -4.8),
+        "thrust.front.quad_pos": (-8.5, -4.8),
+        "thrust.back.v_pos": (-8.0, -8.0),
+    }
+    # past v_pos (1 V) the front's positive side is seen; the back's reaches 0.5 V: its quadratic, not its threshold
+    both = {"front": np.linspace(-8.5, 4.8, 50), "back": np.linspace(-8.0, 0.5, 50)}
+    positive = ("thrust.front.lin_pos", "thrust.front.quad_pos", "thrust.back.quad_pos", "thrust.back.v_pos")
+    assert unseen(params=base, fit=positive, voltages=both) == {"thrust.back.v_pos": (-8.0, 0.5)}
+    rig = tmp_path / "curve.toml"
+    rig.write_text(dump_rig(_curve_doc()))
+    log = _foreign_log(tmp_path / "run.csv")  # both rotors at -8 V
+    argv = ["identify", str(log), "--rig", str(rig), "--travel", "locked", "--fit", "L_p,thrust.front.lin_pos"]
+    code, out, err = _cli(capsys, *argv)
+    assert code == 2
+    assert out == ""
+    assert "never reach where thrust.front.lin_pos act on the curve" in err
+    assert "thrust.front.lin_pos (V_front -8 to -8 V)" in err
+    assert not (tmp_path / "run-fitted.toml").exists()

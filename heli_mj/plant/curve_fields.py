@@ -36,10 +36,13 @@ fitted together (the scale is the coefficients' common factor: one of them would
 from __future__ import annotations
 
 import copy
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
-from heli_mj.errors import InputError
+import numpy as np
+from numpy.typing import ArrayLike
+
+from heli_mj.errors import InputError, RigError
 from heli_mj.plant.rig import Rig, parse_rig
 
 if TYPE_CHECKING:
@@ -52,6 +55,7 @@ __all__ = [
     "curve_document",
     "curve_fields",
     "is_curve_field",
+    "unseen",
     "with_curves",
 ]
 
@@ -63,6 +67,8 @@ COEFFICIENTS: dict[str, tuple[str, str, str]] = {
     "neg": ("quad_neg", "lin_neg", "v_neg"),
 }
 _PREFIX = "thrust."
+#: Voltages :func:`unseen` evaluates each rotor's curve at, evenly over the run's range (V).
+_SEEN_POINTS = 401
 
 
 def is_curve_field(name: str) -> bool:
@@ -170,3 +176,37 @@ def with_curves(*, params: Params, values: dict[str, float]) -> Params:
     doc = curve_document(document=rig.document, values=values, source="heli-mj identify (a trial of the fit)")
     moved = parse_rig(doc, where=f"<{rig.name} with {', '.join(f'{k}={v:.6g}' for k, v in values.items())}>")
     return params.replace(rig=moved, K_f=moved.params().K_f)
+
+
+def unseen(*, params: Params, fit: Iterable[str], voltages: Mapping[str, ArrayLike]) -> dict[str, tuple[float, float]]:
+    """The curve fields of ``fit`` that move no force the run's voltages reach: ``{field: (lowest, highest V)}``.
+
+    ``voltages`` are each rotor's recorded voltages, by rotor (``"front"``, ``"back"``), V. A rotor's force lags
+    its voltage, so it stays between the lowest and the highest recorded one; a field moved (relatively by
+    1e-3) that changes the rotor's curve nowhere on that range (:data:`_SEEN_POINTS` voltages, the ends
+    included) cannot be identified by the run: its residuals do not depend on it (a zero Jacobian column: a
+    ``+- 0`` interval and whatever value the solver leaves). A piecewise curve's positive side, for one,
+    where a rotor only ever pulls. Fields that are not curve fields are not looked at.
+    """
+    rig = params.rig
+    out: dict[str, tuple[float, float]] = {}
+    fields = curve_fields(rig=rig)
+    for name in fit:
+        if name not in fields:
+            continue
+        rotor = name.split(".")[1]
+        v = np.asarray(voltages[rotor], dtype=float)
+        lo, hi = float(np.min(v)), float(np.max(v))
+        grid = np.linspace(lo, hi, _SEEN_POINTS)
+        start = getattr(params.rig.thrust, rotor)  # type: ignore[union-attr]  # a curve rig (curve_fields)
+        value = fields[name]
+        for moved_value in (value * (1 + 1e-3) if value else 1e-3, value * (1 - 1e-3) if value else -1e-3):
+            try:
+                moved = with_curves(params=params, values={name: moved_value})
+            except RigError:
+                continue  # that way the curve is not valid: try the other
+            curve = getattr(moved.rig.thrust, rotor)  # type: ignore[union-attr]
+            if all(curve.force(x) == start.force(x) for x in grid):
+                out[name] = (lo, hi)
+            break
+    return out

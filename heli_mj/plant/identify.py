@@ -40,7 +40,7 @@ from heli_mj.errors import InputError
 from heli_mj.files import check_stop
 from heli_mj.logs import MIN_SAMPLES, Run, RunFileError, read_log
 from heli_mj.plant import names
-from heli_mj.plant.curve_fields import check_together, curve_fields, is_curve_field, with_curves
+from heli_mj.plant.curve_fields import check_together, curve_fields, is_curve_field, unseen, with_curves
 from heli_mj.plant.fit_check import AXES, FitCheck, NoiseFloor, check_fit, estimated_floor
 from heli_mj.plant.fit_intervals import sandwich_intervals, sensor_intervals
 from heli_mj.plant.model import Travel, build_model, indices, step
@@ -308,6 +308,14 @@ def identify(
     (``Fit.ci95_white``) is too narrow. ``progress`` is called after every evaluation.
     """
     fields = _fit_fields(base=base, fit=fit)
+    blind = unseen(params=base, fit=fit, voltages={"front": run.V_front, "back": run.V_back})
+    if blind:
+        said = "; ".join(f"{f} (V_{f.split('.')[1]} {lo:.3g} to {hi:.3g} V)" for f, (lo, hi) in blind.items())
+        raise InputError(
+            f"--fit {','.join(fit)!r}: the run's voltages never reach where {', '.join(blind)} act on the curve, "
+            f"so the run cannot identify them (no residual depends on them): {said}; valid: leave them out, or fit "
+            "them on a run whose rotor voltages reach that part of the curve"
+        )
     k = len(fit)
     check_replay(samples=len(run.time), dt=run.dt, unknowns=k + 2, what="the run")  # before any replay
     # z = [fields / their scale (k), initial roll, pitch / 0.01 rad]
