@@ -192,6 +192,26 @@ def test_a_run_with_its_sidecar_and_another_rig_is_compared_beyond_the_fitted_cu
     assert "its rig file's [thrust] (beyond the fitted fields)" in err
 
 
+@pytest.mark.parametrize(
+    ("fit", "match"),
+    [
+        ("L_p,thrust.middle.scale", r"unknown fields \['thrust.middle.scale'\]"),
+        ("thrust.front.lin_neg,K_f", "K_f is, on a thrust-curve rig, only its curves' secant"),
+    ],
+)
+def test_a_bad_field_beside_a_sidecar_and_another_rig_is_named_as_such(capsys, curve_run, fit, match):
+    """--rig beside the run's own rig with a misspelt or unfittable field: the field is refused naming it (it was
+    reported as the rigs' differences instead, "drop --rig ... or fit the fields that differ")."""
+    import re
+
+    run, start = curve_run
+    code, out, err = _cli(capsys, "identify", str(run), "--rig", str(start), "--fit", fit)
+    assert code == 2
+    assert out == ""
+    assert re.search(match, err), err
+    assert "contradicts the run's sidecar" not in err
+
+
 def _foreign_log(path):
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)

@@ -163,6 +163,7 @@ def resolve_plant(*, args: argparse.Namespace, facts: Any, dt: float) -> tuple[A
     sidecar ``facts`` and the flags; :class:`CliError` naming a flag that contradicts the run, or one a
     foreign log needs and was not given."""
     from heli_mj.plant.curve_fields import is_curve_field  # deferred (start-up): the rig (MuJoCo)
+    from heli_mj.plant.identify import fit_fields
     from heli_mj.plant.model import check_travel
     from heli_mj.plant.rig import load_rig
 
@@ -193,6 +194,7 @@ def resolve_plant(*, args: argparse.Namespace, facts: Any, dt: float) -> tuple[A
         )
     if args.rig is not None:
         given = load_rig(args.rig).params().replace(allow_out_of_range=True, **flags)  # --rig with --lp/--mq
+        fit_fields(base=given, fit=fit)  # a misspelt or unfittable field is named as such, not as a difference
         wrong = _differences(run_params, given, skip=fit)
         if wrong:
             raise CliError(

@@ -54,6 +54,7 @@ __all__ = [
     "Progress",
     "Run",
     "RunFileError",
+    "fit_fields",
     "identify",
     "read_run",
     "replay",
@@ -229,7 +230,7 @@ def _fittable(base: Params, key: str, value: object) -> bool:
     return key not in (LAG_FIELDS if base.static else ("K_f",))
 
 
-def _fit_fields(*, base: Params, fit: tuple[str, ...]) -> dict[str, float]:
+def fit_fields(*, base: Params, fit: tuple[str, ...]) -> dict[str, float]:
     """The fields ``identify`` may fit on ``base``'s rig, at their start (``Params``'s fittable fields, then a curve
     rig's curve fields, :mod:`heli_mj.plant.curve_fields`); :class:`InputError` naming a field of ``fit`` that is
     unknown, not fitted on this rig, or repeated, and the valid ones."""
@@ -307,7 +308,7 @@ def identify(
     correlation. An encoder's quantisation of a held angle is not white noise: the white-noise interval
     (``Fit.ci95_white``) is too narrow. ``progress`` is called after every evaluation.
     """
-    fields = _fit_fields(base=base, fit=fit)
+    fields = fit_fields(base=base, fit=fit)
     blind = unseen(params=base, fit=fit, voltages={"front": run.V_front, "back": run.V_back})
     if blind:
         said = "; ".join(f"{f} (V_{f.split('.')[1]} {lo:.3g} to {hi:.3g} V)" for f, (lo, hi) in blind.items())
