@@ -461,7 +461,8 @@ def travel_step(
     ----------
     closed_loop
         Inputs ``[r_theta, r_psi]``, outputs ``[phi, theta, psi, V_cyc, V_coll]``
-        (``CoupledServoDesign.closed_loop`` or ``CoupledDofbDesign.closed_loop``), stable.
+        (a coupled design's ``closed_loop``: :func:`~controllers.coupled.coupled_lq_servo`'s or
+        :func:`~controllers.coupled.coupled_dofb`'s record), stable.
     step
         Travel step, rad, finite and non-zero.
     duration
