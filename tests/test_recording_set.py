@@ -225,3 +225,27 @@ def test_a_stopped_run_leaves_no_recording_file_nor_part(tmp_path: Path, monkeyp
         )
     assert flown == ["roll+15", "roll-15"]
     assert not [p for p in tmp_path.rglob("*") if p.suffix == ".rrd" or ".part" in p.name]
+
+
+@pytest.mark.parametrize(
+    ("argv", "hint"),
+    [
+        (["run", "--duration", "1.5", "--travel", "locked", "--no-video", "--one-rrd"], "pass --no-rrd"),
+        (["run", "--duration", "1.5", "--travel", "locked", "--no-video"], "pass --no-rrd"),
+        (["simulate", "roll+15", "--duration", "1.5"], "drop --rrd"),
+    ],
+)
+def test_a_recording_with_rerun_switched_off_is_refused_before_any_work(
+    tmp_path: Path, monkeypatch, capsys, argv: list[str], hint: str
+) -> None:
+    """``RERUN=off``: a command asked to record exits 2 saying so before flying (it flew a case, then stopped on a
+    RuntimeError traceback, exit 1); without a recording it runs."""
+    monkeypatch.setenv("RERUN", "off")
+    out = tmp_path / "out"
+    extra = ["--rrd", str(tmp_path / "x.rrd")] if argv[0] == "simulate" else ["--out", str(out)]
+    assert main([*argv, *extra]) == 2
+    err = capsys.readouterr().err
+    assert "rerun logging is disabled (environment variable RERUN=off)" in err
+    assert hint in err
+    assert not out.exists()
+    assert not (tmp_path / "x.rrd").exists()

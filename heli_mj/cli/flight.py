@@ -145,6 +145,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def _check_media_args(args: argparse.Namespace) -> None:
     """Validate the recording and video options before any simulation (bad values: exit 2)."""
+    if getattr(args, "rrd", None) or getattr(args, "rrds", False):
+        from heli_mj.media.rerun_switch import RERUN_OFF, rerun_enabled  # deferred (start-up): rerun
+
+        if not rerun_enabled():
+            raise CliError(f"{RERUN_OFF}, or {'drop --rrd' if getattr(args, 'rrd', None) else 'pass --no-rrd'}")
     if getattr(args, "rrd", None):
         path = Path(args.rrd)
         if path.suffix != ".rrd":

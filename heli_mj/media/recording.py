@@ -84,6 +84,7 @@ from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_stop, check_writable
 from heli_mj.media.blueprint import rig_blueprint
 from heli_mj.media.markdown import cell, to_markdown
+from heli_mj.media.rerun_switch import RERUN_OFF
 from heli_mj.plant import names
 from heli_mj.plant.model import Travel, build_model, named
 from heli_mj.sim.result import Result
@@ -277,7 +278,7 @@ def record(
     def send(sinks: list[Any], *, live: bool) -> None:
         rec = rr.RecordingStream(application_id, recording_id=recording_id, send_properties=False)
         if not rr.is_enabled(rec):
-            raise RuntimeError("rerun logging is disabled (environment variable RERUN=off); unset it to record")
+            raise RuntimeError(RERUN_OFF)
         try:
             if name is not None:
                 rec.send_recording_name(name)

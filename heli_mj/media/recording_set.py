@@ -50,6 +50,7 @@ import mujoco
 from heli_mj.errors import InputError
 from heli_mj.files import atomic_path, check_writable
 from heli_mj.media.recording import APPLICATION_ID, PLOT_RATE_HZ, Recording, open_rrd, read_store, record
+from heli_mj.media.rerun_switch import RERUN_OFF, rerun_enabled
 from heli_mj.sim.result import Result
 
 __all__ = ["RecordingSet", "application_id", "read_recordings", "recording_count", "recording_set"]
@@ -186,11 +187,8 @@ def recording_set(path: str | Path, *, timeout_s: float = 30.0) -> Iterator[Reco
     if not (isinstance(timeout_s, int | float) and not isinstance(timeout_s, bool) and timeout_s > 0):
         raise InputError(f"timeout_s={timeout_s!r} must be a positive number of seconds")
     check_writable(target)
-    os.environ.setdefault("RERUN_ANALYTICS", "0")
-    import rerun as rr
-
-    if not rr.is_enabled(rr.RecordingStream(APPLICATION_ID, send_properties=False)):  # a stream with no sink
-        raise RuntimeError("rerun logging is disabled (environment variable RERUN=off); unset it to record")
+    if not rerun_enabled():
+        raise RuntimeError(RERUN_OFF)
     with atomic_path(target, suffix=".rrd") as tmp:
         rrd = RecordingSet(path=target, sink=Path(tmp), timeout_s=float(timeout_s))
         try:
