@@ -198,6 +198,14 @@ def test_a_planned_step_needs_a_controller_that_follows_travel():
         simulate(scenario="travel+180", controller="lqservo")
 
 
+def test_the_held_push_refuses_a_roll_it_cannot_divide_by():
+    from heli_mj.plan.travel import held_push
+
+    for roll in (0.0, math.nan):
+        with pytest.raises(InputError, match=f"roll={roll!r} is not valid; valid: a finite non-zero roll"):
+            held_push(params=Params(), pitch=0.0, roll=roll)
+
+
 def test_a_planned_step_keeps_the_scenarios_own_voltage_spec():
     """A scenario that tightens the design voltage (``[specs] max_abs_V_cyc_V = 2``) is planned to it: at every
     tick of the plan on the linear loop the voltages stay within 0.95 x 2 V (planned to the default 5 V they

@@ -154,8 +154,11 @@ def held_push(*, params: Params, pitch: float, roll: float) -> float:
     Raises
     ------
     InputError
-        No trim there (the rotors cannot hold that attitude within the amplifier's limit).
+        ``roll`` zero or not finite (the push is per radian of roll), or no trim there (the rotors cannot hold
+        that attitude within the amplifier's limit).
     """
+    if not (math.isfinite(roll) and roll != 0.0):
+        raise InputError(f"roll={roll!r} is not valid; valid: a finite non-zero roll, rad (the push is per radian)")
     try:
         trim = hover_trim(pitch=pitch, roll=roll, params=params)
     except TrimError as exc:
