@@ -3,8 +3,8 @@
 **The limits** (:class:`Limits`, given by the caller: :func:`heli_mj.sim.plans.planned` takes them from the
 scenario's step and the run's specs): roll ``|phi| <= phi_max`` (inside the ±32° stops with room for what the
 linear plan does not see), the design voltages ``|V_cyc|``, ``|V_coll - V_coll0| <= V_max`` (the report's
-5 V), pitch held within :data:`PITCH_HOLD_DEG` of its reference, and travel kept inside the settling band
-(2 %) once it is there, with no overshoot beyond it. The planner sits below the simulator: it imports
+5 V, or the scenario's tighter spec), pitch held within :data:`PITCH_HOLD_DEG` of its reference, and travel
+kept inside the settling band (2 %) once it is there, with no overshoot beyond it. The planner sits below the simulator: it imports
 nothing of :mod:`heli_mj.sim`.
 
 **The bound** (:func:`minimum_time_bound`): the least time any cyclic voltage within the limits can
@@ -154,8 +154,11 @@ def held_push(*, params: Params, pitch: float, roll: float) -> float:
     Raises
     ------
     InputError
-        No trim there (the rotors cannot hold that attitude within the amplifier's limit).
+        ``roll`` zero or not finite (the push is per radian of roll), or no trim there (the rotors cannot hold
+        that attitude within the amplifier's limit).
     """
+    if not (math.isfinite(roll) and roll != 0.0):
+        raise InputError(f"roll={roll!r} is not valid; valid: a finite non-zero roll, rad (the push is per radian)")
     try:
         trim = hover_trim(pitch=pitch, roll=roll, params=params)
     except TrimError as exc:
