@@ -138,8 +138,10 @@ def _differences(a: Any, b: Any, *, skip: tuple[str, ...]) -> list[str]:
     if da != db:
         tables = sorted({*(da or {}), *(db or {})})
         differ = [t for t in tables if (da or {}).get(t) != (db or {}).get(t)]
-        said = ", ".join(f"[{t}]" for t in differ) if da is not None and db is not None else "its bodies"
-        out.append(f"its rig file's {said} (beyond the fitted fields)")
+        if da is not None and db is not None:
+            out.append(f"its rig file's {', '.join(f'[{t}]' for t in differ)} (beyond the fitted fields)")
+        else:  # one of the two carries a rig file's bodies, the other the report's equations
+            out.append("its bodies (masses, lengths, inertias; one of the two has a rig file, the other not)")
     return out
 
 
