@@ -56,6 +56,7 @@ from controllers._checks import frozen
 from controllers.compensator import Compensator
 from controllers.errors import DesignInputError
 from controllers.lq import Design, Gains, Margins, Plant
+from controllers.smoothing import PASS_THROUGH, smoothing_filter
 
 __all__ = ["BLENDED", "OperatingPoint", "Schedule", "ScheduledDesign", "integrator_states", "schedule"]
 
@@ -82,6 +83,11 @@ class Schedule:
         invertible at every point).
     feedforward : (n, nu) array
         Each point's trim input in the loop's coordinates (V): what a point change moves the output by.
+    smoothing : (10,) array
+        The filter from the reference to the value blended at, packed ``[F (2x2, row-major), g (2), x* (2), snap,
+        blend step]``
+        (:mod:`controllers.smoothing`: the expected pitch); default :data:`~controllers.smoothing.PASS_THROUGH`,
+        the reference itself.
     """
 
     variable: str
@@ -89,6 +95,7 @@ class Schedule:
     points: tuple[Compensator, ...]
     bumpless: tuple[int, ...]
     feedforward: NDArray[np.float64]
+    smoothing: NDArray[np.float64] = field(default_factory=lambda: np.array(PASS_THROUGH))
 
     def __post_init__(self) -> None:
         pts = tuple(self.points)
@@ -124,6 +131,17 @@ class Schedule:
         ff = np.asarray(self.feedforward, dtype=np.float64)
         if ff.shape != (len(pts), first.nu) or not np.isfinite(ff).all():
             raise DesignInputError(f"feedforward has shape {ff.shape}; expected ({len(pts)}, {first.nu}), finite")
+        sm = np.asarray(self.smoothing, dtype=np.float64)
+        if (
+            sm.shape != (len(PASS_THROUGH),)
+            or not np.isfinite(sm).all()
+            or np.abs(np.linalg.eigvals(sm[:4].reshape(2, 2))).max() >= 1.0
+        ):
+            raise DesignInputError(
+                f"smoothing={sm.tolist()!r} is not valid; valid: 10 finite values [F (2x2), g (2), x* (2), snap, blend step], F stable "
+                "(controllers.smoothing)"
+            )
+        object.__setattr__(self, "smoothing", frozen(sm))
         object.__setattr__(self, "grid", frozen(grid))
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "bumpless", bump)
@@ -225,7 +243,12 @@ def integrator_states(comp: Compensator) -> tuple[int, ...]:
 
 
 def schedule(
-    *, variable: str, grid: Sequence[float], points: Sequence[Compensator], feedforward: ArrayLike
+    *,
+    variable: str,
+    grid: Sequence[float],
+    points: Sequence[Compensator],
+    feedforward: ArrayLike,
+    smoothing: ArrayLike = PASS_THROUGH,
 ) -> Schedule:
     """A :class:`Schedule` whose bumpless states are the records' integrators (:func:`integrator_states`).
 
@@ -250,6 +273,7 @@ def schedule(
         points=pts,
         bumpless=bump,
         feedforward=np.asarray(feedforward, dtype=np.float64),
+        smoothing=np.asarray(smoothing, dtype=np.float64),
     )
 
 
@@ -295,6 +319,9 @@ class ScheduledDesign:
     names : dict
         Renames applied to each point's record before it is carried (``Compensator.named`` keywords;
         empty for records named for the rig already).
+    smoothing_model : tuple of two tuples of complex
+        The expected-pitch model's poles (rad/s) and residues (:func:`controllers.smoothing.dominant_modes` of
+        the pitch loop), discretised with the records; empty: scheduled on the reference itself.
     """
 
     variable: str
@@ -302,6 +329,7 @@ class ScheduledDesign:
     designs: tuple[Design, ...]
     points: tuple[OperatingPoint, ...]
     names: Mapping[str, Mapping[str, str]] = field(default_factory=dict)
+    smoothing_model: tuple[tuple[complex, ...], tuple[complex, ...]] = ((), ())
 
     def __post_init__(self) -> None:
         grid = np.asarray(self.grid, dtype=np.float64).reshape(-1)
@@ -374,4 +402,6 @@ class ScheduledDesign:
         """Every point's record at period ``T`` (:meth:`record`) as one :class:`Schedule` on :attr:`variable`."""
         recs = [self.record(index=i, period=period) for i in range(self.grid.size)]
         ff = [[float(p.outputs.get(o, 0.0)) for o in recs[0].outputs] for p in self.points]
-        return schedule(variable=self.variable, grid=self.grid.tolist(), points=recs, feedforward=ff)
+        poles, residues = self.smoothing_model
+        sm = smoothing_filter(poles=tuple(poles), residues=tuple(residues), period=period)
+        return schedule(variable=self.variable, grid=self.grid.tolist(), points=recs, feedforward=ff, smoothing=sm)

@@ -12,6 +12,7 @@ from controllers.compensator import Compensator
 from controllers.coupled import coupled_dofb
 from controllers.errors import DesignInputError
 from controllers.schedule import Schedule, ScheduledDesign, schedule
+from controllers.smoothing import blend_values
 from controllers.tuning import load_tuning
 from controllers.weights import roll_scaled
 from heli_mj import fly, simulate_batch
@@ -144,16 +145,25 @@ def test_transfer_moves_the_output_by_the_trim_change_only(
 
 @pytest.mark.parametrize("pitch_deg", [-10.0, 20.0, 7.5])
 def test_kernel_point_change_is_bumpless(pitch_deg: float) -> None:
-    """In flight: the pitch step's tick moves V_coll by the trim difference within 1e-9 V plus that tick's own
-    evolution, bounded by the largest change of any other tick; V_cyc by no more than any other tick."""
-    case = fly(scenario=_case(pitch_deg=pitch_deg, travel_deg=30.0, controller="travel-dofb-scheduled", duration=9.0))
-    r = case.result
-    k = int(np.searchsorted(np.asarray(r["time"]), 1.0))
-    dv, dc = np.diff(r["V_coll"]), np.diff(r["V_cyc"])
+    """In flight, the blend following the expected pitch: the trim is fed in by ticks of at most 1 % of the
+    points' difference, and no tick moves V_coll or V_cyc by more than the level design's largest change in the
+    same case plus that largest trim tick (on the raw reference the step's tick jumped by the whole difference)."""
+    sc = _case(pitch_deg=pitch_deg, travel_deg=30.0, controller="travel-dofb-scheduled", duration=9.0)
+    prep = prepare_runs(opts=resolve_options(scenario=sc), params=[Params()], design_params=Params(), seeds=[0])
+    sched = prep.compensators["travel"]
+    assert isinstance(sched, Schedule)
+    r = fly(scenario=sc).result
+    level = fly(scenario=sc, controller="travel-dofb").result
+    s = blend_values(
+        smoothing=sched.smoothing, references=np.asarray(r["theta_ref"]), lo=sched.grid[0], hi=sched.grid[-1]
+    )
+    trim = np.array([sched.trim(float(v))[1] for v in s])
     dtrim = hover_trim(pitch=math.radians(pitch_deg)).V_coll - hover_trim(pitch=0.0).V_coll
-    others = np.max(np.abs(np.delete(dv, k - 1)))
-    assert abs(dv[k - 1] - dtrim) <= others
-    assert abs(dc[k - 1]) <= np.max(np.abs(np.delete(dc, k - 1))) + 1e-12
+    assert 0.95 <= (trim[-1] - trim[0]) / dtrim <= 1.0  # 8 s after the step, most of the trim is fed (97.7 %)
+    step = float(np.max(np.abs(np.diff(trim))))
+    assert step <= 0.01 * abs(dtrim)
+    for ch in ("V_coll", "V_cyc"):
+        assert np.max(np.abs(np.diff(r[ch]))) <= np.max(np.abs(np.diff(level[ch]))) + step, ch
 
 
 def test_kernel_flies_a_grid_point_as_that_points_record() -> None:
@@ -221,8 +231,10 @@ def test_export_writes_the_schedule_and_replays_a_run(tmp_path, suffix: str) -> 
         points=tuple(_rebuilt(p) for p in block["schedule_points"]),
         bumpless=tuple(block["schedule_bumpless"]),
         feedforward=block["schedule_feedforward"],
+        smoothing=block["schedule_smoothing"],
     )
     assert np.array_equal(sched.grid, flown.grid)
+    assert np.array_equal(sched.smoothing, flown.smoothing)
     assert np.array_equal(sched.feedforward, flown.feedforward)
     assert sched.bumpless == flown.bumpless
     for a, b in zip(sched.points, flown.points, strict=True):
@@ -234,13 +246,14 @@ def test_export_writes_the_schedule_and_replays_a_run(tmp_path, suffix: str) -> 
     meas = np.stack([np.asarray(r[n]) for n in ("phi_meas", "theta_meas", "psi_meas")], axis=1)
     trim = r.info.initial_trim
     u0 = [trim.V_cyc, trim.V_coll - Params().V_coll0]
-    s_prev = float(refs[0, 0])
+    sched_at = blend_values(smoothing=sched.smoothing, references=refs[:, 0], lo=sched.grid[0], hi=sched.grid[-1])
+    s_prev = float(sched_at[0])
     rec = sched.at(s_prev)
     z = rec.initial_state(r=[trim.pitch, 0.0], y=meas[0], u=u0)
     v0 = np.array([0.0, Params().V_coll0])
     worst = 0.0
     for k in range(refs.shape[0] - 1):
-        s = float(np.clip(refs[k, 0], sched.grid[0], sched.grid[-1]))
+        s = float(sched_at[k])
         if s != s_prev:
             z = sched.transfer(z=z, r=refs[k], y=meas[k], old=s_prev, new=s)
             rec, s_prev = sched.at(s), s

@@ -63,15 +63,18 @@ A scheduled design (``<base>-scheduled``, :mod:`heli_mj.sim.schedule`) writes in
 point's record (level hover: a loop that ignores the schedule flies the level design) and the schedule:
 ``schedule_variable`` (the reference it is scheduled on), ``schedule_grid`` (its value at each point,
 rad), ``schedule_points`` (one record per point, as a block), ``schedule_feedforward`` (per point the
-trim inputs less ``V_cyc0``, ``V_coll0``, V) and ``schedule_bumpless`` (the states re-solved when the
-blend changes, 0-based).
+trim inputs less ``V_cyc0``, ``V_coll0``, V), ``schedule_bumpless`` (the states re-solved when the
+blend changes, 0-based) and ``schedule_smoothing`` (the filter from the reference to the value blended at,
+``[F (2x2, row-major), g (2), x* (2), snap, blend step]``: the expected pitch, :mod:`controllers.smoothing`).
 
 The loop (every period ``T``, per block; signals as deviations ``s - operating_point[s]``)::
 
     start:  z = Z0 @ [r0; y0; u0] + start_offset   (r0, y0 the first tick's reference and reading,
                                             u0 = the trim's inputs - (V_cyc0, V_coll0))
     schedule (a scheduled block, before its tick's output; the blended record is the block's record):
-            s = clip(r[schedule_variable], grid[0], grid[-1]); i, a: grid[i] <= s <= grid[i+1],
+            x = F @ x + g * r[schedule_variable] (x = x* r at the start; x = x* r once within snap of it)
+            s = clip(x[0], grid[0], grid[-1]), kept at the last value blended at unless it moved by the
+            blend step or x landed on x* r; i, a: grid[i] <= s <= grid[i+1],
             a = (s - grid[i]) / (grid[i+1] - grid[i]); every matrix and offset M = (1 - a) M_i + a M_(i+1),
             ff = (1 - a) ff_i + a ff_(i+1); where s changed since the last tick (not at the start):
             B = schedule_bumpless; solve H[:, B] @ z[B] = u_prev + ff - ff_prev - D @ [r; y] - output_offset
@@ -295,6 +298,7 @@ def document(
             doc[name]["schedule_grid"] = comp.grid.tolist()
             doc[name]["schedule_feedforward"] = comp.feedforward.tolist()
             doc[name]["schedule_bumpless"] = list(comp.bumpless)
+            doc[name]["schedule_smoothing"] = comp.smoothing.tolist()
             doc[name]["schedule_points"] = [_block(p, signals, strict=strict) for p in comp.points]
         else:
             doc[name] = _block(comp, signals, strict=strict)
@@ -417,6 +421,7 @@ def load_export(path: Path | str) -> dict[str, Any]:
             ff = np.asarray(block["schedule_feedforward"], dtype=np.float64)
             block["schedule_feedforward"] = ff.reshape(block["schedule_grid"].size, -1)
             block["schedule_bumpless"] = [int(v) for v in np.atleast_1d(block["schedule_bumpless"])]
+            block["schedule_smoothing"] = np.atleast_1d(np.asarray(block["schedule_smoothing"], dtype=np.float64))
     return doc
 
 

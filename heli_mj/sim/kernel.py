@@ -124,6 +124,8 @@ from heli_mj.sim.tick_schedule import (
     M_Z0,
     NCIDX,
     NCMAT,
+    NSMOOTH,
+    NSV,
 )
 
 __all__ = [
@@ -174,7 +176,7 @@ def _pack_compensators(
         or more of them than the rig has.
     """
     if not comps:
-        return np.full((0, NCIDX), -1, dtype=np.int64), np.zeros((0, 1, NCMAT, 1, 4)), np.zeros((0, 1))
+        return np.full((0, NCIDX), -1, dtype=np.int64), np.zeros((0, 1, NCMAT, 1, 4)), np.zeros((0, 1 + NSMOOTH))
     grids: dict[str, Schedule | None] = {}
     points: dict[str, tuple[Compensator, ...]] = {}
     for key, comp in comps.items():
@@ -186,7 +188,7 @@ def _pack_compensators(
     npt = max(len(p) for p in points.values())
     cidx = np.full((len(cs), NCIDX), -1, dtype=np.int64)
     cmat = np.zeros((len(cs), npt, NCMAT, rows, cols))
-    cgrid = np.zeros((len(cs), npt))
+    cgrid = np.zeros((len(cs), npt + NSMOOTH))  # the grid, then the expected-value filter (the last NSMOOTH)
     for j, (key, c) in enumerate(zip(comps, cs, strict=True)):
         nz, nr, ny, nu = c.nz, c.nr, c.ny, c.nu
         if nr > len(REFERENCE_NAMES) or ny > len(MEASURE_NAMES) or nu > len(CHANNEL_NAMES):
@@ -206,6 +208,7 @@ def _pack_compensators(
             cidx[j, C_SREF] = _code("reference", sched.variable, REFERENCE_NAMES, key)
             cidx[j, C_BUMP : C_BUMP + nu] = sched.bumpless
             cgrid[j, : len(points[key])] = sched.grid
+            cgrid[j, npt:] = sched.smoothing
         for i, p in enumerate(points[key]):
             m = cmat[j, i]
             m[M_PHI, :nz, :nz] = p.Phi
@@ -401,10 +404,11 @@ def flight(
     ``cmat`` float64 per compensator and grid point, padded with zeros: 0 ``Phi``; 1 ``G``; 2 ``H``; 3 ``D``;
     4 ``Z0``; 5 ``freeze`` (state, output; 1 where held); 6 the offsets (column 0 ``g0``, 1 ``s0``, 2 ``h0``, 3 the
     point's trim feed-forward).
-    ``cgrid`` float64 per compensator and grid point: the scheduling value there (rad).
+    ``cgrid`` float64 per compensator and grid point: the scheduling value there (rad); its last ``NSMOOTH``
+    columns the filter from the scheduling reference to the value blended at (:mod:`controllers.smoothing`).
 
     The state: ``z`` float64 (compensator, state); ``cm`` the record each compensator flies now (its
-    grid point 0, or a schedule's blend) and ``sv`` the scheduling value it was blended at; ``sf`` float64: 0-2 ``phi_meas``, ``theta_meas``,
+    grid point 0, or a schedule's blend) and ``sv`` (compensator, NSV) the scheduling value it was blended at and the filter's state; ``sf`` float64: 0-2 ``phi_meas``, ``theta_meas``,
     ``psi_meas`` as the last tick read them (rad); 3-5 its references (rad); 6-9 ``V_cyc``, ``V_coll``,
     ``V_front``, ``V_back`` applied (V); 10-17 the estimates of the 8 rig states (deviations; NaN: none);
     18-20 each encoder's last reading before a freeze (rad); 21-22 the rotors' thrust per volt now (N/V);
@@ -457,7 +461,7 @@ def _flight(prep: Prepared, i: int, model: mujoco.MjModel, data: mujoco.MjData, 
     state = State(
         z=np.zeros((cmat.shape[0], cmat.shape[3])),
         cm=cmat[:, 0].copy(),  # the flight's own: a schedule blends into it (never into the shared grid)
-        sv=np.full(cmat.shape[0], np.nan),
+        sv=np.full((cmat.shape[0], NSV), np.nan),
         sf=np.zeros(NSF),
         si=np.zeros(NSI, dtype=np.int64),
         ev=np.zeros((1, MAX_ALARMS, 4)),

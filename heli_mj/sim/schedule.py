@@ -40,6 +40,7 @@ from controllers.errors import DesignInputError
 from controllers.lq import Design
 from controllers.output_feedback import DofbDesign
 from controllers.schedule import OperatingPoint, ScheduledDesign
+from controllers.smoothing import dominant_modes
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint
@@ -51,6 +52,7 @@ __all__ = [
     "STOP_MARGIN_DEG",
     "VARIABLE",
     "base_controller",
+    "expected_pitch_model",
     "operating_point",
     "pitch_grid",
     "point_rows",
@@ -141,6 +143,7 @@ def scheduled_designs(
     u_design: Mapping[str, float],
     omega0: Mapping[str, float],
     names: Mapping[str, Mapping[str, Mapping[str, str]]] | None = None,
+    smoothed: bool = True,
 ) -> dict[str, ScheduledDesign]:
     """``controller``'s base design made at every grid point, per block (``travel``, or ``roll`` and ``pitch``).
 
@@ -158,6 +161,9 @@ def scheduled_designs(
         The loop's design point, see :func:`operating_point`.
     names
         Per block, the renames binding a per-axis record to the rig's signals (``Compensator.named``).
+    smoothed
+        Blend at the expected pitch (the pitch reference through the level design's dominant pitch mode,
+        :func:`expected_pitch_model`); False: at the reference itself.
     """
     base_controller(controller)
     grid = pitch_grid(params=params)
@@ -172,6 +178,8 @@ def scheduled_designs(
             raise InputError(
                 f"{controller}: no design at the grid point pitch {math.degrees(theta):g} deg: {exc}"
             ) from exc
+    home = int(np.argmin(np.abs(grid)))
+    model = expected_pitch_model(designs=per_point[home]) if smoothed else ((), ())
     out: dict[str, ScheduledDesign] = {}
     for block in per_point[0]:
         out[block] = ScheduledDesign(
@@ -180,8 +188,31 @@ def scheduled_designs(
             designs=tuple(d[block] for d in per_point),
             points=tuple(points),
             names=dict((names or {}).get(block, {})),
+            smoothing_model=model,
         )
     return out
+
+
+def expected_pitch_model(*, designs: Mapping[str, Design]) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
+    """The pitch loop's reduced model among ``designs``' blocks: poles (rad/s) and residues
+    (:func:`controllers.smoothing.dominant_modes`).
+
+    The block whose linear closed loop has the output ``theta`` and the pitch reference as an input (``r_theta``
+    of a coupled design, ``r`` of the per-axis pitch design): its transfer from that reference to ``theta``.
+    """
+    for d in designs.values():
+        cl = getattr(d, "closed_loop", None)
+        if cl is None or "theta" not in cl.output_labels:
+            continue
+        ins = list(cl.input_labels)
+        name = "r_theta" if "r_theta" in ins else ("r" if ins == ["r"] else None)
+        if name is None:
+            continue
+        i, o = ins.index(name), list(cl.output_labels).index("theta")
+        return dominant_modes(A=np.asarray(cl.A), b=np.asarray(cl.B)[:, i], c=np.asarray(cl.C)[o])
+    raise InputError(
+        "no block of the design closes the pitch loop (output theta, a pitch reference): no expected pitch"
+    )
 
 
 def _finite(x: float) -> float | None:

@@ -12,7 +12,10 @@ The packed compensator table (per compensator ``c``; the offsets below are compi
 20-27 per rig state the index of its estimate in ``z``; 28 grid points (1: a fixed record); 29 the scheduling
 reference's code; 30-31 the bumpless states. ``cmat`` float64 ``(c, point, M_*, rows, cols)``: 0 ``Phi``, 1 ``G``,
 2 ``H``, 3 ``D``, 4 ``Z0``, 5 ``freeze``, 6 the offsets (column 0 ``g0`` on ``nz`` rows, 1 ``s0``, 2 ``h0`` on ``nu``
-rows, 3 the point's trim feed-forward ``u*`` on ``nu`` rows). ``cgrid`` ``(c, point)``: the scheduling value (rad).
+rows, 3 the point's trim feed-forward ``u*`` on ``nu`` rows). ``cgrid`` ``(c, point + NSMOOTH)``: the scheduling value (rad) at each point, then (the last NSMOOTH columns)
+the filter from the scheduling reference to the value blended at, ``[F (2x2, row-major), g (2), x* (2), snap, blend step]``
+(:mod:`controllers.smoothing`; ``[0, 0, 0, 0, 1, 0, 1, 0, snap, 0]``: the reference itself). The flight's ``sv`` ``(c, NSV)``: 0
+the value the record flown was blended at (NaN before the first tick), 1-2 the filter's state ``x``.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from typing import Any
 import numba
 import numpy as np
 
-__all__ = ["clip_to", "output", "schedule"]
+__all__ = ["NSMOOTH", "NSV", "clip_to", "expected", "output", "schedule"]
 
 # cidx, int64, per compensator
 C_NZ, C_NR, C_NY, C_NU = 0, 1, 2, 3
@@ -38,6 +41,9 @@ M_PHI, M_G, M_H, M_D, M_Z0, M_FREEZE = 0, 1, 2, 3, 4, 5
 M_OFF = 6  # column 0: update offset g0 (nz rows); 1: start offset s0 (nz); 2: output offset h0 (nu); 3: the
 # point's trim feed-forward (nu; what a point change may move the output by)
 NCMAT = 7
+#: The expected-value filter's packed length (cgrid's last columns) and the flight's ``sv`` columns.
+NSMOOTH = 10
+NSV = 3
 
 # Inlined into the tick's loop at numba's IR level (not cached apart: the loop's cache holds them).
 _inline_plain = numba.njit(nogil=True, inline="always")
@@ -69,11 +75,15 @@ def schedule(
         if npt <= 1:
             continue
         g = cg[c]
-        s = clip_to(refs[tr, ci[c, C_SREF]], g[0], g[npt - 1])
-        if s == sv[c]:
+        rs = refs[tr, ci[c, C_SREF]]
+        s = clip_to(expected(c, rs, cg, sv), g[0], g[npt - 1])
+        if s == sv[c, 0]:
+            continue
+        f = cg.shape[1] - NSMOOTH
+        if abs(s - sv[c, 0]) < cg[c, f + 9] and sv[c, 1] != cg[c, f + 6] * rs:  # moved less than a blend step
             continue
         nz, nr, ny, nu = ci[c, C_NZ], ci[c, C_NR], ci[c, C_NY], ci[c, C_NU]
-        transfer = k > 0 and not np.isnan(sv[c])
+        transfer = k > 0 and not np.isnan(sv[c, 0])
         u_old0, u_old1 = 0.0, 0.0
         if transfer:  # this tick's inputs, and the output the previous blend gives on them
             for j in range(nr):
@@ -91,7 +101,7 @@ def schedule(
             for r in range(cs.shape[3]):
                 for j in range(cs.shape[4]):
                     cm[c, m, r, j] = (1.0 - a) * cs[c, i, m, r, j] + a * cs[c, i + 1, m, r, j]
-        sv[c] = s
+        sv[c, 0] = s
         if not transfer:
             continue
         b0, b1 = ci[c, C_BUMP], ci[c, C_BUMP + 1]
@@ -107,6 +117,24 @@ def schedule(
         det = h00 * h11 - h01 * h10
         z[c, b0] = (h11 * r0 - h01 * r1) / det
         z[c, b1] = (h00 * r1 - h10 * r0) / det
+
+
+@_inline_plain
+def expected(c: int, r: float, cg: Any, sv: Any) -> float:
+    """Compensator ``c``'s filter stepped on this tick's reference ``r``: ``x = F x + g r`` (``x = x* r`` at the
+    first tick; landing on ``x* r`` within its packed ``snap``), and its value ``x_0`` (:mod:`controllers.smoothing`)."""
+    f = cg.shape[1] - NSMOOTH
+    e0, e1 = cg[c, f + 6] * r, cg[c, f + 7] * r
+    if np.isnan(sv[c, 0]):
+        x0, x1 = e0, e1
+    else:
+        a0, a1 = sv[c, 1], sv[c, 2]
+        x0 = cg[c, f] * a0 + cg[c, f + 1] * a1 + cg[c, f + 4] * r
+        x1 = cg[c, f + 2] * a0 + cg[c, f + 3] * a1 + cg[c, f + 5] * r
+        if abs(x0 - e0) <= cg[c, f + 8] and abs(x1 - e1) <= cg[c, f + 8]:
+            x0, x1 = e0, e1
+    sv[c, 1], sv[c, 2] = x0, x1
+    return x0
 
 
 @_inline_plain
