@@ -1,8 +1,8 @@
 """Benchmark row (s): the compiled loop's time per step flying a scheduled design vs the fixed design it schedules.
 
 One 20-s free-rig case with a point change (pitch reference +15 deg at 1 s, travel +30 deg at 8 s), flown
-by ``travel-dofb`` and ``travel-dofb-scheduled`` (its records at 11 pitch points blended on the pitch
-reference), ``prepare_runs`` then ``kernel.run`` on one thread, the loop alone timed. The repeats alternate
+by ``travel-dofb`` and ``travel-dofb-scheduled`` (its records at 11 pitch points blended at the expected
+pitch: re-blended per 1e-4 rad of its swing), ``prepare_runs`` then ``kernel.run`` on one thread, the loop alone timed. The repeats alternate
 between the two so that load on a shared machine falls on both alike; the ratio of the bests is the
 scheduling's cost (target: at most 1.10).
 """

@@ -7,11 +7,13 @@ scheduling variable, each made about its own trim and carried into the loop's co
 (:meth:`Compensator.about`: its trim feed-forward in ``h_0``, its state shifted so that an estimate
 means the same at every point). The scheduling variable is one of the records' references ``r_s``
 (the rig's pitch reference: known ahead, noise-free, and it moves the point only when the user
-commands it). At each control tick the record flown is the linear blend of the two neighbours:
+commands it) passed through :attr:`Schedule.smoothing` (:mod:`controllers.smoothing`: the expected pitch
+``s_e``, where the loop's model puts the boom; re-blended per blend step). At each control tick the record
+flown is the linear blend of the two neighbours:
 
 .. math::
 
-    s = \\mathrm{clip}(r_s, s_0, s_{n-1}), \\qquad s_i \\le s \\le s_{i+1}, \\qquad
+    s = \\mathrm{clip}(s_e, s_0, s_{n-1}), \\qquad s_i \\le s \\le s_{i+1}, \\qquad
     \\alpha = \\frac{s - s_i}{s_{i+1} - s_i}, \\qquad
     M(s) = (1 - \\alpha) M_i + \\alpha M_{i+1}
 

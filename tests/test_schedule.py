@@ -314,7 +314,8 @@ def test_cli_flies_and_designs_the_scheduled_controllers(capsys) -> None:
 
     assert main(["design", "--controller", "travel-dofb-scheduled"]) == 0
     out = capsys.readouterr().out
-    assert "11 designs on the pitch reference's grid" in out
+    assert "11 designs on a pitch grid" in out
+    assert "expected pitch: the pitch reference through -1.938" in out
     assert "+0.044±0.834j" in out  # the level design closed around +20 deg's plant: unstable
     assert main(["design", "--controller", "travel-dofb-scheduled", "--model", "analytic"]) == 2
     assert main(["simulate", "roll+15", "--controller", "travel-dofb-scheduled"]) == 2  # a roll step

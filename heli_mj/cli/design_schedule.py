@@ -35,11 +35,18 @@ def scheduled_summary(
         bar.update(note="the level design, closed around each point's plant")
         base = base_controller(controller)
         level = design_controllers(controller=base, tuning=tuning, params=params, travel=travel)
-        out: dict[str, Any] = {"scheduled_on": "pitch reference", "blocks": {}}
+        out: dict[str, Any] = {"scheduled_on": "expected pitch", "blocks": {}}
         for block, d in designs.items():
+            poles, residues = d.smoothing_model
             out["blocks"][block] = {
                 "grid_deg": [math.degrees(float(g)) for g in d.grid],
                 "points": point_table(design=d, level=level[block]),
+                "expected_pitch": {  # the pitch reference through these modes (controllers.smoothing)
+                    "poles_re": [p.real for p in poles],
+                    "poles_im": [p.imag for p in poles],
+                    "residues_re": [r.real for r in residues],
+                    "residues_im": [r.imag for r in residues],
+                },
             }
     if "travel" in designs:
         out["coupled"] = summary(designs["travel"])
@@ -54,7 +61,15 @@ def print_scheduled(out: dict[str, Any], *, meta: dict[str, Any], coupled: Calla
         coupled(out["coupled"], meta={**meta, "controller": f"{meta['controller']} at level (its home point)"})
     for block, b in out["blocks"].items():
         grid = ", ".join(f"{g:+.0f}" for g in b["grid_deg"])
-        print(f"\n{block}: {len(b['grid_deg'])} designs on the pitch reference's grid ({grid} deg), blended linearly")
+        e = b["expected_pitch"]
+        modes = ", ".join(
+            f"{pr:.3f}{pi:+.3f}j (residue {rr:.3f}{ri:+.3f}j)"
+            for pr, pi, rr, ri in zip(e["poles_re"], e["poles_im"], e["residues_re"], e["residues_im"], strict=True)
+        )
+        print(
+            f"\n{block}: {len(b['grid_deg'])} designs on a pitch grid ({grid} deg), blended linearly at the expected pitch"
+        )
+        print(f"  expected pitch: the pitch reference through {modes or 'nothing (the reference itself)'}")
         head, body = point_rows(points=b["points"])
         lines = [head, *body]
         widths = [max(len(str(row[i])) for row in lines) for i in range(len(head))]

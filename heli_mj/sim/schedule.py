@@ -1,20 +1,24 @@
-"""Designs scheduled on the pitch reference: one design per trim point across the pitch range, flown blended.
+"""Designs scheduled on the expected pitch: one design per trim point across the pitch range, flown blended.
 
 A design made at level hover holds only near level: the boom is a pendulum resting at
 ``theta_rest``, so the hover thrust, and with it the roll-to-travel gain, grows by 2.65x between -10 and
 +20 deg of pitch, and the level travel design loses its damping away from level (unstable at +20 deg).
 The scheduled controllers design the same law at each point of a pitch grid, each on the rig's own
 trim and linearisation there (:func:`heli_mj.plant.trim.hover_trim`,
-:func:`heli_mj.linear.linearize.linearize`), and fly the blend of the two designs around the pitch
-reference (:class:`controllers.schedule.Schedule`), with the trim feed-forward of the current point.
+:func:`heli_mj.linear.linearize.linearize`), and fly the blend of the two designs around the expected
+pitch (:class:`controllers.schedule.Schedule`), with the trim feed-forward of the current point.
 The coupled travel designs keep the level design's travel loop at every point: Bryson's roll scales are
 priced in the travel acceleration a roll buys there (:func:`controllers.weights.roll_scaled` with
 :func:`roll_authority`, in :func:`heli_mj.sim.setup.design_controllers`); the per-axis designs use the
 tuning as it is.
 
-**Why the pitch reference.** It is known ahead, noise-free (the encoders' noise and quantisation never
-reach the gains) and it changes the point only when the user commands it; the measured or estimated
-pitch would move the gains with every disturbance and close a second, nonlinear loop through them.
+**Why the expected pitch.** The pitch reference through the level design's pitch loop, reduced to its
+dominant modes (:func:`expected_pitch_model`, :mod:`controllers.smoothing`): where the boom is expected to
+be, so the design flown follows the swing instead of jumping to the target point at the step. It is a
+function of the reference alone: known ahead, noise-free (the encoders' noise and quantisation never
+reach the gains), and it changes the point only when the user commands it; the measured or estimated
+pitch would move the gains with every disturbance and close a second, nonlinear loop through them
+(docs/scheduling.md has the runs).
 A point change is bumpless: the integrators are re-solved so the output does not jump
 (:mod:`controllers.schedule`).
 
