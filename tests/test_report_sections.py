@@ -36,7 +36,7 @@ def test_the_envelope_section_shows_both_designs_tables_and_figures(envelope_run
     # issue 22's table: the level design passes at level and not at +15 deg; the scheduled one passes both
     assert "| +0° | ✅ 9.2 s, 0.7 % |" in text
     assert "| +15° | ❌ never, 18.2 %; fails settling, overshoot" in text
-    assert "| +15° | ✅ 9.3 s, 0.9 % |" in text
+    assert "| +15° | ✅ 9.3 s, 0.8 % |" in text  # blended at the expected pitch (0.9 % on the raw reference)
     assert "1 of 2 cases pass" in text
     assert "2 of 2 cases pass" in text
     assert "This run flies pitch +0, +15° × travel 30° (nothing planned)." in text
