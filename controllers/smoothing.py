@@ -10,7 +10,8 @@ loop through the gains).
 ``theta(s)/r(s) = sum_i rho_i / (s - p_i)`` (modal residues ``rho_i``), reduced to its dominant modes: of
 every set of its modes that fits in two poles (one real mode, two real modes, or one complex pair), the one
 whose step response, its residues scaled to unit DC gain, is nearest the loop's (the largest error over ten
-times the slowest time constant) (``kappa = 1 / sum_i (-rho_i / p_i)``):
+times the slowest time constant) (``kappa = 1 / sum_i (-rho_i / p_i)``); a loop whose nearest such model misses its step by more than
+:data:`MODEL_TOLERANCE` has no expected pitch and is scheduled on the reference itself:
 
 .. math::
 
@@ -48,21 +49,37 @@ from numpy.typing import ArrayLike, NDArray
 
 from controllers.errors import DesignInputError
 
-__all__ = ["BLEND_STEP", "PASS_THROUGH", "SNAP", "blend_values", "dominant_modes", "expected", "smoothing_filter"]
+__all__ = [
+    "BLEND_STEP",
+    "MODEL_TOLERANCE",
+    "PASS_THROUGH",
+    "SNAP",
+    "blend_values",
+    "dominant_modes",
+    "expected",
+    "smoothing_filter",
+]
 
 #: Within this of the reference (rad) and at rest (rad/s), the filter lands on ``[r, 0]``: a settled schedule
 #: stops re-blending (packed with the filter, so the compiled tick reads the same).
 SNAP = 1e-9
+#: How near the reduced model's step must come to the loop's (share of the step) to be the expected pitch: the
+#: settling band, so the model and the loop settle alike by the metric the tool reports.
+MODEL_TOLERANCE = 0.02
 #: How far the expected value moves before the record is re-blended (rad; module notes).
 BLEND_STEP = 1e-4
 #: The packed filter that passes the reference unchanged (``s_k = r_k``), blended wherever it changes.
 PASS_THROUGH: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, SNAP, 0.0)
 
 
-def dominant_modes(*, A: ArrayLike, b: ArrayLike, c: ArrayLike) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
+def dominant_modes(
+    *, A: ArrayLike, b: ArrayLike, c: ArrayLike, tolerance: float | None = None
+) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
     """The reduced model of ``c (sI - A)^-1 b`` (module notes): its poles (rad/s) and their residues, scaled to
     unit DC gain; one real pole, two real poles, or a complex pair: of all such sets of the loop's modes, the
     one whose step response is nearest the loop's (largest error over ten times the slowest time constant).
+    With ``tolerance`` (a share of the step, e.g. :data:`MODEL_TOLERANCE`), a nearest model missing the loop's
+    step by more gives no model, ``((), ())``: the reference itself.
 
     Raises :class:`DesignInputError` for an unstable or defective loop (no modal form).
     """
@@ -100,6 +117,8 @@ def dominant_modes(*, A: ArrayLike, b: ArrayLike, c: ArrayLike) -> tuple[tuple[c
                 best = (err, idx)
     if best is None:
         raise DesignInputError("the loop's reference does not reach its output; no expected pitch")
+    if tolerance is not None and best[0] > tolerance:
+        return (), ()
     idx = best[1]
     dc = -sum((rho[k] / w[k]).real * (2.0 if abs(w[k].imag) > 1e-9 * abs(w[k]) else 1.0) for k in idx)
     poles: list[complex] = []

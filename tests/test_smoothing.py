@@ -74,9 +74,15 @@ def test_a_schedule_refuses_an_unstable_or_misshapen_smoothing() -> None:
             )
 
 
-def test_every_block_of_a_per_axis_schedule_blends_at_the_pitch_loops_expected_pitch() -> None:
-    d = design_controllers(controller="dofb-scheduled", tuning=load_tuning("table3"), params=Params())
-    models = {k: v.smoothing_model for k, v in d.items()}
-    assert models["roll"] == models["pitch"]
-    level = design_controllers(controller="dofb", tuning=load_tuning("table3"), params=Params())
-    assert expected_pitch_model(designs=level) == models["pitch"]
+def test_only_a_loop_its_model_reproduces_is_scheduled_on_the_expected_pitch() -> None:
+    """The coupled designs (model within 0.65 % of the step) blend at the expected pitch; the per-axis ones (the
+    nearest two-pole model misses by 0.58) at the reference itself, every block alike."""
+    tun = load_tuning("table3")
+    d = design_controllers(controller="travel-dofb-scheduled", tuning=tun, params=Params())
+    assert len(d["travel"].smoothing_model[0]) == 2
+    level = design_controllers(controller="travel-dofb", tuning=tun, params=Params())
+    assert expected_pitch_model(designs=level) == d["travel"].smoothing_model
+    for c in ("dofb-scheduled", "lqservo-scheduled"):
+        per_axis = design_controllers(controller=c, tuning=tun, params=Params())
+        assert all(v.smoothing_model == ((), ()) for v in per_axis.values()), c
+        assert all(np.array_equal(v.discretise(period=PERIOD).smoothing, PASS_THROUGH) for v in per_axis.values())

@@ -44,7 +44,7 @@ from controllers.errors import DesignInputError
 from controllers.lq import Design
 from controllers.output_feedback import DofbDesign
 from controllers.schedule import OperatingPoint, ScheduledDesign
-from controllers.smoothing import dominant_modes
+from controllers.smoothing import MODEL_TOLERANCE, dominant_modes
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint
@@ -199,7 +199,9 @@ def scheduled_designs(
 
 def expected_pitch_model(*, designs: Mapping[str, Design]) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
     """The pitch loop's reduced model among ``designs``' blocks: poles (rad/s) and residues
-    (:func:`controllers.smoothing.dominant_modes`).
+    (:func:`controllers.smoothing.dominant_modes`); none (``((), ())``, the reference itself) where no two-pole
+    model comes within :data:`~controllers.smoothing.MODEL_TOLERANCE` of the loop's step (the per-axis
+    designs: their pitch step needs three modes).
 
     The block whose linear closed loop has the output ``theta`` and the pitch reference as an input (``r_theta``
     of a coupled design, ``r`` of the per-axis pitch design): its transfer from that reference to ``theta``.
@@ -213,7 +215,8 @@ def expected_pitch_model(*, designs: Mapping[str, Design]) -> tuple[tuple[comple
         if name is None:
             continue
         i, o = ins.index(name), list(cl.output_labels).index("theta")
-        return dominant_modes(A=np.asarray(cl.A), b=np.asarray(cl.B)[:, i], c=np.asarray(cl.C)[o])
+        a, b, c = np.asarray(cl.A), np.asarray(cl.B)[:, i], np.asarray(cl.C)[o]
+        return dominant_modes(A=a, b=b, c=c, tolerance=MODEL_TOLERANCE)
     raise InputError(
         "no block of the design closes the pitch loop (output theta, a pitch reference): no expected pitch"
     )
