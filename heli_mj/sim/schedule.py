@@ -1,20 +1,24 @@
-"""Designs scheduled on the pitch reference: one design per trim point across the pitch range, flown blended.
+"""Designs scheduled on the expected pitch: one design per trim point across the pitch range, flown blended.
 
 A design made at level hover holds only near level: the boom is a pendulum resting at
 ``theta_rest``, so the hover thrust, and with it the roll-to-travel gain, grows by 2.65x between -10 and
 +20 deg of pitch, and the level travel design loses its damping away from level (unstable at +20 deg).
 The scheduled controllers design the same law at each point of a pitch grid, each on the rig's own
 trim and linearisation there (:func:`heli_mj.plant.trim.hover_trim`,
-:func:`heli_mj.linear.linearize.linearize`), and fly the blend of the two designs around the pitch
-reference (:class:`controllers.schedule.Schedule`), with the trim feed-forward of the current point.
+:func:`heli_mj.linear.linearize.linearize`), and fly the blend of the two designs around the expected
+pitch (:class:`controllers.schedule.Schedule`), with the trim feed-forward of the current point.
 The coupled travel designs keep the level design's travel loop at every point: Bryson's roll scales are
 priced in the travel acceleration a roll buys there (:func:`controllers.weights.roll_scaled` with
 :func:`roll_authority`, in :func:`heli_mj.sim.setup.design_controllers`); the per-axis designs use the
 tuning as it is.
 
-**Why the pitch reference.** It is known ahead, noise-free (the encoders' noise and quantisation never
-reach the gains) and it changes the point only when the user commands it; the measured or estimated
-pitch would move the gains with every disturbance and close a second, nonlinear loop through them.
+**Why the expected pitch.** The pitch reference through the level design's pitch loop, reduced to its
+dominant modes (:func:`expected_pitch_model`, :mod:`controllers.smoothing`): where the boom is expected to
+be, so the design flown follows the swing instead of jumping to the target point at the step. It is a
+function of the reference alone: known ahead, noise-free (the encoders' noise and quantisation never
+reach the gains), and it changes the point only when the user commands it; the measured or estimated
+pitch would move the gains with every disturbance and close a second, nonlinear loop through them
+(docs/scheduling.md has the runs).
 A point change is bumpless: the integrators are re-solved so the output does not jump
 (:mod:`controllers.schedule`).
 
@@ -40,6 +44,7 @@ from controllers.errors import DesignInputError
 from controllers.lq import Design
 from controllers.output_feedback import DofbDesign
 from controllers.schedule import OperatingPoint, ScheduledDesign
+from controllers.smoothing import MODEL_TOLERANCE, dominant_modes
 from heli_mj.errors import InputError
 from heli_mj.plant.params import Params
 from heli_mj.plant.trim import TrimPoint
@@ -51,6 +56,7 @@ __all__ = [
     "STOP_MARGIN_DEG",
     "VARIABLE",
     "base_controller",
+    "expected_pitch_model",
     "operating_point",
     "pitch_grid",
     "point_rows",
@@ -141,6 +147,7 @@ def scheduled_designs(
     u_design: Mapping[str, float],
     omega0: Mapping[str, float],
     names: Mapping[str, Mapping[str, Mapping[str, str]]] | None = None,
+    smoothed: bool = True,
 ) -> dict[str, ScheduledDesign]:
     """``controller``'s base design made at every grid point, per block (``travel``, or ``roll`` and ``pitch``).
 
@@ -158,6 +165,9 @@ def scheduled_designs(
         The loop's design point, see :func:`operating_point`.
     names
         Per block, the renames binding a per-axis record to the rig's signals (``Compensator.named``).
+    smoothed
+        Blend at the expected pitch (the pitch reference through the level design's dominant pitch mode,
+        :func:`expected_pitch_model`); False: at the reference itself.
     """
     base_controller(controller)
     grid = pitch_grid(params=params)
@@ -172,6 +182,8 @@ def scheduled_designs(
             raise InputError(
                 f"{controller}: no design at the grid point pitch {math.degrees(theta):g} deg: {exc}"
             ) from exc
+    home = int(np.argmin(np.abs(grid)))
+    model = expected_pitch_model(designs=per_point[home]) if smoothed else ((), ())
     out: dict[str, ScheduledDesign] = {}
     for block in per_point[0]:
         out[block] = ScheduledDesign(
@@ -180,8 +192,34 @@ def scheduled_designs(
             designs=tuple(d[block] for d in per_point),
             points=tuple(points),
             names=dict((names or {}).get(block, {})),
+            smoothing_model=model,
         )
     return out
+
+
+def expected_pitch_model(*, designs: Mapping[str, Design]) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
+    """The pitch loop's reduced model among ``designs``' blocks: poles (rad/s) and residues
+    (:func:`controllers.smoothing.dominant_modes`); none (``((), ())``, the reference itself) where no two-pole
+    model comes within :data:`~controllers.smoothing.MODEL_TOLERANCE` of the loop's step (the per-axis
+    designs: their pitch step needs three modes).
+
+    The block whose linear closed loop has the output ``theta`` and the pitch reference as an input (``r_theta``
+    of a coupled design, ``r`` of the per-axis pitch design): its transfer from that reference to ``theta``.
+    """
+    for d in designs.values():
+        cl = getattr(d, "closed_loop", None)
+        if cl is None or "theta" not in cl.output_labels:
+            continue
+        ins = list(cl.input_labels)
+        name = "r_theta" if "r_theta" in ins else ("r" if ins == ["r"] else None)
+        if name is None:
+            continue
+        i, o = ins.index(name), list(cl.output_labels).index("theta")
+        a, b, c = np.asarray(cl.A), np.asarray(cl.B)[:, i], np.asarray(cl.C)[o]
+        return dominant_modes(A=a, b=b, c=c, tolerance=MODEL_TOLERANCE)
+    raise InputError(
+        "no block of the design closes the pitch loop (output theta, a pitch reference): no expected pitch"
+    )
 
 
 def _finite(x: float) -> float | None:
