@@ -116,7 +116,7 @@ _PUBLIC: dict[str, str] = {
     "loop_margins": "controllers.analysis",
     "step_metrics": "controllers.analysis",
     "CoupledAnalysis": "controllers.coupled",
-    "CoupledLqeDesign": "controllers.coupled",
+    "CoupledLqeDesign": "controllers.estimator",
     "TravelStepMetrics": "controllers.analysis",
     "analyse_coupled": "controllers.coupled",
     "bryson_weights": "controllers.weights",

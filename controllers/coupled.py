@@ -58,6 +58,7 @@ from controllers._checks import frozen
 from controllers.analysis import DEFAULT_TRAVEL_STEP, TravelStepMetrics, travel_step
 from controllers.discrete import Signals
 from controllers.errors import DesignInputError
+from controllers.estimator import CoupledLqeDesign
 from controllers.lq import (
     Margins,
     Plant,
@@ -256,48 +257,6 @@ def coupled_lq_servo(
 
 
 # --------------------------------------------------------------------------- Kalman filter
-
-
-@dataclass(frozen=True, eq=False)
-class CoupledLqeDesign:
-    """Steady-state Kalman filter of the 8 states from the three encoders.
-
-    The three-output case of :func:`controllers.lq.kalman` (its docstring has the filter Riccati
-    equation): :math:`\\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x)`, process noise
-    :math:`R_{ww} = \\mathrm{diag}(r_{ww})` (V^2 s) on the two inputs, measurement noise
-    :math:`R_{vv} = \\mathrm{diag}(r_{vv})` (rad^2 s) on the encoders.
-
-    Attributes
-    ----------
-    L : (8, 3) array
-        Estimator gain; ``L[i, j]`` feeds output error ``j`` into state ``i`` (state unit per
-        rad per second).
-    P : (8, 8) array
-        Steady-state estimation error covariance (state units squared).
-    QN : (8, 8) array
-        Process noise intensity on the state, ``B R_ww B^T`` (symmetric).
-    RN : (3, 3) array
-        ``R_vv``, rad^2 s.
-    r_ww : (2,) array
-        V^2 s on ``V_cyc``, ``V_coll``.
-    r_vv : (3,) array
-        rad^2 s on ``phi``, ``theta``, ``psi``.
-    poles : (8,) complex array
-        ``eig(A - L C)``, rad/s, sorted.
-    plant : Plant
-    error_dynamics : control.StateSpace
-        ``e' = (A - L C) e``, output ``C e`` (no input; for initial-condition responses).
-    """
-
-    L: NDArray[np.float64]
-    P: NDArray[np.float64]
-    QN: NDArray[np.float64]
-    RN: NDArray[np.float64]
-    r_ww: NDArray[np.float64]
-    r_vv: NDArray[np.float64]
-    poles: NDArray[np.complex128]
-    plant: Plant
-    error_dynamics: control.StateSpace
 
 
 def coupled_lqe(

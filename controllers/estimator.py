@@ -1,4 +1,5 @@
-"""Steady-state Kalman filter (LQE) for a SISO plant (report q6.m).
+"""Steady-state Kalman filters (LQE): the report's SISO filter (report q6.m) and its record for the coupled rig's
+three encoders (:class:`CoupledLqeDesign`, made by :func:`controllers.coupled.coupled_lqe`).
 
 The report computes the gain by duality, ``L = lqr(A', C', B Rww B', Rvv)'``;
 here :func:`control.lqe` solves the same filter Riccati equation with the
@@ -17,7 +18,7 @@ from numpy.typing import NDArray
 from controllers._checks import frozen, nonnegative, positive
 from controllers.lq import Plant, disturbance_model, error_dynamics, kalman, one_channel_plant
 
-__all__ = ["LqeDesign", "lqe"]
+__all__ = ["CoupledLqeDesign", "LqeDesign", "lqe"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,3 +106,45 @@ def lqe(*, plant: control.StateSpace, r_ww: float, r_vv: float, r_dd: float = 0.
         plant=p,
         error_dynamics=error_dynamics(plant=p, L=L),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class CoupledLqeDesign:
+    """Steady-state Kalman filter of the 8 states from the three encoders.
+
+    The three-output case of :func:`controllers.lq.kalman` (its docstring has the filter Riccati
+    equation): :math:`\\dot{\\hat x} = A \\hat x + B u + L (y - C \\hat x)`, process noise
+    :math:`R_{ww} = \\mathrm{diag}(r_{ww})` (V^2 s) on the two inputs, measurement noise
+    :math:`R_{vv} = \\mathrm{diag}(r_{vv})` (rad^2 s) on the encoders.
+
+    Attributes
+    ----------
+    L : (8, 3) array
+        Estimator gain; ``L[i, j]`` feeds output error ``j`` into state ``i`` (state unit per
+        rad per second).
+    P : (8, 8) array
+        Steady-state estimation error covariance (state units squared).
+    QN : (8, 8) array
+        Process noise intensity on the state, ``B R_ww B^T`` (symmetric).
+    RN : (3, 3) array
+        ``R_vv``, rad^2 s.
+    r_ww : (2,) array
+        V^2 s on ``V_cyc``, ``V_coll``.
+    r_vv : (3,) array
+        rad^2 s on ``phi``, ``theta``, ``psi``.
+    poles : (8,) complex array
+        ``eig(A - L C)``, rad/s, sorted.
+    plant : Plant
+    error_dynamics : control.StateSpace
+        ``e' = (A - L C) e``, output ``C e`` (no input; for initial-condition responses).
+    """
+
+    L: NDArray[np.float64]
+    P: NDArray[np.float64]
+    QN: NDArray[np.float64]
+    RN: NDArray[np.float64]
+    r_ww: NDArray[np.float64]
+    r_vv: NDArray[np.float64]
+    poles: NDArray[np.complex128]
+    plant: Plant
+    error_dynamics: control.StateSpace

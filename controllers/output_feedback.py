@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import control
 import numpy as np
@@ -22,7 +21,7 @@ from numpy.typing import NDArray
 from controllers._checks import sorted_poles
 from controllers.compensator import Compensator
 from controllers.discrete import Signals, discretise
-from controllers.estimator import LqeDesign, lqe
+from controllers.estimator import CoupledLqeDesign, LqeDesign, lqe
 from controllers.lq import (
     Gains,
     Margins,
@@ -36,9 +35,6 @@ from controllers.lq import (
 )
 from controllers.regulator import LqServoDesign, _signals, servo_of
 from controllers.tuning import AxisTuning, TravelTuning
-
-if TYPE_CHECKING:
-    from controllers.coupled import CoupledLqeDesign
 
 __all__ = ["DofbDesign", "dofb", "dofb_design"]
 
