@@ -151,7 +151,7 @@ def test_the_command_line_checks_a_number_as_the_file_key(capsys: pytest.Capture
         (["--duration", "soon"], "argument --duration: duration='soon' is not a number"),
         (
             ["--noise-deg", "-1"],
-            "argument --noise-deg: measurement.noise_deg=-1 deg is negative; valid: a finite number >= 0 deg",
+            "argument --noise-deg: measurement.noise_deg=-1 deg is negative; valid: [0, 180] deg",
         ),
         (["--seed", "1.5"], "argument --seed: seed=1.5 is not an integer; valid: an integer >= 0"),
     ):

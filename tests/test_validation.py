@@ -151,7 +151,11 @@ def test_connect_refuses_other_urls(url, capsys):
         (["simulate", "roll+15", "--control-period", "-0.01"], "argument --control-period: control_period=-0.01"),
         (
             ["simulate", "roll+15", "--noise-deg", "-1"],
-            "argument --noise-deg: noise_deg=-1 deg is negative; valid: a finite number >= 0 deg",
+            "argument --noise-deg: noise_deg=-1 deg is negative; valid: [0, 180] deg",
+        ),
+        (
+            ["simulate", "roll+15", "--noise-deg", "1e308"],
+            "argument --noise-deg: noise_deg=1e+308 deg is outside its valid range; valid: [0, 180] deg",
         ),
         (["simulate", "roll+15", "--noise-deg", "abc"], "argument --noise-deg: noise_deg='abc' is not a number"),
         (["simulate", "roll+15", "--seed", "-3"], "argument --seed: seed=-3 is negative; valid: an integer >= 0"),
@@ -202,6 +206,21 @@ def test_numeric_flags_checked_when_parsed(argv, needle, capsys, tmp_path, monke
 def test_run_options_refuse_non_numbers_by_name(kwargs, needle):
     with pytest.raises(InputError, match=needle):
         resolve_options(**{"scenario": "roll+15", **kwargs})
+
+
+@pytest.mark.parametrize(
+    ("noise_deg", "needle"),
+    [
+        (1e308, r"noise_deg=1e\+308 deg is outside its valid range; valid: \[0, 180\] deg"),
+        (-1.0, r"noise_deg=-1.0 deg is negative; valid: \[0, 180\] deg"),
+        (float("nan"), r"noise_deg=nan is not finite; valid: \[0, 180\] deg"),
+    ],
+)
+def test_run_options_check_the_noise_as_the_scenario_file_does(noise_deg, needle):
+    """The API's noise is the scenario field's: 1e308 deg was a traceback (its square overflowed) before."""
+    with pytest.raises(InputError, match=needle):
+        resolve_options(scenario="roll+15", noise_deg=noise_deg)
+    assert resolve_options(scenario="roll+15", noise_deg=180.0) is not None  # the edge still runs
 
 
 # ----- item 5: API edges ---------------------------------------------------------------------

@@ -401,8 +401,9 @@ class _Measurement(Schema):
 
     quantize: bool = False
     """Encoder resolution (docs/model.md)."""
-    noise_deg: Annotated[float, Number(ge=0.0, unit="deg")] = 0.0
-    """Gaussian noise's standard deviation, deg."""
+    noise_deg: Annotated[float, Number(ge=0.0, le=180.0, unit="deg")] = 0.0
+    """Gaussian noise's standard deviation, deg (at most half a turn: beyond it a reading says nothing of the
+    angle, and its square would overflow a float)."""
     seed: Annotated[int, Number(ge=0, integer=True)] = 0
     """The noise's seed."""
 

@@ -39,6 +39,7 @@ from controllers.discrete import compensator
 from controllers.output_feedback import DofbDesign
 from controllers.regulator import LqrDesign, LqServoDesign
 from controllers.schedule import Schedule, ScheduledDesign
+from controllers.schema import check_field
 from controllers.tuning import Tuning, load_tuning
 from controllers.weights import roll_scaled, servo_weights
 from heli_mj.errors import InputError
@@ -63,7 +64,7 @@ from heli_mj.sim import faults as flt
 from heli_mj.sim import schedule as sched
 from heli_mj.sim.faults import Alarm
 from heli_mj.sim.plans import planned
-from heli_mj.sim.scenario import COUPLED_CONTROLLERS, EXTERNAL, REFERENCE_AXES, Scenario, as_scenario
+from heli_mj.sim.scenario import COUPLED_CONTROLLERS, EXTERNAL, REFERENCE_AXES, Scenario, ScenarioFile, as_scenario
 
 __all__ = [
     "CHECK_EVERY",
@@ -465,9 +466,11 @@ def resolve_options(
             f"control_period={period!r} s must be a positive multiple of the timestep {timestep:g} s, "
             f"at most the duration {T_end:g} s"
         )
+    if noise_deg is not None:  # the scenario file's field is the one definition of what is valid
+        noise_deg = check_field(
+            ScenarioFile, "measurement.noise_deg", float(noise_deg), error=InputError, name="noise_deg"
+        )
     noise = sc.measurement.noise if noise_deg is None else math.radians(noise_deg)
-    if not (math.isfinite(noise) and noise >= 0):
-        raise InputError(f"noise_deg={noise_deg!r} must be a non-negative number")
     q_on = sc.measurement.quantize if quantize is None else bool(quantize)
     reads_encoders = gains.output_feedback if gains is not None else sc.controller in ENCODER_READERS
     coupled = gains.coupled if gains is not None else sc.controller in COUPLED_CONTROLLERS
